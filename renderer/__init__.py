@@ -1,0 +1,1 @@
+"""Texgen renderer: float64 texgen math, loading, GL drawing and encoding."""

@@ -1,0 +1,80 @@
+"""Frame files through OpenImageIO: PNG (sRGB, 8/16-bit) and EXR (linear, half/float).
+
+Frames arrive as linear RGBA float32, top row first; files are written top row first.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from renderer.textures import linear_to_srgb
+
+F32 = NDArray[np.float32]
+
+
+def sanitize(frame: F32) -> tuple[F32, int]:
+    """Replace non-finite values by 0 and count the pixels that held one (a counter the
+    report carries and the tests require to be 0)."""
+    bad = ~np.isfinite(frame)
+    count = int(bad.any(axis=-1).sum())
+    return (np.where(bad, 0.0, frame).astype(np.float32) if count else frame), count
+
+
+def to_png_pixels(frame: F32, bits: int) -> NDArray[np.uint8] | NDArray[np.uint16]:
+    """sRGB-encode colour, keep alpha linear (straight), quantise to 8 or 16 bits."""
+    out = np.empty(frame.shape, dtype=np.float32)
+    out[..., :3] = linear_to_srgb(frame[..., :3])
+    out[..., 3] = np.clip(frame[..., 3], 0.0, 1.0)
+    top = 255.0 if bits == 8 else 65535.0
+    q = np.rint(out * top)
+    return q.astype(np.uint8) if bits == 8 else q.astype(np.uint16)
+
+
+def _write(path: Path, pixels: NDArray[np.generic], fmt: object,
+           attributes: dict[str, object]) -> None:
+    import OpenImageIO as oiio
+
+    h, w, c = pixels.shape
+    spec = oiio.ImageSpec(w, h, c, fmt)
+    for key, value in attributes.items():
+        spec.attribute(key, value)
+    out = oiio.ImageOutput.create(str(path))
+    if out is None or not out.open(str(path), spec):
+        raise OSError(f"cannot write {path}: {oiio.geterror()}")
+    try:
+        if not out.write_image(np.ascontiguousarray(pixels)):
+            raise OSError(f"cannot write {path}: {out.geterror()}")
+    finally:
+        out.close()
+
+
+def write_png(path: Path, frame: F32, *, bits: int = 8, compression: int = 6) -> None:
+    import OpenImageIO as oiio
+
+    pixels = to_png_pixels(frame, bits)
+    _write(path, pixels, oiio.UINT8 if bits == 8 else oiio.UINT16,
+           {"png:compressionLevel": compression, "oiio:ColorSpace": "sRGB"})
+
+
+def write_exr(path: Path, frame: F32, *, pixel_type: str = "half") -> None:
+    import OpenImageIO as oiio
+
+    _write(path, np.ascontiguousarray(frame, dtype=np.float32),
+           oiio.HALF if pixel_type == "half" else oiio.FLOAT,
+           {"compression": "zip", "oiio:ColorSpace": "lin_rec709"})
+
+
+def read_image(path: Path) -> NDArray[np.float32]:
+    """A file's pixels as float (for tests and QA), top row first."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise OSError(f"cannot read {path}: {oiio.geterror()}")
+    try:
+        return np.asarray(inp.read_image("float"), dtype=np.float32)
+    finally:
+        inp.close()

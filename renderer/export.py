@@ -1,0 +1,80 @@
+"""Texture coordinates per layer and per vertex (numpy only), and their files (DESIGN §4)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from renderer.layers import Env, LayerSpec, effect_of
+
+F64 = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LayerCoords:
+    index: int
+    effect: str
+    components: tuple[str, ...]
+    coords: NDArray[np.floating]  # (F_i, V, C)
+    valid: NDArray[np.bool_]  # (F_i, V)
+
+
+def export_bytes(vertices: int, layers: list[LayerSpec], frames: int, precision: str) -> int:
+    """The size of the coordinate arrays an export would hold, known before computing them."""
+    item = 8 if precision == "f64" else 4
+    total = vertices * 3 * 8 + frames * 8
+    for layer in layers:
+        f = frames if layer.animated() else 1
+        total += f * vertices * (len(effect_of(layer).components) * item + 1)
+    return total
+
+
+def compute(layers: list[LayerSpec], env: Env, times: list[float], precision: str,
+            only: list[int] | None = None) -> list[LayerCoords]:
+    """Coordinates of the chosen layers (all by default): one slice per frame time for an
+    animated layer, one slice for a static one."""
+    dtype = np.float64 if precision == "f64" else np.float32
+    out = []
+    for i, layer in enumerate(layers):
+        if only is not None and i not in only:
+            continue
+        effect = effect_of(layer)
+        ts = times if layer.animated() else times[:1]
+        slices = [effect.coords(layer, env, t) for t in ts]
+        coords = np.stack([c for c, _ in slices]).astype(dtype)
+        valid = np.stack([v for _, v in slices])
+        out.append(LayerCoords(i, layer.effect, effect.components, coords, valid))
+    return out
+
+
+def write_npz(path: Path, positions: F64, times: list[float], layers: list[LayerCoords]) -> None:
+    arrays: dict[str, NDArray[np.generic]] = {
+        "positions": np.asarray(positions, dtype=np.float64),
+        "times": np.asarray(times, dtype=np.float64),
+    }
+    for lc in layers:
+        arrays[f"layer{lc.index}"] = lc.coords
+        arrays[f"layer{lc.index}_valid"] = lc.valid
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
+
+
+def to_json(positions: F64, times: list[float], layers: list[LayerCoords]) -> dict[str, object]:
+    return {
+        "positions": np.asarray(positions, dtype=np.float64).tolist(),
+        "times": [float(t) for t in times],
+        "layers": [
+            {"index": lc.index, "effect": lc.effect, "components": list(lc.components),
+             "coords": lc.coords.tolist(), "valid": lc.valid.tolist()}
+            for lc in layers
+        ],
+    }
+
+
+def write_json(path: Path, positions: F64, times: list[float], layers: list[LayerCoords]) -> None:
+    with open(path, "w") as f:
+        json.dump(to_json(positions, times, layers), f, separators=(",", ":"))

@@ -1,0 +1,1 @@
+"""Everything that touches OpenGL: the context, programs, drawing and read-back."""

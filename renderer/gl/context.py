@@ -1,0 +1,43 @@
+"""The process's one GL context: headless EGL through moderngl, created in one function."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import moderngl
+
+MESA_PACKAGES = "libegl1 libgl1-mesa-dri libegl-mesa0"
+
+_lock = threading.Lock()
+_context: moderngl.Context | None = None
+
+
+class GLUnavailableError(RuntimeError):
+    """No EGL/OpenGL 3.3 context could be created on this machine."""
+
+
+def get_context(device_index: int | None = None) -> moderngl.Context:
+    """The process's GL context, created on first use (EGL, headless, OpenGL ≥ 3.3 core).
+
+    ``device_index`` (default ``TEXGEN_DEVICE_INDEX`` or 0) selects the EGL device (GPU).
+    """
+    global _context
+    with _lock:
+        if _context is None:
+            index = int(os.environ.get("TEXGEN_DEVICE_INDEX", "0")) if device_index is None \
+                else device_index
+            try:
+                _context = moderngl.create_context(standalone=True, backend="egl",
+                                                   device_index=index, require=330)
+            except Exception as exc:  # glcontext raises bare Exceptions
+                raise GLUnavailableError(
+                    f"could not create a headless EGL OpenGL 3.3 context (device {index}): {exc}."
+                    f" On Debian/Ubuntu install the Mesa EGL libraries: apt-get install"
+                    f" {MESA_PACKAGES}") from None
+        return _context
+
+
+def renderer_string(ctx: moderngl.Context) -> str:
+    info = ctx.info
+    return f"{info['GL_RENDERER']} | {info['GL_VERSION']}"

@@ -1,0 +1,208 @@
+"""One job's GL objects: buffers, textures, samplers, framebuffers; drawing and read-back.
+
+Every object is created through ``JobGL._own`` and released in ``release`` (call it in
+``finally``); the context and its program cache outlive the job.
+"""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+import moderngl
+import numpy as np
+from numpy.typing import NDArray
+
+from renderer.gl.programs import ProgramCache, Signature
+from renderer.gl.raw import set_mirrored_repeat
+from renderer.layers import Env, LayerSpec, effect_of, mvp
+from renderer.textures import Texture
+
+T = TypeVar("T")
+F64 = NDArray[np.float64]
+
+FILTERS = {
+    "nearest": (moderngl.NEAREST, moderngl.NEAREST),
+    "linear": (moderngl.LINEAR, moderngl.LINEAR),
+    "trilinear": (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR),
+}
+
+
+def write_uniform(program: moderngl.Program, name: str, value: F64 | float | int) -> bool:
+    """Set a uniform from a float64 value (matrices column-major); False if the compiler
+    removed it."""
+    member = program.get(name, None)
+    if member is None:
+        return False
+    assert isinstance(member, moderngl.Uniform)
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 2:
+        member.write(np.ascontiguousarray(arr.T, dtype=np.float32).tobytes())
+    elif arr.ndim == 1:
+        member.value = tuple(float(x) for x in arr)
+    else:
+        member.value = value
+    return True
+
+
+class JobGL:
+    """Uploads what the scene's layers read, then draws frames into a float target."""
+
+    def __init__(self, ctx: moderngl.Context, programs: ProgramCache, layers: list[LayerSpec],
+                 env: Env, *, width: int, height: int, msaa: int,
+                 background: tuple[float, float, float, float],
+                 base_color: tuple[float, float, float, float]) -> None:
+        self.ctx = ctx
+        self.layers = layers
+        self.env = env
+        self.size = (width, height)
+        self.background = background
+        self.objects: list[Any] = []
+        self.uploaded: list[str] = []
+        self.upload_bytes = 0
+        self.sig = Signature.of(layers)
+        self.program = programs.get(self.sig)
+        self.samples = min(msaa, ctx.max_samples) if msaa > 1 else 0
+        try:
+            self._upload()
+            self._make_targets()
+            write_uniform(self.program, "u_base", np.array(base_color))
+            write_uniform(self.program, "u_mvp", mvp(env))
+        except BaseException:
+            self.release()
+            raise
+
+    def _own(self, obj: T) -> T:
+        self.objects.append(obj)
+        return obj
+
+    # -- uploads --------------------------------------------------------------------------
+
+    def _buffer(self, name: str, data: NDArray[Any]) -> moderngl.Buffer:
+        raw = np.ascontiguousarray(data).tobytes()
+        self.upload_bytes += len(raw)
+        self.uploaded.append(name)
+        return self._own(self.ctx.buffer(raw))
+
+    def _upload(self) -> None:
+        mesh = self.env.mesh
+        ctx = self.ctx
+        attrs = self.sig.attributes
+        content = [(self._buffer("position", self.env.centred.astype("f4")), "3f", "in_position")]
+        if "normal" in attrs:
+            content.append((self._buffer("normal", mesh.normals.astype("f4")), "3f", "in_normal"))
+        if "uv" in attrs:
+            assert mesh.uvs is not None
+            content.append((self._buffer("uv", mesh.uvs.astype("f4")), "2f", "in_uv"))
+        self.ibo = self._own(ctx.buffer(mesh.indices.astype("i4").tobytes()))
+        self.upload_bytes += mesh.indices.nbytes
+        self.content = content
+        self.vao = self._own(ctx.vertex_array(self.program, content, index_buffer=self.ibo,
+                                              index_element_size=4))
+        self.textures: dict[str, moderngl.Texture] = {}
+        for i, layer in enumerate(self.layers):
+            gl_tex = self._texture(layer.texture, self.env.textures[layer.texture],
+                                   mip=layer.filter == "trilinear")
+            sampler = self._own(ctx.sampler(texture=gl_tex))
+            sampler.filter = FILTERS[layer.filter]
+            sampler.anisotropy = float(min(layer.anisotropy, ctx.max_anisotropy))
+            if layer.address == "border":
+                sampler.border_color = tuple(layer.border_color)
+            elif layer.address == "edge":
+                sampler.repeat_x = sampler.repeat_y = False
+            elif layer.address == "mirror":
+                set_mirrored_repeat(sampler.glo)
+            sampler.use(i)
+            gl_tex.use(i)
+            write_uniform(self.program, f"u_tex{i}", i)
+            write_uniform(self.program, f"u_strength{i}", layer.strength)
+
+    def _texture(self, name: str, tex: Texture, *, mip: bool) -> moderngl.Texture:
+        gl_tex = self.textures.get(name)
+        if gl_tex is None:
+            raw = tex.pixels.astype(np.float16).tobytes()
+            gl_tex = self._own(self.ctx.texture((tex.width, tex.height), 4, raw, dtype="f2"))
+            self.upload_bytes += len(raw)
+            self.textures[name] = gl_tex
+        if mip and gl_tex.extra != "mip":
+            gl_tex.build_mipmaps()
+            gl_tex.extra = "mip"
+        return gl_tex
+
+    # -- targets --------------------------------------------------------------------------
+
+    def _make_targets(self) -> None:
+        ctx, size = self.ctx, self.size
+        color = self._own(ctx.renderbuffer(size, 4, samples=self.samples, dtype="f4"))
+        depth = self._own(ctx.depth_renderbuffer(size, samples=self.samples))
+        self.fbo = self._own(ctx.framebuffer([color], depth))
+        if self.samples:
+            resolved = self._own(ctx.renderbuffer(size, 4, dtype="f4"))
+            self.resolve = self._own(ctx.framebuffer([resolved]))
+        else:
+            self.resolve = self.fbo
+        self._qa_fbo: moderngl.Framebuffer | None = None
+
+    # -- frames ---------------------------------------------------------------------------
+
+    def set_time(self, t: float) -> None:
+        for i, layer in enumerate(self.layers):
+            for name, value in effect_of(layer).uniforms(layer, self.env, t).items():
+                write_uniform(self.program, f"{name}{i}", value)
+
+    def draw(self, t: float, fbo: moderngl.Framebuffer | None = None) -> None:
+        self.set_time(t)
+        target = fbo or self.fbo
+        target.use()
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        target.clear(*self.background, depth=1.0)
+        self.vao.render(moderngl.TRIANGLES)
+
+    def finish(self) -> None:
+        self.ctx.finish()
+
+    def read(self) -> NDArray[np.float32]:
+        """The last frame, linear RGBA float32, top row first."""
+        if self.samples:
+            self.ctx.copy_framebuffer(self.resolve, self.fbo)
+        w, h = self.size
+        raw = self.resolve.read(components=4, dtype="f4")
+        return np.frombuffer(raw, dtype=np.float32).reshape(h, w, 4)[::-1]
+
+    def qa_mask(self, t: float) -> NDArray[np.uint32]:
+        """Per-pixel validity bits of each layer (bit i) and coverage (bit 31), single-sample,
+        top row first."""
+        if self._qa_fbo is None:
+            size = self.size
+            color = self._own(self.ctx.renderbuffer(size, 4, dtype="f4"))
+            mask = self._own(self.ctx.renderbuffer(size, 1, dtype="u4"))
+            depth = self._own(self.ctx.depth_renderbuffer(size))
+            self._qa_fbo = self._own(self.ctx.framebuffer([color, mask], depth))
+        self.draw(t, self._qa_fbo)
+        w, h = self.size
+        raw = self._qa_fbo.read(components=1, dtype="u4", attachment=1)
+        return np.frombuffer(raw, dtype=np.uint32).reshape(h, w)[::-1]
+
+    def capture(self, programs: ProgramCache, t: float) -> dict[str, NDArray[np.float32]]:
+        """The vertex stage's outputs per vertex, by transform feedback (for tests)."""
+        program = programs.get(self.sig, capture=True)
+        for i, layer in enumerate(self.layers):
+            for name, value in effect_of(layer).uniforms(layer, self.env, t).items():
+                write_uniform(program, f"{name}{i}", value)
+        write_uniform(program, "u_mvp", mvp(self.env))
+        names = self.sig.varyings()
+        widths = {"v_stq": 4, "v_st": 2, "v_face": 1, "v_valid": 1}
+        sizes = [next(w for k, w in widths.items() if n.rstrip("0123456789") == k) for n in names]
+        n = len(self.env.mesh.positions)
+        out_buf = self._own(self.ctx.buffer(reserve=n * sum(sizes) * 4))
+        vao = self._own(self.ctx.vertex_array(program, self.content))
+        vao.transform(out_buf, mode=moderngl.POINTS, vertices=n)
+        data = np.frombuffer(out_buf.read(), dtype=np.float32).reshape(n, sum(sizes))
+        result, col = {}, 0
+        for name, width in zip(names, sizes, strict=True):
+            result[name] = data[:, col:col + width].copy()
+            col += width
+        return result
+
+    def release(self) -> None:
+        while self.objects:
+            self.objects.pop().release()

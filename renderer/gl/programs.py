@@ -1,0 +1,126 @@
+"""Shader programs assembled from the layers a scene uses, compiled once per signature.
+
+A signature is the tuple of (effect, its shader-relevant settings, combine mode) per layer,
+plus the attribute set; animated values are uniforms, never template inputs. The GLSL lives in
+``renderer/glsl/`` (Jinja templates with StrictUndefined: a missing variable fails loudly).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import jinja2
+import moderngl
+
+from renderer.constants import EPS_M, EPS_N2_GLSL, EPS_Q, EPS_RIM
+from renderer.layers import LayerSpec, attributes_read, effect_of
+
+
+@dataclass(frozen=True)
+class LayerSig:
+    index: int
+    effect: str
+    snippet: str
+    sig: tuple[Any, ...]
+    combine: str
+
+    @property
+    def bit(self) -> int:
+        return 1 << self.index
+
+
+@dataclass(frozen=True)
+class Signature:
+    layers: tuple[LayerSig, ...]
+    attributes: frozenset[str]
+
+    @staticmethod
+    def of(layers: list[LayerSpec]) -> Signature:
+        sigs = tuple(
+            LayerSig(i, layer.effect, effect_of(layer).snippet, effect_of(layer).signature(layer),
+                     layer.combine)
+            for i, layer in enumerate(layers)
+        )
+        return Signature(sigs, attributes_read(layers))
+
+    def varyings(self) -> list[str]:
+        """What a transform-feedback capture of the vertex stage records, in order."""
+        out: list[str] = []
+        for lay in self.layers:
+            i = lay.index
+            if lay.effect == "projector":
+                out.append(f"v_stq{i}")
+                if lay.sig[0] != "none":
+                    out.append(f"v_face{i}")
+            else:
+                out.append(f"v_st{i}")
+                if lay.effect == "sphere_map":
+                    out.append(f"v_valid{i}")
+        return out
+
+
+@cache
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.PackageLoader("renderer", "glsl"),
+                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+
+
+def assemble(sig: Signature) -> tuple[str, str]:
+    """(vertex source, fragment source) for a signature."""
+    env = _env()
+    values = {
+        "layers": sig.layers,
+        "attributes": sig.attributes,
+        "combines": sorted({lay.combine for lay in sig.layers}),
+        "eps_q": f"{EPS_Q:.9e}",
+        "eps_m": f"{EPS_M:.9e}",
+        "eps_n2": f"{EPS_N2_GLSL:.9e}",
+        "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
+    }
+    return (env.get_template("base.vert.glsl").render(values),
+            env.get_template("base.frag.glsl").render(values))
+
+
+def numbered(source: str) -> str:
+    return "\n".join(f"{i:4d}  {line}" for i, line in enumerate(source.splitlines(), 1))
+
+
+class ShaderCompileError(RuntimeError):
+    pass
+
+
+class ProgramCache:
+    """Compiled programs of one context, keyed by signature (and capture mode)."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        self._programs: dict[tuple[Signature, bool], moderngl.Program] = {}
+        self.compiled = 0
+        self.hits = 0
+
+    def get(self, sig: Signature, *, capture: bool = False) -> moderngl.Program:
+        key = (sig, capture)
+        program = self._programs.get(key)
+        if program is not None:
+            self.hits += 1
+            return program
+        vert, frag = assemble(sig)
+        try:
+            if capture:
+                program = self.ctx.program(vertex_shader=vert, varyings=sig.varyings())
+            else:
+                program = self.ctx.program(vertex_shader=vert, fragment_shader=frag)
+        except moderngl.Error as exc:
+            raise ShaderCompileError(
+                f"{exc}\n--- vertex ---\n{numbered(vert)}\n--- fragment ---\n{numbered(frag)}"
+            ) from None
+        self.compiled += 1
+        self._programs[key] = program
+        return program
+
+    def release(self) -> None:
+        for program in self._programs.values():
+            program.release()
+        self._programs.clear()

@@ -1,0 +1,21 @@
+#version 330 core
+// Fragment program assembled from the layers a scene uses (renderer/gl/programs.py).
+layout(location = 0) out vec4 f_color;
+layout(location = 1) out uint f_mask;  // bit i: layer i valid here; bit 31: geometry
+uniform vec4 u_base;
+{% include "common.glsl" %}
+{% for mode in combines %}{% include "combine_" ~ mode ~ ".glsl" %}
+{% endfor %}
+{% for layer in layers %}
+// ---- layer {{ layer.index }}: {{ layer.effect }}
+uniform sampler2D u_tex{{ layer.index }};
+uniform float u_strength{{ layer.index }};
+{% include layer.snippet ~ ".frag.glsl" %}
+{% endfor %}
+void main() {
+    vec4 c = u_base;
+    uint mask = 0x80000000u;
+{% for layer in layers %}    c = combine_{{ layer.combine }}(c, sample{{ layer.index }}(mask), u_strength{{ layer.index }});
+{% endfor %}    f_color = c;
+    f_mask = mask;
+}

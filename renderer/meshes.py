@@ -1,0 +1,178 @@
+"""Meshes: builtin shapes, inline arrays and files (through trimesh), as float64 arrays.
+
+Files are loaded with ``process=False``: no merging, no reordering, so the returned vertex
+array is exactly the one the texture coordinates align to (an OBJ vertex per distinct v/vt/vn
+triple; vertices no face references may be dropped by trimesh, as the assets README notes).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from schemas import Limits, SceneError
+from schemas.scene import BuiltinMesh, FileMesh, InlineMesh
+
+F64 = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A triangle mesh. ``positions``, ``normals`` (n, 3) and ``uvs`` (n, 2) float64,
+    ``indices`` (m, 3) int32. Normals are unit length, or zero where none can be defined."""
+
+    positions: F64
+    normals: F64
+    uvs: F64 | None
+    indices: NDArray[np.int32]
+    normals_computed: bool
+
+    @property
+    def center(self) -> F64:
+        """Midpoint of the bounding box: positions are uploaded relative to it (float32 keeps
+        its precision far from the origin) and the offset is folded into float64 matrices."""
+        lo, hi = self.positions.min(axis=0), self.positions.max(axis=0)
+        return np.asarray((lo + hi) / 2.0, dtype=np.float64)
+
+    def digest(self) -> str:
+        h = hashlib.sha256()
+        for a in (self.positions, self.normals, self.indices):
+            h.update(np.ascontiguousarray(a).tobytes())
+        if self.uvs is not None:
+            h.update(np.ascontiguousarray(self.uvs).tobytes())
+        return h.hexdigest()[:32]
+
+
+def unit_normals(normals: F64) -> F64:
+    """Normalise; zero-length normals stay zero (texgen marks them not valid)."""
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    return np.where(length > 0, normals / np.where(length > 0, length, 1.0), 0.0)
+
+
+def vertex_normals(positions: F64, indices: NDArray[np.int32]) -> F64:
+    """Area-weighted vertex normals. Degenerate faces add nothing; a vertex touched only by
+    degenerate faces gets a zero normal."""
+    p = positions[indices]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    acc = np.zeros_like(positions)
+    for k in range(3):
+        np.add.at(acc, indices[:, k], face)
+    return unit_normals(acc)
+
+
+def _grid(nu: int, nv: int) -> tuple[F64, F64, NDArray[np.int32]]:
+    """A (nu+1)×(nv+1) vertex grid: its uvs in [0, 1]² and its CCW triangles."""
+    u, v = np.meshgrid(np.linspace(0, 1, nu + 1), np.linspace(0, 1, nv + 1))
+    uv = np.stack([u.ravel(), v.ravel()], axis=1)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv))
+    a = (j * (nu + 1) + i).ravel()
+    b, c, d = a + 1, a + nu + 1, a + nu + 2
+    tris = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
+    return uv, uv.copy(), tris
+
+
+def builtin_mesh(spec: BuiltinMesh) -> Mesh:
+    s = spec.subdivisions
+    kind = spec.builtin
+    if kind in ("sphere", "torus"):
+        uv, _, tris = _grid(8 * s, 4 * s)
+        phi = 2 * math.pi * uv[:, 0]
+        if kind == "sphere":
+            theta = math.pi * uv[:, 1]
+            n = np.stack([np.sin(theta) * np.sin(phi), -np.cos(theta),
+                          np.sin(theta) * np.cos(phi)], 1)
+            pos = n.copy()
+        else:
+            big, small = 1.0, 0.35
+            theta = 2 * math.pi * uv[:, 1] - math.pi
+            ring = np.stack([np.sin(phi), np.zeros_like(phi), np.cos(phi)], 1)
+            n = ring * -np.cos(theta)[:, None] + np.array([0, 1.0, 0]) * -np.sin(theta)[:, None]
+            pos = ring * big + small * n
+        return Mesh(pos, unit_normals(n), uv, tris, normals_computed=False)
+    uv, _, tris = _grid(s, s)
+    flat = np.concatenate([uv * 2 - 1, np.zeros((len(uv), 1))], 1)
+    if kind == "plane":
+        normals = np.tile([0.0, 0.0, 1.0], (len(uv), 1))
+        return Mesh(flat, normals, uv, tris, normals_computed=False)
+    # cube: six copies of the plane, rotated onto the faces of [-1, 1]^3
+    faces = [np.eye(3), _rot(1, 90), _rot(1, 180), _rot(1, 270), _rot(0, -90), _rot(0, 90)]
+    pos, nrm, uvs, idx = [], [], [], []
+    for k, r in enumerate(faces):
+        pos.append((flat + [0, 0, 1.0]) @ r.T)
+        nrm.append(np.tile(r @ [0, 0, 1.0], (len(uv), 1)))
+        uvs.append(uv)
+        idx.append(tris + k * len(uv))
+    return Mesh(np.concatenate(pos), np.concatenate(nrm), np.concatenate(uvs),
+                np.concatenate(idx).astype(np.int32), normals_computed=False)
+
+
+def _rot(axis: int, deg: float) -> F64:
+    a = math.radians(deg)
+    c, s = round(math.cos(a)), round(math.sin(a))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    m = np.eye(3)
+    m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+    return m
+
+
+def inline_mesh(spec: InlineMesh) -> Mesh:
+    pos = np.asarray(spec.positions, dtype=np.float64)
+    if spec.indices is None:
+        idx = np.arange(len(pos), dtype=np.int32).reshape(-1, 3)
+    else:
+        idx = np.asarray(spec.indices, dtype=np.int32)
+    if spec.normals is None:
+        return Mesh(pos, vertex_normals(pos, idx), spec.uvs, idx, normals_computed=True)
+    return Mesh(pos, unit_normals(np.asarray(spec.normals)), spec.uvs, idx,
+                normals_computed=False)
+
+
+def file_mesh(spec: FileMesh, limits: Limits) -> Mesh:
+    import trimesh
+
+    try:
+        loaded = trimesh.load(io.BytesIO(spec.payload()), file_type=spec.format, process=False)
+        if isinstance(loaded, trimesh.Scene):
+            parts = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+            loaded = parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
+    except Exception as exc:  # trimesh raises many kinds; each is a bad file, not a crash
+        raise SceneError.at("/mesh/data", f"could not be read as {spec.format}: {exc}") from None
+    if not isinstance(loaded, trimesh.Trimesh):
+        raise SceneError.at("/mesh/data", f"holds no triangle mesh ({type(loaded).__name__})")
+    pos = np.asarray(loaded.vertices, dtype=np.float64)
+    faces = np.asarray(loaded.faces)
+    if len(pos) == 0 or faces.ndim != 2 or len(faces) == 0:
+        raise SceneError.at("/mesh/data", f"holds no triangles (a truncated {spec.format} file?)")
+    if len(pos) > limits.vertices:
+        raise SceneError.at("/mesh/data", f"{len(pos)} vertices exceed the limit of "
+                                          f"{limits.vertices}")
+    if len(faces) > limits.triangles:
+        raise SceneError.at("/mesh/data", f"{len(faces)} triangles exceed the limit of "
+                                          f"{limits.triangles}")
+    if faces.min() < 0 or faces.max() >= len(pos):
+        raise SceneError.at("/mesh/data", "has face indices out of range")
+    if not np.isfinite(pos).all():
+        raise SceneError.at("/mesh/data", "has non-finite vertex positions")
+    idx = faces.astype(np.int32)
+    uv = getattr(loaded.visual, "uv", None)
+    uvs = np.asarray(uv, dtype=np.float64) if uv is not None and len(uv) == len(pos) else None
+    if uvs is not None and not np.isfinite(uvs).all():
+        raise SceneError.at("/mesh/data", "has non-finite texture coordinates")
+    given = loaded._cache.cache.get("vertex_normals")
+    if given is not None and len(given) == len(pos) and np.isfinite(given).all():
+        return Mesh(pos, unit_normals(np.asarray(given, dtype=np.float64)), uvs, idx,
+                    normals_computed=False)
+    return Mesh(pos, vertex_normals(pos, idx), uvs, idx, normals_computed=True)
+
+
+def load_mesh(spec: BuiltinMesh | FileMesh | InlineMesh, limits: Limits) -> Mesh:
+    if isinstance(spec, BuiltinMesh):
+        return builtin_mesh(spec)
+    if isinstance(spec, InlineMesh):
+        return inline_mesh(spec)
+    return file_mesh(spec, limits)

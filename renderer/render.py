@@ -1,0 +1,236 @@
+"""A scene in, frames, coordinates and a report out: the renderer's one entry point."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from renderer import encode, export
+from renderer.layers import Env, attributes_read, make_env
+from renderer.meshes import Mesh, load_mesh
+from renderer.textures import Texture, load_texture
+from schemas import DEFAULT_LIMITS, Limits, Scene, SceneError
+from schemas.scene import MatrixLayer
+
+Progress = Callable[[int, int], None]
+
+
+@dataclass
+class Timings:
+    ms: dict[str, float] = field(default_factory=dict)
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.ms[name] = self.ms.get(name, 0.0) + (time.perf_counter() - start) * 1e3
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """What a scene's layers need, loaded: the mesh and only the textures layers use."""
+
+    mesh: Mesh
+    textures: dict[str, Texture]
+    env: Env
+
+
+def load_inputs(scene: Scene, limits: Limits = DEFAULT_LIMITS) -> Inputs:
+    mesh = load_mesh(scene.mesh, limits)
+    for i, layer in enumerate(scene.layers):
+        if isinstance(layer, MatrixLayer) and layer.source == "uv" and mesh.uvs is None:
+            raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
+    used = {layer.texture for layer in scene.layers}
+    textures = {name: load_texture(spec, f"/textures/{name}", limits)
+                for name, spec in scene.textures.items() if name in used}
+    return Inputs(mesh, textures, make_env(scene, mesh, textures))
+
+
+def check_export(scene: Scene, vertices: int, limits: Limits) -> None:
+    if scene.output.texcoords == "none":
+        return
+    size = export.export_bytes(vertices, list(scene.layers), len(scene.times()),
+                               scene.knobs().coords_precision)
+    if size > limits.texcoords_bytes:
+        raise SceneError.at("/output/texcoords", f"the export would hold {size} bytes, over the "
+                                                 f"limit of {limits.texcoords_bytes}")
+
+
+def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.LayerCoords]:
+    times = scene.times()
+    coords = export.compute(list(scene.layers), inputs.env, times,
+                            scene.knobs().coords_precision)
+    if path.suffix == ".json":
+        export.write_json(path, inputs.mesh.positions, times, coords)
+    else:
+        export.write_npz(path, inputs.mesh.positions, times, coords)
+    return coords
+
+
+def texcoords_only(scene: Scene, path: Path, limits: Limits = DEFAULT_LIMITS) -> dict[str, Any]:
+    """``texgen texcoords``: numpy only, no GL."""
+    timings = Timings()
+    with timings.phase("load"):
+        inputs = load_inputs(scene, limits)
+    check_export(scene, len(inputs.mesh.positions), limits)
+    with timings.phase("texcoords"):
+        write_texcoords(scene, inputs, path)
+    return {"vertices": len(inputs.mesh.positions), "timings_ms": timings.ms}
+
+
+def frame_name(i: int, fmt: str) -> str:
+    return f"frame_{i:04d}.{fmt}"
+
+
+def render_scene(scene: Scene, out_dir: Path, *, limits: Limits = DEFAULT_LIMITS,
+                 progress: Progress | None = None,
+                 png_compression: int = 6) -> dict[str, Any]:
+    """Render every frame of ``scene`` into ``out_dir``; write coordinates and report.json."""
+    from renderer.gl.context import get_context, renderer_string
+    from renderer.gl.draw import JobGL
+    from renderer.gl.programs import ProgramCache
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    timings = Timings()
+    t_start = time.perf_counter()
+    with timings.phase("load"):
+        inputs = load_inputs(scene, limits)
+    check_export(scene, len(inputs.mesh.positions), limits)
+    ctx = get_context()
+    programs = program_cache(ctx)
+    compiled0, hits0 = programs.compiled, programs.hits
+    times = scene.times()
+    knobs = scene.knobs()
+    out = scene.output
+    layers = list(scene.layers)
+    unique = times if scene.animated() else times[:1]
+    files: list[str] = []
+    nonfinite = 0
+    qa_mask = None
+    with timings.phase("compile"):
+        from renderer.gl.programs import Signature
+
+        programs.get(Signature.of(layers))
+    job: JobGL | None = None
+    try:
+        with timings.phase("upload"):
+            job = JobGL(ctx, programs, layers, inputs.env, width=out.width, height=out.height,
+                        msaa=knobs.msaa, background=out.background, base_color=scene.base_color)
+        for k, t in enumerate(unique):
+            with timings.phase("render"):
+                job.draw(t)
+                job.finish()
+            with timings.phase("readback"):
+                frame = job.read()
+            frame, bad = encode.sanitize(frame)
+            nonfinite += bad
+            with timings.phase("encode"):
+                written = _write_frame(out_dir, k, frame, scene, png_compression)
+            files += written
+            if progress:
+                progress(k + 1, len(times))
+        if len(unique) < len(times):
+            with timings.phase("encode"):
+                for k in range(1, len(times)):
+                    for fmt in out.formats:
+                        shutil.copyfile(out_dir / frame_name(0, fmt), out_dir / frame_name(k, fmt))
+                        files.append(frame_name(k, fmt))
+            if progress:
+                progress(len(times), len(times))
+        with timings.phase("qa"):
+            qa_mask = job.qa_mask(times[0])
+        gl_error = ctx.error
+        gl_name = renderer_string(ctx)
+        samples = job.samples
+        uploaded = list(job.uploaded)
+        upload_bytes = job.upload_bytes
+    finally:
+        if job is not None:
+            job.release()
+    coords: list[export.LayerCoords] | None = None
+    if out.texcoords != "none":
+        with timings.phase("texcoords"):
+            name = f"texcoords.{out.texcoords}"
+            coords = write_texcoords(scene, inputs, out_dir / name)
+            files.append(name)
+    if coords is None:
+        coords = export.compute(layers, inputs.env, times[:1], "f64")
+    timings.ms["total"] = (time.perf_counter() - t_start) * 1e3
+    report = {
+        "gl_renderer": gl_name,
+        "gl_error": gl_error,
+        "frames": {"requested": len(times), "rendered": len(unique),
+                   "reused": len(times) - len(unique)},
+        "timings_ms": {k: round(v, 3) for k, v in timings.ms.items()},
+        "work": {
+            "programs_compiled": programs.compiled - compiled0,
+            "program_cache_hits": programs.hits - hits0,
+            "attributes_uploaded": uploaded,
+            "upload_bytes": upload_bytes,
+            "frames_rendered": len(unique),
+            "frames_reused": len(times) - len(unique),
+            "msaa_samples": samples,
+            "nonfinite_pixels": nonfinite,
+            "textures_loaded": sorted(inputs.textures),
+        },
+        "layers": layer_qa(coords, qa_mask),
+        "mesh": {"vertices": len(inputs.mesh.positions),
+                 "triangles": len(inputs.mesh.indices),
+                 "normals_computed": inputs.mesh.normals_computed,
+                 "attributes_read": sorted(attributes_read(layers))},
+        "files": files,
+    }
+    (out_dir / "report.json").write_text(json.dumps(report, indent=2))
+    return report
+
+
+def layer_qa(coords: list[export.LayerCoords], mask: np.ndarray | None) -> list[dict[str, Any]]:
+    """Per layer: % of covered pixels (frame 0) where the layer is valid, and masked vertices."""
+    covered = int(((mask >> 31) & 1).sum()) if mask is not None else 0
+    out = []
+    for lc in coords:
+        on = int(((mask >> lc.index) & 1).sum()) if mask is not None else 0
+        out.append({
+            "index": lc.index,
+            "effect": lc.effect,
+            "coverage_pct": round(100.0 * on / covered, 3) if covered else 0.0,
+            "masked_vertices": int((~lc.valid[0]).sum()),
+            "vertices": int(lc.valid.shape[1]),
+        })
+    return out
+
+
+def _write_frame(out_dir: Path, k: int, frame: np.ndarray, scene: Scene,
+                 png_compression: int) -> list[str]:
+    names = []
+    for fmt in scene.output.formats:
+        path = out_dir / frame_name(k, fmt)
+        if fmt == "png":
+            encode.write_png(path, frame, bits=scene.output.png_bits, compression=png_compression)
+        else:
+            encode.write_exr(path, frame, pixel_type=scene.output.exr_type)
+        names.append(path.name)
+    return names
+
+
+_caches: dict[int, Any] = {}
+
+
+def program_cache(ctx: Any) -> Any:
+    """The context's program cache (one per process, as the context)."""
+    from renderer.gl.programs import ProgramCache
+
+    cache = _caches.get(id(ctx))
+    if cache is None:
+        cache = _caches[id(ctx)] = ProgramCache(ctx)
+    return cache

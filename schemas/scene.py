@@ -1,0 +1,586 @@
+"""The scene: what a render request says (DESIGN §4). Conventions are those of DESIGN §2.
+
+Unions are told apart by a callable discriminator whose tags start with ``~``, so validation
+errors point at request fields only (``schemas.errors`` drops the tags).
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+from collections.abc import Callable
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    FiniteFloat,
+    Tag,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from schemas.arrays import Rows2, Rows3, Triangles
+from schemas.limits import DEFAULT_LIMITS, Limits
+
+Vec2 = tuple[FiniteFloat, FiniteFloat]
+Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+Vec4 = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
+Mat3 = tuple[Vec3, Vec3, Vec3]
+Mat4 = tuple[Vec4, Vec4, Vec4, Vec4]
+Color = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+MESH_FORMATS = ("obj", "glb", "gltf", "ply", "stl", "off")
+
+
+def limits_of(info: ValidationInfo) -> Limits:
+    ctx = info.context or {}
+    limits = ctx.get("limits") if isinstance(ctx, dict) else None
+    return limits if isinstance(limits, Limits) else DEFAULT_LIMITS
+
+
+def fail(message: str, field: str | None = None, at: str = "") -> PydanticCustomError:
+    """A value error, optionally naming the sub-field (appended to the pointer)."""
+    ctx: dict[str, Any] = {"at": at}
+    if field is not None:
+        ctx["field"] = field
+    return PydanticCustomError("scene", message, ctx)
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+
+def by_keys(options: dict[str, str], name: str) -> Callable[[Any], str | None]:
+    """A discriminator choosing a union member by which key a JSON object holds."""
+
+    def choose(value: Any) -> str | None:
+        if isinstance(value, BaseModel):
+            value = value.__dict__
+        if not isinstance(value, dict):
+            return None
+        for key, tag in options.items():
+            if key in value:
+                return tag
+        return None
+
+    choose.__name__ = name
+    return choose
+
+
+def _decode_base64(value: str, limit: int) -> bytes:
+    if len(value) * 3 // 4 > limit:
+        raise fail(f"decoded data would exceed the {limit}-byte limit")
+    try:
+        return base64.b64decode(value, validate=True)
+    except (binascii.Error, ValueError) as exc:
+        raise fail(f"is not valid base64: {exc}") from None
+
+
+# --------------------------------------------------------------------------- meshes
+
+
+class BuiltinMesh(Strict):
+    """A generated mesh with normals and UVs. ``subdivisions`` = s gives a sphere or torus of
+    8s × 4s quads, a plane of s × s quads and a cube of s × s quads per face."""
+
+    builtin: Literal["sphere", "torus", "plane", "cube"]
+    subdivisions: int = Field(4, ge=1)
+
+    @field_validator("subdivisions")
+    @classmethod
+    def _within_limit(cls, v: int, info: ValidationInfo) -> int:
+        top = limits_of(info).builtin_subdivisions
+        if v > top:
+            raise fail(f"must be at most {top}")
+        return v
+
+    def counts(self) -> tuple[int, int]:
+        """(vertices, triangles) this mesh will have."""
+        s = self.subdivisions
+        if self.builtin in ("sphere", "torus"):
+            return (8 * s + 1) * (4 * s + 1), 2 * 8 * s * 4 * s
+        if self.builtin == "plane":
+            return (s + 1) ** 2, 2 * s * s
+        return 6 * (s + 1) ** 2, 6 * 2 * s * s
+
+
+class InlineMesh(Strict):
+    """Arrays given in the request. Without ``indices`` every 3 positions form a triangle."""
+
+    positions: Rows3
+    normals: Rows3 | None = None
+    uvs: Rows2 | None = None
+    indices: Triangles | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self, info: ValidationInfo) -> InlineMesh:
+        limits = limits_of(info)
+        n = len(self.positions)
+        if n == 0:
+            raise fail("must hold at least one vertex", "positions")
+        if n > limits.vertices:
+            raise fail(f"{n} vertices exceed the limit of {limits.vertices}", "positions")
+        for name in ("normals", "uvs"):
+            arr = getattr(self, name)
+            if arr is not None and len(arr) != n:
+                raise fail(f"has {len(arr)} rows but positions has {n}", name)
+        if self.indices is None:
+            if n % 3:
+                raise fail("without indices the vertex count must be a multiple of 3", "positions")
+            tris = n // 3
+        else:
+            tris = len(self.indices)
+            if tris == 0:
+                raise fail("must hold at least one triangle", "indices")
+            bad = np.argwhere((self.indices < 0) | (self.indices >= n))
+            if len(bad):
+                i, j = bad[0]
+                raise fail(f"index {self.indices[i, j]} is out of range [0, {n})", "indices",
+                           f"{i}/{j}")
+        if tris > limits.triangles:
+            raise fail(f"{tris} triangles exceed the limit of {limits.triangles}", "indices")
+        return self
+
+
+class FileMesh(Strict):
+    """A mesh file (base64), loaded with trimesh without merging or reordering vertices."""
+
+    data: str = Field(description="base64 of the file's bytes")
+    format: Literal["obj", "glb", "gltf", "ply", "stl", "off"]
+
+    @field_validator("data")
+    @classmethod
+    def _base64(cls, v: str, info: ValidationInfo) -> str:
+        _decode_base64(v, limits_of(info).body_bytes)
+        return v
+
+    def payload(self) -> bytes:
+        return base64.b64decode(self.data)
+
+
+Mesh = Annotated[
+    Annotated[BuiltinMesh, Tag("~builtin")]
+    | Annotated[FileMesh, Tag("~file")]
+    | Annotated[InlineMesh, Tag("~inline")],
+    Discriminator(
+        by_keys({"builtin": "~builtin", "data": "~file", "positions": "~inline"}, "mesh_kind"),
+        custom_error_type="mesh_kind",
+        custom_error_message="must have one of 'builtin', 'positions' or 'data'",
+    ),
+]
+
+# --------------------------------------------------------------------------- model, camera
+
+
+class TRS(Strict):
+    """Model matrix ``T · Rz · Ry · Rx · S`` (angles in degrees, X applied first)."""
+
+    translate: Vec3 = (0.0, 0.0, 0.0)
+    rotate_deg: Vec3 = (0.0, 0.0, 0.0)
+    scale: Vec3 = (1.0, 1.0, 1.0)
+
+
+def _affine4(m: Mat4, what: str) -> Mat4:
+    if tuple(m[3]) != (0.0, 0.0, 0.0, 1.0):
+        raise fail(f"{what} must be affine: its last row must be [0, 0, 0, 1]", at="3")
+    return m
+
+
+ModelMatrix = Annotated[Mat4, Field(description="4×4, rows, translation in the last column")]
+
+
+class LookAtCamera(Strict):
+    eye: Vec3 = (0.0, 0.0, 3.0)
+    target: Vec3 = (0.0, 0.0, 0.0)
+    up: Vec3 = (0.0, 1.0, 0.0)
+    fov_y_deg: float = Field(45.0, gt=0, lt=180, allow_inf_nan=False)
+    near: Positive = 0.1
+    far: Positive = 100.0
+    aspect: Positive | None = Field(None, description="default: output width / height")
+
+    @model_validator(mode="after")
+    def _frame(self) -> LookAtCamera:
+        check_pose(self.eye, self.target, self.up)
+        if not self.far > self.near:
+            raise fail("must be greater than near", "far")
+        return self
+
+
+def _camera_kind(value: Any) -> str:
+    if isinstance(value, MatrixCamera) or (
+        isinstance(value, dict) and ("view" in value or "projection" in value)
+    ):
+        return "~matrices"
+    return "~look_at"
+
+
+class MatrixCamera(Strict):
+    view: Mat4
+    projection: Mat4
+
+    @model_validator(mode="after")
+    def _invertible(self) -> MatrixCamera:
+        _affine4(self.view, "view")
+        return self
+
+
+Camera = Annotated[
+    Annotated[LookAtCamera, Tag("~look_at")] | Annotated[MatrixCamera, Tag("~matrices")],
+    Discriminator(_camera_kind),
+]
+
+
+def check_pose(eye: Vec3, target: Vec3, up: Vec3) -> None:
+    """A look-at frame must exist: eye ≠ target, up not parallel to the view direction."""
+    f = np.subtract(target, eye)
+    nf = float(np.linalg.norm(f))
+    if not nf > 1e-12 * max(1.0, float(np.abs(eye).max())):
+        raise fail("must differ from eye", "target")
+    u = np.asarray(up, dtype=np.float64)
+    nu = float(np.linalg.norm(u))
+    if not nu > 0:
+        raise fail("must not be the zero vector", "up")
+    if float(np.linalg.norm(np.cross(f / nf, u / nu))) < 1e-9:
+        raise fail("must not be parallel to the view direction (target − eye)", "up")
+
+
+# --------------------------------------------------------------------------- textures
+
+
+class BuiltinTexture(Strict):
+    """``checker`` (8×8 squares), ``uv-grid`` (coloured grid, asymmetric, labelled corners),
+    ``spot`` (a soft-edged white disc on transparent black, for projectors)."""
+
+    builtin: Literal["checker", "uv-grid", "spot"]
+    size: int = Field(256, ge=1)
+    linear: bool = False
+
+    @field_validator("size")
+    @classmethod
+    def _within(cls, v: int, info: ValidationInfo) -> int:
+        top = limits_of(info).texture_side
+        if v > top:
+            raise fail(f"must be at most {top}")
+        return v
+
+
+class DataTexture(Strict):
+    """A PNG, JPEG or EXR file (base64). 8-bit data is sRGB unless ``linear``."""
+
+    data: str
+    linear: bool = False
+
+    @field_validator("data")
+    @classmethod
+    def _base64(cls, v: str, info: ValidationInfo) -> str:
+        _decode_base64(v, limits_of(info).body_bytes)
+        return v
+
+    def payload(self) -> bytes:
+        return base64.b64decode(self.data)
+
+
+SourceTexture = Annotated[
+    Annotated[BuiltinTexture, Tag("~builtin")] | Annotated[DataTexture, Tag("~data")],
+    Discriminator(
+        by_keys({"builtin": "~builtin", "data": "~data"}, "source_texture_kind"),
+        custom_error_type="texture_kind",
+        custom_error_message="must have 'builtin' or 'data'",
+    ),
+]
+
+
+class SphereMapFrom(Strict):
+    """A sphere map generated from an equirectangular panorama (Blythe's construction)."""
+
+    sphere_map_from: SourceTexture
+    size: int = Field(512, ge=2)
+
+    @field_validator("size")
+    @classmethod
+    def _within(cls, v: int, info: ValidationInfo) -> int:
+        top = limits_of(info).texture_side
+        if v > top:
+            raise fail(f"must be at most {top}")
+        return v
+
+
+Texture = Annotated[
+    Annotated[BuiltinTexture, Tag("~builtin")]
+    | Annotated[DataTexture, Tag("~data")]
+    | Annotated[SphereMapFrom, Tag("~sphere_map_from")],
+    Discriminator(
+        by_keys(
+            {"builtin": "~builtin", "data": "~data", "sphere_map_from": "~sphere_map_from"},
+            "texture_kind",
+        ),
+        custom_error_type="texture_kind",
+        custom_error_message="must have one of 'builtin', 'data' or 'sphere_map_from'",
+    ),
+]
+
+# --------------------------------------------------------------------------- layers
+
+Address = Literal["repeat", "mirror", "edge", "border"]
+Filter = Literal["nearest", "linear", "trilinear"]
+Combine = Literal["modulate", "add", "replace", "mix"]
+
+
+class LayerBase(Strict):
+    texture: str = Field(description="a name in `textures`")
+    filter: Filter = "trilinear"
+    anisotropy: int = Field(1, ge=1, le=16)
+    border_color: Color = (0.0, 0.0, 0.0, 0.0)
+    combine: Combine = "modulate"
+    strength: float = Field(1.0, ge=0, le=16, allow_inf_nan=False)
+
+    def animated(self) -> bool:
+        return False
+
+
+MatrixSource = Literal["uv", "position_object", "position_eye", "normal_object", "normal_eye"]
+
+
+class MatrixLayer(LayerBase):
+    """Texture-matrix animation: ``[s', t', 1] = A(t) · [s, t, 1]``. The source (s, t) is the
+    mesh UV, or the x, y of the position or normal in object or eye space."""
+
+    effect: Literal["matrix"]
+    address: Address = "repeat"
+    source: MatrixSource = "uv"
+    matrix: Mat3 | None = Field(None, description="3×3 affine (last row 0, 0, 1)")
+    offset: Vec2 = (0.0, 0.0)
+    rotate_deg: FiniteFloat = 0.0
+    scale: Vec2 = (1.0, 1.0)
+    center: Vec2 = (0.5, 0.5)
+    scroll_per_s: Vec2 = (0.0, 0.0)
+    rotate_deg_per_s: FiniteFloat = 0.0
+
+    @model_validator(mode="after")
+    def _matrix(self) -> MatrixLayer:
+        if self.matrix is not None:
+            if tuple(self.matrix[2]) != (0.0, 0.0, 1.0):
+                raise fail("must be affine: its last row must be [0, 0, 1]", "matrix", "2")
+            for name in ("offset", "rotate_deg", "scale"):
+                if name in self.model_fields_set:
+                    raise fail("cannot be given together with 'matrix'", name)
+        return self
+
+    def animated(self) -> bool:
+        return self.scroll_per_s != (0.0, 0.0) or self.rotate_deg_per_s != 0.0
+
+    def reads(self) -> frozenset[str]:
+        return frozenset({"uv" if self.source == "uv" else self.source.split("_")[0]})
+
+
+class ProjectorLayer(LayerBase):
+    """Projective texturing: ``(s, t, r, q) = B · P · L · M · (x, y, z, 1)``."""
+
+    effect: Literal["projector"]
+    address: Literal["border", "edge"] = "border"
+    eye: Vec3
+    target: Vec3
+    up: Vec3 = (0.0, 1.0, 0.0)
+    projection: Literal["perspective", "orthographic"] = "perspective"
+    fov_y_deg: float = Field(30.0, gt=0, lt=180, allow_inf_nan=False)
+    height: Positive = Field(2.0, description="orthographic: the extent along up")
+    aspect: Positive | None = Field(None, description="default: the texture's width / height")
+    near: Positive = 0.1
+    far: Positive = 100.0
+    backface: Literal["normal", "lighting", "none"] = "normal"
+    depth_clip: bool = False
+
+    @model_validator(mode="after")
+    def _frame(self) -> ProjectorLayer:
+        check_pose(self.eye, self.target, self.up)
+        if not self.far > self.near:
+            raise fail("must be greater than near", "far")
+        return self
+
+    def reads(self) -> frozenset[str]:
+        return frozenset() if self.backface == "none" else frozenset({"normal"})
+
+
+class SphereMapLayer(LayerBase):
+    """Reflection mapping from eye-space normals (``normal``) or OpenGL's GL_SPHERE_MAP
+    (``reflection``)."""
+
+    effect: Literal["sphere_map"]
+    address: Address = "edge"
+    mode: Literal["normal", "reflection"] = "reflection"
+
+    def reads(self) -> frozenset[str]:
+        return frozenset({"normal"})
+
+
+def _effect(value: Any) -> str | None:
+    effect = value.get("effect") if isinstance(value, dict) else getattr(value, "effect", None)
+    return f"~{effect}" if effect in ("matrix", "projector", "sphere_map") else None
+
+
+Layer = Annotated[
+    Annotated[MatrixLayer, Tag("~matrix")]
+    | Annotated[ProjectorLayer, Tag("~projector")]
+    | Annotated[SphereMapLayer, Tag("~sphere_map")],
+    Discriminator(
+        _effect,
+        custom_error_type="effect",
+        custom_error_message="must be one of 'matrix', 'projector', 'sphere_map'",
+        custom_error_context={"field": "effect"},
+    ),
+]
+
+# --------------------------------------------------------------------------- frames, output
+
+
+class TimesFrames(Strict):
+    times: list[FiniteFloat] = Field(min_length=1)
+
+
+class CountFrames(Strict):
+    count: int = Field(ge=1)
+    fps: Positive = 24.0
+    start: FiniteFloat = 0.0
+
+
+Frames = Annotated[
+    Annotated[TimesFrames, Tag("~times")] | Annotated[CountFrames, Tag("~count")],
+    Discriminator(
+        by_keys({"times": "~times", "count": "~count"}, "frames_kind"),
+        custom_error_type="frames_kind",
+        custom_error_message="must have 'times' or 'count'",
+    ),
+]
+
+
+class Output(Strict):
+    width: int = Field(256, ge=1)
+    height: int = Field(256, ge=1)
+    formats: list[Literal["png", "exr"]] = Field(default_factory=lambda: ["png"])
+    png_bits: Literal[8, 16] = 8
+    exr_type: Literal["half", "float"] = "half"
+    background: Color = (0.0, 0.0, 0.0, 0.0)
+    texcoords: Literal["npz", "json", "none"] = "npz"
+
+    @model_validator(mode="after")
+    def _size(self, info: ValidationInfo) -> Output:
+        top = limits_of(info).output_side
+        for name in ("width", "height"):
+            if getattr(self, name) > top:
+                raise fail(f"must be at most {top}", name)
+        if len(set(self.formats)) != len(self.formats):
+            raise fail("must not repeat a format", "formats")
+        return self
+
+
+class QualityKnobs(Strict):
+    msaa: Literal[0, 2, 4, 8] = 4
+    coords_precision: Literal["f32", "f64"] = "f64"
+
+
+PRESETS: dict[str, QualityKnobs] = {
+    "draft": QualityKnobs(msaa=0, coords_precision="f32"),
+    "balanced": QualityKnobs(msaa=4, coords_precision="f64"),
+    "exact": QualityKnobs(msaa=8, coords_precision="f64"),
+}
+
+
+# --------------------------------------------------------------------------- scene
+
+
+class Scene(Strict):
+    """A render request."""
+
+    mesh: Mesh
+    model: TRS | ModelMatrix = Field(default_factory=TRS)
+    camera: Camera = Field(default_factory=LookAtCamera)
+    textures: dict[str, Texture] = Field(default_factory=dict)
+    base_color: Color = (1.0, 1.0, 1.0, 1.0)
+    layers: list[Layer] = Field(default_factory=list)
+    frames: Frames = Field(default_factory=lambda: TimesFrames(times=[0.0]))
+    output: Output = Field(default_factory=Output)
+    quality: Literal["draft", "balanced", "exact"] | QualityKnobs = "balanced"
+
+    @field_validator("model")
+    @classmethod
+    def _affine_model(cls, v: TRS | Mat4) -> TRS | Mat4:
+        if not isinstance(v, TRS):
+            _affine4(v, "model")
+        return v
+
+    @model_validator(mode="after")
+    def _cross(self, info: ValidationInfo) -> Scene:
+        limits = limits_of(info)
+        if len(self.layers) > limits.layers:
+            raise fail(f"{len(self.layers)} layers exceed the limit of {limits.layers}", "layers")
+        times = self.times()
+        if len(times) > limits.frames:
+            field = "frames/times" if isinstance(self.frames, TimesFrames) else "frames/count"
+            raise fail(f"{len(times)} frames exceed the limit of {limits.frames}", field)
+        pixels = 0
+        for name, tex in self.textures.items():
+            side = tex.size if isinstance(tex, BuiltinTexture | SphereMapFrom) else 0
+            pixels += side * side
+            if not name:
+                raise fail("texture names must not be empty", "textures")
+        if pixels > limits.texture_pixels:
+            raise fail(f"{pixels} texture pixels exceed the limit of {limits.texture_pixels}",
+                       "textures")
+        if isinstance(self.mesh, BuiltinMesh):
+            v, t = self.mesh.counts()
+            if v > limits.vertices or t > limits.triangles:
+                raise fail(f"{v} vertices / {t} triangles exceed the limits", "mesh/subdivisions")
+        for i, layer in enumerate(self.layers):
+            if layer.texture not in self.textures:
+                known = ", ".join(sorted(self.textures)) or "none"
+                raise fail(f"texture {layer.texture!r} is not defined (defined: {known})",
+                           f"layers/{i}/texture")
+            if (isinstance(self.mesh, InlineMesh) and self.mesh.uvs is None
+                    and isinstance(layer, MatrixLayer) and layer.source == "uv"):
+                raise fail(f"layer {i} reads uvs but the mesh has none", "mesh/uvs")
+        return self
+
+    def knobs(self) -> QualityKnobs:
+        return PRESETS[self.quality] if isinstance(self.quality, str) else self.quality
+
+    def times(self) -> list[float]:
+        f = self.frames
+        if isinstance(f, TimesFrames):
+            return list(f.times)
+        return [f.start + i / f.fps for i in range(f.count)]
+
+    def animated(self) -> bool:
+        return any(layer.animated() for layer in self.layers)
+
+
+def parse_scene(data: Any, limits: Limits | None = None) -> Scene:
+    """Validate a decoded JSON document; raise ``SceneError`` naming every bad field."""
+    from pydantic import ValidationError
+
+    from schemas.errors import from_validation_error
+
+    try:
+        return Scene.model_validate(data, context={"limits": limits or DEFAULT_LIMITS})
+    except ValidationError as exc:
+        raise from_validation_error(exc) from None
+
+
+def parse_scene_json(text: str | bytes, limits: Limits | None = None) -> Scene:
+    """Validate JSON text. ``NaN``/``Infinity`` literals parse to floats that the finite-number
+    checks then reject, with their pointer."""
+    import json
+
+    from schemas.errors import SceneError
+
+    try:
+        data = json.loads(text)
+    except ValueError as exc:
+        raise SceneError.at("", f"not valid JSON: {exc}") from None
+    return parse_scene(data, limits)
