@@ -495,18 +495,29 @@ PRESETS: dict[str, QualityKnobs] = {
 # --------------------------------------------------------------------------- scene
 
 
+def _list_or_object(list_tag: str, object_tag: str) -> Callable[[Any], str]:
+    return lambda v: list_tag if isinstance(v, list | tuple) else object_tag
+
+
 class Scene(Strict):
     """A render request."""
 
     mesh: Mesh
-    model: TRS | ModelMatrix = Field(default_factory=TRS)
+    model: Annotated[
+        Annotated[TRS, Tag("~trs")] | Annotated[ModelMatrix, Tag("~matrix")],
+        Discriminator(_list_or_object("~matrix", "~trs")),
+    ] = Field(default_factory=TRS)
     camera: Camera = Field(default_factory=LookAtCamera)
     textures: dict[str, Texture] = Field(default_factory=dict)
     base_color: Color = (1.0, 1.0, 1.0, 1.0)
     layers: list[Layer] = Field(default_factory=list)
     frames: Frames = Field(default_factory=lambda: TimesFrames(times=[0.0]))
     output: Output = Field(default_factory=Output)
-    quality: Literal["draft", "balanced", "exact"] | QualityKnobs = "balanced"
+    quality: Annotated[
+        Annotated[Literal["draft", "balanced", "exact"], Tag("~preset")]
+        | Annotated[QualityKnobs, Tag("~knobs")],
+        Discriminator(lambda v: "~preset" if isinstance(v, str) else "~knobs"),
+    ] = "balanced"
 
     @field_validator("model")
     @classmethod

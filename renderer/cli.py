@@ -1,0 +1,131 @@
+"""``texgen``: render, texcoords, example, schema. Exit codes: 0 ok, 1 failure, 2 bad input."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from schemas import Scene, SceneError, parse_scene_json
+
+EXAMPLES = ("matrix", "projector", "sphere_map", "combined")
+
+
+def example_text(name: str) -> str:
+    return resources.files("renderer").joinpath(f"examples/{name}.json").read_text()
+
+
+def _read_scene(path: str) -> Scene:
+    try:
+        text = sys.stdin.read() if path == "-" else Path(path).read_text()
+    except OSError as exc:
+        raise SceneError.at("", f"cannot read {path}: {exc.strerror}") from None
+    return parse_scene_json(text)
+
+
+def _print_errors(exc: SceneError) -> None:
+    for err in exc.errors:
+        print(f"error: {err.pointer or '/'}: {err.message}", file=sys.stderr)
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+    from rich.table import Table
+
+    from renderer.render import render_scene
+
+    scene = _read_scene(args.scene)
+    console = Console(stderr=True)
+    show = len(scene.times()) > 1 and not args.quiet
+    with Progress("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=console, disable=not show) as bar:
+        task = bar.add_task("rendering", total=len(scene.times()))
+        report = render_scene(scene, Path(args.out), png_compression=args.png_compression,
+                              progress=lambda done, total: bar.update(task, completed=done))
+    if not args.quiet:
+        table = Table(title=f"texgen render → {args.out}")
+        table.add_column("phase")
+        table.add_column("ms", justify="right")
+        for phase, ms in report["timings_ms"].items():
+            table.add_row(phase, f"{ms:.1f}")
+        console.print(table)
+        layers = Table(title="layers")
+        for col in ("#", "effect", "coverage %", "masked vertices"):
+            layers.add_column(col)
+        for lay in report["layers"]:
+            layers.add_row(str(lay["index"]), lay["effect"], f"{lay['coverage_pct']:.1f}",
+                           f"{lay['masked_vertices']}/{lay['vertices']}")
+        console.print(layers)
+        f = report["frames"]
+        console.print(f"{f['requested']} frames ({f['rendered']} rendered, {f['reused']} reused)"
+                      f" on {report['gl_renderer']}")
+    return 0
+
+
+def cmd_texcoords(args: argparse.Namespace) -> int:
+    from renderer.render import texcoords_only
+
+    out = Path(args.out)
+    if out.suffix not in (".npz", ".json"):
+        print("error: -o must end in .npz or .json", file=sys.stderr)
+        return 2
+    scene = _read_scene(args.scene)
+    info = texcoords_only(scene, out)
+    if not args.quiet:
+        print(f"wrote {out}: {len(scene.layers)} layers × {info['vertices']} vertices",
+              file=sys.stderr)
+    return 0
+
+
+def cmd_example(args: argparse.Namespace) -> int:
+    sys.stdout.write(example_text(args.name))
+    return 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    print(json.dumps(Scene.model_json_schema(), indent=2))
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="texgen", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("render", help="render a scene to frames, coordinates and a report")
+    r.add_argument("scene", help="scene JSON file, or - for standard input")
+    r.add_argument("-o", "--out", required=True, help="output directory")
+    r.add_argument("--png-compression", type=int, default=6, choices=range(10), metavar="0-9")
+    r.add_argument("-q", "--quiet", action="store_true")
+    r.set_defaults(func=cmd_render)
+    t = sub.add_parser("texcoords", help="texture coordinates only (numpy, no GL)")
+    t.add_argument("scene")
+    t.add_argument("-o", "--out", required=True, help="FILE.npz or FILE.json")
+    t.add_argument("-q", "--quiet", action="store_true")
+    t.set_defaults(func=cmd_texcoords)
+    e = sub.add_parser("example", help="print a ready scene")
+    e.add_argument("name", choices=EXAMPLES)
+    e.set_defaults(func=cmd_example)
+    s = sub.add_parser("schema", help="print the scene's JSON Schema")
+    s.set_defaults(func=cmd_schema)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args: Any = parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except SceneError as exc:
+        _print_errors(exc)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # a failure while running: one line, no traceback
+        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
