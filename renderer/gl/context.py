@@ -41,3 +41,15 @@ def get_context(device_index: int | None = None) -> moderngl.Context:
 def renderer_string(ctx: moderngl.Context) -> str:
     info = ctx.info
     return f"{info['GL_RENDERER']} | {info['GL_VERSION']}"
+
+
+_idle: dict[int, moderngl.Framebuffer] = {}
+
+
+def idle_framebuffer(ctx: moderngl.Context) -> moderngl.Framebuffer:
+    """A 1×1 framebuffer that lives as long as the context: bound before a job releases its
+    own, so the context never points at a deleted framebuffer."""
+    fbo = _idle.get(id(ctx))
+    if fbo is None:
+        fbo = _idle[id(ctx)] = ctx.framebuffer([ctx.renderbuffer((1, 1), 4)])
+    return fbo

@@ -12,6 +12,7 @@ import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
+from renderer.gl.context import idle_framebuffer
 from renderer.gl.programs import ProgramCache, Signature
 from renderer.gl.raw import set_mirrored_repeat
 from renderer.layers import Env, LayerSpec, effect_of, mvp
@@ -110,7 +111,7 @@ class JobGL:
             elif layer.address == "edge":
                 sampler.repeat_x = sampler.repeat_y = False
             elif layer.address == "mirror":
-                set_mirrored_repeat(sampler.glo)
+                set_mirrored_repeat(int(sampler._glo))
             sampler.use(i)
             gl_tex.use(i)
             write_uniform(self.program, f"u_tex{i}", i)
@@ -195,6 +196,7 @@ class JobGL:
         n = len(self.env.mesh.positions)
         out_buf = self._own(self.ctx.buffer(reserve=n * sum(sizes) * 4))
         vao = self._own(self.ctx.vertex_array(program, self.content))
+        self.fbo.use()  # a draw needs a complete framebuffer bound, even with nothing drawn
         vao.transform(out_buf, mode=moderngl.POINTS, vertices=n)
         data = np.frombuffer(out_buf.read(), dtype=np.float32).reshape(n, sum(sizes))
         result, col = {}, 0
@@ -204,5 +206,6 @@ class JobGL:
         return result
 
     def release(self) -> None:
+        idle_framebuffer(self.ctx).use()
         while self.objects:
             self.objects.pop().release()

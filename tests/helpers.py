@@ -1,0 +1,29 @@
+"""Helpers for render tests: run a scene in-process and get its GL job."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from renderer.gl.context import get_context
+from renderer.gl.draw import JobGL
+from renderer.render import load_inputs, program_cache
+from schemas import Scene, parse_scene
+
+
+@contextmanager
+def gl_job(doc: dict[str, Any]) -> Iterator[tuple[JobGL, Any, Scene]]:
+    scene = parse_scene(doc)
+    inputs = load_inputs(scene)
+    ctx = get_context()
+    programs = program_cache(ctx)
+    out = scene.output
+    job = JobGL(ctx, programs, list(scene.layers), inputs.env, width=out.width,
+                height=out.height, msaa=scene.knobs().msaa, background=out.background,
+                base_color=scene.base_color)
+    try:
+        yield job, inputs, scene
+    finally:
+        job.release()
+        assert ctx.error == "GL_NO_ERROR"
