@@ -41,11 +41,21 @@ def cmd_render(args: argparse.Namespace) -> int:
     scene = _read_scene(args.scene)
     console = Console(stderr=True)
     show = len(scene.times()) > 1 and not args.quiet
-    with Progress("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=console, disable=not show) as bar:
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        disable=not show,
+    ) as bar:
         task = bar.add_task("rendering", total=len(scene.times()))
-        report = render_scene(scene, Path(args.out), png_compression=args.png_compression,
-                              progress=lambda done, total: bar.update(task, completed=done))
+        report = render_scene(
+            scene,
+            Path(args.out),
+            png_compression=args.png_compression,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
     if not args.quiet:
         table = Table(title=f"texgen render → {args.out}")
         table.add_column("phase")
@@ -57,12 +67,18 @@ def cmd_render(args: argparse.Namespace) -> int:
         for col in ("#", "effect", "coverage %", "masked vertices"):
             layers.add_column(col)
         for lay in report["layers"]:
-            layers.add_row(str(lay["index"]), lay["effect"], f"{lay['coverage_pct']:.1f}",
-                           f"{lay['masked_vertices']}/{lay['vertices']}")
+            layers.add_row(
+                str(lay["index"]),
+                lay["effect"],
+                f"{lay['coverage_pct']:.1f}",
+                f"{lay['masked_vertices']}/{lay['vertices']}",
+            )
         console.print(layers)
         f = report["frames"]
-        console.print(f"{f['requested']} frames ({f['rendered']} rendered, {f['reused']} reused)"
-                      f" on {report['gl_renderer']}")
+        console.print(
+            f"{f['requested']} frames ({f['rendered']} rendered, {f['reused']} reused)"
+            f" on {report['gl_renderer']}"
+        )
     return 0
 
 
@@ -76,8 +92,10 @@ def cmd_texcoords(args: argparse.Namespace) -> int:
     scene = _read_scene(args.scene)
     info = texcoords_only(scene, out)
     if not args.quiet:
-        print(f"wrote {out}: {len(scene.layers)} layers × {info['vertices']} vertices",
-              file=sys.stderr)
+        print(
+            f"wrote {out}: {len(scene.layers)} layers × {info['vertices']} vertices",
+            file=sys.stderr,
+        )
     return 0
 
 

@@ -6,6 +6,7 @@ Frames arrive as linear RGBA float32, top row first; files are written top row f
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,11 +31,14 @@ def to_png_pixels(frame: F32, bits: int) -> NDArray[np.uint8] | NDArray[np.uint1
     out[..., 3] = np.clip(frame[..., 3], 0.0, 1.0)
     top = 255.0 if bits == 8 else 65535.0
     q = np.rint(out * top)
-    return q.astype(np.uint8) if bits == 8 else q.astype(np.uint16)
+    if bits == 8:
+        return np.asarray(q, dtype=np.uint8)
+    return np.asarray(q, dtype=np.uint16)
 
 
-def _write(path: Path, pixels: NDArray[np.generic], fmt: object,
-           attributes: dict[str, object]) -> None:
+def _write(
+    path: Path, pixels: NDArray[np.generic], fmt: Any, attributes: dict[str, object]
+) -> None:
     import OpenImageIO as oiio
 
     h, w, c = pixels.shape
@@ -55,16 +59,23 @@ def write_png(path: Path, frame: F32, *, bits: int = 8, compression: int = 6) ->
     import OpenImageIO as oiio
 
     pixels = to_png_pixels(frame, bits)
-    _write(path, pixels, oiio.UINT8 if bits == 8 else oiio.UINT16,
-           {"png:compressionLevel": compression, "oiio:ColorSpace": "sRGB"})
+    _write(
+        path,
+        pixels,
+        oiio.UINT8 if bits == 8 else oiio.UINT16,
+        {"png:compressionLevel": compression, "oiio:ColorSpace": "sRGB"},
+    )
 
 
 def write_exr(path: Path, frame: F32, *, pixel_type: str = "half") -> None:
     import OpenImageIO as oiio
 
-    _write(path, np.ascontiguousarray(frame, dtype=np.float32),
-           oiio.HALF if pixel_type == "half" else oiio.FLOAT,
-           {"compression": "zip", "oiio:ColorSpace": "lin_rec709"})
+    _write(
+        path,
+        np.ascontiguousarray(frame, dtype=np.float32),
+        oiio.HALF if pixel_type == "half" else oiio.FLOAT,
+        {"compression": "zip", "oiio:ColorSpace": "lin_rec709"},
+    )
 
 
 def read_image(path: Path) -> NDArray[np.float32]:

@@ -19,7 +19,7 @@ class LayerCoords:
     index: int
     effect: str
     components: tuple[str, ...]
-    coords: NDArray[np.floating]  # (F_i, V, C)
+    coords: NDArray[np.generic]  # (F_i, V, C), float64 or float32
     valid: NDArray[np.bool_]  # (F_i, V)
 
 
@@ -33,8 +33,13 @@ def export_bytes(vertices: int, layers: list[LayerSpec], frames: int, precision:
     return total
 
 
-def compute(layers: list[LayerSpec], env: Env, times: list[float], precision: str,
-            only: list[int] | None = None) -> list[LayerCoords]:
+def compute(
+    layers: list[LayerSpec],
+    env: Env,
+    times: list[float],
+    precision: str,
+    only: list[int] | None = None,
+) -> list[LayerCoords]:
     """Coordinates of the chosen layers (all by default): one slice per frame time for an
     animated layer, one slice for a static one."""
     dtype = np.float64 if precision == "f64" else np.float32
@@ -68,8 +73,13 @@ def to_json(positions: F64, times: list[float], layers: list[LayerCoords]) -> di
         "positions": np.asarray(positions, dtype=np.float64).tolist(),
         "times": [float(t) for t in times],
         "layers": [
-            {"index": lc.index, "effect": lc.effect, "components": list(lc.components),
-             "coords": lc.coords.tolist(), "valid": lc.valid.tolist()}
+            {
+                "index": lc.index,
+                "effect": lc.effect,
+                "components": list(lc.components),
+                "coords": lc.coords.tolist(),
+                "valid": lc.valid.tolist(),
+            }
             for lc in layers
         ],
     }

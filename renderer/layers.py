@@ -72,14 +72,18 @@ def uv_matrix(layer: MatrixLayer, t: float) -> F64:
     """A(t), its translation reduced in float64 under repeat/mirror addressing."""
     if layer.matrix is not None:
         base = np.array(layer.matrix, dtype=np.float64)
-        anim = tf.uv_transform(offset=np.multiply(layer.scroll_per_s, t),
-                               rotate_deg=layer.rotate_deg_per_s * t, center=layer.center)
+        anim = tf.uv_transform(
+            offset=[s * t for s in layer.scroll_per_s],
+            rotate_deg=layer.rotate_deg_per_s * t,
+            center=layer.center,
+        )
         a = anim @ base
     else:
-        offset = np.add(layer.offset, np.multiply(layer.scroll_per_s, t))
+        offset = [o + s * t for o, s in zip(layer.offset, layer.scroll_per_s, strict=True)]
         angle = layer.rotate_deg + layer.rotate_deg_per_s * t
-        a = tf.uv_transform(offset=offset, rotate_deg=angle, scaling=layer.scale,
-                            center=layer.center)
+        a = tf.uv_transform(
+            offset=offset, rotate_deg=angle, scaling=layer.scale, center=layer.center
+        )
     period = PERIOD.get(layer.address)
     return tf.reduce_translation(a, period) if period else a
 
@@ -156,9 +160,15 @@ def projector_uniforms(layer: ProjectorLayer, env: Env, t: float) -> dict[str, F
 def projector_coords(layer: ProjectorLayer, env: Env, t: float) -> tuple[F64, NDArray[np.bool_]]:
     texmat, projview, projnormal = projector_matrices(layer, env)
     return texgen.projector_coords(
-        env.centred, env.mesh.normals, texmat, projview, projnormal,
-        orthographic=layer.projection == "orthographic", backface=layer.backface,
-        depth_clip=layer.depth_clip)
+        env.centred,
+        env.mesh.normals,
+        texmat,
+        projview,
+        projnormal,
+        orthographic=layer.projection == "orthographic",
+        backface=layer.backface,
+        depth_clip=layer.depth_clip,
+    )
 
 
 # --------------------------------------------------------------------------- sphere map
@@ -172,8 +182,13 @@ def sphere_uniforms(layer: SphereMapLayer, env: Env, t: float) -> dict[str, F64]
 
 
 def sphere_coords(layer: SphereMapLayer, env: Env, t: float) -> tuple[F64, NDArray[np.bool_]]:
-    return texgen.sphere_map_coords(env.centred, env.mesh.normals, env.view @ env.model_c,
-                                    tf.normal_matrix(env.view @ env.model), mode=layer.mode)
+    return texgen.sphere_map_coords(
+        env.centred,
+        env.mesh.normals,
+        env.view @ env.model_c,
+        tf.normal_matrix(env.view @ env.model),
+        mode=layer.mode,
+    )
 
 
 # --------------------------------------------------------------------------- registry
@@ -190,13 +205,30 @@ class Effect:
 
 
 EFFECTS: dict[str, Effect] = {
-    "matrix": Effect("texmatrix", ("s", "t"), lambda lay: lay.reads(),
-                     lambda lay: (lay.source,), matrix_uniforms, matrix_coords),
-    "projector": Effect("projector", ("s", "t", "r", "q"), lambda lay: lay.reads(),
-                        lambda lay: (lay.backface, lay.projection, lay.depth_clip),
-                        projector_uniforms, projector_coords),
-    "sphere_map": Effect("spheremap", ("s", "t"), lambda lay: lay.reads(),
-                         lambda lay: (lay.mode,), sphere_uniforms, sphere_coords),
+    "matrix": Effect(
+        "texmatrix",
+        ("s", "t"),
+        lambda lay: lay.reads(),
+        lambda lay: (lay.source,),
+        matrix_uniforms,
+        matrix_coords,
+    ),
+    "projector": Effect(
+        "projector",
+        ("s", "t", "r", "q"),
+        lambda lay: lay.reads(),
+        lambda lay: (lay.backface, lay.projection, lay.depth_clip),
+        projector_uniforms,
+        projector_coords,
+    ),
+    "sphere_map": Effect(
+        "spheremap",
+        ("s", "t"),
+        lambda lay: lay.reads(),
+        lambda lay: (lay.mode,),
+        sphere_uniforms,
+        sphere_coords,
+    ),
 }
 
 

@@ -84,8 +84,9 @@ def builtin_mesh(spec: BuiltinMesh) -> Mesh:
         phi = 2 * math.pi * uv[:, 0]
         if kind == "sphere":
             theta = math.pi * uv[:, 1]
-            n = np.stack([np.sin(theta) * np.sin(phi), -np.cos(theta),
-                          np.sin(theta) * np.cos(phi)], 1)
+            n = np.stack(
+                [np.sin(theta) * np.sin(phi), -np.cos(theta), np.sin(theta) * np.cos(phi)], 1
+            )
             pos = n.copy()
         else:
             big, small = 1.0, 0.35
@@ -101,14 +102,22 @@ def builtin_mesh(spec: BuiltinMesh) -> Mesh:
         return Mesh(flat, normals, uv, tris, normals_computed=False)
     # cube: six copies of the plane, rotated onto the faces of [-1, 1]^3
     faces = [np.eye(3), _rot(1, 90), _rot(1, 180), _rot(1, 270), _rot(0, -90), _rot(0, 90)]
-    pos, nrm, uvs, idx = [], [], [], []
+    faces_pos: list[F64] = []
+    nrm: list[F64] = []
+    uvs: list[F64] = []
+    idx: list[NDArray[np.int32]] = []
     for k, r in enumerate(faces):
-        pos.append((flat + [0, 0, 1.0]) @ r.T)
+        faces_pos.append((flat + np.array([0, 0, 1.0])) @ r.T)
         nrm.append(np.tile(r @ [0, 0, 1.0], (len(uv), 1)))
         uvs.append(uv)
         idx.append(tris + k * len(uv))
-    return Mesh(np.concatenate(pos), np.concatenate(nrm), np.concatenate(uvs),
-                np.concatenate(idx).astype(np.int32), normals_computed=False)
+    return Mesh(
+        np.concatenate(faces_pos),
+        np.concatenate(nrm),
+        np.concatenate(uvs),
+        np.concatenate(idx).astype(np.int32),
+        normals_computed=False,
+    )
 
 
 def _rot(axis: int, deg: float) -> F64:
@@ -128,8 +137,7 @@ def inline_mesh(spec: InlineMesh) -> Mesh:
         idx = np.asarray(spec.indices, dtype=np.int32)
     if spec.normals is None:
         return Mesh(pos, vertex_normals(pos, idx), spec.uvs, idx, normals_computed=True)
-    return Mesh(pos, unit_normals(np.asarray(spec.normals)), spec.uvs, idx,
-                normals_computed=False)
+    return Mesh(pos, unit_normals(np.asarray(spec.normals)), spec.uvs, idx, normals_computed=False)
 
 
 def file_mesh(spec: FileMesh, limits: Limits) -> Mesh:
@@ -149,11 +157,13 @@ def file_mesh(spec: FileMesh, limits: Limits) -> Mesh:
     if len(pos) == 0 or faces.ndim != 2 or len(faces) == 0:
         raise SceneError.at("/mesh/data", f"holds no triangles (a truncated {spec.format} file?)")
     if len(pos) > limits.vertices:
-        raise SceneError.at("/mesh/data", f"{len(pos)} vertices exceed the limit of "
-                                          f"{limits.vertices}")
+        raise SceneError.at(
+            "/mesh/data", f"{len(pos)} vertices exceed the limit of {limits.vertices}"
+        )
     if len(faces) > limits.triangles:
-        raise SceneError.at("/mesh/data", f"{len(faces)} triangles exceed the limit of "
-                                          f"{limits.triangles}")
+        raise SceneError.at(
+            "/mesh/data", f"{len(faces)} triangles exceed the limit of {limits.triangles}"
+        )
     if faces.min() < 0 or faces.max() >= len(pos):
         raise SceneError.at("/mesh/data", "has face indices out of range")
     if not np.isfinite(pos).all():
@@ -165,8 +175,9 @@ def file_mesh(spec: FileMesh, limits: Limits) -> Mesh:
         raise SceneError.at("/mesh/data", "has non-finite texture coordinates")
     given = loaded._cache.cache.get("vertex_normals")
     if given is not None and len(given) == len(pos) and np.isfinite(given).all():
-        return Mesh(pos, unit_normals(np.asarray(given, dtype=np.float64)), uvs, idx,
-                    normals_computed=False)
+        return Mesh(
+            pos, unit_normals(np.asarray(given, dtype=np.float64)), uvs, idx, normals_computed=False
+        )
     return Mesh(pos, vertex_normals(pos, idx), uvs, idx, normals_computed=True)
 
 

@@ -51,25 +51,30 @@ def load_inputs(scene: Scene, limits: Limits = DEFAULT_LIMITS) -> Inputs:
         if isinstance(layer, MatrixLayer) and layer.source == "uv" and mesh.uvs is None:
             raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
     used = {layer.texture for layer in scene.layers}
-    textures = {name: load_texture(spec, f"/textures/{name}", limits)
-                for name, spec in scene.textures.items() if name in used}
+    textures = {
+        name: load_texture(spec, f"/textures/{name}", limits)
+        for name, spec in scene.textures.items()
+        if name in used
+    }
     return Inputs(mesh, textures, make_env(scene, mesh, textures))
 
 
 def check_export(scene: Scene, vertices: int, limits: Limits) -> None:
     if scene.output.texcoords == "none":
         return
-    size = export.export_bytes(vertices, list(scene.layers), len(scene.times()),
-                               scene.knobs().coords_precision)
+    size = export.export_bytes(
+        vertices, list(scene.layers), len(scene.times()), scene.knobs().coords_precision
+    )
     if size > limits.texcoords_bytes:
-        raise SceneError.at("/output/texcoords", f"the export would hold {size} bytes, over the "
-                                                 f"limit of {limits.texcoords_bytes}")
+        raise SceneError.at(
+            "/output/texcoords",
+            f"the export would hold {size} bytes, over the limit of {limits.texcoords_bytes}",
+        )
 
 
 def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.LayerCoords]:
     times = scene.times()
-    coords = export.compute(list(scene.layers), inputs.env, times,
-                            scene.knobs().coords_precision)
+    coords = export.compute(list(scene.layers), inputs.env, times, scene.knobs().coords_precision)
     if path.suffix == ".json":
         export.write_json(path, inputs.mesh.positions, times, coords)
     else:
@@ -92,13 +97,17 @@ def frame_name(i: int, fmt: str) -> str:
     return f"frame_{i:04d}.{fmt}"
 
 
-def render_scene(scene: Scene, out_dir: Path, *, limits: Limits = DEFAULT_LIMITS,
-                 progress: Progress | None = None,
-                 png_compression: int = 6) -> dict[str, Any]:
+def render_scene(
+    scene: Scene,
+    out_dir: Path,
+    *,
+    limits: Limits = DEFAULT_LIMITS,
+    progress: Progress | None = None,
+    png_compression: int = 6,
+) -> dict[str, Any]:
     """Render every frame of ``scene`` into ``out_dir``; write coordinates and report.json."""
     from renderer.gl.context import get_context, renderer_string
     from renderer.gl.draw import JobGL
-    from renderer.gl.programs import ProgramCache
 
     out_dir.mkdir(parents=True, exist_ok=True)
     timings = Timings()
@@ -124,8 +133,17 @@ def render_scene(scene: Scene, out_dir: Path, *, limits: Limits = DEFAULT_LIMITS
     job: JobGL | None = None
     try:
         with timings.phase("upload"):
-            job = JobGL(ctx, programs, layers, inputs.env, width=out.width, height=out.height,
-                        msaa=knobs.msaa, background=out.background, base_color=scene.base_color)
+            job = JobGL(
+                ctx,
+                programs,
+                layers,
+                inputs.env,
+                width=out.width,
+                height=out.height,
+                msaa=knobs.msaa,
+                background=out.background,
+                base_color=scene.base_color,
+            )
         for k, t in enumerate(unique):
             with timings.phase("render"):
                 job.draw(t)
@@ -169,8 +187,11 @@ def render_scene(scene: Scene, out_dir: Path, *, limits: Limits = DEFAULT_LIMITS
     report = {
         "gl_renderer": gl_name,
         "gl_error": gl_error,
-        "frames": {"requested": len(times), "rendered": len(unique),
-                   "reused": len(times) - len(unique)},
+        "frames": {
+            "requested": len(times),
+            "rendered": len(unique),
+            "reused": len(times) - len(unique),
+        },
         "timings_ms": {k: round(v, 3) for k, v in timings.ms.items()},
         "work": {
             "programs_compiled": programs.compiled - compiled0,
@@ -184,10 +205,12 @@ def render_scene(scene: Scene, out_dir: Path, *, limits: Limits = DEFAULT_LIMITS
             "textures_loaded": sorted(inputs.textures),
         },
         "layers": layer_qa(coords, qa_mask),
-        "mesh": {"vertices": len(inputs.mesh.positions),
-                 "triangles": len(inputs.mesh.indices),
-                 "normals_computed": inputs.mesh.normals_computed,
-                 "attributes_read": sorted(attributes_read(layers))},
+        "mesh": {
+            "vertices": len(inputs.mesh.positions),
+            "triangles": len(inputs.mesh.indices),
+            "normals_computed": inputs.mesh.normals_computed,
+            "attributes_read": sorted(attributes_read(layers)),
+        },
         "files": files,
     }
     (out_dir / "report.json").write_text(json.dumps(report, indent=2))
@@ -200,18 +223,21 @@ def layer_qa(coords: list[export.LayerCoords], mask: np.ndarray | None) -> list[
     out = []
     for lc in coords:
         on = int(((mask >> lc.index) & 1).sum()) if mask is not None else 0
-        out.append({
-            "index": lc.index,
-            "effect": lc.effect,
-            "coverage_pct": round(100.0 * on / covered, 3) if covered else 0.0,
-            "masked_vertices": int((~lc.valid[0]).sum()),
-            "vertices": int(lc.valid.shape[1]),
-        })
+        out.append(
+            {
+                "index": lc.index,
+                "effect": lc.effect,
+                "coverage_pct": round(100.0 * on / covered, 3) if covered else 0.0,
+                "masked_vertices": int((~lc.valid[0]).sum()),
+                "vertices": int(lc.valid.shape[1]),
+            }
+        )
     return out
 
 
-def _write_frame(out_dir: Path, k: int, frame: np.ndarray, scene: Scene,
-                 png_compression: int) -> list[str]:
+def _write_frame(
+    out_dir: Path, k: int, frame: np.ndarray, scene: Scene, png_compression: int
+) -> list[str]:
     names = []
     for fmt in scene.output.formats:
         path = out_dir / frame_name(k, fmt)

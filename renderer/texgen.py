@@ -43,9 +43,17 @@ def matrix_coords(source: F64, k: F64) -> tuple[F64, Mask]:
     return st, np.ones(len(source), dtype=bool)
 
 
-def projector_coords(positions: F64, normals: F64 | None, texmat: F64, projview: F64,
-                     projnormal: F64 | None, *, orthographic: bool, backface: str,
-                     depth_clip: bool) -> tuple[F64, Mask]:
+def projector_coords(
+    positions: F64,
+    normals: F64 | None,
+    texmat: F64,
+    projview: F64,
+    projnormal: F64 | None,
+    *,
+    orthographic: bool,
+    backface: str,
+    depth_clip: bool,
+) -> tuple[F64, Mask]:
     """Projective texturing: ``(s, t, r, q) = texmat · [p, 1]`` with ``texmat = B·P·L·M``.
 
     positions : (n, 3) object space.
@@ -83,8 +91,9 @@ def lambert(normals: F64, projnormal: F64) -> F64:
     return np.maximum(n[:, 2], 0.0)
 
 
-def sphere_map_coords(positions: F64, normals: F64, modelview: F64, normal_eye: F64, *,
-                      mode: str) -> tuple[F64, Mask]:
+def sphere_map_coords(
+    positions: F64, normals: F64, modelview: F64, normal_eye: F64, *, mode: str
+) -> tuple[F64, Mask]:
     """Sphere mapping from eye-space normals.
 
     ``normal``: ``s = 0.5 + 0.5 n_x``, ``t = 0.5 + 0.5 n_y`` (the article's form).

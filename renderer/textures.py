@@ -114,8 +114,11 @@ def decode_image(data: bytes, pointer: str, limits: Limits, *, linear: bool) -> 
                 raise SceneError.at(pointer, f"has an invalid size {w}×{h}×{ch}")
             side = limits.texture_side
             if w > side or h > side or w * h > limits.texture_pixels:
-                raise SceneError.at(pointer, f"{w}×{h} exceeds the texture limit "
-                                             f"({side}×{side}, {limits.texture_pixels} pixels)")
+                raise SceneError.at(
+                    pointer,
+                    f"{w}×{h} exceeds the texture limit "
+                    f"({side}×{side}, {limits.texture_pixels} pixels)",
+                )
             is_float = spec.format.basetype in (oiio.HALF, oiio.FLOAT, oiio.DOUBLE)
             px = inp.read_image(0, 0, 0, ch, "float")
             err = inp.geterror()
@@ -195,8 +198,9 @@ def sphere_map_from_panorama(pano: Texture, size: int) -> Texture:
     return Texture.of(img)
 
 
-def load_texture(spec: BuiltinTexture | DataTexture | SphereMapFrom, pointer: str,
-                 limits: Limits) -> Texture:
+def load_texture(
+    spec: BuiltinTexture | DataTexture | SphereMapFrom, pointer: str, limits: Limits
+) -> Texture:
     if isinstance(spec, BuiltinTexture):
         return builtin_texture(spec)
     if isinstance(spec, DataTexture):

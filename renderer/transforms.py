@@ -47,8 +47,13 @@ def rotate_axis(axis: int, deg: float) -> F64:
 def trs(translation: ArrayLike, rotate_deg: Sequence[float], scaling: ArrayLike) -> F64:
     """``T · Rz · Ry · Rx · S``."""
     rx, ry, rz = rotate_deg
-    return (translate(translation) @ rotate_axis(2, rz) @ rotate_axis(1, ry)
-            @ rotate_axis(0, rx) @ scale(scaling))
+    return (
+        translate(translation)
+        @ rotate_axis(2, rz)
+        @ rotate_axis(1, ry)
+        @ rotate_axis(0, rx)
+        @ scale(scaling)
+    )
 
 
 def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> F64:
@@ -71,8 +76,7 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> F64:
     return m
 
 
-def frustum(left: float, right: float, bottom: float, top: float, near: float,
-            far: float) -> F64:
+def frustum(left: float, right: float, bottom: float, top: float, near: float, far: float) -> F64:
     """OpenGL's glFrustum."""
     m = np.zeros((4, 4))
     m[0, 0] = 2 * near / (right - left)
@@ -97,8 +101,9 @@ def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> F64
     return m
 
 
-def orthographic(left: float, right: float, bottom: float, top: float, near: float,
-                 far: float) -> F64:
+def orthographic(
+    left: float, right: float, bottom: float, top: float, near: float, far: float
+) -> F64:
     """OpenGL's glOrtho. w = 1."""
     m = np.eye(4)
     m[0, 0] = 2 / (right - left)
@@ -115,9 +120,13 @@ def texture_bias() -> F64:
     return translate([0.5, 0.5, 0.5]) @ scale([0.5, 0.5, 0.5])
 
 
-def uv_transform(*, offset: Sequence[float] = (0.0, 0.0), rotate_deg: float = 0.0,
-                 scaling: Sequence[float] = (1.0, 1.0),
-                 center: Sequence[float] = (0.5, 0.5)) -> F64:
+def uv_transform(
+    *,
+    offset: Sequence[float] = (0.0, 0.0),
+    rotate_deg: float = 0.0,
+    scaling: Sequence[float] = (1.0, 1.0),
+    center: Sequence[float] = (0.5, 0.5),
+) -> F64:
     """The 3×3 ``T(center + offset) · R(rotate_deg) · S(scale) · T(−center)``."""
     a = math.radians(math.fmod(rotate_deg, 360.0))
     c, s = math.cos(a), math.sin(a)
@@ -126,7 +135,7 @@ def uv_transform(*, offset: Sequence[float] = (0.0, 0.0), rotate_deg: float = 0.
     r = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
     sc = np.diag([scaling[0], scaling[1], 1.0])
     t0 = np.array([[1, 0, -cx], [0, 1, -cy], [0, 0, 1.0]])
-    return t1 @ r @ sc @ t0
+    return np.asarray(t1 @ r @ sc @ t0, dtype=np.float64)
 
 
 def reduce_translation(a: F64, period: float) -> F64:
@@ -162,4 +171,4 @@ def normal_matrix(m: F64) -> F64:
     if det < 0:
         c = -c
     big = float(np.abs(c).max())
-    return c / big if big > 0 else c
+    return np.asarray(c / big if big > 0 else c, dtype=np.float64)

@@ -47,7 +47,9 @@ def _check_numbers(value: Any, width: int, integer: bool) -> NDArray[Any]:
         finite = np.isfinite(arr)
         if not finite.all():
             i, j = np.argwhere(~finite)[0]
-            raise _error("finite_number", "must be a finite number (no NaN or Infinity)", f"{i}/{j}")
+            raise _error(
+                "finite_number", "must be a finite number (no NaN or Infinity)", f"{i}/{j}"
+            )
     return arr
 
 
@@ -57,9 +59,8 @@ def _array_type(width: int, integer: bool) -> Any:
         "type": "array",
         "items": {"type": "array", "items": item, "minItems": width, "maxItems": width},
     }
-    dtype = np.int64 if integer else np.float64
     return Annotated[
-        NDArray[dtype],
+        NDArray[Any],
         PlainValidator(lambda v: _check_numbers(v, width, integer)),
         PlainSerializer(lambda a: a.tolist(), return_type=list),
         WithJsonSchema(schema),

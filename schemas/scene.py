@@ -142,8 +142,9 @@ class InlineMesh(Strict):
             bad = np.argwhere((self.indices < 0) | (self.indices >= n))
             if len(bad):
                 i, j = bad[0]
-                raise fail(f"index {self.indices[i, j]} is out of range [0, {n})", "indices",
-                           f"{i}/{j}")
+                raise fail(
+                    f"index {self.indices[i, j]} is out of range [0, {n})", "indices", f"{i}/{j}"
+                )
         if tris > limits.triangles:
             raise fail(f"{tris} triangles exceed the limit of {limits.triangles}", "indices")
         return self
@@ -463,7 +464,7 @@ Frames = Annotated[
 class Output(Strict):
     width: int = Field(256, ge=1)
     height: int = Field(256, ge=1)
-    formats: list[Literal["png", "exr"]] = Field(default_factory=lambda: ["png"])
+    formats: list[Literal["png", "exr"]] = Field(default_factory=lambda: ["png"])  # type: ignore[arg-type]
     png_bits: Literal[8, 16] = 8
     exr_type: Literal["half", "float"] = "half"
     background: Color = (0.0, 0.0, 0.0, 0.0)
@@ -542,8 +543,9 @@ class Scene(Strict):
             if not name:
                 raise fail("texture names must not be empty", "textures")
         if pixels > limits.texture_pixels:
-            raise fail(f"{pixels} texture pixels exceed the limit of {limits.texture_pixels}",
-                       "textures")
+            raise fail(
+                f"{pixels} texture pixels exceed the limit of {limits.texture_pixels}", "textures"
+            )
         if isinstance(self.mesh, BuiltinMesh):
             v, t = self.mesh.counts()
             if v > limits.vertices or t > limits.triangles:
@@ -551,10 +553,16 @@ class Scene(Strict):
         for i, layer in enumerate(self.layers):
             if layer.texture not in self.textures:
                 known = ", ".join(sorted(self.textures)) or "none"
-                raise fail(f"texture {layer.texture!r} is not defined (defined: {known})",
-                           f"layers/{i}/texture")
-            if (isinstance(self.mesh, InlineMesh) and self.mesh.uvs is None
-                    and isinstance(layer, MatrixLayer) and layer.source == "uv"):
+                raise fail(
+                    f"texture {layer.texture!r} is not defined (defined: {known})",
+                    f"layers/{i}/texture",
+                )
+            if (
+                isinstance(self.mesh, InlineMesh)
+                and self.mesh.uvs is None
+                and isinstance(layer, MatrixLayer)
+                and layer.source == "uv"
+            ):
                 raise fail(f"layer {i} reads uvs but the mesh has none", "mesh/uvs")
         return self
 

@@ -15,8 +15,11 @@ ASSETS = ROOT.parent / "shared" / "assets"
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    parser.addoption("--regenerate-golden", action="store_true",
-                     help="write the golden images from this run's output")
+    parser.addoption(
+        "--regenerate-golden",
+        action="store_true",
+        help="write the golden images from this run's output",
+    )
 
 
 @pytest.fixture(autouse=True)

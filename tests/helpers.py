@@ -19,9 +19,17 @@ def gl_job(doc: dict[str, Any]) -> Iterator[tuple[JobGL, Any, Scene]]:
     ctx = get_context()
     programs = program_cache(ctx)
     out = scene.output
-    job = JobGL(ctx, programs, list(scene.layers), inputs.env, width=out.width,
-                height=out.height, msaa=scene.knobs().msaa, background=out.background,
-                base_color=scene.base_color)
+    job = JobGL(
+        ctx,
+        programs,
+        list(scene.layers),
+        inputs.env,
+        width=out.width,
+        height=out.height,
+        msaa=scene.knobs().msaa,
+        background=out.background,
+        base_color=scene.base_color,
+    )
     try:
         yield job, inputs, scene
     finally:

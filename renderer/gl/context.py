@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import threading
+from typing import Any
 
 import moderngl
 
@@ -25,16 +26,20 @@ def get_context(device_index: int | None = None) -> moderngl.Context:
     global _context
     with _lock:
         if _context is None:
-            index = int(os.environ.get("TEXGEN_DEVICE_INDEX", "0")) if device_index is None \
+            index = (
+                int(os.environ.get("TEXGEN_DEVICE_INDEX", "0"))
+                if device_index is None
                 else device_index
+            )
             try:
-                _context = moderngl.create_context(standalone=True, backend="egl",
-                                                   device_index=index, require=330)
+                options: dict[str, Any] = {"backend": "egl", "device_index": index}
+                _context = moderngl.create_context(standalone=True, require=330, **options)
             except Exception as exc:  # glcontext raises bare Exceptions
                 raise GLUnavailableError(
                     f"could not create a headless EGL OpenGL 3.3 context (device {index}): {exc}."
                     f" On Debian/Ubuntu install the Mesa EGL libraries: apt-get install"
-                    f" {MESA_PACKAGES}") from None
+                    f" {MESA_PACKAGES}"
+                ) from None
         return _context
 
 

@@ -48,10 +48,19 @@ def write_uniform(program: moderngl.Program, name: str, value: F64 | float | int
 class JobGL:
     """Uploads what the scene's layers read, then draws frames into a float target."""
 
-    def __init__(self, ctx: moderngl.Context, programs: ProgramCache, layers: list[LayerSpec],
-                 env: Env, *, width: int, height: int, msaa: int,
-                 background: tuple[float, float, float, float],
-                 base_color: tuple[float, float, float, float]) -> None:
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        programs: ProgramCache,
+        layers: list[LayerSpec],
+        env: Env,
+        *,
+        width: int,
+        height: int,
+        msaa: int,
+        background: tuple[float, float, float, float],
+        base_color: tuple[float, float, float, float],
+    ) -> None:
         self.ctx = ctx
         self.layers = layers
         self.env = env
@@ -97,21 +106,23 @@ class JobGL:
         self.ibo = self._own(ctx.buffer(mesh.indices.astype("i4").tobytes()))
         self.upload_bytes += mesh.indices.nbytes
         self.content = content
-        self.vao = self._own(ctx.vertex_array(self.program, content, index_buffer=self.ibo,
-                                              index_element_size=4))
+        self.vao = self._own(
+            ctx.vertex_array(self.program, content, index_buffer=self.ibo, index_element_size=4)
+        )
         self.textures: dict[str, moderngl.Texture] = {}
         for i, layer in enumerate(self.layers):
-            gl_tex = self._texture(layer.texture, self.env.textures[layer.texture],
-                                   mip=layer.filter == "trilinear")
+            gl_tex = self._texture(
+                layer.texture, self.env.textures[layer.texture], mip=layer.filter == "trilinear"
+            )
             sampler = self._own(ctx.sampler(texture=gl_tex))
             sampler.filter = FILTERS[layer.filter]
             sampler.anisotropy = float(min(layer.anisotropy, ctx.max_anisotropy))
             if layer.address == "border":
-                sampler.border_color = tuple(layer.border_color)
+                sampler.border_color = layer.border_color
             elif layer.address == "edge":
                 sampler.repeat_x = sampler.repeat_y = False
             elif layer.address == "mirror":
-                set_mirrored_repeat(int(sampler._glo))
+                set_mirrored_repeat(int(sampler._glo))  # type: ignore[attr-defined]
             sampler.use(i)
             gl_tex.use(i)
             write_uniform(self.program, f"u_tex{i}", i)
@@ -201,7 +212,7 @@ class JobGL:
         data = np.frombuffer(out_buf.read(), dtype=np.float32).reshape(n, sum(sizes))
         result, col = {}, 0
         for name, width in zip(names, sizes, strict=True):
-            result[name] = data[:, col:col + width].copy()
+            result[name] = data[:, col : col + width].copy()
             col += width
         return result
 

@@ -39,8 +39,13 @@ class Signature:
     @staticmethod
     def of(layers: list[LayerSpec]) -> Signature:
         sigs = tuple(
-            LayerSig(i, layer.effect, effect_of(layer).snippet, effect_of(layer).signature(layer),
-                     layer.combine)
+            LayerSig(
+                i,
+                layer.effect,
+                effect_of(layer).snippet,
+                effect_of(layer).signature(layer),
+                layer.combine,
+            )
             for i, layer in enumerate(layers)
         )
         return Signature(sigs, attributes_read(layers))
@@ -63,8 +68,11 @@ class Signature:
 
 @cache
 def _env() -> jinja2.Environment:
-    return jinja2.Environment(loader=jinja2.PackageLoader("renderer", "glsl"),
-                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("renderer", "glsl"),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+    )
 
 
 def assemble(sig: Signature) -> tuple[str, str]:
@@ -79,8 +87,10 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "eps_n2": f"{EPS_N2_GLSL:.9e}",
         "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
     }
-    return (env.get_template("base.vert.glsl").render(values),
-            env.get_template("base.frag.glsl").render(values))
+    return (
+        env.get_template("base.vert.glsl").render(values),
+        env.get_template("base.frag.glsl").render(values),
+    )
 
 
 def numbered(source: str) -> str:
@@ -109,7 +119,7 @@ class ProgramCache:
         vert, frag = assemble(sig)
         try:
             if capture:
-                program = self.ctx.program(vertex_shader=vert, varyings=sig.varyings())
+                program = self.ctx.program(vertex_shader=vert, varyings=tuple(sig.varyings()))
             else:
                 program = self.ctx.program(vertex_shader=vert, fragment_shader=frag)
         except moderngl.Error as exc:

@@ -11,8 +11,9 @@ import trimesh
 from tests.conftest import asset_mesh, asset_texture
 
 
-def fit_model(assets: Path, name: str, rotate_deg: tuple[float, float, float] = (0, 0, 0),
-              size: float = 2.0) -> dict[str, Any]:
+def fit_model(
+    assets: Path, name: str, rotate_deg: tuple[float, float, float] = (0, 0, 0), size: float = 2.0
+) -> dict[str, Any]:
     """A TRS that scales the mesh to ``size`` across and centres it (rotation after)."""
     bounds = trimesh.load(assets / "meshes" / f"{name}.obj", process=False).bounds
     s = size / float(np.max(bounds[1] - bounds[0]))
@@ -23,17 +24,24 @@ def fit_model(assets: Path, name: str, rotate_deg: tuple[float, float, float] = 
     return {"matrix": m.tolist()}
 
 
-def scene(assets: Path, mesh: str, layers: list[dict[str, Any]], textures: dict[str, Any],
-          *, rotate: tuple[float, float, float] = (0, 0, 0), size: int = 96,
-          eye: tuple[float, float, float] = (0, 0.3, 3.2), **extra: Any) -> dict[str, Any]:
+def scene(
+    assets: Path,
+    mesh: str,
+    layers: list[dict[str, Any]],
+    textures: dict[str, Any],
+    *,
+    rotate: tuple[float, float, float] = (0, 0, 0),
+    size: int = 96,
+    eye: tuple[float, float, float] = (0, 0.3, 3.2),
+    **extra: Any,
+) -> dict[str, Any]:
     doc: dict[str, Any] = {
         "mesh": asset_mesh(assets, mesh),
         "model": fit_model(assets, mesh, rotate)["matrix"],
         "camera": {"eye": list(eye), "target": [0, 0, 0], "fov_y_deg": 40},
         "textures": textures,
         "layers": layers,
-        "output": {"width": size, "height": size, "formats": ["png", "exr"],
-                   "texcoords": "none"},
+        "output": {"width": size, "height": size, "formats": ["png", "exr"], "texcoords": "none"},
         "quality": {"msaa": 4},
     }
     doc.update(extra)
@@ -41,35 +49,83 @@ def scene(assets: Path, mesh: str, layers: list[dict[str, Any]], textures: dict[
 
 
 def spot_scroll(assets: Path) -> dict[str, Any]:
-    return scene(assets, "spot", [
-        {"effect": "matrix", "texture": "cow", "scroll_per_s": [0.2, 0.1],
-         "rotate_deg_per_s": 20}], {"cow": asset_texture(assets, "spot_texture.png")},
-        rotate=(0, 150, 0), frames={"times": [0.0, 1.5]})
+    return scene(
+        assets,
+        "spot",
+        [
+            {
+                "effect": "matrix",
+                "texture": "cow",
+                "scroll_per_s": [0.2, 0.1],
+                "rotate_deg_per_s": 20,
+            }
+        ],
+        {"cow": asset_texture(assets, "spot_texture.png")},
+        rotate=(0, 150, 0),
+        frames={"times": [0.0, 1.5]},
+    )
 
 
 def bunny_projector(assets: Path, backface: str) -> dict[str, Any]:
     # Projector in front (+Z), camera behind (−Z): what the camera sees faces away from it.
-    return scene(assets, "stanford-bunny", [
-        {"effect": "projector", "texture": "spot", "eye": [0, 0, 4], "target": [0, 0, 0],
-         "fov_y_deg": 40, "backface": backface, "combine": "add"}],
-        {"spot": {"builtin": "spot", "size": 128}}, eye=(0.0, 0.3, -3.2),
-        base_color=[0.05, 0.05, 0.05, 1.0])
+    return scene(
+        assets,
+        "stanford-bunny",
+        [
+            {
+                "effect": "projector",
+                "texture": "spot",
+                "eye": [0, 0, 4],
+                "target": [0, 0, 0],
+                "fov_y_deg": 40,
+                "backface": backface,
+                "combine": "add",
+            }
+        ],
+        {"spot": {"builtin": "spot", "size": 128}},
+        eye=(0.0, 0.3, -3.2),
+        base_color=[0.05, 0.05, 0.05, 1.0],
+    )
 
 
 def teapot_sphere(assets: Path, mode: str) -> dict[str, Any]:
-    return scene(assets, "teapot", [
-        {"effect": "sphere_map", "texture": "env", "mode": mode, "combine": "replace"}],
+    return scene(
+        assets,
+        "teapot",
+        [{"effect": "sphere_map", "texture": "env", "mode": mode, "combine": "replace"}],
         {"env": {"sphere_map_from": asset_texture(assets, "pisa.jpg"), "size": 256}},
-        rotate=(20, 30, 0))
+        rotate=(20, 30, 0),
+    )
 
 
 def combined(assets: Path) -> dict[str, Any]:
-    return scene(assets, "spot", [
-        {"effect": "matrix", "texture": "cow", "scroll_per_s": [0.1, 0]},
-        {"effect": "projector", "texture": "spot", "eye": [1, 1.5, 3], "target": [0, 0, 0],
-         "fov_y_deg": 25, "combine": "add", "strength": 0.7},
-        {"effect": "sphere_map", "texture": "env", "mode": "reflection", "combine": "mix",
-         "strength": 0.3}],
-        {"cow": asset_texture(assets, "spot_texture.png"), "spot": {"builtin": "spot"},
-         "env": {"sphere_map_from": asset_texture(assets, "pisa.jpg"), "size": 128}},
-        rotate=(0, 150, 0), frames={"times": [0.5]})
+    return scene(
+        assets,
+        "spot",
+        [
+            {"effect": "matrix", "texture": "cow", "scroll_per_s": [0.1, 0]},
+            {
+                "effect": "projector",
+                "texture": "spot",
+                "eye": [1, 1.5, 3],
+                "target": [0, 0, 0],
+                "fov_y_deg": 25,
+                "combine": "add",
+                "strength": 0.7,
+            },
+            {
+                "effect": "sphere_map",
+                "texture": "env",
+                "mode": "reflection",
+                "combine": "mix",
+                "strength": 0.3,
+            },
+        ],
+        {
+            "cow": asset_texture(assets, "spot_texture.png"),
+            "spot": {"builtin": "spot"},
+            "env": {"sphere_map_from": asset_texture(assets, "pisa.jpg"), "size": 128},
+        },
+        rotate=(0, 150, 0),
+        frames={"times": [0.5]},
+    )

@@ -52,9 +52,12 @@ def compare(name: str, got: np.ndarray, regenerate: bool) -> None:
         FAILURES.mkdir(exist_ok=True)
         Image.fromarray(got).save(FAILURES / f"{name}.got.png")
         Image.fromarray(np.minimum(diff * 8, 255).astype(np.uint8)).save(
-            FAILURES / f"{name}.diff.png")
-        pytest.fail(f"{name}: {bad.sum()} bad pixels ({bad.mean():.2%}), max diff {diff.max()}; "
-                    f"see {FAILURES}")
+            FAILURES / f"{name}.diff.png"
+        )
+        pytest.fail(
+            f"{name}: {bad.sum()} bad pixels ({bad.mean():.2%}), max diff {diff.max()}; "
+            f"see {FAILURES}"
+        )
 
 
 @pytest.mark.gl

@@ -50,8 +50,14 @@ def dot_bound(k: np.ndarray, x: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("mesh", MESHES)
 def test_matrix_layer(assets: Path, mesh: str) -> None:
     source = "uv" if mesh == "spot" else "position_eye"
-    layer = {"effect": "matrix", "texture": "t", "source": source, "scroll_per_s": [0.3, -0.2],
-             "rotate_deg_per_s": 17, "scale": [3, 2]}
+    layer = {
+        "effect": "matrix",
+        "texture": "t",
+        "source": source,
+        "scroll_per_s": [0.3, -0.2],
+        "rotate_deg_per_s": 17,
+        "scale": [3, 2],
+    }
     with gl_job(base_scene(assets, mesh, [layer])) as (job, inputs, scene):
         t = 12.5
         got = job.capture(job_programs(), t)["v_st0"].astype(np.float64)
@@ -73,8 +79,14 @@ def job_programs() -> Any:
 @pytest.mark.parametrize("mesh", MESHES)
 @pytest.mark.parametrize("backface", ["normal", "lighting", "none"])
 def test_projector_layer(assets: Path, mesh: str, backface: str) -> None:
-    layer = {"effect": "projector", "texture": "t", "eye": [0.4, 1.5, 2.5], "target": [0, 0, 0],
-             "fov_y_deg": 40, "backface": backface}
+    layer = {
+        "effect": "projector",
+        "texture": "t",
+        "eye": [0.4, 1.5, 2.5],
+        "target": [0, 0, 0],
+        "fov_y_deg": 40,
+        "backface": backface,
+    }
     doc = base_scene(assets, mesh, [layer])
     with gl_job(doc) as (job, inputs, scene):
         out = job.capture(job_programs(), 0.0)
@@ -82,8 +94,15 @@ def test_projector_layer(assets: Path, mesh: str, backface: str) -> None:
         texmat, projview, projnormal = projector_matrices(lay, inputs.env)
         x = texgen.homogeneous(inputs.env.centred)
         want, valid = texgen.projector_coords(
-            inputs.env.centred, inputs.mesh.normals, texmat, projview, projnormal,
-            orthographic=False, backface=backface, depth_clip=False)
+            inputs.env.centred,
+            inputs.mesh.normals,
+            texmat,
+            projview,
+            projnormal,
+            orthographic=False,
+            backface=backface,
+            depth_clip=False,
+        )
         got = out["v_stq0"].astype(np.float64)
         bound = dot_bound(texmat, x)
         assert (np.abs(got - want) <= bound).all(), np.abs(got - want).max()
@@ -104,18 +123,23 @@ def test_sphere_map_layer(assets: Path, mesh: str, mode: str) -> None:
     layer = {"effect": "sphere_map", "texture": "t", "mode": mode}
     doc = base_scene(assets, mesh, [layer])
     doc["model"] = {"rotate_deg": [20, 35, 0], "scale": [1, 1.5, 0.7]}
-    with gl_job(doc) as (job, inputs, scene):
+    with gl_job(doc) as (job, inputs, _scene):
         out = job.capture(job_programs(), 0.0)
         env = inputs.env
-        want, valid = texgen.sphere_map_coords(env.centred, inputs.mesh.normals,
-                                               env.view @ env.model_c,
-                                               tf.normal_matrix(env.view @ env.model), mode=mode)
+        want, valid = texgen.sphere_map_coords(
+            env.centred,
+            inputs.mesh.normals,
+            env.view @ env.model_c,
+            tf.normal_matrix(env.view @ env.model),
+            mode=mode,
+        )
         got = out["v_st0"].astype(np.float64)
         if mode == "normal":
             bound = np.full(len(got), 1e-6)
         else:
-            n, _ = texgen.safe_normalize(inputs.mesh.normals @ tf.normal_matrix(
-                env.view @ env.model).T)
+            n, _ = texgen.safe_normalize(
+                inputs.mesh.normals @ tf.normal_matrix(env.view @ env.model).T
+            )
             u, _ = texgen.safe_normalize(texgen.apply(env.view @ env.model_c, env.centred)[:, :3])
             r = u - 2 * n * np.einsum("ij,ij->i", n, u)[:, None]
             m = 2 * np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2 + (r[:, 2] + 1) ** 2)

@@ -43,8 +43,9 @@ def test_projector_known_pose_maps_known_points() -> None:
     proj = tf.perspective(90, 1, 1, 10)
     tm = tf.texture_bias() @ proj @ view
     pts = np.array([[0, 0, 0], [1, 1, 0], [-5, 0, 0], [0, 0, 4.0]])
-    stq, valid = texgen.projector_coords(pts, None, tm, view, None, orthographic=False,
-                                         backface="none", depth_clip=False)
+    stq, valid = texgen.projector_coords(
+        pts, None, tm, view, None, orthographic=False, backface="none", depth_clip=False
+    )
     s = stq[:, 0] / stq[:, 3]
     t = stq[:, 1] / stq[:, 3]
     np.testing.assert_allclose(stq[:, 3], [5, 5, 5, 1])
@@ -57,8 +58,9 @@ def test_projector_behind_is_masked_and_q_negative() -> None:
     view = tf.look_at([0, 0, 5], [0, 0, 0], [0, 1, 0])
     tm = tf.texture_bias() @ tf.perspective(60, 1, 0.1, 10) @ view
     pts = np.array([[0, 0, 6.0], [0, 0, 5.0], [0, 0, 5 - 1e-7]])
-    stq, valid = texgen.projector_coords(pts, None, tm, view, None, orthographic=False,
-                                         backface="none", depth_clip=False)
+    stq, valid = texgen.projector_coords(
+        pts, None, tm, view, None, orthographic=False, backface="none", depth_clip=False
+    )
     assert stq[0, 3] < 0 and stq[1, 3] == 0 and 0 < stq[2, 3] <= EPS_Q
     assert not valid.any()
 
@@ -66,8 +68,9 @@ def test_projector_behind_is_masked_and_q_negative() -> None:
 @settings(max_examples=200, deadline=None)
 @given(p=vec3, eye=vec3, target=vec3)
 @example(p=np.zeros(3), eye=np.array([0, 0, 1.0]), target=np.zeros(3))
-def test_q_sign_follows_the_projector_plane(p: np.ndarray, eye: np.ndarray,
-                                            target: np.ndarray) -> None:
+def test_q_sign_follows_the_projector_plane(
+    p: np.ndarray, eye: np.ndarray, target: np.ndarray
+) -> None:
     forward = target - eye
     if np.linalg.norm(forward) < 1e-3 or np.linalg.norm(np.cross(forward, [0, 1, 0])) < 1e-3:
         return
@@ -87,8 +90,7 @@ def test_q_sign_follows_the_projector_plane(p: np.ndarray, eye: np.ndarray,
 @example(n=np.zeros(3), p=np.zeros(3), mode="normal")
 def test_sphere_map_in_unit_square_and_finite(n: np.ndarray, p: np.ndarray, mode: str) -> None:
     view = tf.look_at([0, 0, 3], [0, 0, 0], [0, 1, 0])
-    st_, valid = texgen.sphere_map_coords(p[None], n[None], view, tf.normal_matrix(view),
-                                          mode=mode)
+    st_, valid = texgen.sphere_map_coords(p[None], n[None], view, tf.normal_matrix(view), mode=mode)
     assert np.isfinite(st_).all()
     assert (st_ >= -1e-12).all() and (st_ <= 1 + 1e-12).all()
     if np.linalg.norm(n) == 0:

@@ -14,8 +14,11 @@ import pytest
 from renderer.render import load_inputs
 from schemas import Limits, SceneError, parse_scene, parse_scene_json
 
-TRI = {"positions": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "indices": [[0, 1, 2]],
-       "uvs": [[0, 0], [1, 0], [0, 1]]}
+TRI = {
+    "positions": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+    "indices": [[0, 1, 2]],
+    "uvs": [[0, 0], [1, 0], [0, 1]],
+}
 GOOD: dict[str, Any] = {
     "mesh": TRI,
     "textures": {"c": {"builtin": "checker", "size": 16}},
@@ -83,27 +86,49 @@ CASES: list[tuple[str, dict[str, Any], str]] = [
     ("zero output", with_("/output", {"width": 0}), "/output/width"),
     ("oversize output", with_("/output", {"height": 5000}), "/output/height"),
     ("bad format", with_("/output", {"formats": ["gif"]}), "/output/formats/0"),
-    ("non-affine matrix", with_("/layers/0/matrix", [[1, 0, 0], [0, 1, 0], [1, 0, 1]]),
-     "/layers/0/matrix/2"),
-    ("matrix with offset", with_("/layers/0", {"effect": "matrix", "texture": "c", "offset": [1, 0],
-                                               "matrix": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}),
-     "/layers/0/offset"),
-    ("non-affine model", with_("/model", [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0],
-                                          [0, 0, 1, 1]]), "/model/3"),
+    (
+        "non-affine matrix",
+        with_("/layers/0/matrix", [[1, 0, 0], [0, 1, 0], [1, 0, 1]]),
+        "/layers/0/matrix/2",
+    ),
+    (
+        "matrix with offset",
+        with_(
+            "/layers/0",
+            {
+                "effect": "matrix",
+                "texture": "c",
+                "offset": [1, 0],
+                "matrix": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+            },
+        ),
+        "/layers/0/offset",
+    ),
+    (
+        "non-affine model",
+        with_("/model", [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]]),
+        "/model/3",
+    ),
     ("too many frames", with_("/frames", {"count": 1001}), "/frames/count"),
     ("empty times", with_("/frames", {"times": []}), "/frames/times"),
     ("nan time", with_("/frames", {"times": [0, float("nan")]}), "/frames/times/1"),
     ("negative fps", with_("/frames", {"count": 2, "fps": -1}), "/frames/fps"),
     ("too many layers", with_("/layers", [GOOD["layers"][0]] * 9), "/layers"),
     ("bad base64", with_("/textures/c", {"data": "@@@@"}), "/textures/c/data"),
-    ("oversize texture", with_("/textures/c", {"builtin": "checker", "size": 10000}),
-     "/textures/c/size"),
+    (
+        "oversize texture",
+        with_("/textures/c", {"builtin": "checker", "size": 10000}),
+        "/textures/c/size",
+    ),
     ("strength negative", with_("/layers/0/strength", -1), "/layers/0/strength"),
     ("bad quality", with_("/quality", "ultra"), "/quality"),
     ("bad msaa", with_("/quality", {"msaa": 3}), "/quality/msaa"),
     ("bad background", with_("/output", {"background": [0, 0, 0]}), "/output/background/3"),
-    ("bad model row", with_("/model", [[1, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
-     "/model/0/3"),
+    (
+        "bad model row",
+        with_("/model", [[1, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+        "/model/0/3",
+    ),
     ("bool as number", with_("/mesh/positions/0/0", True), "/mesh/positions/0/0"),
 ]
 
@@ -150,21 +175,38 @@ def test_limits_are_configurable() -> None:
 # -- errors found while loading (after validation, before any GL work) ---------------------
 
 LOAD_CASES: list[tuple[str, dict[str, Any], str]] = [
-    ("corrupt png", with_("/textures/c", {"data": b64(b"\x89PNG\r\n\x1a\n" + b"garbage" * 20)}),
-     "/textures/c/data"),
+    (
+        "corrupt png",
+        with_("/textures/c", {"data": b64(b"\x89PNG\r\n\x1a\n" + b"garbage" * 20)}),
+        "/textures/c/data",
+    ),
     ("truncated png", with_("/textures/c", {"data": png_b64(8, 8)[:60]}), "/textures/c/data"),
     ("not an image", with_("/textures/c", {"data": b64(b"hello world")}), "/textures/c/data"),
-    ("png over the texture limit", with_("/textures/c", {"data": png_b64(40, 2)}),
-     "/textures/c/data"),
-    ("truncated obj", with_("/mesh", {"data": b64(b"v 0 0 0\nv 1 0 0\nf 1 2"), "format": "obj"}),
-     "/mesh/data"),
-    ("obj without faces", with_("/mesh", {"data": b64(b"v 0 0 0\n"), "format": "obj"}),
-     "/mesh/data"),
-    ("garbage glb", with_("/mesh", {"data": b64(b"glTF" + b"\x00" * 40), "format": "glb"}),
-     "/mesh/data"),
-    ("obj without uvs read by a matrix layer",
-     with_("/mesh", {"data": b64(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), "format": "obj"}),
-     "/mesh/uvs"),
+    (
+        "png over the texture limit",
+        with_("/textures/c", {"data": png_b64(40, 2)}),
+        "/textures/c/data",
+    ),
+    (
+        "truncated obj",
+        with_("/mesh", {"data": b64(b"v 0 0 0\nv 1 0 0\nf 1 2"), "format": "obj"}),
+        "/mesh/data",
+    ),
+    (
+        "obj without faces",
+        with_("/mesh", {"data": b64(b"v 0 0 0\n"), "format": "obj"}),
+        "/mesh/data",
+    ),
+    (
+        "garbage glb",
+        with_("/mesh", {"data": b64(b"glTF" + b"\x00" * 40), "format": "glb"}),
+        "/mesh/data",
+    ),
+    (
+        "obj without uvs read by a matrix layer",
+        with_("/mesh", {"data": b64(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), "format": "obj"}),
+        "/mesh/uvs",
+    ),
 ]
 
 

@@ -1,0 +1,79 @@
+"""The command line as a user types it: exit codes, messages, files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from renderer.cli import EXAMPLES
+
+
+def texgen(*args: str, stdin: str | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "renderer.cli", *args],
+        input=stdin,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_schema_is_json_schema() -> None:
+    out = texgen("schema")
+    assert out.returncode == 0
+    schema = json.loads(out.stdout)
+    assert "mesh" in schema["properties"] and "layers" in schema["properties"]
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_examples_are_valid_scenes(name: str) -> None:
+    from schemas import parse_scene_json
+
+    out = texgen("example", name)
+    assert out.returncode == 0
+    parse_scene_json(out.stdout)
+
+
+def test_invalid_scene_exits_2_with_pointer_and_no_traceback(tmp_path: Path) -> None:
+    out = texgen("render", "-", "-o", str(tmp_path), stdin='{"mesh": {"builtin": "cone"}}')
+    assert out.returncode == 2
+    assert "/mesh/builtin" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_missing_file_exits_2(tmp_path: Path) -> None:
+    out = texgen("texcoords", str(tmp_path / "nope.json"), "-o", str(tmp_path / "x.npz"))
+    assert out.returncode == 2 and "cannot read" in out.stderr
+
+
+@pytest.mark.gl
+def test_render_example_writes_frames_coords_report(tmp_path: Path) -> None:
+    scene = tmp_path / "scene.json"
+    scene.write_text(texgen("example", "matrix").stdout)
+    out = texgen("render", str(scene), "-o", str(tmp_path / "out"))
+    assert out.returncode == 0, out.stderr
+    files = {p.name for p in (tmp_path / "out").iterdir()}
+    assert {
+        "frame_0000.png",
+        "frame_0000.exr",
+        "frame_0007.png",
+        "texcoords.npz",
+        "report.json",
+    } <= files
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["frames"]["rendered"] == 8 and report["work"]["nonfinite_pixels"] == 0
+    assert report["gl_renderer"]
+
+
+def test_texcoords_command_matches_render_export(tmp_path: Path) -> None:
+    scene = tmp_path / "scene.json"
+    scene.write_text(texgen("example", "projector").stdout)
+    out = texgen("texcoords", str(scene), "-o", str(tmp_path / "c.npz"))
+    assert out.returncode == 0, out.stderr
+    data = np.load(tmp_path / "c.npz")
+    assert data["layer0"].shape[2] == 4 and data["layer0_valid"].dtype == bool
+    assert data["positions"].dtype == np.float64
