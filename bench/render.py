@@ -1,0 +1,148 @@
+"""Render benchmark: median ms per frame for a ~100k-triangle sphere at 1024² per effect,
+MSAA 0 and 4, with read-back and encode listed apart; beside it, Mesa's fixed-function
+pipeline drawing the same mesh (bench/fixed_function.py, run in its own process).
+
+    .venv/bin/python bench/render.py [--size 1024] [--subdivisions 40] [--runs 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from renderer import encode  # noqa: E402
+from renderer.gl.context import get_context, renderer_string  # noqa: E402
+from renderer.gl.draw import JobGL  # noqa: E402
+from renderer.render import load_inputs, program_cache  # noqa: E402
+from schemas import parse_scene  # noqa: E402
+
+LAYERS: dict[str, dict[str, Any]] = {
+    "matrix": {
+        "effect": "matrix",
+        "texture": "t",
+        "scroll_per_s": [0.1, 0.0],
+        "rotate_deg_per_s": 10,
+    },
+    "projector": {
+        "effect": "projector",
+        "texture": "t",
+        "eye": [1.5, 2, 3],
+        "target": [0, 0, 0],
+        "fov_y_deg": 40,
+        "backface": "none",
+    },
+    "sphere_map": {"effect": "sphere_map", "texture": "t", "mode": "reflection"},
+}
+
+
+def median_ms(fn: Any, runs: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(times)
+
+
+def ours(effect: str, size: int, subdivisions: int, msaa: int, runs: int) -> dict[str, float]:
+    doc = {
+        "mesh": {"builtin": "sphere", "subdivisions": subdivisions},
+        "textures": {"t": {"builtin": "checker", "size": 512}},
+        "layers": [LAYERS[effect]],
+        "output": {"width": size, "height": size},
+        "quality": {"msaa": msaa},
+    }
+    scene = parse_scene(doc)
+    inputs = load_inputs(scene)
+    ctx = get_context()
+    job = JobGL(
+        ctx,
+        program_cache(ctx),
+        list(scene.layers),
+        inputs.env,
+        width=size,
+        height=size,
+        msaa=msaa,
+        background=(0, 0, 0, 0),
+        base_color=(1, 1, 1, 1),
+    )
+    try:
+        t = [0.0]
+
+        def render() -> None:
+            t[0] += 1 / 24
+            job.draw(t[0])
+            job.finish()
+
+        result = {"render": median_ms(render, runs), "readback": median_ms(job.read, runs)}
+        frame = job.read()
+        with tempfile.TemporaryDirectory() as tmp:
+            p = Path(tmp)
+            result["png8"] = median_ms(lambda: encode.write_png(p / "a.png", frame), runs)
+            result["png16"] = median_ms(lambda: encode.write_png(p / "b.png", frame, bits=16), runs)
+            result["exr_half"] = median_ms(lambda: encode.write_exr(p / "c.exr", frame), runs)
+        result["triangles"] = float(len(inputs.mesh.indices))
+        return result
+    finally:
+        job.release()
+
+
+def fixed_function(size: int, subdivisions: int, msaa: int, runs: int) -> dict[str, float]:
+    script = Path(__file__).with_name("fixed_function.py")
+    try:
+        out = subprocess.run(
+            [sys.executable, str(script), str(size), str(subdivisions), str(msaa), str(runs)],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+    except subprocess.TimeoutExpired:
+        return {}
+    if out.returncode != 0:
+        print(f"fixed-function peer failed: {out.stderr.strip()[-400:]}", file=sys.stderr)
+        return {}
+    return dict(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--subdivisions", type=int, default=40)
+    ap.add_argument("--runs", type=int, default=7)
+    args = ap.parse_args()
+    print(f"GL: {renderer_string(get_context())}")
+    print(f"{args.size}², sphere subdivisions {args.subdivisions}, median of {args.runs} runs (ms)")
+    print()
+    print(
+        "| effect | MSAA | texgen render | fixed-function render | ratio | read-back "
+        "| PNG 8 | PNG 16 | EXR half |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for msaa in (0, 4):
+        peer = fixed_function(args.size, args.subdivisions, msaa, args.runs)
+        for effect in LAYERS:
+            r = ours(effect, args.size, args.subdivisions, msaa, args.runs)
+            ff = peer.get(effect)
+            ratio = f"{r['render'] / ff:.2f}×" if ff else "n/a"
+            ff_s = f"{ff:.1f}" if ff else "n/a"
+            print(
+                f"| {effect} | {msaa} | {r['render']:.1f} | {ff_s} | {ratio} | "
+                f"{r['readback']:.1f} | {r['png8']:.1f} | {r['png16']:.1f} | "
+                f"{r['exr_half']:.1f} |",
+                flush=True,
+            )
+    print(f"\ntriangles: {int(r['triangles'])}")
+
+
+if __name__ == "__main__":
+    main()
