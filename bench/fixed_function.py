@@ -20,12 +20,12 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 os.environ.setdefault("EGL_PLATFORM", "surfaceless")  # Mesa: no display server
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import numpy as np  # noqa: E402
-from OpenGL import EGL, GL  # noqa: E402
+import numpy as np
+from OpenGL import EGL, GL
 
-from renderer import transforms as tf  # noqa: E402
-from renderer.meshes import builtin_mesh  # noqa: E402
-from schemas.scene import BuiltinMesh  # noqa: E402
+from renderer import transforms as tf
+from renderer.meshes import builtin_mesh
+from schemas.scene import BuiltinMesh
 
 
 def make_context() -> None:

@@ -19,11 +19,11 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from renderer import encode  # noqa: E402
-from renderer.gl.context import get_context, renderer_string  # noqa: E402
-from renderer.gl.draw import JobGL  # noqa: E402
-from renderer.render import load_inputs, program_cache  # noqa: E402
-from schemas import parse_scene  # noqa: E402
+from renderer import encode
+from renderer.gl.context import get_context, renderer_string
+from renderer.gl.draw import JobGL
+from renderer.render import load_inputs, program_cache
+from schemas import parse_scene
 
 LAYERS: dict[str, dict[str, Any]] = {
     "matrix": {
