@@ -164,7 +164,7 @@ def main() -> None:
         GL.glMatrixMode(GL.GL_MODELVIEW)
         frame = [0]
 
-        def draw() -> None:
+        def draw(effect: str = effect, frame: list[int] = frame) -> None:
             frame[0] += 1
             if effect == "matrix":
                 GL.glMatrixMode(GL.GL_TEXTURE)
