@@ -22,7 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from renderer import encode
 from renderer.gl.context import get_context, renderer_string
 from renderer.gl.draw import JobGL
-from renderer.render import load_inputs, program_cache
+from renderer.gl.programs import program_cache
+from renderer.render import load_inputs
 from schemas import parse_scene
 
 LAYERS: dict[str, dict[str, Any]] = {

@@ -65,7 +65,7 @@ def vertex_normals(positions: F64, indices: NDArray[np.int32]) -> F64:
     return unit_normals(acc)
 
 
-def _grid(nu: int, nv: int) -> tuple[F64, F64, NDArray[np.int32]]:
+def _grid(nu: int, nv: int) -> tuple[F64, NDArray[np.int32]]:
     """A (nu+1)×(nv+1) vertex grid: its uvs in [0, 1]² and its CCW triangles."""
     u, v = np.meshgrid(np.linspace(0, 1, nu + 1), np.linspace(0, 1, nv + 1))
     uv = np.stack([u.ravel(), v.ravel()], axis=1)
@@ -73,14 +73,14 @@ def _grid(nu: int, nv: int) -> tuple[F64, F64, NDArray[np.int32]]:
     a = (j * (nu + 1) + i).ravel()
     b, c, d = a + 1, a + nu + 1, a + nu + 2
     tris = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
-    return uv, uv.copy(), tris
+    return uv, tris
 
 
 def builtin_mesh(spec: BuiltinMesh) -> Mesh:
     s = spec.subdivisions
     kind = spec.builtin
     if kind in ("sphere", "torus"):
-        uv, _, tris = _grid(8 * s, 4 * s)
+        uv, tris = _grid(8 * s, 4 * s)
         phi = 2 * math.pi * uv[:, 0]
         if kind == "sphere":
             theta = math.pi * uv[:, 1]
@@ -95,7 +95,7 @@ def builtin_mesh(spec: BuiltinMesh) -> Mesh:
             n = ring * -np.cos(theta)[:, None] + np.array([0, 1.0, 0]) * -np.sin(theta)[:, None]
             pos = ring * big + small * n
         return Mesh(pos, unit_normals(n), uv, tris, normals_computed=False)
-    uv, _, tris = _grid(s, s)
+    uv, tris = _grid(s, s)
     flat = np.concatenate([uv * 2 - 1, np.zeros((len(uv), 1))], 1)
     if kind == "plane":
         normals = np.tile([0.0, 0.0, 1.0], (len(uv), 1))

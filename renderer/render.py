@@ -108,6 +108,7 @@ def render_scene(
     """Render every frame of ``scene`` into ``out_dir``; write coordinates and report.json."""
     from renderer.gl.context import get_context, renderer_string
     from renderer.gl.draw import JobGL
+    from renderer.gl.programs import program_cache
 
     out_dir.mkdir(parents=True, exist_ok=True)
     timings = Timings()
@@ -126,13 +127,9 @@ def render_scene(
     files: list[str] = []
     nonfinite = 0
     qa_mask = None
-    with timings.phase("compile"):
-        from renderer.gl.programs import Signature
-
-        programs.get(Signature.of(layers))
     job: JobGL | None = None
     try:
-        with timings.phase("upload"):
+        with timings.phase("upload"):  # compilation is timed inside, and moved out below
             job = JobGL(
                 ctx,
                 programs,
@@ -144,6 +141,8 @@ def render_scene(
                 background=out.background,
                 base_color=scene.base_color,
             )
+        timings.ms["compile"] = job.compile_ms
+        timings.ms["upload"] -= job.compile_ms
         for k, t in enumerate(unique):
             with timings.phase("render"):
                 job.draw(t)
@@ -247,16 +246,3 @@ def _write_frame(
             encode.write_exr(path, frame, pixel_type=scene.output.exr_type)
         names.append(path.name)
     return names
-
-
-_caches: dict[int, Any] = {}
-
-
-def program_cache(ctx: Any) -> Any:
-    """The context's program cache (one per process, as the context)."""
-    from renderer.gl.programs import ProgramCache
-
-    cache = _caches.get(id(ctx))
-    if cache is None:
-        cache = _caches[id(ctx)] = ProgramCache(ctx)
-    return cache

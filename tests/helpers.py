@@ -8,7 +8,8 @@ from typing import Any
 
 from renderer.gl.context import get_context
 from renderer.gl.draw import JobGL
-from renderer.render import load_inputs, program_cache
+from renderer.gl.programs import program_cache
+from renderer.render import load_inputs
 from schemas import Scene, parse_scene
 
 

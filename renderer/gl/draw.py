@@ -6,6 +6,7 @@ Every object is created through ``JobGL._own`` and released in ``release`` (call
 
 from __future__ import annotations
 
+import time
 from typing import Any, TypeVar
 
 import moderngl
@@ -70,7 +71,10 @@ class JobGL:
         self.uploaded: list[str] = []
         self.upload_bytes = 0
         self.sig = Signature.of(layers)
+        self.programs = programs
+        start = time.perf_counter()
         self.program = programs.get(self.sig)
+        self.compile_ms = (time.perf_counter() - start) * 1e3
         self.samples = min(msaa, ctx.max_samples) if msaa > 1 else 0
         try:
             self._upload()
@@ -156,10 +160,13 @@ class JobGL:
 
     # -- frames ---------------------------------------------------------------------------
 
-    def set_time(self, t: float) -> None:
+    def _set_layer_uniforms(self, program: moderngl.Program, t: float) -> None:
         for i, layer in enumerate(self.layers):
             for name, value in effect_of(layer).uniforms(layer, self.env, t).items():
-                write_uniform(self.program, f"{name}{i}", value)
+                write_uniform(program, f"{name}{i}", value)
+
+    def set_time(self, t: float) -> None:
+        self._set_layer_uniforms(self.program, t)
 
     def draw(self, t: float, fbo: moderngl.Framebuffer | None = None) -> None:
         self.set_time(t)
@@ -194,24 +201,21 @@ class JobGL:
         raw = self._qa_fbo.read(components=1, dtype="u4", attachment=1)
         return np.frombuffer(raw, dtype=np.uint32).reshape(h, w)[::-1]
 
-    def capture(self, programs: ProgramCache, t: float) -> dict[str, NDArray[np.float32]]:
+    def capture(self, t: float) -> dict[str, NDArray[np.float32]]:
         """The vertex stage's outputs per vertex, by transform feedback (for tests)."""
-        program = programs.get(self.sig, capture=True)
-        for i, layer in enumerate(self.layers):
-            for name, value in effect_of(layer).uniforms(layer, self.env, t).items():
-                write_uniform(program, f"{name}{i}", value)
+        program = self.programs.get(self.sig, capture=True)
+        self._set_layer_uniforms(program, t)
         write_uniform(program, "u_mvp", mvp(self.env))
-        names = self.sig.varyings()
-        widths = {"v_stq": 4, "v_st": 2, "v_face": 1, "v_valid": 1}
-        sizes = [next(w for k, w in widths.items() if n.rstrip("0123456789") == k) for n in names]
+        varyings = self.sig.varyings()
+        floats = sum(width for _, width in varyings)
         n = len(self.env.mesh.positions)
-        out_buf = self._own(self.ctx.buffer(reserve=n * sum(sizes) * 4))
+        out_buf = self._own(self.ctx.buffer(reserve=n * floats * 4))
         vao = self._own(self.ctx.vertex_array(program, self.content))
         self.fbo.use()  # a draw needs a complete framebuffer bound, even with nothing drawn
         vao.transform(out_buf, mode=moderngl.POINTS, vertices=n)
-        data = np.frombuffer(out_buf.read(), dtype=np.float32).reshape(n, sum(sizes))
+        data = np.frombuffer(out_buf.read(), dtype=np.float32).reshape(n, floats)
         result, col = {}, 0
-        for name, width in zip(names, sizes, strict=True):
+        for name, width in varyings:
             result[name] = data[:, col : col + width].copy()
             col += width
         return result

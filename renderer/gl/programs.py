@@ -50,19 +50,20 @@ class Signature:
         )
         return Signature(sigs, attributes_read(layers))
 
-    def varyings(self) -> list[str]:
-        """What a transform-feedback capture of the vertex stage records, in order."""
-        out: list[str] = []
+    def varyings(self) -> list[tuple[str, int]]:
+        """(name, float count) of what a transform-feedback capture of the vertex stage
+        records, in order."""
+        out: list[tuple[str, int]] = []
         for lay in self.layers:
             i = lay.index
             if lay.effect == "projector":
-                out.append(f"v_stq{i}")
+                out.append((f"v_stq{i}", 4))
                 if lay.sig[0] != "none":
-                    out.append(f"v_face{i}")
+                    out.append((f"v_face{i}", 1))
             else:
-                out.append(f"v_st{i}")
+                out.append((f"v_st{i}", 2))
                 if lay.effect == "sphere_map":
-                    out.append(f"v_valid{i}")
+                    out.append((f"v_valid{i}", 1))
         return out
 
 
@@ -119,7 +120,9 @@ class ProgramCache:
         vert, frag = assemble(sig)
         try:
             if capture:
-                program = self.ctx.program(vertex_shader=vert, varyings=tuple(sig.varyings()))
+                program = self.ctx.program(
+                    vertex_shader=vert, varyings=tuple(name for name, _ in sig.varyings())
+                )
             else:
                 program = self.ctx.program(vertex_shader=vert, fragment_shader=frag)
         except moderngl.Error as exc:
@@ -134,3 +137,14 @@ class ProgramCache:
         for program in self._programs.values():
             program.release()
         self._programs.clear()
+
+
+_caches: dict[int, ProgramCache] = {}
+
+
+def program_cache(ctx: moderngl.Context) -> ProgramCache:
+    """The context's program cache: one per process, like the context, kept across jobs."""
+    cache = _caches.get(id(ctx))
+    if cache is None:
+        cache = _caches[id(ctx)] = ProgramCache(ctx)
+    return cache

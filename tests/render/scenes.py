@@ -13,15 +13,16 @@ from tests.conftest import asset_mesh, asset_texture
 
 def fit_model(
     assets: Path, name: str, rotate_deg: tuple[float, float, float] = (0, 0, 0), size: float = 2.0
-) -> dict[str, Any]:
-    """A TRS that scales the mesh to ``size`` across and centres it (rotation after)."""
+) -> list[list[float]]:
+    """A 4×4 model matrix that centres the mesh, scales it to ``size`` across, then rotates."""
     bounds = trimesh.load(assets / "meshes" / f"{name}.obj", process=False).bounds
     s = size / float(np.max(bounds[1] - bounds[0]))
     c = (bounds[0] + bounds[1]) / 2
     from renderer import transforms as tf
 
     m = tf.trs([0, 0, 0], rotate_deg, [1, 1, 1]) @ tf.scale([s, s, s]) @ tf.translate(-c)
-    return {"matrix": m.tolist()}
+    rows: list[list[float]] = m.tolist()
+    return rows
 
 
 def scene(
@@ -37,7 +38,7 @@ def scene(
 ) -> dict[str, Any]:
     doc: dict[str, Any] = {
         "mesh": asset_mesh(assets, mesh),
-        "model": fit_model(assets, mesh, rotate)["matrix"],
+        "model": fit_model(assets, mesh, rotate),
         "camera": {"eye": list(eye), "target": [0, 0, 0], "fov_y_deg": 40},
         "textures": textures,
         "layers": layers,

@@ -126,7 +126,11 @@ HARD: dict[str, dict[str, Any]] = {
         "layers": [{"effect": "sphere_map", "texture": "t", "mode": "reflection"}],
     },
     "zero_and_non_unit_normals": {
-        "mesh": {"builtin": "plane"} | {},
+        "mesh": {
+            "positions": [[-1, -1, 0], [1, -1, 0], [0, 1, 0], [1, 1, 0]],
+            "normals": [[0, 0, 0], [0, 0, 50], [0, 1e-30, 0], [3, 0, 4]],
+            "indices": [[0, 1, 2], [1, 3, 2]],
+        },
         "layers": [
             {"effect": "sphere_map", "texture": "t", "mode": "normal"},
             {"effect": "projector", "texture": "t", "eye": [0, 0, 2], "target": [0, 0, 0]},
@@ -220,11 +224,6 @@ HARD: dict[str, dict[str, Any]] = {
             {"effect": "projector", "texture": "t", "eye": [0, 0, 2], "target": [0, 0, 0]},
         ],
     },
-}
-HARD["zero_and_non_unit_normals"]["mesh"] = {
-    "positions": [[-1, -1, 0], [1, -1, 0], [0, 1, 0], [1, 1, 0]],
-    "normals": [[0, 0, 0], [0, 0, 50], [0, 1e-30, 0], [3, 0, 4]],
-    "indices": [[0, 1, 2], [1, 3, 2]],
 }
 
 

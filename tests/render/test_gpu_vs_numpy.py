@@ -27,11 +27,6 @@ U32 = 2.0**-24
 MESHES = ["spot", "stanford-bunny", "teapot", "suzanne"]
 
 
-def camera_for(name: str) -> dict[str, Any]:
-    # suzanne sits far off the origin: aim the camera at it
-    return {"eye": [0, 0, 3], "target": [0, 0, 0]}
-
-
 def base_scene(assets: Path, mesh: str, layers: list[dict[str, Any]]) -> dict[str, Any]:
     return {
         "mesh": asset_mesh(assets, mesh),
@@ -60,18 +55,11 @@ def test_matrix_layer(assets: Path, mesh: str) -> None:
     }
     with gl_job(base_scene(assets, mesh, [layer])) as (job, inputs, scene):
         t = 12.5
-        got = job.capture(job_programs(), t)["v_st0"].astype(np.float64)
+        got = job.capture(t)["v_st0"].astype(np.float64)
         lay = scene.layers[0]
         want, _ = texgen.matrix_coords(matrix_source(lay, inputs.env), matrix_k(lay, inputs.env, t))
         bound = dot_bound(matrix_k(lay, inputs.env, t), matrix_source(lay, inputs.env))
         assert (np.abs(got - want) <= bound).all(), np.abs(got - want).max()
-
-
-def job_programs() -> Any:
-    from renderer.gl.context import get_context
-    from renderer.render import program_cache
-
-    return program_cache(get_context())
 
 
 @pytest.mark.gl
@@ -89,7 +77,7 @@ def test_projector_layer(assets: Path, mesh: str, backface: str) -> None:
     }
     doc = base_scene(assets, mesh, [layer])
     with gl_job(doc) as (job, inputs, scene):
-        out = job.capture(job_programs(), 0.0)
+        out = job.capture(0.0)
         lay = scene.layers[0]
         texmat, projview, projnormal = projector_matrices(lay, inputs.env)
         x = texgen.homogeneous(inputs.env.centred)
@@ -124,7 +112,7 @@ def test_sphere_map_layer(assets: Path, mesh: str, mode: str) -> None:
     doc = base_scene(assets, mesh, [layer])
     doc["model"] = {"rotate_deg": [20, 35, 0], "scale": [1, 1.5, 0.7]}
     with gl_job(doc) as (job, inputs, _scene):
-        out = job.capture(job_programs(), 0.0)
+        out = job.capture(0.0)
         env = inputs.env
         want, valid = texgen.sphere_map_coords(
             env.centred,
