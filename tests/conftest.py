@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -33,7 +34,10 @@ def _numpy_strict() -> Iterator[None]:
 @pytest.fixture(scope="session")
 def assets() -> Path:
     if not ASSETS.is_dir():
-        pytest.skip(f"../shared/assets not found at {ASSETS}")
+        message = f"../shared/assets not found at {ASSETS}"
+        if os.environ.get("TEXGEN_REQUIRE_ASSETS"):  # set by .ci/run: CI always has them
+            pytest.fail(message)
+        pytest.skip(message)
     return ASSETS
 
 
