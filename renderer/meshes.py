@@ -16,7 +16,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from schemas import Limits, SceneError
-from schemas.scene import BuiltinMesh, FileMesh, InlineMesh
+from renderer.assets import AssetLookup, no_assets
+from renderer.cache import LRU, spec_key
+from schemas.scene import AssetMesh, BuiltinMesh, FileMesh, InlineMesh
 
 F64 = NDArray[np.float64]
 
@@ -141,38 +143,57 @@ def inline_mesh(spec: InlineMesh) -> Mesh:
 
 
 def file_mesh(spec: FileMesh, limits: Limits) -> Mesh:
+    return mesh_from_bytes(spec.payload(), spec.format, "/mesh/data", limits)
+
+
+def asset_mesh(spec: AssetMesh, limits: Limits, assets: AssetLookup) -> Mesh:
+    try:
+        found = assets(spec.asset)
+    except KeyError:
+        raise SceneError.at("/mesh/asset", f"no asset {spec.asset}") from None
+    fmt = spec.format or found.format
+    if fmt is None:
+        raise SceneError.at(
+            "/mesh/format", "the asset was uploaded without a mesh format: give one here"
+        )
+    return mesh_from_bytes(found.data, fmt, "/mesh/asset", limits)
+
+
+def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
+    """Load a mesh file with trimesh, keeping its vertices as stored; ``where`` is the pointer
+    errors name."""
     import trimesh
 
     try:
-        loaded = trimesh.load(io.BytesIO(spec.payload()), file_type=spec.format, process=False)
+        loaded = trimesh.load(io.BytesIO(data), file_type=fmt, process=False)
         if isinstance(loaded, trimesh.Scene):
             parts = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
             loaded = parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
     except Exception as exc:  # trimesh raises many kinds; each is a bad file, not a crash
-        raise SceneError.at("/mesh/data", f"could not be read as {spec.format}: {exc}") from None
+        raise SceneError.at(where, f"could not be read as {fmt}: {exc}") from None
     if not isinstance(loaded, trimesh.Trimesh):
-        raise SceneError.at("/mesh/data", f"holds no triangle mesh ({type(loaded).__name__})")
+        raise SceneError.at(where, f"holds no triangle mesh ({type(loaded).__name__})")
     pos = np.asarray(loaded.vertices, dtype=np.float64)
     faces = np.asarray(loaded.faces)
     if len(pos) == 0 or faces.ndim != 2 or len(faces) == 0:
-        raise SceneError.at("/mesh/data", f"holds no triangles (a truncated {spec.format} file?)")
+        raise SceneError.at(where, f"holds no triangles (a truncated {fmt} file?)")
     if len(pos) > limits.vertices:
         raise SceneError.at(
-            "/mesh/data", f"{len(pos)} vertices exceed the limit of {limits.vertices}"
+            where, f"{len(pos)} vertices exceed the limit of {limits.vertices}"
         )
     if len(faces) > limits.triangles:
         raise SceneError.at(
-            "/mesh/data", f"{len(faces)} triangles exceed the limit of {limits.triangles}"
+            where, f"{len(faces)} triangles exceed the limit of {limits.triangles}"
         )
     if faces.min() < 0 or faces.max() >= len(pos):
-        raise SceneError.at("/mesh/data", "has face indices out of range")
+        raise SceneError.at(where, "has face indices out of range")
     if not np.isfinite(pos).all():
-        raise SceneError.at("/mesh/data", "has non-finite vertex positions")
+        raise SceneError.at(where, "has non-finite vertex positions")
     idx = faces.astype(np.int32)
     uv = getattr(loaded.visual, "uv", None)
     uvs = np.asarray(uv, dtype=np.float64) if uv is not None and len(uv) == len(pos) else None
     if uvs is not None and not np.isfinite(uvs).all():
-        raise SceneError.at("/mesh/data", "has non-finite texture coordinates")
+        raise SceneError.at(where, "has non-finite texture coordinates")
     given = loaded._cache.cache.get("vertex_normals")
     if given is not None and len(given) == len(pos) and np.isfinite(given).all():
         return Mesh(
@@ -181,9 +202,38 @@ def file_mesh(spec: FileMesh, limits: Limits) -> Mesh:
     return Mesh(pos, vertex_normals(pos, idx), uvs, idx, normals_computed=True)
 
 
-def load_mesh(spec: BuiltinMesh | FileMesh | InlineMesh, limits: Limits) -> Mesh:
-    if isinstance(spec, BuiltinMesh):
-        return builtin_mesh(spec)
-    if isinstance(spec, InlineMesh):
-        return inline_mesh(spec)
-    return file_mesh(spec, limits)
+def _nbytes(mesh: Mesh) -> int:
+    uv = 0 if mesh.uvs is None else mesh.uvs.nbytes
+    return mesh.positions.nbytes + mesh.normals.nbytes + mesh.indices.nbytes + uv
+
+
+MESH_CACHE: LRU[Mesh] = LRU(256 * 1024 * 1024, _nbytes)
+
+
+def load_mesh(
+    spec: BuiltinMesh | FileMesh | InlineMesh | AssetMesh,
+    limits: Limits,
+    assets: AssetLookup = no_assets,
+) -> Mesh:
+    """Load (or take from this process's cache) the mesh a scene names."""
+
+    def make() -> Mesh:
+        if isinstance(spec, BuiltinMesh):
+            return builtin_mesh(spec)
+        if isinstance(spec, InlineMesh):
+            return inline_mesh(spec)
+        if isinstance(spec, AssetMesh):
+            return asset_mesh(spec, limits, assets)
+        return file_mesh(spec, limits)
+
+    def frozen() -> Mesh:
+        mesh = make()
+        for a in (mesh.positions, mesh.normals, mesh.uvs, mesh.indices):
+            if a is not None:
+                a.flags.writeable = False
+        return mesh
+
+    mesh = MESH_CACHE.get_or_make(spec_key(spec), frozen)
+    if len(mesh.positions) > limits.vertices or len(mesh.indices) > limits.triangles:
+        raise SceneError.at("/mesh", "the mesh exceeds the vertex or triangle limit")
+    return mesh

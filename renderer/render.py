@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
+from collections import deque
 from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,13 +17,19 @@ from typing import Any
 import numpy as np
 
 from renderer import encode, export
+from renderer.assets import AssetLookup, no_assets
 from renderer.layers import Env, attributes_read, make_env
 from renderer.meshes import Mesh, load_mesh
 from renderer.textures import Texture, load_texture
 from schemas import DEFAULT_LIMITS, Limits, Scene, SceneError
+from schemas.errors import escape
 from schemas.scene import MatrixLayer
 
 Progress = Callable[[int, int], None]
+
+
+class Cancelled(Exception):
+    """Raised by ``render_scene`` when its ``cancelled`` check turns true between frames."""
 
 
 @dataclass
@@ -45,14 +54,16 @@ class Inputs:
     env: Env
 
 
-def load_inputs(scene: Scene, limits: Limits = DEFAULT_LIMITS) -> Inputs:
-    mesh = load_mesh(scene.mesh, limits)
+def load_inputs(
+    scene: Scene, limits: Limits = DEFAULT_LIMITS, assets: AssetLookup = no_assets
+) -> Inputs:
+    mesh = load_mesh(scene.mesh, limits, assets)
     for i, layer in enumerate(scene.layers):
         if isinstance(layer, MatrixLayer) and layer.source == "uv" and mesh.uvs is None:
             raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
     used = {layer.texture for layer in scene.layers}
     textures = {
-        name: load_texture(spec, f"/textures/{name}", limits)
+        name: load_texture(spec, f"/textures/{escape(name)}", limits, assets)
         for name, spec in scene.textures.items()
         if name in used
     }
@@ -82,11 +93,13 @@ def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.Lay
     return coords
 
 
-def texcoords_only(scene: Scene, path: Path, limits: Limits = DEFAULT_LIMITS) -> dict[str, Any]:
+def texcoords_only(
+    scene: Scene, path: Path, limits: Limits = DEFAULT_LIMITS, assets: AssetLookup = no_assets
+) -> dict[str, Any]:
     """``texgen texcoords``: numpy only, no GL."""
     timings = Timings()
     with timings.phase("load"):
-        inputs = load_inputs(scene, limits)
+        inputs = load_inputs(scene, limits, assets)
     check_export(scene, len(inputs.mesh.positions), limits)
     with timings.phase("texcoords"):
         write_texcoords(scene, inputs, path)
@@ -103,9 +116,17 @@ def render_scene(
     *,
     limits: Limits = DEFAULT_LIMITS,
     progress: Progress | None = None,
+    cancelled: Callable[[], bool] | None = None,
     png_compression: int = 6,
+    encode_threads: int | None = None,
+    assets: AssetLookup = no_assets,
 ) -> dict[str, Any]:
-    """Render every frame of ``scene`` into ``out_dir``; write coordinates and report.json."""
+    """Render every frame of ``scene`` into ``out_dir``; write coordinates and report.json.
+
+    Frames are encoded on ``encode_threads`` threads (default: the CPU count) while the next
+    frame renders; OIIO releases the GIL while it compresses. ``progress(done, total)`` is called
+    as frames are written; ``cancelled()`` is checked before each frame and raises
+    ``Cancelled``."""
     from renderer.gl.context import get_context, renderer_string
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
@@ -114,7 +135,7 @@ def render_scene(
     timings = Timings()
     t_start = time.perf_counter()
     with timings.phase("load"):
-        inputs = load_inputs(scene, limits)
+        inputs = load_inputs(scene, limits, assets)
     check_export(scene, len(inputs.mesh.positions), limits)
     ctx = get_context()
     programs = program_cache(ctx)
@@ -143,19 +164,39 @@ def render_scene(
             )
         timings.ms["compile"] = job.compile_ms
         timings.ms["upload"] -= job.compile_ms
-        for k, t in enumerate(unique):
-            with timings.phase("render"):
-                job.draw(t)
-                job.finish()
-            with timings.phase("readback"):
-                frame = job.read()
-            frame, bad = encode.sanitize(frame)
-            nonfinite += bad
-            with timings.phase("encode"):
-                written = _write_frame(out_dir, k, frame, scene, png_compression)
-            files += written
-            if progress:
-                progress(k + 1, len(times))
+        threads = encode_threads or os.cpu_count() or 1
+        with ThreadPoolExecutor(threads, thread_name_prefix="encode") as pool:
+            pending: deque[Future[tuple[list[str], int, float]]] = deque()
+            done = 0
+
+            def collect(block: bool) -> None:
+                nonlocal nonfinite, done
+                while pending and (block or pending[0].done()):
+                    written, bad, ms = pending.popleft().result()
+                    files.extend(written)
+                    nonfinite += bad
+                    timings.ms["encode"] = timings.ms.get("encode", 0.0) + ms
+                    done += 1
+                    if progress:
+                        progress(done, len(times))
+
+            try:
+                for k, t in enumerate(unique):
+                    if cancelled is not None and cancelled():
+                        raise Cancelled(f"cancelled before frame {k}")
+                    with timings.phase("render"):
+                        job.draw(t)
+                        job.finish()
+                    with timings.phase("readback"):
+                        frame = job.read()
+                    pending.append(
+                        pool.submit(_encode_frame, out_dir, k, frame, scene, png_compression)
+                    )
+                    collect(block=len(pending) > 2 * threads)
+                collect(block=True)
+            finally:
+                for f in pending:
+                    f.cancel()
         if len(unique) < len(times):
             with timings.phase("encode"):
                 for k in range(1, len(times)):
@@ -232,6 +273,16 @@ def layer_qa(coords: list[export.LayerCoords], mask: np.ndarray | None) -> list[
             }
         )
     return out
+
+
+def _encode_frame(
+    out_dir: Path, k: int, frame: np.ndarray, scene: Scene, png_compression: int
+) -> tuple[list[str], int, float]:
+    """Sanitize and write one frame: (files, non-finite pixels replaced, ms spent)."""
+    start = time.perf_counter()
+    frame, bad = encode.sanitize(frame)
+    written = _write_frame(out_dir, k, frame, scene, png_compression)
+    return written, bad, (time.perf_counter() - start) * 1e3
 
 
 def _write_frame(

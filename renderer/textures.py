@@ -17,7 +17,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from schemas import Limits, SceneError
-from schemas.scene import BuiltinTexture, DataTexture, SphereMapFrom
+from renderer.assets import AssetLookup, no_assets
+from renderer.cache import LRU, spec_key
+from schemas.scene import AssetTexture, BuiltinTexture, DataTexture, SphereMapFrom
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -198,12 +200,37 @@ def sphere_map_from_panorama(pano: Texture, size: int) -> Texture:
     return Texture.of(img)
 
 
+TEXTURE_CACHE: LRU[Texture] = LRU(512 * 1024 * 1024, lambda t: t.pixels.nbytes)
+
+
 def load_texture(
-    spec: BuiltinTexture | DataTexture | SphereMapFrom, pointer: str, limits: Limits
+    spec: BuiltinTexture | DataTexture | AssetTexture | SphereMapFrom,
+    pointer: str,
+    limits: Limits,
+    assets: AssetLookup = no_assets,
 ) -> Texture:
-    if isinstance(spec, BuiltinTexture):
-        return builtin_texture(spec)
-    if isinstance(spec, DataTexture):
-        return decode_image(spec.payload(), pointer + "/data", limits, linear=spec.linear)
-    pano = load_texture(spec.sphere_map_from, pointer + "/sphere_map_from", limits)
-    return sphere_map_from_panorama(pano, spec.size)
+    """Decode (or take from this process's cache) the texture a scene names."""
+
+    def make() -> Texture:
+        if isinstance(spec, BuiltinTexture):
+            return builtin_texture(spec)
+        if isinstance(spec, DataTexture):
+            return decode_image(spec.payload(), pointer + "/data", limits, linear=spec.linear)
+        if isinstance(spec, AssetTexture):
+            try:
+                found = assets(spec.asset)
+            except KeyError:
+                raise SceneError.at(pointer + "/asset", f"no asset {spec.asset}") from None
+            return decode_image(found.data, pointer + "/asset", limits, linear=spec.linear)
+        pano = load_texture(spec.sphere_map_from, pointer + "/sphere_map_from", limits, assets)
+        return sphere_map_from_panorama(pano, spec.size)
+
+    def frozen() -> Texture:
+        tex = make()
+        tex.pixels.flags.writeable = False
+        return tex
+
+    tex = TEXTURE_CACHE.get_or_make(spec_key(spec), frozen)
+    if tex.width > limits.texture_side or tex.height > limits.texture_side:
+        raise SceneError.at(pointer, "the texture exceeds the size limit")
+    return tex

@@ -26,6 +26,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from schemas.arrays import Rows2, Rows3, Triangles
+from schemas.errors import escape
 from schemas.limits import DEFAULT_LIMITS, Limits
 
 Vec2 = tuple[FiniteFloat, FiniteFloat]
@@ -150,11 +151,14 @@ class InlineMesh(Strict):
         return self
 
 
+MeshFormat = Literal["obj", "glb", "gltf", "ply", "stl", "off"]
+
+
 class FileMesh(Strict):
     """A mesh file (base64), loaded with trimesh without merging or reordering vertices."""
 
     data: str = Field(description="base64 of the file's bytes")
-    format: Literal["obj", "glb", "gltf", "ply", "stl", "off"]
+    format: MeshFormat
 
     @field_validator("data")
     @classmethod
@@ -166,14 +170,35 @@ class FileMesh(Strict):
         return base64.b64decode(self.data)
 
 
+AssetId = Annotated[
+    str,
+    Field(
+        pattern=r"^[0-9a-f]{64}$",
+        description="the sha256 (hex) of an asset uploaded with POST /v1/assets",
+    ),
+]
+
+
+class AssetMesh(Strict):
+    """A mesh file uploaded once as an asset. ``format`` defaults to the one the asset was
+    uploaded with."""
+
+    asset: AssetId
+    format: MeshFormat | None = None
+
+
 Mesh = Annotated[
     Annotated[BuiltinMesh, Tag("~builtin")]
     | Annotated[FileMesh, Tag("~file")]
-    | Annotated[InlineMesh, Tag("~inline")],
+    | Annotated[InlineMesh, Tag("~inline")]
+    | Annotated[AssetMesh, Tag("~asset")],
     Discriminator(
-        by_keys({"builtin": "~builtin", "data": "~file", "positions": "~inline"}, "mesh_kind"),
+        by_keys(
+            {"builtin": "~builtin", "data": "~file", "positions": "~inline", "asset": "~asset"},
+            "mesh_kind",
+        ),
         custom_error_type="mesh_kind",
-        custom_error_message="must have one of 'builtin', 'positions' or 'data'",
+        custom_error_message="must have one of 'builtin', 'positions', 'data' or 'asset'",
     ),
 ]
 
@@ -288,12 +313,22 @@ class DataTexture(Strict):
         return base64.b64decode(self.data)
 
 
+class AssetTexture(Strict):
+    """An image file (PNG, JPEG or EXR) uploaded once as an asset. 8-bit data is sRGB unless
+    ``linear``."""
+
+    asset: AssetId
+    linear: bool = False
+
+
 SourceTexture = Annotated[
-    Annotated[BuiltinTexture, Tag("~builtin")] | Annotated[DataTexture, Tag("~data")],
+    Annotated[BuiltinTexture, Tag("~builtin")]
+    | Annotated[DataTexture, Tag("~data")]
+    | Annotated[AssetTexture, Tag("~asset")],
     Discriminator(
-        by_keys({"builtin": "~builtin", "data": "~data"}, "source_texture_kind"),
+        by_keys({"builtin": "~builtin", "data": "~data", "asset": "~asset"}, "source_texture_kind"),
         custom_error_type="texture_kind",
-        custom_error_message="must have 'builtin' or 'data'",
+        custom_error_message="must have 'builtin', 'data' or 'asset'",
     ),
 ]
 
@@ -316,14 +351,20 @@ class SphereMapFrom(Strict):
 Texture = Annotated[
     Annotated[BuiltinTexture, Tag("~builtin")]
     | Annotated[DataTexture, Tag("~data")]
+    | Annotated[AssetTexture, Tag("~asset")]
     | Annotated[SphereMapFrom, Tag("~sphere_map_from")],
     Discriminator(
         by_keys(
-            {"builtin": "~builtin", "data": "~data", "sphere_map_from": "~sphere_map_from"},
+            {
+                "builtin": "~builtin",
+                "data": "~data",
+                "asset": "~asset",
+                "sphere_map_from": "~sphere_map_from",
+            },
             "texture_kind",
         ),
         custom_error_type="texture_kind",
-        custom_error_message="must have one of 'builtin', 'data' or 'sphere_map_from'",
+        custom_error_message="must have one of 'builtin', 'data', 'asset' or 'sphere_map_from'",
     ),
 ]
 
@@ -577,6 +618,19 @@ class Scene(Strict):
 
     def animated(self) -> bool:
         return any(layer.animated() for layer in self.layers)
+
+    def asset_refs(self) -> list[tuple[str, str]]:
+        """Every asset the scene names, as (JSON pointer of the ``asset`` field, id)."""
+        refs = []
+        if isinstance(self.mesh, AssetMesh):
+            refs.append(("/mesh/asset", self.mesh.asset))
+        for name, tex in self.textures.items():
+            ptr = f"/textures/{escape(name)}"
+            if isinstance(tex, SphereMapFrom):
+                tex, ptr = tex.sphere_map_from, ptr + "/sphere_map_from"
+            if isinstance(tex, AssetTexture):
+                refs.append((ptr + "/asset", tex.asset))
+        return refs
 
 
 def parse_scene(data: Any, limits: Limits | None = None) -> Scene:
