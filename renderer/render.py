@@ -96,7 +96,9 @@ def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.Lay
 def texcoords_only(
     scene: Scene, path: Path, limits: Limits = DEFAULT_LIMITS, assets: AssetLookup = no_assets
 ) -> dict[str, Any]:
-    """``texgen texcoords``: numpy only, no GL."""
+    """``texgen texcoords``: numpy only, no GL. The export format is ``path``'s suffix."""
+    fmt = "json" if path.suffix == ".json" else "npz"
+    scene = scene.model_copy(update={"output": scene.output.model_copy(update={"texcoords": fmt})})
     timings = Timings()
     with timings.phase("load"):
         inputs = load_inputs(scene, limits, assets)

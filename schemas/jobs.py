@@ -1,0 +1,121 @@
+"""Models of the service's responses: jobs, problems (RFC 9457), assets, workers."""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class JobStatus(str, Enum):
+    """Where a job is in its life. The last three are terminal: a job never leaves them."""
+
+    queued = "queued"
+    """Accepted and waiting for a worker (also after a worker died and the job is retried)."""
+    running = "running"
+    """A worker is rendering it."""
+    succeeded = "succeeded"
+    """Every frame and the coordinates are written and downloadable."""
+    failed = "failed"
+    """It cannot succeed: bad input found while loading, or its attempts are used up."""
+    cancelled = "cancelled"
+    """Cancelled by ``DELETE`` before it finished."""
+
+    @property
+    def terminal(self) -> bool:
+        return self in (JobStatus.succeeded, JobStatus.failed, JobStatus.cancelled)
+
+
+class Progress(BaseModel):
+    frames_done: int = Field(ge=0)
+    frames_total: int = Field(ge=0)
+
+
+class ProblemDetail(BaseModel):
+    """One bad field: where (a JSON pointer into the request body, or the name of a query,
+    path or header parameter when ``in`` says so) and why."""
+
+    pointer: str
+    message: str
+    in_: Literal["body", "query", "path", "header"] = Field("body", alias="in")
+
+    model_config = ConfigDict(populate_by_name=True)
+
+
+class Problem(BaseModel):
+    """An error response, ``application/problem+json`` (RFC 9457)."""
+
+    type: str = "about:blank"
+    title: str
+    status: int
+    detail: str | None = None
+    instance: str | None = None
+    errors: list[ProblemDetail] | None = None
+    job_id: str | None = None
+
+
+class JobError(BaseModel):
+    """Why a job failed: ``kind`` is ``invalid`` (its input; ``errors`` name the fields),
+    ``render`` (an error while rendering), ``crashed`` (its worker died on every attempt) or
+    ``timeout`` (over the time limit on every attempt)."""
+
+    kind: Literal["invalid", "render", "crashed", "timeout"]
+    message: str
+    errors: list[ProblemDetail] | None = None
+
+
+class JobLinks(BaseModel):
+    self_: str = Field(alias="self")
+    events: str
+    frames: list[str] = Field(default_factory=list)
+    texcoords: str | None = None
+    report: str | None = None
+
+    model_config = ConfigDict(populate_by_name=True)
+
+
+class Job(BaseModel):
+    """A job resource (DESIGN §5)."""
+
+    id: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$")
+    status: JobStatus
+    progress: Progress
+    attempts: int = Field(ge=0)
+    created_at: str
+    started_at: str | None = None
+    finished_at: str | None = None
+    timings: dict[str, float] = Field(
+        default_factory=dict,
+        description="milliseconds per phase: queued, load, compile, upload, render, readback, "
+        "encode, qa, texcoords, total",
+    )
+    work: dict[str, Any] = Field(default_factory=dict)
+    qa: list[dict[str, Any]] = Field(default_factory=list)
+    error: JobError | None = None
+    links: JobLinks
+
+
+class Asset(BaseModel):
+    """An uploaded mesh or image, named by the sha256 of its bytes."""
+
+    id: str = Field(pattern=r"^[0-9a-f]{64}$")
+    size: int = Field(ge=1)
+    media_type: str
+    format: str | None = Field(None, description="mesh format; null for an image")
+    kind: Literal["mesh", "image"]
+
+
+class Worker(BaseModel):
+    index: int
+    pid: int | None
+    state: Literal["starting", "idle", "busy", "dead", "stopped"]
+    gl_renderer: str | None
+    job: str | None
+    restarts: int
+
+
+class Ready(BaseModel):
+    ready: bool
+    draining: bool
+    workers: list[Worker]

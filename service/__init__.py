@@ -1,0 +1,1 @@
+"""The HTTP service: FastAPI app, job store, embedded worker pool, client."""

@@ -1,0 +1,120 @@
+"""The FastAPI app: routers, problem responses, middleware, OpenAPI, lifespan."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+from fastapi.openapi.utils import get_openapi
+
+from schemas import Scene
+from schemas.jobs import Problem
+from service import logs, problems
+from service.assets import AssetStore
+from service.deps import Services
+from service.metrics import Metrics
+from service.middleware import BodyLimit, RequestLog
+from service.pool import EmbeddedPool
+from service.routes import assets, health, jobs, render
+from service.settings import Settings
+from service.store import JobStore
+
+log = logging.getLogger("texgen.app")
+PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
+
+
+def _openapi(app: FastAPI) -> dict[str, Any]:
+    """FastAPI's document, plus the Scene schema (routes read the body themselves, to
+    validate it against this service's limits) and problem+json on every error response."""
+    if app.openapi_schema:
+        return app.openapi_schema
+    doc = get_openapi(
+        title=app.title, version=app.version, description=app.description, routes=app.routes
+    )
+    comps = doc.setdefault("components", {}).setdefault("schemas", {})
+    scene = Scene.model_json_schema(ref_template="#/components/schemas/{model}")
+    comps.update(scene.pop("$defs", {}))
+    comps["Scene"] = scene
+    problem = Problem.model_json_schema(ref_template="#/components/schemas/{model}")
+    comps.update(problem.pop("$defs", {}))
+    comps["Problem"] = problem
+    for name in ("HTTPValidationError", "ValidationError"):
+        comps.pop(name, None)
+    for ops in doc["paths"].values():
+        for op in ops.values():
+            for code, resp in op.get("responses", {}).items():
+                if not code.isdigit() or int(code) < 400:
+                    continue
+                content = resp.get("content") or {}
+                schema = content.get("application/json", {}).get("schema", {})
+                if not content or schema in ({}, {"$ref": "#/components/schemas/HTTPValidationError"}):
+                    resp["content"] = {"application/problem+json": {"schema": PROBLEM_REF}}
+            responses = op.setdefault("responses", {})
+            if "413" not in responses and op.get("requestBody"):
+                responses["413"] = {
+                    "description": "the body is over the size limit",
+                    "content": {"application/problem+json": {"schema": PROBLEM_REF}},
+                }
+            if "422" not in responses:
+                responses["422"] = {
+                    "description": "invalid parameters",
+                    "content": {"application/problem+json": {"schema": PROBLEM_REF}},
+                }
+    app.openapi_schema = doc
+    return doc
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        store = JobStore(settings.data_dir / "jobs.sqlite")
+        metrics = Metrics()
+        pool = EmbeddedPool(settings, store, metrics)
+        services = Services(settings, store, AssetStore(settings.data_dir / "assets"), pool, metrics)
+
+        def live() -> dict[str, Any]:
+            states: dict[str, int] = {}
+            for w in pool.workers():
+                states[w.state] = states.get(w.state, 0) + 1
+            return {"jobs": store.counts(), "queue_depth": pool.depth(), "workers": states}
+
+        metrics.watch(live)
+        app.state.services = services
+        pool.start()
+        logs.log(log, logging.INFO, "service started", workers=settings.workers,
+                 data_dir=str(settings.data_dir))
+        try:
+            yield
+        finally:
+            services.closing = True
+            pool.drain()
+            store.close()
+            logs.log(log, logging.INFO, "service stopped")
+
+    app = FastAPI(
+        title="Texgen",
+        version="0.1.0",
+        description="Texture-coordinate-generation effects rendered on request: texture-matrix "
+        "animation, projective texturing and sphere maps. Frames (PNG/EXR) and per-vertex "
+        "texture coordinates. Errors are application/problem+json (RFC 9457).",
+        lifespan=lifespan,
+    )
+    problems.install(app)
+    for r in (jobs.router, render.router, assets.router, health.router):
+        app.include_router(r)
+
+    def count(method: str, route: str, status: int) -> None:
+        services = getattr(app.state, "services", None)
+        if services is not None:
+            services.metrics.requests.labels(method, route, str(status)).inc()
+
+    app.add_middleware(BodyLimit, limit=settings.limits.body_bytes)
+    app.add_middleware(RequestLog, on_done=count)
+    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
+    return app

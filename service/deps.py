@@ -1,0 +1,34 @@
+"""What routes get through ``Depends``: the app's services, built once in the lifespan."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Annotated
+
+from fastapi import Depends, Request
+
+from service.assets import AssetStore
+from service.metrics import Metrics
+from service.pool import EmbeddedPool
+from service.settings import Settings
+from service.store import JobStore
+
+
+@dataclass
+class Services:
+    settings: Settings
+    store: JobStore
+    assets: AssetStore
+    pool: EmbeddedPool
+    metrics: Metrics
+    started: float = field(default_factory=time.monotonic)
+    closing: bool = False
+
+
+def get_services(request: Request) -> Services:
+    services: Services = request.app.state.services
+    return services
+
+
+Svc = Annotated[Services, Depends(get_services)]

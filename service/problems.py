@@ -1,0 +1,111 @@
+"""Every error as ``application/problem+json`` (RFC 9457)."""
+
+from __future__ import annotations
+
+import logging
+from http import HTTPStatus
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from schemas import SceneError
+from schemas.errors import pointer
+from schemas.jobs import Problem, ProblemDetail
+
+log = logging.getLogger("texgen.http")
+PROBLEM = "application/problem+json"
+
+
+class ProblemError(Exception):
+    """Raised by routes: becomes a problem response."""
+
+    def __init__(
+        self,
+        status: int,
+        detail: str,
+        *,
+        errors: list[ProblemDetail] | None = None,
+        headers: dict[str, str] | None = None,
+        job_id: str | None = None,
+    ) -> None:
+        super().__init__(detail)
+        self.status, self.detail, self.errors = status, detail, errors
+        self.headers, self.job_id = headers or {}, job_id
+
+
+def invalid(exc: SceneError) -> ProblemError:
+    errors = [ProblemDetail(pointer=e.pointer, message=e.message) for e in exc.errors]
+    n = len(errors)
+    return ProblemError(422, f"the scene has {n} problem{'s' * (n != 1)}", errors=errors)
+
+
+def problem_response(
+    status: int,
+    detail: str | None,
+    request: Request,
+    *,
+    errors: list[ProblemDetail] | None = None,
+    headers: dict[str, str] | None = None,
+    job_id: str | None = None,
+) -> JSONResponse:
+    body = Problem(
+        title=HTTPStatus(status).phrase,
+        status=status,
+        detail=detail,
+        instance=request.url.path,
+        errors=errors,
+        job_id=job_id,
+    )
+    return JSONResponse(
+        body.model_dump(exclude_none=True, by_alias=True),
+        status_code=status,
+        media_type=PROBLEM,
+        headers=headers,
+    )
+
+
+def _param_errors(exc: RequestValidationError) -> list[ProblemDetail]:
+    out = []
+    for err in exc.errors():
+        loc: tuple[Any, ...] = tuple(err.get("loc", ()))
+        where = loc[0] if loc and loc[0] in ("body", "query", "path", "header") else "body"
+        rest = [p for p in loc[1:] if isinstance(p, str | int)] if loc else []
+        out.append(ProblemDetail(pointer=pointer(rest), message=str(err.get("msg")), **{"in": where}))
+    return out
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(ProblemError)
+    async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
+        return problem_response(
+            exc.status,
+            exc.detail,
+            request,
+            errors=exc.errors,
+            headers=exc.headers,
+            job_id=exc.job_id,
+        )
+
+    @app.exception_handler(SceneError)
+    async def _scene(request: Request, exc: SceneError) -> JSONResponse:
+        p = invalid(exc)
+        return problem_response(422, p.detail, request, errors=p.errors)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+        return problem_response(
+            422, "the request's parameters are invalid", request, errors=_param_errors(exc)
+        )
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        detail = exc.detail if isinstance(exc.detail, str) else None
+        return problem_response(exc.status_code, detail, request, headers=exc.headers)
+
+    @app.exception_handler(Exception)
+    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("unhandled error")
+        return problem_response(500, "an unexpected error; it has been logged", request)

@@ -1,0 +1,55 @@
+"""Job rows as API resources."""
+
+from __future__ import annotations
+
+import datetime as dt
+
+from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
+from service.store import JobRow
+
+
+def iso(ts: float | None) -> str | None:
+    if ts is None:
+        return None
+    return dt.datetime.fromtimestamp(ts, dt.UTC).isoformat(timespec="milliseconds")
+
+
+def job_path(job_id: str) -> str:
+    return f"/v1/jobs/{job_id}"
+
+
+def frame_links(row: JobRow) -> list[str]:
+    base = job_path(row.id)
+    return [
+        f"{base}/frames/{n}.{fmt}" for n in range(row.frames_total) for fmt in row.formats
+    ]
+
+
+def to_job(row: JobRow) -> Job:
+    base = job_path(row.id)
+    report = row.report or {}
+    timings = dict(report.get("timings_ms", {}))
+    if row.started_at is not None:
+        timings["queued"] = round((row.started_at - row.created_at) * 1e3, 3)
+    done = row.status == JobStatus.succeeded
+    links = JobLinks(
+        self=base,
+        events=f"{base}/events",
+        frames=frame_links(row) if done else [],
+        texcoords=f"{base}/texcoords.{row.texcoords}" if done and row.texcoords != "none" else None,
+        report=f"{base}/report.json" if done else None,
+    )
+    return Job(
+        id=row.id,
+        status=row.status,
+        progress=Progress(frames_done=row.frames_done, frames_total=row.frames_total),
+        attempts=row.attempts,
+        created_at=iso(row.created_at) or "",
+        started_at=iso(row.started_at),
+        finished_at=iso(row.finished_at),
+        timings=timings,
+        work=dict(report.get("work", {})),
+        qa=list(report.get("layers", [])),
+        error=JobError.model_validate(row.error) if row.error else None,
+        links=links,
+    )

@@ -1,0 +1,109 @@
+"""/v1/assets: upload a mesh or image once, refer to it by id (its sha256)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Path as PathParam, Query, Request, Response
+from fastapi.responses import FileResponse
+from starlette.datastructures import UploadFile
+
+from schemas.jobs import Asset, ProblemDetail
+from service.assets import MESH_FORMATS, sniff_image
+from service.deps import Svc
+from service.problems import ProblemError
+from service.routes.common import problems
+
+router = APIRouter(prefix="/v1/assets", tags=["assets"])
+AssetId = Annotated[str, PathParam(pattern=r"^[0-9a-f]{64}$", description="sha256, hex")]
+MeshFormat = Literal["obj", "glb", "gltf", "ply", "stl", "off"]
+BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=Asset,
+    summary="Upload a mesh (give format) or a PNG/JPEG/EXR image: raw body or multipart 'file'",
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/octet-stream": BINARY,
+                "multipart/form-data": {
+                    "schema": {
+                        "type": "object",
+                        "properties": {"file": {"type": "string", "format": "binary"}},
+                        "required": ["file"],
+                    }
+                },
+            },
+        }
+    },
+    responses={
+        200: {"model": Asset, "description": "already stored"},
+        201: {"headers": {"Location": {"schema": {"type": "string"}}}},
+        **problems(413, 415, 422),
+    },
+)
+async def upload(
+    request: Request,
+    response: Response,
+    services: Svc,
+    format: Annotated[
+        MeshFormat | None, Query(description="the mesh file's format; omit for an image")
+    ] = None,
+) -> Asset:
+    ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    fmt: str | None = format
+    if ctype == "multipart/form-data":
+        form = await request.form(max_files=1, max_fields=4)
+        try:
+            file = form.get("file")
+            if not isinstance(file, UploadFile):
+                raise ProblemError(
+                    422,
+                    "the multipart body needs a file field named 'file'",
+                    errors=[ProblemDetail(pointer="/file", message="required")],
+                )
+            data = await file.read()
+            name = (file.filename or "").lower()
+            ext = name.rsplit(".", 1)[-1] if "." in name else ""
+            if fmt is None and ext in MESH_FORMATS:
+                fmt = ext
+        finally:
+            await form.close()
+    elif ctype in ("", "application/x-www-form-urlencoded"):
+        raise ProblemError(415, "send the file as the raw body or as multipart/form-data")
+    else:
+        data = await request.body()
+    if not data:
+        raise ProblemError(422, "the asset is empty", errors=[ProblemDetail(pointer="", message="empty")])
+    if fmt is None:
+        media = sniff_image(data)
+        if media is None:
+            raise ProblemError(
+                415,
+                "not a PNG, JPEG or OpenEXR image; for a mesh give ?format=obj|glb|gltf|ply|stl|off",
+            )
+    else:
+        from service.assets import MESH_MEDIA
+
+        media = MESH_MEDIA[fmt]
+    asset, new = services.assets.put(data, media_type=media, fmt=fmt)
+    response.status_code = 201 if new else 200
+    response.headers["Location"] = f"/v1/assets/{asset.id}"
+    return asset
+
+
+@router.get(
+    "/{asset_id}",
+    response_class=FileResponse,
+    summary="The asset's bytes",
+    responses={200: {"content": {"application/octet-stream": BINARY}}, **problems(404)},
+)
+def download(asset_id: AssetId, services: Svc) -> FileResponse:
+    info, path = services.assets.info(asset_id), services.assets.path(asset_id)
+    if info is None or path is None:
+        raise ProblemError(404, f"no asset {asset_id}")
+    return FileResponse(path, media_type=info.media_type)

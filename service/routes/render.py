@@ -1,0 +1,146 @@
+"""/v1/render (render and wait) and /v1/texcoords (numpy only, no worker)."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Header, Query, Request
+from fastapi.responses import FileResponse, Response
+from starlette.concurrency import run_in_threadpool
+
+from renderer.render import frame_name, texcoords_only
+from schemas import Scene, SceneError
+from schemas.jobs import JobStatus, ProblemDetail
+from schemas.scene import TimesFrames
+from service.deps import Svc
+from service.problems import ProblemError, invalid
+from service.resources import job_path
+from service.routes.common import problems, read_scene, scene_body
+from service.routes.jobs import submit
+
+router = APIRouter(prefix="/v1", tags=["render"])
+BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
+
+
+def accepted(accept: str | None, offers: dict[str, str], default: str) -> str:
+    """The offer (media type → key) the Accept header prefers; 406 if none is acceptable."""
+    if not accept:
+        return default
+    best, best_q = None, 0.0
+    for part in accept.split(","):
+        fields = [f.strip() for f in part.split(";")]
+        media, q = fields[0].lower(), 1.0
+        for f in fields[1:]:
+            if f.startswith("q="):
+                try:
+                    q = float(f[2:])
+                except ValueError:
+                    q = 0.0
+        if media in ("*/*", "image/*", "application/*"):
+            choice = default if media == "*/*" or default.startswith(media[:-1]) else None
+            if choice is None:
+                choice = next((k for m, k in offers.items() if m.startswith(media[:-1])), None)
+        else:
+            choice = offers.get(media)
+        if choice is not None and q > best_q:
+            best, best_q = choice, q
+    if best is None:
+        raise ProblemError(406, f"can answer {', '.join(offers)}, not {accept}")
+    return best
+
+
+def one_frame(scene: Scene, fmt: str) -> Scene:
+    out = scene.output.model_copy(update={"formats": [fmt], "texcoords": "none"})
+    frames = TimesFrames(times=scene.times()[:1])
+    return scene.model_copy(update={"frames": frames, "output": out})
+
+
+@router.post(
+    "/render",
+    summary="Render frame 0 and wait for it: PNG, or EXR by Accept",
+    response_class=FileResponse,
+    openapi_extra=scene_body(),
+    responses={
+        200: {"content": {"image/png": BINARY, "image/x-exr": BINARY}},
+        **problems(406, 413, 415, 422, 429, 502, 503, 504),
+    },
+)
+async def render(
+    request: Request,
+    services: Svc,
+    accept: Annotated[str | None, Header()] = None,
+    wait_s: Annotated[
+        float | None, Query(gt=0, le=3600, description="how long to wait (default: the setting)")
+    ] = None,
+) -> FileResponse:
+    fmt = accepted(accept, {"image/png": "png", "image/x-exr": "exr"}, "png")
+    scene = await read_scene(request, services)
+    if not services.pool.ready():
+        raise ProblemError(503, "no worker is ready", headers={"Retry-After": "2"})
+    row, _ = submit(services, one_frame(scene, fmt), kind="render")
+    notifier = services.store.notifier
+    wake = notifier.subscribe(row.id)
+    deadline = time.monotonic() + (wait_s or services.settings.render_wait_s)
+    try:
+        while True:
+            current = services.store.get(row.id)
+            if current is None:
+                raise ProblemError(404, f"job {row.id} expired")
+            if current.status.terminal:
+                break
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise ProblemError(
+                    504,
+                    f"job {row.id} did not finish in time; it goes on: see Location",
+                    headers={"Location": job_path(row.id)},
+                    job_id=row.id,
+                )
+            await notifier.wait(row.id, wake, min(left, 1.0))
+    finally:
+        notifier.unsubscribe(row.id, wake)
+    if current.status == JobStatus.succeeded:
+        path = services.settings.data_dir / "results" / row.id / frame_name(0, fmt)
+        media = "image/png" if fmt == "png" else "image/x-exr"
+        return FileResponse(path, media_type=media, headers={"Location": job_path(row.id)})
+    err = current.error or {}
+    if err.get("kind") == "invalid":
+        details = [ProblemDetail.model_validate(e) for e in err.get("errors") or []]
+        raise ProblemError(422, "the scene cannot be rendered", errors=details, job_id=row.id)
+    if current.status == JobStatus.cancelled:
+        raise ProblemError(409, f"job {row.id} was cancelled", job_id=row.id)
+    status = 504 if err.get("kind") == "timeout" else 502
+    raise ProblemError(status, err.get("message", "the render failed"), job_id=row.id)
+
+
+@router.post(
+    "/texcoords",
+    summary="Texture coordinates only (numpy, no GL, no worker): npz, or JSON by Accept",
+    response_class=Response,
+    openapi_extra=scene_body(),
+    responses={
+        200: {"content": {"application/x-npz": BINARY, "application/json": {"schema": {}}}},
+        **problems(406, 413, 415, 422),
+    },
+)
+async def texcoords(
+    request: Request, services: Svc, accept: Annotated[str | None, Header()] = None
+) -> Response:
+    fmt = accepted(accept, {"application/x-npz": "npz", "application/json": "json"}, "npz")
+    scene = await read_scene(request, services)
+
+    def run() -> bytes:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / f"texcoords.{fmt}"
+            texcoords_only(scene, path, services.settings.limits, services.assets.lookup)
+            return path.read_bytes()
+
+    try:
+        data = await run_in_threadpool(run)
+    except SceneError as exc:
+        raise invalid(exc) from None
+    media = "application/json" if fmt == "json" else "application/x-npz"
+    return Response(data, media_type=media)

@@ -1,0 +1,43 @@
+"""Service settings (``TEXGEN_*`` environment variables), read once per app."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from schemas import Limits
+
+
+def default_workers() -> int:
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+class Settings(BaseSettings):
+    """Everything ``texgen serve`` can be told; limits come from ``TEXGEN_LIMIT_*``."""
+
+    model_config = SettingsConfigDict(env_prefix="TEXGEN_", frozen=True)
+
+    data_dir: Path = Field(Path("texgen-data"), description="job table, results and assets")
+    workers: int = Field(default_factory=default_workers, ge=1, le=64)
+    queue_capacity: int = Field(256, ge=1, description="queued jobs before 429")
+    time_limit_s: float = Field(300.0, gt=0, description="one attempt of one job")
+    max_attempts: int = Field(3, ge=1, description="attempts before a crashing job fails")
+    retention_s: float = Field(24 * 3600.0, gt=0, description="how long results are kept")
+    cleanup_interval_s: float = Field(60.0, gt=0)
+    render_wait_s: float = Field(60.0, gt=0, description="POST /v1/render waits this long")
+    drain_grace_s: float = Field(10.0, ge=0, description="running jobs get this on SIGTERM")
+    cancel_grace_s: float = Field(5.0, gt=0, description="then a cancelled worker is killed")
+    worker_start_s: float = Field(60.0, gt=0, description="EGL start-up allowance")
+    png_compression: int = Field(1, ge=0, le=9, description="zlib level of PNG frames")
+    encode_threads: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
+    gl_threads: int | None = Field(
+        None, ge=1, description="llvmpipe threads per worker; default cores / workers"
+    )
+    fault_injection: bool = Field(False, description="honour X-Texgen-Fault (tests only)")
+    limits: Limits = Field(default_factory=Limits)
+
+    def threads_per_worker(self) -> int:
+        return self.gl_threads or max(1, (os.cpu_count() or 1) // self.workers)

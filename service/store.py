@@ -1,0 +1,358 @@
+"""The job table (SQLite) and each job's event log, under the data directory.
+
+State changes and the events that announce them are written in one transaction, so the event
+stream (``/events``) and the job resource never disagree, and both survive a restart.
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+import sqlite3
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from schemas.jobs import JobStatus
+from service.notify import Notifier
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS jobs (
+    id TEXT PRIMARY KEY,
+    kind TEXT NOT NULL,                  -- 'job' or 'render' (POST /v1/render)
+    idem_key TEXT UNIQUE,
+    body_hash TEXT NOT NULL,
+    scene TEXT NOT NULL,
+    fault TEXT,
+    status TEXT NOT NULL,
+    attempts INTEGER NOT NULL DEFAULT 0,
+    frames_done INTEGER NOT NULL DEFAULT 0,
+    frames_total INTEGER NOT NULL,
+    formats TEXT NOT NULL,
+    texcoords TEXT NOT NULL,
+    created_at REAL NOT NULL,
+    started_at REAL,
+    finished_at REAL,
+    worker INTEGER,
+    cancel_requested INTEGER NOT NULL DEFAULT 0,
+    report TEXT,
+    error TEXT
+);
+CREATE INDEX IF NOT EXISTS jobs_queue ON jobs (status, created_at);
+CREATE TABLE IF NOT EXISTS events (
+    job_id TEXT NOT NULL,
+    seq INTEGER NOT NULL,
+    event TEXT NOT NULL,
+    data TEXT NOT NULL,
+    PRIMARY KEY (job_id, seq)
+);
+"""
+
+ACTIVE = (JobStatus.queued.value, JobStatus.running.value)
+
+
+@dataclass(frozen=True)
+class JobRow:
+    id: str
+    kind: str
+    idem_key: str | None
+    body_hash: str
+    scene: str
+    fault: str | None
+    status: JobStatus
+    attempts: int
+    frames_done: int
+    frames_total: int
+    formats: list[str]
+    texcoords: str
+    created_at: float
+    started_at: float | None
+    finished_at: float | None
+    worker: int | None
+    cancel_requested: bool
+    report: dict[str, Any] | None
+    error: dict[str, Any] | None
+
+    @staticmethod
+    def of(r: sqlite3.Row) -> JobRow:
+        return JobRow(
+            id=r["id"],
+            kind=r["kind"],
+            idem_key=r["idem_key"],
+            body_hash=r["body_hash"],
+            scene=r["scene"],
+            fault=r["fault"],
+            status=JobStatus(r["status"]),
+            attempts=r["attempts"],
+            frames_done=r["frames_done"],
+            frames_total=r["frames_total"],
+            formats=json.loads(r["formats"]),
+            texcoords=r["texcoords"],
+            created_at=r["created_at"],
+            started_at=r["started_at"],
+            finished_at=r["finished_at"],
+            worker=r["worker"],
+            cancel_requested=bool(r["cancel_requested"]),
+            report=json.loads(r["report"]) if r["report"] else None,
+            error=json.loads(r["error"]) if r["error"] else None,
+        )
+
+
+@dataclass(frozen=True)
+class Event:
+    seq: int
+    event: str
+    data: dict[str, Any]
+
+
+class IdempotencyConflict(Exception):
+    """The Idempotency-Key was used before with a different request body."""
+
+
+class JobStore:
+    def __init__(self, path: Path, notifier: Notifier | None = None) -> None:
+        self.notifier = notifier or Notifier()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
+        self.db.row_factory = sqlite3.Row
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=NORMAL")
+        self.db.executescript(SCHEMA)
+        self.lock = threading.RLock()
+
+    def close(self) -> None:
+        with self.lock:
+            self.db.close()
+
+    @contextmanager
+    def tx(self) -> Iterator[sqlite3.Connection]:
+        """One write transaction; waiters on the jobs it touched are woken after commit."""
+        with self.lock:
+            self.pending: list[str] = []
+            self.db.execute("BEGIN IMMEDIATE")
+            try:
+                yield self.db
+            except BaseException:
+                self.db.execute("ROLLBACK")
+                raise
+            self.db.execute("COMMIT")
+            touched, self.pending = set(self.pending), []
+        for job_id in touched:
+            self.notifier.notify(job_id)
+
+    # ------------------------------------------------------------------ events
+
+    def _event(self, db: sqlite3.Connection, job_id: str, event: str, **data: Any) -> None:
+        row = db.execute(
+            "SELECT COALESCE(MAX(seq), 0) FROM events WHERE job_id = ?", (job_id,)
+        ).fetchone()
+        db.execute(
+            "INSERT INTO events (job_id, seq, event, data) VALUES (?, ?, ?, ?)",
+            (job_id, row[0] + 1, event, json.dumps(data)),
+        )
+        self.pending.append(job_id)
+
+    def events_after(self, job_id: str, seq: int) -> list[Event]:
+        with self.lock:
+            rows = self.db.execute(
+                "SELECT seq, event, data FROM events WHERE job_id = ? AND seq > ? ORDER BY seq",
+                (job_id, seq),
+            ).fetchall()
+        return [Event(r["seq"], r["event"], json.loads(r["data"])) for r in rows]
+
+    # ------------------------------------------------------------------ jobs
+
+    def create(
+        self,
+        *,
+        kind: str,
+        scene: str,
+        body_hash: str,
+        frames_total: int,
+        formats: list[str],
+        texcoords: str,
+        idem_key: str | None = None,
+        fault: str | None = None,
+    ) -> tuple[JobRow, bool]:
+        """Insert a queued job; with an ``idem_key`` seen before, return that job instead
+        (``created`` is then False). Raises ``IdempotencyConflict`` for a different body."""
+        with self.tx() as db:
+            if idem_key is not None:
+                old = db.execute("SELECT * FROM jobs WHERE idem_key = ?", (idem_key,)).fetchone()
+                if old is not None:
+                    if old["body_hash"] != body_hash:
+                        raise IdempotencyConflict(idem_key)
+                    return JobRow.of(old), False
+            job_id = secrets.token_urlsafe(12)
+            db.execute(
+                "INSERT INTO jobs (id, kind, idem_key, body_hash, scene, fault, status,"
+                " frames_total, formats, texcoords, created_at)"
+                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?)",
+                (
+                    job_id,
+                    kind,
+                    idem_key,
+                    body_hash,
+                    scene,
+                    fault,
+                    frames_total,
+                    json.dumps(formats),
+                    texcoords,
+                    time.time(),
+                ),
+            )
+            self._event(db, job_id, "queued", status="queued", frames_total=frames_total)
+            row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
+        return JobRow.of(row), True
+
+    def get(self, job_id: str) -> JobRow | None:
+        with self.lock:
+            row = self.db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
+        return JobRow.of(row) if row else None
+
+    def claim_next(self, worker: int) -> JobRow | None:
+        """The oldest queued job, now running on ``worker`` with one more attempt."""
+        with self.tx() as db:
+            row = db.execute(
+                "SELECT id FROM jobs WHERE status = 'queued' ORDER BY created_at LIMIT 1"
+            ).fetchone()
+            if row is None:
+                return None
+            db.execute(
+                "UPDATE jobs SET status = 'running', attempts = attempts + 1, worker = ?,"
+                " started_at = COALESCE(started_at, ?), frames_done = 0 WHERE id = ?",
+                (worker, time.time(), row["id"]),
+            )
+            job = JobRow.of(db.execute("SELECT * FROM jobs WHERE id = ?", (row["id"],)).fetchone())
+            self._event(db, job.id, "running", status="running", attempt=job.attempts)
+        return job
+
+    def progress(self, job_id: str, done: int, total: int) -> None:
+        with self.tx() as db:
+            cur = db.execute(
+                "UPDATE jobs SET frames_done = ? WHERE id = ? AND status = 'running'",
+                (done, job_id),
+            )
+            if cur.rowcount:
+                self._event(db, job_id, "progress", frames_done=done, frames_total=total)
+
+    def finish(
+        self,
+        job_id: str,
+        status: JobStatus,
+        *,
+        report: dict[str, Any] | None = None,
+        error: dict[str, Any] | None = None,
+    ) -> bool:
+        """Move an active job to a terminal state; False if it was already terminal."""
+        assert status.terminal
+        with self.tx() as db:
+            cur = db.execute(
+                "UPDATE jobs SET status = ?, finished_at = ?, worker = NULL, report = ?,"
+                " error = ?, frames_done = CASE WHEN ? = 'succeeded' THEN frames_total"
+                " ELSE frames_done END WHERE id = ? AND status IN (?, ?)",
+                (
+                    status.value,
+                    time.time(),
+                    json.dumps(report) if report is not None else None,
+                    json.dumps(error) if error is not None else None,
+                    status.value,
+                    job_id,
+                    *ACTIVE,
+                ),
+            )
+            if not cur.rowcount:
+                return False
+            data: dict[str, Any] = {"status": status.value}
+            if error is not None:
+                data["error"] = error
+            self._event(db, job_id, status.value, **data)
+        return True
+
+    def requeue(self, job_id: str, reason: str, *, refund: bool = False) -> bool:
+        """Put a running job back in the queue (its worker died, or the service is draining).
+        ``refund`` takes back the attempt (the job was not at fault)."""
+        with self.tx() as db:
+            cur = db.execute(
+                "UPDATE jobs SET status = 'queued', worker = NULL, frames_done = 0,"
+                " attempts = attempts - ? WHERE id = ? AND status = 'running'",
+                (1 if refund else 0, job_id),
+            )
+            if not cur.rowcount:
+                return False
+            self._event(db, job_id, "queued", status="queued", reason=reason)
+        return True
+
+    def request_cancel(self, job_id: str) -> JobRow | None:
+        """Cancel a queued job now; flag a running one (its worker stops between frames)."""
+        with self.tx() as db:
+            row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
+            if row is None:
+                return None
+            if row["status"] == "queued":
+                db.execute(
+                    "UPDATE jobs SET status = 'cancelled', finished_at = ? WHERE id = ?",
+                    (time.time(), job_id),
+                )
+                self._event(db, job_id, "cancelled", status="cancelled")
+            elif row["status"] == "running":
+                db.execute("UPDATE jobs SET cancel_requested = 1 WHERE id = ?", (job_id,))
+            row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
+        return JobRow.of(row)
+
+    def recover(self, max_attempts: int) -> list[str]:
+        """At start-up: jobs left running by a previous process go back to the queue (or fail,
+        with their attempts used up). Returns their ids."""
+        with self.lock:
+            rows = self.db.execute("SELECT id, attempts FROM jobs WHERE status = 'running'")
+            running = [(r["id"], r["attempts"]) for r in rows.fetchall()]
+        for job_id, attempts in running:
+            if attempts >= max_attempts:
+                self.finish(
+                    job_id,
+                    JobStatus.failed,
+                    error={
+                        "kind": "crashed",
+                        "message": f"the service stopped during each of {attempts} attempts",
+                    },
+                )
+            else:
+                self.requeue(job_id, "the service restarted while the job was running")
+        return [j for j, _ in running]
+
+    def counts(self) -> dict[str, int]:
+        with self.lock:
+            rows = self.db.execute("SELECT status, COUNT(*) FROM jobs GROUP BY status").fetchall()
+        out = {s.value: 0 for s in JobStatus}
+        out.update({r[0]: r[1] for r in rows})
+        return out
+
+    def queued(self) -> int:
+        with self.lock:
+            return int(
+                self.db.execute("SELECT COUNT(*) FROM jobs WHERE status = 'queued'").fetchone()[0]
+            )
+
+    def expired(self, before: float) -> list[str]:
+        with self.lock:
+            rows = self.db.execute(
+                "SELECT id FROM jobs WHERE finished_at IS NOT NULL AND finished_at < ?", (before,)
+            ).fetchall()
+        return [r[0] for r in rows]
+
+    def delete(self, job_id: str) -> None:
+        with self.tx() as db:
+            db.execute("DELETE FROM jobs WHERE id = ?", (job_id,))
+            db.execute("DELETE FROM events WHERE job_id = ?", (job_id,))
+
+    def mean_run_s(self) -> float:
+        with self.lock:
+            row = self.db.execute(
+                "SELECT AVG(finished_at - started_at) FROM (SELECT finished_at, started_at"
+                " FROM jobs WHERE status = 'succeeded' ORDER BY finished_at DESC LIMIT 50)"
+            ).fetchone()
+        return float(row[0] or 1.0)
