@@ -174,6 +174,8 @@ def render_scene(
             def collect(block: bool) -> None:
                 nonlocal nonfinite, done
                 while pending and (block or pending[0].done()):
+                    if cancelled is not None and cancelled():
+                        raise Cancelled(f"cancelled after {done} frames")
                     written, bad, ms = pending.popleft().result()
                     files.extend(written)
                     nonfinite += bad

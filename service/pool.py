@@ -255,7 +255,8 @@ class EmbeddedPool:
             self.store.finish(job.id, JobStatus.cancelled)
         elif kind == "failed":
             self.store.finish(job.id, JobStatus.failed, error=msg[2])
-        logs.log(log, logging.INFO, "job " + kind, job_id=job.id, worker=slot.index)
+        detail = {"error": msg[2]} if kind == "failed" else {}
+        logs.log(log, logging.INFO, "job " + kind, job_id=job.id, worker=slot.index, **detail)
         self.metrics.job_finished(kind)
         slot.job, slot.state, slot.cancel_at = None, "idle", None
         slot.cancel.clear()

@@ -1,0 +1,39 @@
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from tests.api.server import Server
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """The contract tests' server: 2 workers, fault injection on, small limits."""
+    srv = Server(
+        tmp_path_factory.mktemp("serve"),
+        workers=2,
+        fault_injection=1,
+        limit_body_bytes=2 * 1024 * 1024,
+        queue_capacity=64,
+    ).start()
+    yield srv
+    srv.stop()
+
+
+def scene(**over: object) -> dict[str, object]:
+    """A tiny scene: a textured cube, matrix layer, 32², two frames."""
+    doc: dict[str, object] = {
+        "mesh": {"builtin": "cube"},
+        "textures": {"grid": {"builtin": "uv-grid", "size": 32}},
+        "layers": [{"effect": "matrix", "texture": "grid", "scroll_per_s": [0.25, 0]}],
+        "frames": {"times": [0.0, 0.5]},
+        "output": {"width": 32, "height": 32, "formats": ["png", "exr"], "texcoords": "npz"},
+    }
+    doc.update(over)
+    return doc
+
+
+def data_dir_of(srv: Server) -> Path:
+    return srv.data_dir

@@ -1,0 +1,207 @@
+"""Contract: /v1/jobs against the real app and its real worker pool."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from renderer.render import texcoords_only
+from schemas import parse_scene
+from tests.api.conftest import scene
+from tests.api.server import Server, wait_for, wait_terminal
+
+pytestmark = pytest.mark.gl
+
+
+def post(client, doc, **headers):  # type: ignore[no-untyped-def]
+    return client.post("/v1/jobs", json=doc, headers=headers)
+
+
+def test_submit_status_results(server: Server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with server.client() as c:
+        r = post(c, scene())
+        assert r.status_code == 202
+        job = r.json()
+        assert r.headers["location"] == f"/v1/jobs/{job['id']}"
+        assert job["status"] in ("queued", "running")
+        assert job["progress"] == {"frames_done": 0, "frames_total": 2} or job["status"] != "queued"
+        done = wait_terminal(c, job["id"])
+        assert done["status"] == "succeeded", done
+        assert done["attempts"] == 1
+        assert done["progress"] == {"frames_done": 2, "frames_total": 2}
+        for phase in ("queued", "load", "compile", "upload", "render", "readback", "encode"):
+            assert done["timings"][phase] >= 0
+        assert done["work"]["frames_rendered"] == 2
+        assert done["work"]["programs_compiled"] + done["work"]["program_cache_hits"] == 1
+        assert done["work"]["attributes_uploaded"] == ["position", "uv"]
+        assert done["qa"][0]["effect"] == "matrix"
+        assert done["started_at"] and done["finished_at"]
+        links = done["links"]
+        assert len(links["frames"]) == 4
+        png = c.get(links["frames"][2])
+        assert png.status_code == 200 and png.headers["content-type"] == "image/png"
+        exr = c.get(f"/v1/jobs/{job['id']}/frames/1.exr")
+        assert exr.headers["content-type"] == "image/x-exr"
+        for body in (png.content, exr.content):
+            path = tmp_path / "f"
+            path.write_bytes(body)
+            img = oiio.ImageInput.open(str(path))
+            assert img is not None
+            spec = img.spec()
+            assert (spec.width, spec.height, spec.nchannels) == (32, 32, 4)
+            img.close()
+        npz = c.get(links["texcoords"])
+        assert npz.headers["content-type"] == "application/x-npz"
+        got = np.load(io.BytesIO(npz.content))
+        texcoords_only(parse_scene(scene()), tmp_path / "ref.npz")
+        ref = np.load(tmp_path / "ref.npz")
+        assert sorted(got.files) == sorted(ref.files)
+        for k in ref.files:
+            np.testing.assert_array_equal(got[k], ref[k])
+        report = c.get(links["report"]).json()
+        assert report["gl_renderer"]
+        # results of a succeeded job that are not there
+        assert c.get(f"/v1/jobs/{job['id']}/frames/2.png").status_code == 404
+        assert c.get(f"/v1/jobs/{job['id']}/texcoords.json").status_code == 404
+
+
+def test_texcoords_json_and_exr_only(server: Server) -> None:
+    with server.client() as c:
+        doc = scene(output={"width": 16, "height": 16, "formats": ["exr"], "texcoords": "json"})
+        job = wait_terminal(c, post(c, doc).json()["id"])
+        assert job["status"] == "succeeded"
+        assert c.get(job["links"]["frames"][0]).status_code == 200
+        assert c.get(f"/v1/jobs/{job['id']}/frames/0.png").status_code == 404
+        data = c.get(job["links"]["texcoords"]).json()
+        assert data["layers"][0]["components"] == ["s", "t"]
+        assert len(data["times"]) == 2
+
+
+def test_unknown_job_is_404_problem(server: Server) -> None:
+    with server.client() as c:
+        for path in ("/v1/jobs/nope", "/v1/jobs/nope/events", "/v1/jobs/nope/frames/0.png",
+                     "/v1/jobs/nope/texcoords.npz"):
+            r = c.get(path)
+            assert r.status_code == 404, path
+            assert r.headers["content-type"] == "application/problem+json"
+            assert r.json()["status"] == 404
+        assert c.delete("/v1/jobs/nope").status_code == 404
+
+
+def test_results_of_unfinished_job_are_409(server: Server) -> None:
+    with server.client() as c:
+        doc = scene(frames={"count": 12, "fps": 24})
+        job = post(c, doc, **{"X-Texgen-Fault": "slow"}).json()
+        for path in ("frames/0.png", "texcoords.npz", "report.json"):
+            r = c.get(f"/v1/jobs/{job['id']}/{path}")
+            assert r.status_code == 409, r.text
+            assert "results exist once it has succeeded" in r.json()["detail"]
+        c.delete(f"/v1/jobs/{job['id']}")
+        assert wait_terminal(c, job["id"])["status"] == "cancelled"
+
+
+def test_cancel_running_job_stops_within_a_frame(server: Server) -> None:
+    with server.client() as c:
+        doc = scene(frames={"count": 40, "fps": 24})
+        job = post(c, doc, **{"X-Texgen-Fault": "slow"}).json()
+        wait_for(lambda: c.get(f"/v1/jobs/{job['id']}").json()["progress"]["frames_done"] >= 2)
+        r = c.delete(f"/v1/jobs/{job['id']}")
+        assert r.status_code == 202
+        at_cancel = r.json()["progress"]["frames_done"]
+        final = wait_terminal(c, job["id"], timeout=10)
+        assert final["status"] == "cancelled"
+        assert final["progress"]["frames_done"] <= at_cancel + 2  # the frame in flight, at most
+        assert c.get(f"/v1/jobs/{job['id']}/frames/0.png").status_code == 409
+        assert c.delete(f"/v1/jobs/{job['id']}").status_code == 200  # cancelling again: no-op
+
+
+def test_cancel_finished_job_is_409(server: Server) -> None:
+    with server.client() as c:
+        job = wait_terminal(c, post(c, scene()).json()["id"])
+        r = c.delete(f"/v1/jobs/{job['id']}")
+        assert r.status_code == 409
+        assert r.json()["detail"] == f"job {job['id']} has already succeeded"
+
+
+def test_idempotency_key(server: Server) -> None:
+    with server.client() as c:
+        a = post(c, scene(), **{"Idempotency-Key": "k-1"})
+        b = post(c, scene(), **{"Idempotency-Key": "k-1"})
+        assert a.status_code == 202 and b.status_code == 200
+        assert a.json()["id"] == b.json()["id"]
+        assert b.headers["location"] == a.headers["location"]
+        other = post(c, scene(base_color=[1, 0, 0, 1]), **{"Idempotency-Key": "k-1"})
+        assert other.status_code == 422
+        assert "Idempotency-Key" in other.json()["detail"]
+        assert post(c, scene()).json()["id"] != a.json()["id"]
+
+
+def test_events_in_order_and_resumable(server: Server) -> None:
+    with server.client() as c:
+        job = post(c, scene(frames={"count": 5, "fps": 10})).json()
+        events = read_events(c, job["id"])
+        names = [e["event"] for e in events]
+        assert names[0] == "queued" and names[1] == "running" and names[-1] == "succeeded"
+        assert names[2:-1] == ["progress"] * 5
+        assert [e["id"] for e in events] == list(range(1, len(events) + 1))
+        assert [e["data"]["frames_done"] for e in events[2:-1]] == [1, 2, 3, 4, 5]
+        tail = read_events(c, job["id"], last=3)
+        assert tail == events[3:]
+
+
+def read_events(c, job_id: str, last: int | None = None) -> list[dict]:  # type: ignore[no-untyped-def]
+    headers = {"Last-Event-ID": str(last)} if last is not None else {}
+    out: list[dict] = []
+    with c.stream("GET", f"/v1/jobs/{job_id}/events", headers=headers) as r:
+        assert r.status_code == 200
+        assert r.headers["content-type"].startswith("text/event-stream")
+        cur: dict = {}
+        for line in r.iter_lines():
+            if line.startswith("id:"):
+                cur["id"] = int(line[3:])
+            elif line.startswith("event:"):
+                cur["event"] = line[6:].strip()
+            elif line.startswith("data:"):
+                cur["data"] = json.loads(line[5:])
+            elif not line and "event" in cur:
+                out.append(cur)
+                cur = {}
+    return out
+
+
+def test_bad_input_is_4xx_with_pointer(server: Server) -> None:
+    with server.client() as c:
+        r = post(c, scene(layers=[{"effect": "projector", "texture": "grid", "near": -1}]))
+        assert r.status_code == 422
+        assert r.headers["content-type"] == "application/problem+json"
+        body = r.json()
+        assert any(e["pointer"] == "/layers/0/near" for e in body["errors"]), body
+        r = c.post("/v1/jobs", content=b"{not json", headers={"content-type": "application/json"})
+        assert r.status_code == 422 and r.json()["errors"][0]["pointer"] == ""
+        r = c.post("/v1/jobs", content=b"{}", headers={"content-type": "text/plain"})
+        assert r.status_code == 415
+        r = c.post("/v1/jobs", content=b'{"mesh": {"builtin": "cube"}, "x": NaN}',
+                   headers={"content-type": "application/json"})
+        assert r.status_code == 422
+        r = post(c, scene(mesh={"asset": "0" * 64}))
+        assert r.status_code == 422 and r.json()["errors"][0]["pointer"] == "/mesh/asset"
+
+
+def test_body_over_limit_is_413_with_length_or_chunked(server: Server) -> None:
+    big = b'{"pad": "' + b"x" * (3 * 1024 * 1024) + b'"}'
+    with server.client() as c:
+        r = c.post("/v1/jobs", content=big, headers={"content-type": "application/json"})
+        assert r.status_code == 413
+        assert r.headers["content-type"] == "application/problem+json"
+
+        def chunks():  # type: ignore[no-untyped-def]
+            for i in range(0, len(big), 65536):
+                yield big[i : i + 65536]
+
+        r = c.post("/v1/jobs", content=chunks(), headers={"content-type": "application/json"})
+        assert r.status_code == 413
+        assert r.json()["status"] == 413

@@ -1,0 +1,156 @@
+"""Contract: /v1/render, /v1/texcoords, /v1/assets, /healthz, /readyz, /metrics, logs."""
+
+from __future__ import annotations
+
+import io
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from renderer.encode import write_png
+from renderer.render import texcoords_only
+from schemas import parse_scene
+from tests.api.conftest import scene
+from tests.api.server import Server, wait_terminal
+
+pytestmark = pytest.mark.gl
+
+
+def test_render_png_and_exr_by_accept(server: Server) -> None:
+    with server.client() as c:
+        r = c.post("/v1/render", json=scene())
+        assert r.status_code == 200, r.text
+        assert r.headers["content-type"] == "image/png"
+        assert r.content.startswith(b"\x89PNG")
+        job = c.get(r.headers["location"]).json()
+        assert job["status"] == "succeeded" and job["progress"]["frames_total"] == 1
+        r = c.post("/v1/render", json=scene(), headers={"Accept": "image/x-exr"})
+        assert r.headers["content-type"] == "image/x-exr"
+        assert r.content.startswith(b"\x76\x2f\x31\x01")
+        r = c.post("/v1/render", json=scene(), headers={"Accept": "text/csv"})
+        assert r.status_code == 406
+        assert r.headers["content-type"] == "application/problem+json"
+
+
+def test_render_timeout_is_504_with_job_id(server: Server) -> None:
+    with server.client() as c:
+        doc = scene(output={"width": 512, "height": 512, "formats": ["png"]})
+        r = c.post("/v1/render", json=doc, params={"wait_s": 0.001})
+        assert r.status_code == 504
+        body = r.json()
+        assert body["job_id"] and r.headers["location"] == f"/v1/jobs/{body['job_id']}"
+        assert wait_terminal(c, body["job_id"])["status"] == "succeeded"  # it went on
+
+
+def test_render_invalid_scene_is_422(server: Server) -> None:
+    with server.client() as c:
+        r = c.post("/v1/render", json=scene(output={"width": 0}))
+        assert r.status_code == 422
+        assert r.json()["errors"][0]["pointer"] == "/output/width"
+
+
+def test_texcoords_endpoint_numpy_only(server: Server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    doc = scene()
+    with server.client() as c:
+        before = c.get("/metrics").text
+        r = c.post("/v1/texcoords", json=doc)
+        assert r.status_code == 200 and r.headers["content-type"] == "application/x-npz"
+        got = np.load(io.BytesIO(r.content))
+        texcoords_only(parse_scene(doc), tmp_path / "ref.npz")
+        ref = np.load(tmp_path / "ref.npz")
+        for k in ref.files:
+            np.testing.assert_array_equal(got[k], ref[k])
+        r = c.post("/v1/texcoords", json=doc, headers={"Accept": "application/json"})
+        assert r.headers["content-type"] == "application/json"
+        assert r.json()["layers"][0]["effect"] == "matrix"
+        after = c.get("/metrics").text
+        # no job was made: the job counts are unchanged
+        jobs = [ln for ln in before.splitlines() if ln.startswith("texgen_jobs{")]
+        assert jobs == [ln for ln in after.splitlines() if ln.startswith("texgen_jobs{")]
+
+
+def test_texcoords_export_over_limit_is_422(server: Server) -> None:
+    doc = scene(mesh={"builtin": "sphere", "subdivisions": 64}, frames={"count": 1000, "fps": 24})
+    with server.client() as c:
+        r = c.post("/v1/texcoords", json=doc)
+        assert r.status_code == 422, r.text[:300]
+        assert r.json()["errors"][0]["pointer"] == "/output/texcoords"
+
+
+def test_assets_upload_and_use(server: Server) -> None:
+    png = _png_bytes()
+    with server.client() as c:
+        r = c.post("/v1/assets", content=png, headers={"content-type": "image/png"})
+        assert r.status_code == 201, r.text
+        tex = r.json()
+        assert tex["kind"] == "image" and len(tex["id"]) == 64
+        assert r.headers["location"] == f"/v1/assets/{tex['id']}"
+        again = c.post("/v1/assets", content=png, headers={"content-type": "image/png"})
+        assert again.status_code == 200 and again.json()["id"] == tex["id"]
+        got = c.get(f"/v1/assets/{tex['id']}")
+        assert got.content == png and got.headers["content-type"] == "image/png"
+        r = c.post("/v1/assets", files={"file": ("m.obj", _tetra_obj(), "model/obj")})
+        assert r.status_code == 201, r.text
+        mesh = r.json()
+        assert mesh["kind"] == "mesh" and mesh["format"] == "obj"
+        doc = scene(
+            mesh={"asset": mesh["id"]},
+            textures={"img": {"asset": tex["id"]}},
+            layers=[{"effect": "matrix", "texture": "img", "source": "position_object"}],
+        )
+        job = wait_terminal(c, c.post("/v1/jobs", json=doc).json()["id"])
+        assert job["status"] == "succeeded", job["error"]
+        assert job["work"]["textures_loaded"] == ["img"]
+        assert c.post("/v1/assets", content=b"hello", headers={"content-type": "text/plain"}).status_code == 415
+        r = c.post("/v1/assets", params={"format": "obj"}, content=b"",
+                   headers={"content-type": "model/obj"})
+        assert r.status_code == 422
+        assert c.get("/v1/assets/" + "f" * 64).status_code == 404
+
+
+def _png_bytes() -> bytes:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "t.png"
+        y, x = np.mgrid[0:8, 0:8] / 8.0
+        img = np.stack([x, y, x * y, np.ones_like(x)], axis=-1).astype(np.float32)
+        write_png(path, img, bits=8, compression=6)
+        return path.read_bytes()
+
+
+def _tetra_obj() -> bytes:
+    return b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+
+
+def test_health_ready_metrics(server: Server) -> None:
+    with server.client() as c:
+        assert c.get("/healthz").json() == {"status": "ok"}
+        ready = c.get("/readyz")
+        assert ready.status_code == 200
+        workers = ready.json()["workers"]
+        assert len(workers) == 2
+        for w in workers:
+            assert w["state"] in ("idle", "busy") and w["pid"]
+            assert "llvmpipe" in w["gl_renderer"] or w["gl_renderer"]
+        wait_terminal(c, c.post("/v1/jobs", json=scene()).json()["id"])
+        m = c.get("/metrics")
+        assert m.headers["content-type"].startswith("text/plain")
+        text = m.text
+        for needle in ('texgen_jobs{state="succeeded"}', "texgen_queue_depth",
+                       "texgen_worker_restarts_total", 'texgen_job_phase_seconds_count{phase="render"}',
+                       'texgen_workers{state="idle"}'):
+            assert needle in text, needle
+        assert c.get("/openapi.json").json()["paths"]["/v1/jobs"]["post"]["requestBody"]
+
+
+def test_logs_are_json_lines_with_request_and_job_ids(server: Server) -> None:
+    with server.client() as c:
+        r = c.post("/v1/jobs", json=scene(), headers={"X-Request-ID": "req-abc"})
+        assert r.headers["x-request-id"] == "req-abc"
+        job_id = r.json()["id"]
+        wait_terminal(c, job_id)
+    lines = [json.loads(ln) for ln in server.log.read_text().splitlines() if ln.startswith("{")]
+    assert any(ln.get("request_id") == "req-abc" and ln["msg"] == "request" for ln in lines)
+    assert any(ln.get("job_id") == job_id and ln["msg"] == "job done" for ln in lines)
