@@ -113,6 +113,7 @@ class Worker(BaseModel):
     gl_renderer: str | None
     job: str | None
     restarts: int
+    error: str | None = Field(None, description="why the worker last failed to start")
 
 
 class Ready(BaseModel):

@@ -178,6 +178,7 @@ class EmbeddedPool:
                     gl_renderer=s.gl_renderer,
                     job=s.job.id if s.job else None,
                     restarts=s.restarts,
+                    error=s.last_error,
                 )
                 for s in self.slots
             ]
@@ -236,7 +237,7 @@ class EmbeddedPool:
         kind = msg[0]
         if kind == "ready":
             slot.state, slot.pid, slot.gl_renderer = "idle", msg[1], msg[2]
-            slot.failures = 0
+            slot.failures, slot.last_error = 0, None
             return
         if kind == "broken":
             slot.last_error = msg[1]
