@@ -39,6 +39,10 @@ def _check_numbers(value: Any, width: int, integer: bool) -> NDArray[Any]:
                     raise _error("array_type", "must be a number", f"{i}/{j}")
                 if integer and not (isinstance(x, int) or float(x).is_integer()):
                     raise _error("array_type", "must be an integer", f"{i}/{j}")
+                if integer and abs(x) >= 2**31:
+                    raise _error("array_type", "must be below 2^31", f"{i}/{j}")
+                if isinstance(x, int) and abs(x) >= 2**1023:
+                    raise _error("finite_number", "is too large for a float64", f"{i}/{j}")
         arr = np.asarray(value, dtype=np.int64 if integer else np.float64)
     if arr.ndim != 2 or (arr.size and arr.shape[1] != width):
         raise _error("array_shape", f"must have shape (n, {width})")

@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Path as PathParam, Query, Request, Response
 from fastapi.responses import FileResponse
 from starlette.datastructures import UploadFile
+from starlette.exceptions import HTTPException
 
 from schemas.jobs import Asset, ProblemDetail
 from service.assets import MESH_FORMATS, sniff_image
@@ -57,7 +58,14 @@ async def upload(
     ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
     fmt: str | None = format
     if ctype == "multipart/form-data":
-        form = await request.form(max_files=1, max_fields=4)
+        try:
+            form = await request.form(max_files=1, max_fields=16)
+        except HTTPException as exc:  # starlette's multipart parser: a malformed body
+            raise ProblemError(
+                422,
+                f"the multipart body could not be read: {exc.detail}",
+                errors=[ProblemDetail(pointer="", message=str(exc.detail))],
+            ) from None
         try:
             file = form.get("file")
             if not isinstance(file, UploadFile):
