@@ -1,12 +1,16 @@
-# The two set-up commands: `make run` renders an example scene, `make test` runs the tests.
-# Each creates the virtual environment, installs the project and the Mesa EGL libraries first.
+# The two set-up commands: `make run` starts the service (http://127.0.0.1:8000, embedded
+# workers, data under texgen-data/), `make test` runs the tests. Each creates the virtual
+# environment and installs the project and the Mesa EGL libraries first.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 EXAMPLE ?= combined
 OUT ?= out
+HOST ?= 127.0.0.1
+PORT ?= 8000
+DATA ?= texgen-data
 
-.PHONY: setup run test lint bench clean
+.PHONY: setup run example test lint bench clean
 
 $(BIN)/.installed: pyproject.toml
 	scripts/system-deps.sh
@@ -18,6 +22,9 @@ $(BIN)/.installed: pyproject.toml
 setup: $(BIN)/.installed
 
 run: setup
+	$(BIN)/texgen serve --host $(HOST) --port $(PORT) --data-dir $(DATA)
+
+example: setup
 	mkdir -p $(OUT)
 	$(BIN)/texgen example $(EXAMPLE) > $(OUT)/$(EXAMPLE).json
 	$(BIN)/texgen render $(OUT)/$(EXAMPLE).json -o $(OUT)/$(EXAMPLE)
@@ -28,10 +35,12 @@ test: setup
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy renderer schemas
+	$(BIN)/mypy renderer schemas service
 
 bench: setup
 	$(BIN)/python bench/render.py
+	$(BIN)/python bench/service.py
+	$(BIN)/python bench/load.py
 
 clean:
-	rm -rf $(VENV) $(OUT) *.egg-info
+	rm -rf $(VENV) $(OUT) $(DATA) *.egg-info

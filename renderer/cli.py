@@ -11,6 +11,8 @@ from typing import Any
 
 from schemas import Scene, SceneError, parse_scene_json
 
+__all__ = ["SceneError", "main", "parser"]
+
 EXAMPLES = ("matrix", "projector", "sphere_map", "combined")
 
 

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from schemas import Limits, SceneError
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
+from schemas import Limits, SceneError
 from schemas.scene import AssetMesh, BuiltinMesh, FileMesh, InlineMesh
 
 F64 = NDArray[np.float64]
@@ -178,13 +178,9 @@ def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
     if len(pos) == 0 or faces.ndim != 2 or len(faces) == 0:
         raise SceneError.at(where, f"holds no triangles (a truncated {fmt} file?)")
     if len(pos) > limits.vertices:
-        raise SceneError.at(
-            where, f"{len(pos)} vertices exceed the limit of {limits.vertices}"
-        )
+        raise SceneError.at(where, f"{len(pos)} vertices exceed the limit of {limits.vertices}")
     if len(faces) > limits.triangles:
-        raise SceneError.at(
-            where, f"{len(faces)} triangles exceed the limit of {limits.triangles}"
-        )
+        raise SceneError.at(where, f"{len(faces)} triangles exceed the limit of {limits.triangles}")
     if faces.min() < 0 or faces.max() >= len(pos):
         raise SceneError.at(where, "has face indices out of range")
     if not np.isfinite(pos).all():

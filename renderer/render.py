@@ -28,7 +28,7 @@ from schemas.scene import MatrixLayer
 Progress = Callable[[int, int], None]
 
 
-class Cancelled(Exception):
+class RenderCancelledError(Exception):
     """Raised by ``render_scene`` when its ``cancelled`` check turns true between frames."""
 
 
@@ -128,7 +128,7 @@ def render_scene(
     Frames are encoded on ``encode_threads`` threads (default: the CPU count) while the next
     frame renders; OIIO releases the GIL while it compresses. ``progress(done, total)`` is called
     as frames are written; ``cancelled()`` is checked before each frame and raises
-    ``Cancelled``."""
+    ``RenderCancelledError``."""
     from renderer.gl.context import get_context, renderer_string
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
@@ -175,7 +175,7 @@ def render_scene(
                 nonlocal nonfinite, done
                 while pending and (block or pending[0].done()):
                     if cancelled is not None and cancelled():
-                        raise Cancelled(f"cancelled after {done} frames")
+                        raise RenderCancelledError(f"cancelled after {done} frames")
                     written, bad, ms = pending.popleft().result()
                     files.extend(written)
                     nonfinite += bad
@@ -187,7 +187,7 @@ def render_scene(
             try:
                 for k, t in enumerate(unique):
                     if cancelled is not None and cancelled():
-                        raise Cancelled(f"cancelled before frame {k}")
+                        raise RenderCancelledError(f"cancelled before frame {k}")
                     with timings.phase("render"):
                         job.draw(t)
                         job.finish()

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from schemas import Limits, SceneError
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
+from schemas import Limits, SceneError
 from schemas.scene import AssetTexture, BuiltinTexture, DataTexture, SphereMapFrom
 
 F32 = NDArray[np.float32]

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from enum import Enum
+from enum import StrEnum
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 
-class JobStatus(str, Enum):
+class JobStatus(StrEnum):
     """Where a job is in its life. The last three are terminal: a job never leaves them."""
 
     queued = "queued"
@@ -106,10 +106,13 @@ class Asset(BaseModel):
     kind: Literal["mesh", "image"]
 
 
+WorkerState = Literal["starting", "idle", "busy", "dead", "stopped"]
+
+
 class Worker(BaseModel):
     index: int
     pid: int | None
-    state: Literal["starting", "idle", "busy", "dead", "stopped"]
+    state: WorkerState
     gl_renderer: str | None
     job: str | None
     restarts: int

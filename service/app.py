@@ -50,7 +50,10 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
                     continue
                 content = resp.get("content") or {}
                 schema = content.get("application/json", {}).get("schema", {})
-                if not content or schema in ({}, {"$ref": "#/components/schemas/HTTPValidationError"}):
+                if not content or schema in (
+                    {},
+                    {"$ref": "#/components/schemas/HTTPValidationError"},
+                ):
                     resp["content"] = {"application/problem+json": {"schema": PROBLEM_REF}}
             responses = op.setdefault("responses", {})
             if "413" not in responses and op.get("requestBody"):
@@ -76,7 +79,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store = JobStore(settings.data_dir / "jobs.sqlite")
         metrics = Metrics()
         pool = EmbeddedPool(settings, store, metrics)
-        services = Services(settings, store, AssetStore(settings.data_dir / "assets"), pool, metrics)
+        services = Services(
+            settings, store, AssetStore(settings.data_dir / "assets"), pool, metrics
+        )
 
         def live() -> dict[str, Any]:
             states: dict[str, int] = {}
@@ -87,8 +92,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         metrics.watch(live)
         app.state.services = services
         pool.start()
-        logs.log(log, logging.INFO, "service started", workers=settings.workers,
-                 data_dir=str(settings.data_dir))
+        logs.log(
+            log,
+            logging.INFO,
+            "service started",
+            workers=settings.workers,
+            data_dir=str(settings.data_dir),
+        )
         try:
             yield
         finally:

@@ -79,7 +79,9 @@ def cmd_submit(args: argparse.Namespace) -> int:
         job = client.get(f"/v1/jobs/{job['id']}").json()
         if job["status"] != "succeeded":
             err = job.get("error") or final.get("error") or {}
-            print(f"error: job {job['id']} {job['status']}: {err.get('message', '')}", file=sys.stderr)
+            print(
+                f"error: job {job['id']} {job['status']}: {err.get('message', '')}", file=sys.stderr
+            )
             for e in err.get("errors") or []:
                 print(f"error: {e['pointer'] or '/'}: {e['message']}", file=sys.stderr)
             return 2 if err.get("kind") == "invalid" else 1

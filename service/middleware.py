@@ -16,7 +16,7 @@ from service import logs
 log = logging.getLogger("texgen.http")
 
 
-class BodyTooLarge(Exception):
+class BodyTooLargeError(Exception):
     def __init__(self, limit: int) -> None:
         super().__init__(f"the request body exceeds the limit of {limit} bytes")
         self.limit = limit
@@ -75,7 +75,7 @@ class BodyLimit:
             if msg["type"] == "http.request":
                 seen += len(msg.get("body", b""))
                 if seen > self.limit:
-                    raise BodyTooLarge(self.limit)
+                    raise BodyTooLargeError(self.limit)
             return msg
 
         async def tracked(msg: Message) -> None:
@@ -86,7 +86,7 @@ class BodyLimit:
 
         try:
             await self.app(scope, counted, tracked)
-        except BodyTooLarge:
+        except BodyTooLargeError:
             if started:
                 raise
             start, body = _problem_413(self.limit, scope["path"])

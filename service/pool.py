@@ -21,7 +21,7 @@ from multiprocessing.process import BaseProcess
 from multiprocessing.synchronize import Event as MPEvent
 from typing import Any
 
-from schemas.jobs import JobStatus, Worker
+from schemas.jobs import JobStatus, Worker, WorkerState
 from service import logs, worker
 from service.metrics import Metrics
 from service.settings import Settings
@@ -37,7 +37,7 @@ class Slot:
     cancel: MPEvent
     proc: BaseProcess | None = None
     conn: Connection | None = None
-    state: str = "stopped"
+    state: WorkerState = "stopped"
     pid: int | None = None
     gl_renderer: str | None = None
     job: JobRow | None = None
@@ -174,7 +174,7 @@ class EmbeddedPool:
                 Worker(
                     index=s.index,
                     pid=s.pid,
-                    state=s.state,  # type: ignore[arg-type]
+                    state=s.state,
                     gl_renderer=s.gl_renderer,
                     job=s.job.id if s.job else None,
                     restarts=s.restarts,
@@ -197,7 +197,7 @@ class EmbeddedPool:
                 time.sleep(0.2)
 
     def _step(self) -> None:
-        conns = {s.conn: s for s in self.slots if s.conn is not None}
+        conns: dict[Any, Slot] = {s.conn: s for s in self.slots if s.conn is not None}
         sentinels = {s.proc.sentinel: s for s in self.slots if s.proc is not None}
         ready = wait([*conns, *sentinels, self.wake_r], timeout=0.1)
         if self.wake_r in ready:
@@ -205,7 +205,7 @@ class EmbeddedPool:
                 self.wake_r.recv_bytes()
         with self.lock:
             for obj in ready:
-                slot = conns.get(obj)  # type: ignore[call-overload]
+                slot = conns.get(obj)
                 if slot is not None:
                     self._read(slot)
             now = time.monotonic()
@@ -334,7 +334,11 @@ class EmbeddedPool:
             except OSError:
                 pass  # the worker is dying; _died re-queues the job
             logs.log(
-                log, logging.INFO, "job started", job_id=job.id, worker=slot.index,
+                log,
+                logging.INFO,
+                "job started",
+                job_id=job.id,
+                worker=slot.index,
                 attempt=job.attempts,
             )
 

@@ -73,7 +73,9 @@ def _param_errors(exc: RequestValidationError) -> list[ProblemDetail]:
         loc: tuple[Any, ...] = tuple(err.get("loc", ()))
         where = loc[0] if loc and loc[0] in ("body", "query", "path", "header") else "body"
         rest = [p for p in loc[1:] if isinstance(p, str | int)] if loc else []
-        out.append(ProblemDetail(pointer=pointer(rest), message=str(err.get("msg")), **{"in": where}))
+        out.append(
+            ProblemDetail(pointer=pointer(rest), message=str(err.get("msg")), **{"in": where})
+        )
     return out
 
 
@@ -103,7 +105,8 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         detail = exc.detail if isinstance(exc.detail, str) else None
-        return problem_response(exc.status_code, detail, request, headers=exc.headers)
+        headers = dict(exc.headers) if exc.headers else None
+        return problem_response(exc.status_code, detail, request, headers=headers)
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

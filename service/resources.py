@@ -20,9 +20,7 @@ def job_path(job_id: str) -> str:
 
 def frame_links(row: JobRow) -> list[str]:
     base = job_path(row.id)
-    return [
-        f"{base}/frames/{n}.{fmt}" for n in range(row.frames_total) for fmt in row.formats
-    ]
+    return [f"{base}/frames/{n}.{fmt}" for n in range(row.frames_total) for fmt in row.formats]
 
 
 def to_job(row: JobRow) -> Job:
@@ -33,7 +31,7 @@ def to_job(row: JobRow) -> Job:
         timings["queued"] = round((row.started_at - row.created_at) * 1e3, 3)
     done = row.status == JobStatus.succeeded
     links = JobLinks(
-        self=base,
+        self_=base,
         events=f"{base}/events",
         frames=frame_links(row) if done else [],
         texcoords=f"{base}/texcoords.{row.texcoords}" if done and row.texcoords != "none" else None,

@@ -109,7 +109,7 @@ class Event:
     data: dict[str, Any]
 
 
-class IdempotencyConflict(Exception):
+class IdempotencyConflictError(Exception):
     """The Idempotency-Key was used before with a different request body."""
 
 
@@ -179,13 +179,13 @@ class JobStore:
         fault: str | None = None,
     ) -> tuple[JobRow, bool]:
         """Insert a queued job; with an ``idem_key`` seen before, return that job instead
-        (``created`` is then False). Raises ``IdempotencyConflict`` for a different body."""
+        (``created`` is then False). Raises ``IdempotencyConflictError`` for a different body."""
         with self.tx() as db:
             if idem_key is not None:
                 old = db.execute("SELECT * FROM jobs WHERE idem_key = ?", (idem_key,)).fetchone()
                 if old is not None:
                     if old["body_hash"] != body_hash:
-                        raise IdempotencyConflict(idem_key)
+                        raise IdempotencyConflictError(idem_key)
                     return JobRow.of(old), False
             job_id = secrets.token_urlsafe(12)
             db.execute(

@@ -57,7 +57,7 @@ def inject(fault: str | None, frame: int) -> None:
 
 
 def run_job(conn: Connection, cancel: MPEvent, job: dict[str, Any], cfg: dict[str, Any]) -> None:
-    from renderer.render import Cancelled, render_scene
+    from renderer.render import RenderCancelledError, render_scene
     from schemas import Limits, SceneError, parse_scene_json
     from service.assets import AssetStore
 
@@ -90,7 +90,7 @@ def run_job(conn: Connection, cancel: MPEvent, job: dict[str, Any], cfg: dict[st
         else:
             os.replace(tmp, final)
         conn.send(("done", job_id, report))
-    except Cancelled:
+    except RenderCancelledError:
         shutil.rmtree(tmp, ignore_errors=True)
         conn.send(("cancelled", job_id))
     except SceneError as exc:

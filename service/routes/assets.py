@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Path as PathParam, Query, Request, Response
+from fastapi import APIRouter, Query, Request, Response
+from fastapi import Path as PathParam
 from fastapi.responses import FileResponse
 from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException
 
 from schemas.jobs import Asset, ProblemDetail
-from service.assets import MESH_FORMATS, sniff_image
+from service.assets import MESH_FORMATS, MESH_MEDIA, sniff_image
 from service.deps import Svc
 from service.problems import ProblemError
 from service.routes.common import problems
@@ -86,17 +87,18 @@ async def upload(
     else:
         data = await request.body()
     if not data:
-        raise ProblemError(422, "the asset is empty", errors=[ProblemDetail(pointer="", message="empty")])
+        raise ProblemError(
+            422, "the asset is empty", errors=[ProblemDetail(pointer="", message="empty")]
+        )
     if fmt is None:
         media = sniff_image(data)
         if media is None:
             raise ProblemError(
                 415,
-                "not a PNG, JPEG or OpenEXR image; for a mesh give ?format=obj|glb|gltf|ply|stl|off",
+                "not a PNG, JPEG or OpenEXR image; for a mesh, give ?format="
+                + "|".join(MESH_FORMATS),
             )
     else:
-        from service.assets import MESH_MEDIA
-
         media = MESH_MEDIA[fmt]
     asset, new = services.assets.put(data, media_type=media, fmt=fmt)
     response.status_code = 201 if new else 200

@@ -22,9 +22,7 @@ JSON_TYPES = ("application/json", "application/scene+json")
 def check_json(request: Request) -> None:
     ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
     if ctype not in JSON_TYPES:
-        raise ProblemError(
-            415, f"the body must be application/json, not {ctype or 'unspecified'}"
-        )
+        raise ProblemError(415, f"the body must be application/json, not {ctype or 'unspecified'}")
 
 
 def _parse(body: bytes, services: Services) -> Scene:

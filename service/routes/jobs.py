@@ -7,7 +7,8 @@ from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Header, Path as PathParam, Request, Response
+from fastapi import APIRouter, Header, Request, Response
+from fastapi import Path as PathParam
 from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
 
@@ -18,7 +19,7 @@ from service.deps import Services, Svc
 from service.problems import ProblemError
 from service.resources import job_path, to_job
 from service.routes.common import problems, read_scene, retry_after, scene_body, scene_hash
-from service.store import IdempotencyConflict, JobRow
+from service.store import IdempotencyConflictError, JobRow
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]
@@ -54,7 +55,7 @@ def submit(
             idem_key=idem_key,
             fault=fault if fault in FAULTS and services.settings.fault_injection else None,
         )
-    except IdempotencyConflict:
+    except IdempotencyConflictError:
         raise ProblemError(
             422,
             "this Idempotency-Key was used with a different scene",
@@ -178,7 +179,9 @@ def _frame(services: Services, job_id: str, n: int, fmt: str) -> FileResponse:
     if row.status == JobStatus.succeeded and fmt not in row.formats:
         raise ProblemError(404, f"job {job_id} was not asked for {fmt} frames")
     if row.status == JobStatus.succeeded and n >= row.frames_total:
-        raise ProblemError(404, f"job {job_id} has {row.frames_total} frames (0 to {row.frames_total - 1})")
+        raise ProblemError(
+            404, f"job {job_id} has {row.frames_total} frames (0 to {row.frames_total - 1})"
+        )
     media = "image/png" if fmt == "png" else "image/x-exr"
     return FileResponse(result_file(services, job_id, frame_name(n, fmt)), media_type=media)
 

@@ -83,8 +83,12 @@ def test_texcoords_json_and_exr_only(server: Server) -> None:
 
 def test_unknown_job_is_404_problem(server: Server) -> None:
     with server.client() as c:
-        for path in ("/v1/jobs/nope", "/v1/jobs/nope/events", "/v1/jobs/nope/frames/0.png",
-                     "/v1/jobs/nope/texcoords.npz"):
+        for path in (
+            "/v1/jobs/nope",
+            "/v1/jobs/nope/events",
+            "/v1/jobs/nope/frames/0.png",
+            "/v1/jobs/nope/texcoords.npz",
+        ):
             r = c.get(path)
             assert r.status_code == 404, path
             assert r.headers["content-type"] == "application/problem+json"
@@ -184,8 +188,11 @@ def test_bad_input_is_4xx_with_pointer(server: Server) -> None:
         assert r.status_code == 422 and r.json()["errors"][0]["pointer"] == ""
         r = c.post("/v1/jobs", content=b"{}", headers={"content-type": "text/plain"})
         assert r.status_code == 415
-        r = c.post("/v1/jobs", content=b'{"mesh": {"builtin": "cube"}, "x": NaN}',
-                   headers={"content-type": "application/json"})
+        r = c.post(
+            "/v1/jobs",
+            content=b'{"mesh": {"builtin": "cube"}, "x": NaN}',
+            headers={"content-type": "application/json"},
+        )
         assert r.status_code == 422
         r = post(c, scene(mesh={"asset": "0" * 64}))
         assert r.status_code == 422 and r.json()["errors"][0]["pointer"] == "/mesh/asset"

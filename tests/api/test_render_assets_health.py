@@ -104,9 +104,18 @@ def test_assets_upload_and_use(server: Server) -> None:
         job = wait_terminal(c, c.post("/v1/jobs", json=doc).json()["id"])
         assert job["status"] == "succeeded", job["error"]
         assert job["work"]["textures_loaded"] == ["img"]
-        assert c.post("/v1/assets", content=b"hello", headers={"content-type": "text/plain"}).status_code == 415
-        r = c.post("/v1/assets", params={"format": "obj"}, content=b"",
-                   headers={"content-type": "model/obj"})
+        assert (
+            c.post(
+                "/v1/assets", content=b"hello", headers={"content-type": "text/plain"}
+            ).status_code
+            == 415
+        )
+        r = c.post(
+            "/v1/assets",
+            params={"format": "obj"},
+            content=b"",
+            headers={"content-type": "model/obj"},
+        )
         assert r.status_code == 422
         assert c.get("/v1/assets/" + "f" * 64).status_code == 404
 
@@ -138,9 +147,13 @@ def test_health_ready_metrics(server: Server) -> None:
         m = c.get("/metrics")
         assert m.headers["content-type"].startswith("text/plain")
         text = m.text
-        for needle in ('texgen_jobs{state="succeeded"}', "texgen_queue_depth",
-                       "texgen_worker_restarts_total", 'texgen_job_phase_seconds_count{phase="render"}',
-                       'texgen_workers{state="idle"}'):
+        for needle in (
+            'texgen_jobs{state="succeeded"}',
+            "texgen_queue_depth",
+            "texgen_worker_restarts_total",
+            'texgen_job_phase_seconds_count{phase="render"}',
+            'texgen_workers{state="idle"}',
+        ):
             assert needle in text, needle
         assert c.get("/openapi.json").json()["paths"]["/v1/jobs"]["post"]["requestBody"]
 

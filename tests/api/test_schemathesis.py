@@ -1,8 +1,8 @@
 """Schemathesis against the live OpenAPI document: no 5xx, every response as documented.
 
 A separate server with tight limits (256² output, 8 frames, small meshes and textures), so
-generated scenes that are valid stay cheap to render; the documented examples are sent too. The cases are counted: at least 500 must
-have been sent (CI runs them all).
+generated scenes that are valid stay cheap to render; the documented examples are sent too.
+The cases are counted: at least 500 must have been sent, some of them accepted scenes.
 """
 
 from __future__ import annotations
@@ -24,6 +24,8 @@ pytestmark = pytest.mark.gl
 
 EXAMPLES_PER_OPERATION = 50
 SENT: list[str] = []
+
+
 @schemathesis.check
 def no_server_error(ctx: Any, response: Any, case: Any) -> bool | None:
     """No 5xx, except what the contract names: 503 with Retry-After (no worker ready, or
@@ -109,5 +111,11 @@ def test_api_conforms(api_schema: Any, label: str) -> None:
 def test_at_least_500_cases_were_sent() -> None:
     if not SENT:
         pytest.skip("the schemathesis cases did not run (deselected)")
-    assert len(SENT) >= 500, f"only {len(SENT)} cases"
-    print(collections.Counter(SENT).most_common())
+    seen = collections.Counter(SENT)
+    assert len(SENT) >= 500, f"only {len(SENT)} cases: {seen.most_common()}"
+    for op, ok in (
+        ("POST /v1/jobs", "202"),
+        ("POST /v1/render", "200"),
+        ("POST /v1/texcoords", "200"),
+    ):
+        assert seen[f"{op} {ok}"] > 0, f"no accepted {op} case: {seen.most_common()}"
