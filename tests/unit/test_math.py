@@ -121,10 +121,12 @@ def test_sphere_map_rim_fallback_is_continuous() -> None:
 
 
 @settings(max_examples=200, deadline=None)
+@example(m=np.full((3, 3), 2.22507386e-313))
 @given(m=arrays(np.float64, (3, 3), elements=st.floats(-10, 10)))
 def test_normal_matrix_is_inverse_transpose_where_invertible(m: np.ndarray) -> None:
-    det = np.linalg.det(m)
-    nm = tf.normal_matrix(np.pad(m, ((0, 1), (0, 1))))
+    nm = tf.normal_matrix(np.pad(m, ((0, 1), (0, 1))))  # under np.seterr(all="raise")
+    with np.errstate(all="ignore"):  # LAPACK's det of subnormal entries: only for the check
+        det = np.linalg.det(m)
     assert np.isfinite(nm).all()
     if abs(det) > 1e-3 and np.linalg.cond(m) < 1e6:
         inv_t = np.linalg.inv(m).T
