@@ -167,7 +167,7 @@ def normal_matrix(m: F64) -> F64:
     """
     a = np.asarray(m, dtype=np.float64)[:3, :3]
     c = cofactor3(a)
-    det = float(np.linalg.det(a))
+    det = float(a[0] @ c[0])  # cofactor expansion: no LAPACK, exact sign for tiny entries
     if det < 0:
         c = -c
     big = float(np.abs(c).max())
