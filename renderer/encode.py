@@ -5,6 +5,7 @@ Frames arrive as linear RGBA float32, top row first; files are written top row f
 
 from __future__ import annotations
 
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -18,14 +19,48 @@ F32 = NDArray[np.float32]
 
 def sanitize(frame: F32) -> tuple[F32, int]:
     """Replace non-finite values by 0 and count the pixels that held one (a counter the
-    report carries and the tests require to be 0)."""
+    report carries and the tests require to be 0). A finite sum proves every value finite
+    (NaN and ±Inf propagate), so the per-value check runs only when the sum is not."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(frame.sum(dtype=np.float64)):
+            return frame, 0
     bad = ~np.isfinite(frame)
     count = int(bad.any(axis=-1).sum())
     return (np.where(bad, 0.0, frame).astype(np.float32) if count else frame), count
 
 
+LUT_STEPS = 65535
+
+
+@cache
+def srgb8_lut() -> NDArray[np.uint8]:
+    """8-bit sRGB code of each linear value i / 65535. The linear step is 1/65535, so the
+    table's answer is off by at most 12.92 · 255 / 65535 / 2 ≈ 0.025 of a code before the final
+    rounding: it can differ from the float path by 1 code only where that path lands within
+    0.025 of a rounding boundary."""
+    lin = np.arange(LUT_STEPS + 1, dtype=np.float64) / LUT_STEPS
+    return np.asarray(np.rint(linear_to_srgb(lin) * 255.0), dtype=np.uint8)
+
+
+def to_png8_pixels(frame: F32) -> NDArray[np.uint8]:
+    """8-bit sRGB through a 65536-entry table: three passes over the frame instead of the
+    float pow of ``linear_to_srgb`` (about 4× faster at 1024²)."""
+    h, w, _ = frame.shape
+    idx = np.empty((h, w, 4), dtype=np.float32)
+    np.clip(frame, 0.0, 1.0, out=idx)
+    idx *= np.float32(LUT_STEPS)
+    idx += np.float32(0.5)
+    codes = idx.astype(np.uint16)
+    out = np.empty((h, w, 4), dtype=np.uint8)
+    np.take(srgb8_lut(), codes[..., :3], out=out[..., :3])
+    out[..., 3] = (codes[..., 3].astype(np.uint32) * 255 + LUT_STEPS // 2) // LUT_STEPS
+    return out
+
+
 def to_png_pixels(frame: F32, bits: int) -> NDArray[np.uint8] | NDArray[np.uint16]:
     """sRGB-encode colour, keep alpha linear (straight), quantise to 8 or 16 bits."""
+    if bits == 8:
+        return to_png8_pixels(frame)
     out = np.empty(frame.shape, dtype=np.float32)
     out[..., :3] = linear_to_srgb(frame[..., :3])
     out[..., 3] = np.clip(frame[..., 3], 0.0, 1.0)

@@ -1,92 +1,15 @@
-"""A real ``texgen serve`` in a subprocess, on its own port and data directory."""
+"""Test helpers around a real ``texgen serve`` subprocess."""
 
 from __future__ import annotations
 
-import os
-import signal
-import socket
-import subprocess
-import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import httpx
 
+from service.launch import Server, alive, free_port
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class Server:
-    def __init__(self, data_dir: Path, workers: int = 2, **env: Any) -> None:
-        self.data_dir = data_dir
-        self.workers = workers
-        self.env = {f"TEXGEN_{k.upper()}": str(v) for k, v in env.items()}
-        self.proc: subprocess.Popen[bytes] | None = None
-        self.port = 0
-        self.log = data_dir / "server.log"
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
-
-    def start(self, wait_ready: bool = True) -> Server:
-        self.port = free_port()
-        self.data_dir.mkdir(parents=True, exist_ok=True)
-        env = {**os.environ, **self.env, "TEXGEN_DATA_DIR": str(self.data_dir)}
-        cmd = [sys.executable, "-m", "service.cli", "serve", "--port", str(self.port)]
-        cmd += ["--workers", str(self.workers)]
-        with self.log.open("ab") as log:
-            self.proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
-        deadline = time.monotonic() + 60
-        path = "/readyz" if wait_ready else "/healthz"
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"server exited: {self.log.read_text()[-3000:]}")
-            try:
-                if httpx.get(self.url + path, timeout=1).status_code == 200:
-                    return self
-            except httpx.TransportError:
-                pass
-            time.sleep(0.05)
-        raise RuntimeError(f"server not ready: {self.log.read_text()[-3000:]}")
-
-    def client(self, **kw: Any) -> httpx.Client:
-        return httpx.Client(base_url=self.url, timeout=30, **kw)
-
-    def worker_pids(self) -> list[int]:
-        ready = httpx.get(self.url + "/readyz", timeout=5).json()
-        return [w["pid"] for w in ready["workers"] if w["pid"]]
-
-    def kill(self) -> None:
-        assert self.proc is not None
-        self.proc.send_signal(signal.SIGKILL)
-        self.proc.wait(10)
-
-    def stop(self) -> int:
-        if self.proc is None or self.proc.poll() is not None:
-            return self.proc.returncode if self.proc else 0
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            return self.proc.wait(40)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            return self.proc.wait(10)
-
-
-def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:  # a zombie is dead for our purposes
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(") ")[1][0] != "Z"
-    except OSError:
-        return False
+__all__ = ["Server", "alive", "free_port", "wait_for", "wait_terminal"]
 
 
 def wait_for(cond: Any, timeout: float = 30.0, every: float = 0.05) -> Any:

@@ -1,0 +1,210 @@
+"""Service benchmark: overhead of a tiny job, start-up to first job, 2 workers vs 1, and
+frames/s of a 48-frame 1024² PNG job against its bound, all against real ``texgen serve``
+subprocesses on loopback.
+
+    .venv/bin/python bench/service.py [--runs 30] [--jobs 12] [--frames 48]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import httpx
+
+from service.launch import Server
+
+CORES = os.cpu_count() or 1
+
+
+def tiny(i: int = 0) -> dict[str, Any]:
+    """1024 triangles (sphere, s = 4), 256², PNG, one frame; ``i`` varies the base colour so no
+    two jobs share an idempotency hash."""
+    return {
+        "mesh": {"builtin": "sphere", "subdivisions": 4},
+        "textures": {"t": {"builtin": "checker", "size": 256}},
+        "layers": [{"effect": "matrix", "texture": "t", "scroll_per_s": [0.1, 0]}],
+        "base_color": [1, 1, 1, 1 - (i % 1000) / 1e4],
+        "output": {"width": 256, "height": 256, "formats": ["png"], "texcoords": "none"},
+    }
+
+
+def medium(i: int, frames: int = 4) -> dict[str, Any]:
+    doc = tiny(i)
+    doc["mesh"] = {"builtin": "sphere", "subdivisions": 16}
+    doc["frames"] = {"count": frames, "fps": 24}
+    doc["output"] = {"width": 512, "height": 512, "formats": ["png"], "texcoords": "npz"}
+    return doc
+
+
+def wait_done(c: httpx.Client, job_id: str, timeout: float = 600) -> dict[str, Any]:
+    """Follow the job's SSE stream to its final event, then fetch the job."""
+    with c.stream("GET", f"/v1/jobs/{job_id}/events", timeout=timeout) as r:
+        for line in r.iter_lines():
+            if line.startswith("event:") and line[6:].strip() in (
+                "succeeded",
+                "failed",
+                "cancelled",
+            ):
+                break
+    job: dict[str, Any] = c.get(f"/v1/jobs/{job_id}").json()
+    return job
+
+
+def pct(xs: list[float], q: float) -> float:
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, round(q * (len(xs) - 1)))]
+
+
+def bench_latency(srv: Server, runs: int) -> list[tuple[str, float, float, float]]:
+    rows = []
+    with srv.client() as c:
+        for i in range(5):  # warm: programs compiled, textures cached, in both workers
+            c.post("/v1/render", json=tiny(i)).raise_for_status()
+        render_ms, own_ms, job_ms, job_own = [], [], [], []
+        for i in range(runs):
+            t0 = time.perf_counter()
+            r = c.post("/v1/render", json=tiny(100 + i))
+            render_ms.append((time.perf_counter() - t0) * 1e3)
+            r.raise_for_status()
+            own_ms.append(c.get(r.headers["location"]).json()["timings"]["total"])
+            t0 = time.perf_counter()
+            job = c.post("/v1/jobs", json=tiny(10_000 + i)).json()
+            done = wait_done(c, job["id"])
+            c.get(done["links"]["frames"][0]).raise_for_status()
+            job_ms.append((time.perf_counter() - t0) * 1e3)
+            job_own.append(done["timings"]["total"])
+    for name, total, own in (
+        ("POST /v1/render (one request)", render_ms, own_ms),
+        ("POST /v1/jobs + SSE + GET frame", job_ms, job_own),
+    ):
+        over = [a - b for a, b in zip(total, own, strict=True)]
+        rows.append((name, statistics.median(total), statistics.median(own), statistics.median(over)))
+    return rows
+
+
+def bench_startup(data: Path) -> tuple[float, float, float]:
+    srv = Server(data, workers=2)
+    t0 = time.perf_counter()
+    srv.start()  # returns when /readyz answers 200
+    t_ready = time.perf_counter()
+    with srv.client() as c:
+        r = c.post("/v1/render", json=tiny())
+        r.raise_for_status()
+    t_job = time.perf_counter()
+    srv.stop()
+    return (t_ready - t0), (t_job - t_ready), (t_job - t0)
+
+
+def bench_throughput(data: Path, workers: int, jobs: int) -> tuple[float, float]:
+    srv = Server(data, workers=workers).start()
+    try:
+        with srv.client() as c:
+            for i in range(workers * 2):
+                wait_done(c, c.post("/v1/jobs", json=medium(90_000 + i)).json()["id"])
+            t0 = time.perf_counter()
+            ids = [c.post("/v1/jobs", json=medium(i)).json()["id"] for i in range(jobs)]
+            for job_id in ids:
+                assert wait_done(c, job_id)["status"] == "succeeded"
+            wall = time.perf_counter() - t0
+    finally:
+        srv.stop()
+    return jobs / wall, wall
+
+
+def bench_frames(data: Path, frames: int, level: int) -> dict[str, float]:
+    srv = Server(data, workers=1, png_compression=level).start()
+    doc = tiny()
+    doc["mesh"] = {"builtin": "sphere", "subdivisions": 40}
+    doc["frames"] = {"count": frames, "fps": 24}
+    doc["output"] = {"width": 1024, "height": 1024, "formats": ["png"], "texcoords": "none"}
+    try:
+        with srv.client() as c:
+            wait_done(c, c.post("/v1/jobs", json={**doc, "base_color": [1, 1, 1, 0.5]}).json()["id"])
+            t0 = time.perf_counter()
+            job = wait_done(c, c.post("/v1/jobs", json=doc).json()["id"])
+            wall = time.perf_counter() - t0
+            assert job["status"] == "succeeded", job
+            tm = job["timings"]
+            frame_file = c.get(job["links"]["frames"][0]).content
+    finally:
+        srv.stop()
+    render = (tm["render"] + tm["readback"]) / frames
+    encode = tm["encode"] / frames
+    bound = 1e3 / max(render, encode / CORES)
+    return {
+        "render_ms": render,
+        "encode_ms": encode,
+        "bound_fps": bound,
+        "fps": frames / wall,
+        "job_fps": frames / (tm["total"] / 1e3),
+        "png_bytes": len(frame_file),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--runs", type=int, default=30)
+    ap.add_argument("--jobs", type=int, default=12)
+    ap.add_argument("--frames", type=int, default=48)
+    ap.add_argument("--json", help="also write the figures here")
+    args = ap.parse_args()
+    out: dict[str, Any] = {"cores": CORES}
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        srv = Server(root / "latency", workers=2).start()
+        try:
+            with srv.client() as c:
+                gl = c.get("/readyz").json()["workers"][0]["gl_renderer"]
+            lat = bench_latency(srv, args.runs)
+        finally:
+            srv.stop()
+        print(f"GL: {gl}; {CORES} cores\n")
+        print(f"Warm latency of a tiny job (1024 triangles, 256², PNG), median of {args.runs}:")
+        print(f"| path | latency ms | renderer's own ms | overhead ms |\n|---|---|---|---|")
+        for name, total, own, over in lat:
+            print(f"| {name} | {total:.1f} | {own:.1f} | {over:.1f} |")
+        out["latency"] = lat
+
+        ready, first, total = bench_startup(root / "startup")
+        print("\nStart-up (texgen serve, 2 workers):")
+        print("| process start → /readyz 200 | /readyz → first job done | start → first job |")
+        print(f"|---|---|---|\n| {ready:.2f} s | {first:.2f} s | {total:.2f} s |")
+        out["startup_s"] = {"ready": ready, "first_job_after_ready": first, "total": total}
+
+        one, w1 = bench_throughput(root / "t1", 1, args.jobs)
+        two, w2 = bench_throughput(root / "t2", 2, args.jobs)
+        print(f"\nThroughput, {args.jobs} jobs (16k triangles, 512², 4 frames PNG + npz):")
+        print("| workers | jobs/s | wall s |\n|---|---|---|")
+        print(f"| 1 | {one:.2f} | {w1:.1f} |\n| 2 | {two:.2f} | {w2:.1f} |")
+        print(f"2 workers / 1 worker: {two / one:.2f}×")
+        out["throughput"] = {"1": one, "2": two, "ratio": two / one}
+
+        print(f"\n{args.frames}-frame 1024² PNG job (102k triangles), 1 worker:")
+        print("| PNG level | render+readback ms/frame | encode ms/frame | bound fps | job fps"
+              " | end-to-end fps | of bound | PNG bytes |")
+        print("|---|---|---|---|---|---|---|---|")
+        out["frames"] = {}
+        for level in (1, 6):
+            f = bench_frames(root / f"frames{level}", args.frames, level)
+            print(
+                f"| {level} | {f['render_ms']:.1f} | {f['encode_ms']:.1f} | {f['bound_fps']:.1f}"
+                f" | {f['job_fps']:.1f} | {f['fps']:.1f} | {f['fps'] / f['bound_fps']:.2f}"
+                f" | {f['png_bytes']} |"
+            )
+            out["frames"][level] = f
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
