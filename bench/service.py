@@ -88,7 +88,9 @@ def bench_latency(srv: Server, runs: int) -> list[tuple[str, float, float, float
         ("POST /v1/jobs + SSE + GET frame", job_ms, job_own),
     ):
         over = [a - b for a, b in zip(total, own, strict=True)]
-        rows.append((name, statistics.median(total), statistics.median(own), statistics.median(over)))
+        rows.append(
+            (name, statistics.median(total), statistics.median(own), statistics.median(over))
+        )
     return rows
 
 
@@ -105,8 +107,8 @@ def bench_startup(data: Path) -> tuple[float, float, float]:
     return (t_ready - t0), (t_job - t_ready), (t_job - t0)
 
 
-def bench_throughput(data: Path, workers: int, jobs: int) -> tuple[float, float]:
-    srv = Server(data, workers=workers).start()
+def bench_throughput(data: Path, workers: int, jobs: int, **env: Any) -> tuple[float, float]:
+    srv = Server(data, workers=workers, **env).start()
     try:
         with srv.client() as c:
             for i in range(workers * 2):
@@ -129,7 +131,9 @@ def bench_frames(data: Path, frames: int, level: int) -> dict[str, float]:
     doc["output"] = {"width": 1024, "height": 1024, "formats": ["png"], "texcoords": "none"}
     try:
         with srv.client() as c:
-            wait_done(c, c.post("/v1/jobs", json={**doc, "base_color": [1, 1, 1, 0.5]}).json()["id"])
+            wait_done(
+                c, c.post("/v1/jobs", json={**doc, "base_color": [1, 1, 1, 0.5]}).json()["id"]
+            )
             t0 = time.perf_counter()
             job = wait_done(c, c.post("/v1/jobs", json=doc).json()["id"])
             wall = time.perf_counter() - t0
@@ -181,17 +185,30 @@ def main() -> None:
         print(f"|---|---|---|\n| {ready:.2f} s | {first:.2f} s | {total:.2f} s |")
         out["startup_s"] = {"ready": ready, "first_job_after_ready": first, "total": total}
 
-        one, w1 = bench_throughput(root / "t1", 1, args.jobs)
-        two, w2 = bench_throughput(root / "t2", 2, args.jobs)
+        single = {"gl_threads": 1, "encode_threads": 1}
+        rows = [
+            (
+                "1 worker, 1 thread (one core)",
+                *bench_throughput(root / "t0", 1, args.jobs, **single),
+            ),
+            ("1 worker, threads = cores", *bench_throughput(root / "t1", 1, args.jobs)),
+            ("2 workers, threads = cores / 2", *bench_throughput(root / "t2", 2, args.jobs)),
+        ]
         print(f"\nThroughput, {args.jobs} jobs (16k triangles, 512², 4 frames PNG + npz):")
-        print("| workers | jobs/s | wall s |\n|---|---|---|")
-        print(f"| 1 | {one:.2f} | {w1:.1f} |\n| 2 | {two:.2f} | {w2:.1f} |")
-        print(f"2 workers / 1 worker: {two / one:.2f}×")
-        out["throughput"] = {"1": one, "2": two, "ratio": two / one}
+        print("| pool | jobs/s | wall s |\n|---|---|---|")
+        for name, rate, wall in rows:
+            print(f"| {name} | {rate:.2f} | {wall:.1f} |")
+        print(
+            f"2 workers vs a one-core worker: {rows[2][1] / rows[0][1]:.2f}×;"
+            f" vs one worker using every core: {rows[2][1] / rows[1][1]:.2f}×"
+        )
+        out["throughput"] = {name: rate for name, rate, _ in rows}
 
         print(f"\n{args.frames}-frame 1024² PNG job (102k triangles), 1 worker:")
-        print("| PNG level | render+readback ms/frame | encode ms/frame | bound fps | job fps"
-              " | end-to-end fps | of bound | PNG bytes |")
+        print(
+            "| PNG level | render+readback ms/frame | encode ms/frame | bound fps | job fps"
+            " | end-to-end fps | of bound | PNG bytes |"
+        )
         print("|---|---|---|---|---|---|---|---|")
         out["frames"] = {}
         for level in (1, 6):

@@ -81,7 +81,7 @@ class EmbeddedPool:
             "data_dir": str(settings.data_dir),
             "limits": settings.limits.model_dump(),
             "png_compression": settings.png_compression,
-            "encode_threads": settings.encode_threads,
+            "encode_threads": settings.encoders_per_worker(),
             "gl_threads": settings.threads_per_worker(),
             "parent_pid": os.getpid(),
             "log_level": logging.getLevelName(logging.getLogger().level),

@@ -32,12 +32,21 @@ class Settings(BaseSettings):
     cancel_grace_s: float = Field(5.0, gt=0, description="then a cancelled worker is killed")
     worker_start_s: float = Field(60.0, gt=0, description="EGL start-up allowance")
     png_compression: int = Field(1, ge=0, le=9, description="zlib level of PNG frames")
-    encode_threads: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
+    encode_threads: int | None = Field(
+        None, ge=1, description="PNG/EXR encoding threads per worker; default cores / workers"
+    )
     gl_threads: int | None = Field(
         None, ge=1, description="llvmpipe threads per worker; default cores / workers"
     )
     fault_injection: bool = Field(False, description="honour X-Texgen-Fault (tests only)")
     limits: Limits = Field(default_factory=Limits)
 
+    def share(self) -> int:
+        """This worker's share of the cores: llvmpipe and the encoders must not fight."""
+        return max(1, (os.cpu_count() or 1) // self.workers)
+
     def threads_per_worker(self) -> int:
-        return self.gl_threads or max(1, (os.cpu_count() or 1) // self.workers)
+        return self.gl_threads or self.share()
+
+    def encoders_per_worker(self) -> int:
+        return self.encode_threads or self.share()

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from renderer.gl.context import idle_framebuffer
 from renderer.gl.programs import ProgramCache, Signature
+from renderer.gl import raw
 from renderer.gl.raw import set_mirrored_repeat
 from renderer.layers import Env, LayerSpec, effect_of, mvp
 from renderer.textures import Texture
@@ -177,15 +178,16 @@ class JobGL:
         self.vao.render(moderngl.TRIANGLES)
 
     def finish(self) -> None:
-        self.ctx.finish()
+        raw.finish_without_gil()
 
     def read(self) -> NDArray[np.float32]:
         """The last frame, linear RGBA float32, top row first."""
         if self.samples:
             self.ctx.copy_framebuffer(self.resolve, self.fbo)
+            raw.finish_without_gil()  # the resolve runs on llvmpipe's threads: wait GIL-free
         w, h = self.size
-        raw = self.resolve.read(components=4, dtype="f4")
-        return np.frombuffer(raw, dtype=np.float32).reshape(h, w, 4)[::-1]
+        data = self.resolve.read(components=4, dtype="f4")
+        return np.frombuffer(data, dtype=np.float32).reshape(h, w, 4)[::-1]
 
     def qa_mask(self, t: float) -> NDArray[np.uint32]:
         """Per-pixel validity bits of each layer (bit i) and coverage (bit 31), single-sample,

@@ -1,4 +1,6 @@
-"""The one GL call moderngl does not expose: GL_MIRRORED_REPEAT on a sampler."""
+"""GL calls made through ctypes: GL_MIRRORED_REPEAT on a sampler (moderngl does not expose
+it), and glFinish without the GIL (moderngl holds the GIL while it waits for the GPU, or for
+llvmpipe's threads, which starves the encoder threads; ctypes releases it for the call)."""
 
 from __future__ import annotations
 
@@ -12,15 +14,30 @@ GL_MIRRORED_REPEAT = 0x8370
 
 
 @cache
-def _sampler_parameteri() -> Any:
+def _proc(name: bytes) -> int:
     egl = ctypes.CDLL("libEGL.so.1")
     egl.eglGetProcAddress.restype = ctypes.c_void_p
     egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
-    address = egl.eglGetProcAddress(b"glSamplerParameteri")
+    address = egl.eglGetProcAddress(name)
     if not address:
-        raise RuntimeError("glSamplerParameteri is not available")
+        raise RuntimeError(f"{name.decode()} is not available")
+    return int(address)
+
+
+@cache
+def _sampler_parameteri() -> Any:
     proto = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.c_int)
-    return proto(address)
+    return proto(_proc(b"glSamplerParameteri"))
+
+
+@cache
+def _finish() -> Any:
+    return ctypes.CFUNCTYPE(None)(_proc(b"glFinish"))
+
+
+def finish_without_gil() -> None:
+    """glFinish on the current context, with the GIL released while it waits."""
+    _finish()()
 
 
 def set_mirrored_repeat(sampler_glo: int) -> None:
