@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -107,26 +108,84 @@ def bench_startup(data: Path) -> tuple[float, float, float]:
     return (t_ready - t0), (t_job - t_ready), (t_job - t0)
 
 
-def bench_throughput(data: Path, workers: int, jobs: int, **env: Any) -> tuple[float, float]:
+def bench_throughput(
+    data: Path, workers: int, jobs: int, rounds: int = 3, **env: Any
+) -> tuple[float, float]:
+    """Median jobs/s over ``rounds`` batches of ``jobs`` jobs, submitted at once."""
     srv = Server(data, workers=workers, **env).start()
+    rates, walls = [], []
     try:
         with srv.client() as c:
             for i in range(workers * 2):
                 wait_done(c, c.post("/v1/jobs", json=medium(90_000 + i)).json()["id"])
-            t0 = time.perf_counter()
-            ids = [c.post("/v1/jobs", json=medium(i)).json()["id"] for i in range(jobs)]
-            for job_id in ids:
-                assert wait_done(c, job_id)["status"] == "succeeded"
-            wall = time.perf_counter() - t0
+            for r in range(rounds):
+                t0 = time.perf_counter()
+                ids = [
+                    c.post("/v1/jobs", json=medium(r * 1000 + i)).json()["id"] for i in range(jobs)
+                ]
+                for job_id in ids:
+                    assert wait_done(c, job_id)["status"] == "succeeded"
+                walls.append(time.perf_counter() - t0)
+                rates.append(jobs / walls[-1])
     finally:
         srv.stop()
-    return jobs / wall, wall
+    return statistics.median(rates), statistics.median(walls)
+
+
+FRAME_SCENE = {"subdivisions": 40, "size": 1024}
+
+
+def isolated(level: int, runs: int = 7) -> dict[str, float]:
+    """Render + read-back alone and encode alone (one thread), per 1024² frame, in this
+    process with the worker's llvmpipe thread count: the two terms of the bound."""
+    from renderer import encode
+    from renderer.gl.context import get_context
+    from renderer.gl.draw import JobGL
+    from renderer.gl.programs import program_cache
+    from renderer.render import load_inputs
+    from schemas import parse_scene
+
+    doc = tiny()
+    doc["mesh"] = {"builtin": "sphere", "subdivisions": FRAME_SCENE["subdivisions"]}
+    side = FRAME_SCENE["size"]
+    scene = parse_scene({**doc, "output": {"width": side, "height": side}})
+    inputs = load_inputs(scene)
+    ctx = get_context()
+    job = JobGL(
+        ctx,
+        program_cache(ctx),
+        list(scene.layers),
+        inputs.env,
+        width=side,
+        height=side,
+        msaa=scene.knobs().msaa,
+        background=(0, 0, 0, 0),
+        base_color=(1, 1, 1, 1),
+    )
+    try:
+        render, enc = [], []
+        with tempfile.TemporaryDirectory() as tmp:
+            for k in range(runs + 1):
+                t0 = time.perf_counter()
+                job.draw(k / 24)
+                job.finish()
+                frame = job.read()
+                t1 = time.perf_counter()
+                clean, _ = encode.sanitize(frame)
+                encode.write_png(Path(tmp) / "f.png", clean, compression=level)
+                t2 = time.perf_counter()
+                if k:
+                    render.append((t1 - t0) * 1e3)
+                    enc.append((t2 - t1) * 1e3)
+    finally:
+        job.release()
+    return {"render_ms": statistics.median(render), "encode_ms": statistics.median(enc)}
 
 
 def bench_frames(data: Path, frames: int, level: int) -> dict[str, float]:
     srv = Server(data, workers=1, png_compression=level).start()
     doc = tiny()
-    doc["mesh"] = {"builtin": "sphere", "subdivisions": 40}
+    doc["mesh"] = {"builtin": "sphere", "subdivisions": FRAME_SCENE["subdivisions"]}
     doc["frames"] = {"count": frames, "fps": 24}
     doc["output"] = {"width": 1024, "height": 1024, "formats": ["png"], "texcoords": "none"}
     try:
@@ -142,15 +201,24 @@ def bench_frames(data: Path, frames: int, level: int) -> dict[str, float]:
             frame_file = c.get(job["links"]["frames"][0]).content
     finally:
         srv.stop()
-    render = (tm["render"] + tm["readback"]) / frames
-    encode = tm["encode"] / frames
-    bound = 1e3 / max(render, encode / CORES)
+    env = {**os.environ, "LP_NUM_THREADS": str(CORES)}
+    probe = subprocess.run(
+        [sys.executable, __file__, "--isolated", str(level)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
+    iso = json.loads(probe.stdout.strip().splitlines()[-1])
+    render, encode = iso["render_ms"], iso["encode_ms"]
     return {
         "render_ms": render,
         "encode_ms": encode,
-        "bound_fps": bound,
+        "bound_fps": 1e3 / max(render, encode / CORES),
+        "shared_bound_fps": 1e3 / (render + encode / CORES),
+        "in_job_render_ms": (tm["render"] + tm["readback"]) / frames,
+        "in_job_encode_ms": tm["encode"] / frames,
         "fps": frames / wall,
-        "job_fps": frames / (tm["total"] / 1e3),
         "png_bytes": len(frame_file),
     }
 
@@ -161,7 +229,11 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=12)
     ap.add_argument("--frames", type=int, default=48)
     ap.add_argument("--json", help="also write the figures here")
+    ap.add_argument("--isolated", type=int, metavar="LEVEL", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.isolated is not None:
+        print(json.dumps(isolated(args.isolated)))
+        return
     out: dict[str, Any] = {"cores": CORES}
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -174,7 +246,7 @@ def main() -> None:
             srv.stop()
         print(f"GL: {gl}; {CORES} cores\n")
         print(f"Warm latency of a tiny job (1024 triangles, 256², PNG), median of {args.runs}:")
-        print(f"| path | latency ms | renderer's own ms | overhead ms |\n|---|---|---|---|")
+        print("| path | latency ms | renderer's own ms | overhead ms |\n|---|---|---|---|")
         for name, total, own, over in lat:
             print(f"| {name} | {total:.1f} | {own:.1f} | {over:.1f} |")
         out["latency"] = lat
@@ -194,7 +266,10 @@ def main() -> None:
             ("1 worker, threads = cores", *bench_throughput(root / "t1", 1, args.jobs)),
             ("2 workers, threads = cores / 2", *bench_throughput(root / "t2", 2, args.jobs)),
         ]
-        print(f"\nThroughput, {args.jobs} jobs (16k triangles, 512², 4 frames PNG + npz):")
+        print(
+            f"\nThroughput, median of 3 batches of {args.jobs} jobs"
+            " (16k triangles, 512², 4 frames PNG + npz):"
+        )
         print("| pool | jobs/s | wall s |\n|---|---|---|")
         for name, rate, wall in rows:
             print(f"| {name} | {rate:.2f} | {wall:.1f} |")
@@ -204,18 +279,19 @@ def main() -> None:
         )
         out["throughput"] = {name: rate for name, rate, _ in rows}
 
-        print(f"\n{args.frames}-frame 1024² PNG job (102k triangles), 1 worker:")
+        print(f"\n{args.frames}-frame 1024² PNG job (102k triangles, MSAA 4), 1 worker:")
         print(
-            "| PNG level | render+readback ms/frame | encode ms/frame | bound fps | job fps"
-            " | end-to-end fps | of bound | PNG bytes |"
+            "| PNG level | render+readback ms | encode ms | bound fps | shared-CPU bound fps"
+            " | job fps (end to end) | of bound | of shared bound | PNG bytes |"
         )
-        print("|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|")
         out["frames"] = {}
         for level in (1, 6):
             f = bench_frames(root / f"frames{level}", args.frames, level)
             print(
-                f"| {level} | {f['render_ms']:.1f} | {f['encode_ms']:.1f} | {f['bound_fps']:.1f}"
-                f" | {f['job_fps']:.1f} | {f['fps']:.1f} | {f['fps'] / f['bound_fps']:.2f}"
+                f"| {level} | {f['render_ms']:.1f} | {f['encode_ms']:.1f} | {f['bound_fps']:.2f}"
+                f" | {f['shared_bound_fps']:.2f} | {f['fps']:.2f}"
+                f" | {f['fps'] / f['bound_fps']:.2f} | {f['fps'] / f['shared_bound_fps']:.2f}"
                 f" | {f['png_bytes']} |"
             )
             out["frames"][level] = f
