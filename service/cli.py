@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from renderer import cli as renderer_cli
+from renderer.render import frame_name
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -90,7 +91,11 @@ def cmd_submit(args: argparse.Namespace) -> int:
         for url in [*links["frames"], links["texcoords"], links["report"]]:
             if not url:
                 continue
-            with client.stream("GET", url) as resp, (out / url.rsplit("/", 1)[-1]).open("wb") as f:
+            name = url.rsplit("/", 1)[-1]
+            if "/frames/" in url:  # named as `texgen render` names them
+                n, fmt = name.split(".")
+                name = frame_name(int(n), fmt)
+            with client.stream("GET", url) as resp, (out / name).open("wb") as f:
                 resp.raise_for_status()
                 for chunk in resp.iter_bytes():
                     f.write(chunk)

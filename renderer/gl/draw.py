@@ -13,9 +13,9 @@ import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
+from renderer.gl import raw
 from renderer.gl.context import idle_framebuffer
 from renderer.gl.programs import ProgramCache, Signature
-from renderer.gl import raw
 from renderer.gl.raw import set_mirrored_repeat
 from renderer.layers import Env, LayerSpec, effect_of, mvp
 from renderer.textures import Texture
