@@ -251,7 +251,8 @@ class EmbeddedPool:
             return
         if kind == "done":
             self.store.finish(job.id, JobStatus.succeeded, report=msg[2])
-            self.metrics.observe_report(msg[2])
+            queued = (job.started_at - job.created_at) if job.started_at else None
+            self.metrics.observe_report(msg[2], queued_s=queued)
         elif kind == "cancelled":
             self.store.finish(job.id, JobStatus.cancelled)
         elif kind == "failed":

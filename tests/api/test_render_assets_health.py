@@ -152,6 +152,7 @@ def test_health_ready_metrics(server: Server) -> None:
             "texgen_queue_depth",
             "texgen_worker_restarts_total",
             'texgen_job_phase_seconds_count{phase="render"}',
+            'texgen_job_phase_seconds_count{phase="queued"}',
             'texgen_workers{state="idle"}',
         ):
             assert needle in text, needle
