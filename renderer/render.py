@@ -163,6 +163,11 @@ def render_scene(
                 msaa=knobs.msaa,
                 background=out.background,
                 base_color=scene.base_color,
+                stage=knobs.texgen_stage,
+                divide=knobs.projective_divide,
+                supersample=knobs.supersample,
+                filter_override=knobs.filter,
+                anisotropy=knobs.anisotropy,
             )
         timings.ms["compile"] = job.compile_ms
         timings.ms["upload"] -= job.compile_ms
@@ -245,6 +250,7 @@ def render_scene(
             "frames_rendered": len(unique),
             "frames_reused": len(times) - len(unique),
             "msaa_samples": samples,
+            "quality": knobs.model_dump(),
             "nonfinite_pixels": nonfinite,
             "textures_loaded": sorted(inputs.textures),
         },

@@ -20,6 +20,7 @@ class Limits(BaseSettings):
     vertices: int = Field(2_000_000, gt=0, description="vertices in a mesh")
     triangles: int = Field(4_000_000, gt=0, description="triangles in a mesh")
     output_side: int = Field(4096, gt=0, description="largest output width or height")
+    render_side: int = Field(8192, gt=0, description="largest side rendered (× supersample)")
     frames: int = Field(1000, gt=0, description="frames in a scene")
     layers: int = Field(8, gt=0, description="layers in a scene")
     texture_side: int = Field(8192, gt=0, description="largest texture width or height")

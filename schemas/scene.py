@@ -523,14 +523,39 @@ class Output(Strict):
 
 
 class QualityKnobs(Strict):
+    """What accuracy costs (DESIGN §7; measured in docs/accuracy-cost.md).
+
+    - ``texgen_stage``: ``vertex`` computes coordinates per vertex and interpolates them (the
+      fixed-function way); ``fragment`` interpolates the inputs (position, normal) and computes
+      per pixel, which removes the sphere map's interpolation error on coarse meshes.
+    - ``projective_divide``: ``fragment`` divides (s, t) by q per pixel (correct);
+      ``vertex`` divides per vertex and interpolates the quotient: the affine artifact, shown
+      for comparison.
+    - ``msaa``: samples per pixel (clamped to what the GL offers; the report says what was used).
+    - ``supersample``: render at 1×, 2× or 4× the size and box-filter down.
+    - ``filter``: ``layer`` keeps each layer's own filter; otherwise overrides every layer's.
+    - ``anisotropy``: overrides every layer's maximum anisotropy (``null`` keeps theirs).
+    - ``coords_precision``: of the exported coordinates.
+    """
+
+    texgen_stage: Literal["vertex", "fragment"] = "vertex"
+    projective_divide: Literal["fragment", "vertex"] = "fragment"
     msaa: Literal[0, 2, 4, 8] = 4
+    supersample: Literal[1, 2, 4] = 1
+    filter: Literal["layer", "nearest", "linear", "trilinear"] = "layer"
+    anisotropy: int | None = Field(None, ge=1, le=16)
     coords_precision: Literal["f32", "f64"] = "f64"
 
 
 PRESETS: dict[str, QualityKnobs] = {
-    "draft": QualityKnobs(msaa=0, coords_precision="f32"),
+    # cheapest: one sample, per-vertex texgen, bilinear without mipmaps, float32 export
+    "draft": QualityKnobs(msaa=0, filter="linear", coords_precision="f32"),
+    # the default: 4× MSAA, per-vertex texgen, each layer's own filter
     "balanced": QualityKnobs(msaa=4, coords_precision="f64"),
-    "exact": QualityKnobs(msaa=8, coords_precision="f64"),
+    # per-pixel texgen, 8× MSAA (or the most the GL has) and 2× supersampling, 16× anisotropy
+    "exact": QualityKnobs(
+        texgen_stage="fragment", msaa=8, supersample=2, anisotropy=16, coords_precision="f64"
+    ),
 }
 
 
@@ -586,6 +611,13 @@ class Scene(Strict):
         if pixels > limits.texture_pixels:
             raise fail(
                 f"{pixels} texture pixels exceed the limit of {limits.texture_pixels}", "textures"
+            )
+        ss = self.knobs().supersample
+        side = max(self.output.width, self.output.height) * ss
+        if side > limits.render_side:
+            raise fail(
+                f"the supersampled side {side} exceeds the limit of {limits.render_side}",
+                "quality/supersample" if not isinstance(self.quality, str) else "quality",
             )
         if isinstance(self.mesh, BuiltinMesh):
             v, t = self.mesh.counts()

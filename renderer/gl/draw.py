@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from renderer.gl import raw
 from renderer.gl.context import idle_framebuffer
-from renderer.gl.programs import ProgramCache, Signature
+from renderer.gl.programs import ProgramCache, Signature, utility_program
 from renderer.gl.raw import set_mirrored_repeat
 from renderer.layers import Env, LayerSpec, effect_of, mvp
 from renderer.textures import Texture
@@ -62,6 +62,11 @@ class JobGL:
         msaa: int,
         background: tuple[float, float, float, float],
         base_color: tuple[float, float, float, float],
+        stage: str = "vertex",
+        divide: str = "fragment",
+        supersample: int = 1,
+        filter_override: str = "layer",
+        anisotropy: int | None = None,
     ) -> None:
         self.ctx = ctx
         self.layers = layers
@@ -71,7 +76,10 @@ class JobGL:
         self.objects: list[Any] = []
         self.uploaded: list[str] = []
         self.upload_bytes = 0
-        self.sig = Signature.of(layers)
+        self.sig = Signature.of(layers, stage=stage, divide=divide)
+        self.supersample = supersample
+        self.filter_override = filter_override
+        self.anisotropy = anisotropy
         self.programs = programs
         start = time.perf_counter()
         self.program = programs.get(self.sig)
@@ -116,12 +124,14 @@ class JobGL:
         )
         self.textures: dict[str, moderngl.Texture] = {}
         for i, layer in enumerate(self.layers):
+            filt = layer.filter if self.filter_override == "layer" else self.filter_override
             gl_tex = self._texture(
-                layer.texture, self.env.textures[layer.texture], mip=layer.filter == "trilinear"
+                layer.texture, self.env.textures[layer.texture], mip=filt == "trilinear"
             )
             sampler = self._own(ctx.sampler(texture=gl_tex))
-            sampler.filter = FILTERS[layer.filter]
-            sampler.anisotropy = float(min(layer.anisotropy, ctx.max_anisotropy))
+            sampler.filter = FILTERS[filt]
+            aniso = self.anisotropy or layer.anisotropy
+            sampler.anisotropy = float(min(aniso, ctx.max_anisotropy))
             if layer.address == "border":
                 sampler.border_color = layer.border_color
             elif layer.address == "edge":
@@ -148,15 +158,31 @@ class JobGL:
     # -- targets --------------------------------------------------------------------------
 
     def _make_targets(self) -> None:
+        """Draw target (``supersample`` × the size, MSAA or not), its resolve, and the final
+        frame. With supersampling the big image is a texture the downsample pass reads."""
         ctx, size = self.ctx, self.size
-        color = self._own(ctx.renderbuffer(size, 4, samples=self.samples, dtype="f4"))
-        depth = self._own(ctx.depth_renderbuffer(size, samples=self.samples))
+        k = self.supersample
+        big = (size[0] * k, size[1] * k)
+        if k > 1 and not self.samples:
+            color: Any = self._own(ctx.texture(big, 4, dtype="f4"))
+        else:
+            color = self._own(ctx.renderbuffer(big, 4, samples=self.samples, dtype="f4"))
+        depth = self._own(ctx.depth_renderbuffer(big, samples=self.samples))
         self.fbo = self._own(ctx.framebuffer([color], depth))
-        if self.samples:
+        self._big_tex: moderngl.Texture | None = color if k > 1 and not self.samples else None
+        self._big_resolve: moderngl.Framebuffer | None = None
+        if self.samples and k > 1:
+            self._big_tex = self._own(ctx.texture(big, 4, dtype="f4"))
+            self._big_resolve = self._own(ctx.framebuffer([self._big_tex]))
+        if self.samples or k > 1:
             resolved = self._own(ctx.renderbuffer(size, 4, dtype="f4"))
             self.resolve = self._own(ctx.framebuffer([resolved]))
         else:
             self.resolve = self.fbo
+        if self._big_tex is not None:
+            self._big_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._down = utility_program(ctx, "downsample")
+            self._down_vao = self._own(ctx.vertex_array(self._down, []))
         self._qa_fbo: moderngl.Framebuffer | None = None
 
     # -- frames ---------------------------------------------------------------------------
@@ -182,7 +208,17 @@ class JobGL:
 
     def read(self) -> NDArray[np.float32]:
         """The last frame, linear RGBA float32, top row first."""
-        if self.samples:
+        if self._big_tex is not None:
+            if self._big_resolve is not None:
+                self.ctx.copy_framebuffer(self._big_resolve, self.fbo)
+            self.resolve.use()
+            self.ctx.disable(moderngl.DEPTH_TEST)
+            self._big_tex.use(15)
+            write_uniform(self._down, "u_src", 15)
+            write_uniform(self._down, "u_k", self.supersample)
+            self._down_vao.render(moderngl.TRIANGLES, vertices=3)
+            raw.finish_without_gil()
+        elif self.samples:
             self.ctx.copy_framebuffer(self.resolve, self.fbo)
             raw.finish_without_gil()  # the resolve runs on llvmpipe's threads: wait GIL-free
         w, h = self.size

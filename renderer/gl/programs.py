@@ -33,11 +33,22 @@ class LayerSig:
 
 @dataclass(frozen=True)
 class Signature:
+    """What a program is compiled from. ``stage`` (``vertex`` | ``fragment``: where texgen runs)
+    and ``divide`` (``fragment`` | ``vertex``: where projective coordinates are divided by q)
+    are the quality knobs that change shader code; ``divide`` is normalised to ``fragment``
+    when no layer is a projector, so it never splits the cache for nothing."""
+
     layers: tuple[LayerSig, ...]
     attributes: frozenset[str]
+    stage: str = "vertex"
+    divide: str = "fragment"
 
     @staticmethod
-    def of(layers: list[LayerSpec]) -> Signature:
+    def of(
+        layers: list[LayerSpec], *, stage: str = "vertex", divide: str = "fragment"
+    ) -> Signature:
+        if not any(layer.effect == "projector" for layer in layers):
+            divide = "fragment"
         sigs = tuple(
             LayerSig(
                 i,
@@ -48,16 +59,21 @@ class Signature:
             )
             for i, layer in enumerate(layers)
         )
-        return Signature(sigs, attributes_read(layers))
+        return Signature(sigs, attributes_read(layers), stage, divide)
 
     def varyings(self) -> list[tuple[str, int]]:
         """(name, float count) of what a transform-feedback capture of the vertex stage
-        records, in order."""
+        records, in order (vertex-stage texgen only: otherwise there is nothing per vertex)."""
+        if self.stage != "vertex":
+            raise ValueError("capture needs texgen_stage 'vertex'")
         out: list[tuple[str, int]] = []
         for lay in self.layers:
             i = lay.index
             if lay.effect == "projector":
-                out.append((f"v_stq{i}", 4))
+                if self.divide == "vertex":
+                    out += [(f"v_st{i}", 2), (f"v_ok{i}", 1), (f"v_rq{i}", 1)]
+                else:
+                    out.append((f"v_stq{i}", 4))
                 if lay.sig[0] != "none":
                     out.append((f"v_face{i}", 1))
             else:
@@ -82,6 +98,8 @@ def assemble(sig: Signature) -> tuple[str, str]:
     values = {
         "layers": sig.layers,
         "attributes": sig.attributes,
+        "stage": sig.stage,
+        "divide": sig.divide,
         "combines": sorted({lay.combine for lay in sig.layers}),
         "eps_q": f"{EPS_Q:.9e}",
         "eps_m": f"{EPS_M:.9e}",
@@ -92,6 +110,20 @@ def assemble(sig: Signature) -> tuple[str, str]:
         env.get_template("base.vert.glsl").render(values),
         env.get_template("base.frag.glsl").render(values),
     )
+
+
+def utility_program(ctx: moderngl.Context, name: str) -> moderngl.Program:
+    """A fixed helper program (``downsample``), compiled once per context."""
+    cache = program_cache(ctx)
+    program = cache.utilities.get(name)
+    if program is None:
+        env = _env()
+        program = ctx.program(
+            vertex_shader=env.get_template(f"{name}.vert.glsl").render(),
+            fragment_shader=env.get_template(f"{name}.frag.glsl").render(),
+        )
+        cache.utilities[name] = program
+    return program
 
 
 def numbered(source: str) -> str:
@@ -108,6 +140,7 @@ class ProgramCache:
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
         self._programs: dict[tuple[Signature, bool], moderngl.Program] = {}
+        self.utilities: dict[str, moderngl.Program] = {}
         self.compiled = 0
         self.hits = 0
 
@@ -134,9 +167,10 @@ class ProgramCache:
         return program
 
     def release(self) -> None:
-        for program in self._programs.values():
+        for program in [*self._programs.values(), *self.utilities.values()]:
             program.release()
         self._programs.clear()
+        self.utilities.clear()
 
 
 _caches: dict[int, ProgramCache] = {}

@@ -1,11 +1,15 @@
 // Texture-matrix animation: (s', t') = K · src, K = A(t) composed with the source selection.
-uniform mat4 u_k{{ layer.index }};
-{% if layer.sig[0] == "normal_eye" %}uniform mat3 u_ne{{ layer.index }};
-{% endif %}out vec2 v_st{{ layer.index }};
-void texgen{{ layer.index }}() {
-{% if layer.sig[0] == "uv" %}    vec4 src = vec4(in_uv, 0.0, 1.0);
-{% elif layer.sig[0] in ("position_object", "position_eye") %}    vec4 src = vec4(in_position, 1.0);
-{% elif layer.sig[0] == "normal_object" %}    vec4 src = vec4(safe_normalize(in_normal), 1.0);
-{% else %}    vec4 src = vec4(safe_normalize(u_ne{{ layer.index }} * in_normal), 1.0);
-{% endif %}    v_st{{ layer.index }} = (u_k{{ layer.index }} * src).xy;
-}
+// Vertex stage: K · src per vertex; fragment stage: src interpolated, K applied per pixel.
+{% set i = layer.index %}{% set source = layer.sig[0] %}{% if source == "normal_eye" %}uniform mat3 u_ne{{ i }};
+{% endif %}{% if stage == "vertex" %}uniform mat4 u_k{{ i }};
+out vec2 v_st{{ i }};
+{% else %}out vec3 v_src{{ i }};
+{% endif %}void texgen{{ i }}() {
+{% if source == "uv" %}    vec3 src = vec3(in_uv, 0.0);
+{% elif source in ("position_object", "position_eye") %}    vec3 src = in_position;
+{% elif source == "normal_object" %}    vec3 src = in_normal;
+{% else %}    vec3 src = u_ne{{ i }} * in_normal;
+{% endif %}{% if stage == "vertex" %}{% if source.startswith("normal") %}    src = safe_normalize(src);
+{% endif %}    v_st{{ i }} = (u_k{{ i }} * vec4(src, 1.0)).xy;
+{% else %}    v_src{{ i }} = src;
+{% endif %}}
