@@ -20,6 +20,7 @@ def gl_job(doc: dict[str, Any]) -> Iterator[tuple[JobGL, Any, Scene]]:
     ctx = get_context()
     programs = program_cache(ctx)
     out = scene.output
+    knobs = scene.knobs()
     job = JobGL(
         ctx,
         programs,
@@ -27,12 +28,25 @@ def gl_job(doc: dict[str, Any]) -> Iterator[tuple[JobGL, Any, Scene]]:
         inputs.env,
         width=out.width,
         height=out.height,
-        msaa=scene.knobs().msaa,
+        msaa=knobs.msaa,
         background=out.background,
         base_color=scene.base_color,
+        stage=knobs.texgen_stage,
+        divide=knobs.projective_divide,
+        supersample=knobs.supersample,
+        filter_override=knobs.filter,
+        anisotropy=knobs.anisotropy,
     )
     try:
         yield job, inputs, scene
     finally:
         job.release()
         assert ctx.error == "GL_NO_ERROR"
+
+
+def gl_frame(doc: dict[str, Any], t: float = 0.0) -> Any:
+    """One frame of a scene, linear RGBA float32, top row first."""
+    with gl_job(doc) as (job, _, _):
+        job.draw(t)
+        job.finish()
+        return job.read().copy()

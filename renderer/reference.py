@@ -1,0 +1,313 @@
+"""The reference renderer: what a frame should be, in float64, sharing no texgen code with the
+GL path (the GLSL snippets).
+
+GL contributes only visibility: which triangle covers each sample point (``gl/visibility``).
+Everything after is float64 numpy on the float64 scene:
+
+1. perspective-correct barycentrics of the sample on that triangle, solved from its float64
+   clip-space vertices (not GL's interpolation);
+2. per-sample interpolation of the per-vertex inputs (centred position, normal, uv);
+3. per-fragment texgen on them (``renderer.texgen``: the projective divide per sample, the
+   sphere-map formula on the interpolated, renormalised normal);
+4. float64 texture sampling with the layer's filter and address semantics (nearest; bilinear;
+   trilinear with the mip level from the derivative of (s, t) over one output pixel, taken by
+   re-solving the barycentrics one pixel to the side and above on the triangle's plane);
+5. the layers combined as the shader combines them, background where nothing is drawn;
+6. coverage: ``samples`` × ``samples`` sample points per pixel, averaged (box filter).
+
+Textures are sampled from their float32 decoded pixels (GL samples a half-float copy); mip
+levels are 2 × 2 box averages (odd sizes average the last row/column with itself).
+Anisotropic filtering is not modelled: the reference is isotropic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from renderer import texgen
+from renderer import transforms as tf
+from renderer.layers import Env, LayerSpec, matrix_k, mvp, projector_matrices
+from renderer.textures import Texture
+from schemas.scene import MatrixLayer, ProjectorLayer, Scene, SphereMapLayer
+
+F64 = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+Ints = NDArray[np.integer[Any]]
+
+
+@dataclass(frozen=True)
+class Surface:
+    """Per-sample float64 inputs: centred object position, object normal, uv (or None)."""
+
+    position: F64
+    normal: F64
+    uv: F64 | None
+
+
+def sample_points(width: int, height: int, samples: int) -> tuple[F64, F64]:
+    """NDC (x, y) of the sample grid, (height·s, width·s), row 0 = the bottom."""
+    xs = ((np.arange(width * samples) + 0.5) / (width * samples)) * 2 - 1
+    ys = ((np.arange(height * samples) + 0.5) / (height * samples)) * 2 - 1
+    x, y = np.meshgrid(xs, ys)
+    return x, y
+
+
+def barycentrics(clip: F64, tri: Ints, x: F64, y: F64) -> F64:
+    """Perspective-correct barycentrics (n, 3) of NDC points (x, y) on triangles ``tri`` (n, 3)
+    of the clip-space vertices ``clip`` (V, 4): the b with Σ b (X − xW) = Σ b (Y − yW) = 0 and
+    Σ b = 1 (they weight object-space attributes directly)."""
+    c = clip[tri]  # (n, 3, 4)
+    r1 = c[..., 0] - x[:, None] * c[..., 3]
+    r2 = c[..., 1] - y[:, None] * c[..., 3]
+    b = np.cross(r1, r2)
+    total = b.sum(axis=1, keepdims=True)
+    total = np.where(np.abs(total) > 1e-300, total, 1.0)
+    return np.asarray(b / total)
+
+
+def interpolate(env: Env, tri: NDArray[np.int64], b: F64) -> Surface:
+    mesh = env.mesh
+    idx = mesh.indices[tri]  # (n, 3) vertex ids
+
+    def lerp(a: F64) -> F64:
+        return np.asarray(np.einsum("nk,nkc->nc", b, a[idx]))
+
+    uv = lerp(mesh.uvs) if mesh.uvs is not None else None
+    return Surface(lerp(env.centred), lerp(mesh.normals), uv)
+
+
+# --------------------------------------------------------------------------- texgen per sample
+
+
+def layer_st(
+    layer: LayerSpec, env: Env, s: Surface, t: float
+) -> tuple[F64, NDArray[np.bool_], F64]:
+    """(s, t) per sample, whether the layer applies there, and a colour scale (the projector's
+    ``lighting`` term; 1 elsewhere)."""
+    n = len(s.position)
+    ones = np.ones(n)
+    if isinstance(layer, MatrixLayer):
+        if layer.source == "uv":
+            assert s.uv is not None
+            src = np.column_stack([s.uv, np.zeros(n), ones])
+        elif layer.source.startswith("position"):
+            src = texgen.homogeneous(s.position)
+        else:
+            normals = s.normal
+            if layer.source == "normal_eye":
+                normals = normals @ tf.normal_matrix(env.view @ env.model).T
+            src = texgen.homogeneous(texgen.safe_normalize(normals)[0])
+        st, ok = texgen.matrix_coords(src, matrix_k(layer, env, t))
+        return st, ok, ones
+    if isinstance(layer, ProjectorLayer):
+        texmat, projview, projnormal = projector_matrices(layer, env)
+        stq, ok = texgen.projector_coords(
+            s.position,
+            s.normal,
+            texmat,
+            projview,
+            projnormal,
+            orthographic=layer.projection == "orthographic",
+            backface=layer.backface,
+            depth_clip=layer.depth_clip,
+        )
+        q = np.where(ok, stq[:, 3], 1.0)
+        st = stq[:, :2] / q[:, None]
+        scale = texgen.lambert(s.normal, projnormal) if layer.backface == "lighting" else ones
+        return st, ok, scale
+    assert isinstance(layer, SphereMapLayer)
+    st, ok = texgen.sphere_map_coords(
+        s.position,
+        s.normal,
+        env.view @ env.model_c,
+        tf.normal_matrix(env.view @ env.model),
+        mode=layer.mode,
+    )
+    return st, np.ones(n, dtype=bool), ones  # an invalid sphere-map texel is still drawn
+
+
+# --------------------------------------------------------------------------- sampling
+
+
+def mip_chain(pixels: F64) -> list[F64]:
+    levels = [pixels]
+    while max(levels[-1].shape[:2]) > 1:
+        a = levels[-1]
+        if a.shape[0] % 2:
+            a = np.concatenate([a, a[-1:]], axis=0)
+        if a.shape[1] % 2:
+            a = np.concatenate([a, a[:, -1:]], axis=1)
+        h, w = a.shape[0] // 2, a.shape[1] // 2
+        levels.append(a.reshape(h, 2, w, 2, 4).mean(axis=(1, 3)))
+    return levels
+
+
+def _address(
+    i: NDArray[np.int64], n: int, mode: str
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Texel index under an address mode, and whether it is inside (False: border colour)."""
+    if mode == "repeat":
+        return np.mod(i, n), np.ones(i.shape, dtype=bool)
+    if mode == "mirror":
+        m = np.mod(i, 2 * n)
+        return np.where(m < n, m, 2 * n - 1 - m), np.ones(i.shape, dtype=bool)
+    inside = (i >= 0) & (i < n)
+    return np.clip(i, 0, n - 1), inside if mode == "border" else np.ones(i.shape, dtype=bool)
+
+
+def _fetch(img: F64, x: NDArray[np.int64], y: NDArray[np.int64], mode: str, border: F64) -> F64:
+    h, w = img.shape[:2]
+    xi, okx = _address(x, w, mode)
+    yi, oky = _address(y, h, mode)
+    texel = img[yi, xi]
+    return np.where((okx & oky)[:, None], texel, border)
+
+
+def sample_level(img: F64, st: F64, linear: bool, mode: str, border: F64) -> F64:
+    h, w = img.shape[:2]
+    u = st[:, 0] * w
+    v = st[:, 1] * h
+    if not linear:
+        return _fetch(img, np.floor(u).astype(np.int64), np.floor(v).astype(np.int64), mode, border)
+    x, y = u - 0.5, v - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    x0i, y0i = x0.astype(np.int64), y0.astype(np.int64)
+    c00 = _fetch(img, x0i, y0i, mode, border)
+    c10 = _fetch(img, x0i + 1, y0i, mode, border)
+    c01 = _fetch(img, x0i, y0i + 1, mode, border)
+    c11 = _fetch(img, x0i + 1, y0i + 1, mode, border)
+    return np.asarray((c00 * (1 - fx) + c10 * fx) * (1 - fy) + (c01 * (1 - fx) + c11 * fx) * fy)
+
+
+def sample(
+    chain: list[F64],
+    st: F64,
+    filt: str,
+    mode: str,
+    border: F64,
+    rho: F64 | None,
+) -> F64:
+    """Filtered texture value per sample; ``rho`` = texels per output pixel (trilinear)."""
+    if filt != "trilinear" or rho is None:
+        return sample_level(chain[0], st, filt != "nearest", mode, border)
+    lod = np.clip(np.log2(np.maximum(rho, 1e-30)), 0.0, len(chain) - 1)
+    lo = np.floor(lod).astype(np.int64)
+    frac = (lod - lo)[:, None]
+    out = np.zeros((len(st), 4))
+    for level in np.unique(lo):
+        sel = lo == level
+        a = sample_level(chain[level], st[sel], True, mode, border)
+        upper = min(level + 1, len(chain) - 1)
+        b = sample_level(chain[upper], st[sel], True, mode, border)
+        out[sel] = a * (1 - frac[sel]) + b * frac[sel]
+    return out
+
+
+# --------------------------------------------------------------------------- frame
+
+
+def combine(mode: str, c: F64, s: F64, k: float) -> F64:
+    """The shader's combine_* functions, per sample."""
+    a = s[:, 3:4]
+    if mode == "modulate":
+        return np.asarray(c * (1.0 + (s - 1.0) * k))
+    if mode == "add":
+        return np.column_stack([c[:, :3] + s[:, :3] * a * k, c[:, 3]])
+    if mode == "mix":
+        wa = np.clip(a * k, 0.0, 1.0)
+        return np.column_stack([c[:, :3] * (1 - wa) + s[:, :3] * wa, c[:, 3]])
+    wk = min(max(float(k), 0.0), 1.0)
+    return np.asarray(c * (1 - wk) + s * wk)
+
+
+@dataclass
+class Reference:
+    image: F64  # (h, w, 4) linear RGBA, top row first
+    coverage: F64  # (h, w) fraction of samples covered
+    samples: int
+
+
+def render_reference(
+    scene: Scene,
+    env: Env,
+    t: float,
+    *,
+    ctx: Any = None,
+    samples: int = 4,
+    width: int | None = None,
+    height: int | None = None,
+    chunk: int = 1 << 16,
+) -> Reference:
+    """The reference frame at time ``t`` (optionally at a reduced ``width`` × ``height``)."""
+    from renderer.gl.context import get_context
+    from renderer.gl.visibility import triangle_ids
+
+    w = width or scene.output.width
+    h = height or scene.output.height
+    ctx = ctx or get_context()
+    ids = triangle_ids(ctx, env, w * samples, h * samples)
+    x, y = sample_points(w, h, samples)
+    clip = texgen.apply(mvp(env), env.centred)
+    layers = list(scene.layers)
+    chains = {
+        name: mip_chain(tex.pixels.astype(np.float64)) for name, tex in _used(layers, env).items()
+    }
+    base = np.array(scene.base_color, dtype=np.float64)
+    out = np.tile(np.array(scene.output.background, dtype=np.float64), (ids.size, 1))
+    flat_ids, fx, fy = ids.ravel(), x.ravel(), y.ravel()
+    covered = np.flatnonzero(flat_ids >= 0)
+    px_x, px_y = 2.0 / w, 2.0 / h  # one output pixel in NDC
+    for start in range(0, len(covered), chunk):
+        sel = covered[start : start + chunk]
+        tri = flat_ids[sel]
+        surf = _surface(env, clip, tri, fx[sel], fy[sel])
+        if any(layer.filter == "trilinear" for layer in layers):
+            surf_dx = _surface(env, clip, tri, fx[sel] + px_x, fy[sel])
+            surf_dy = _surface(env, clip, tri, fx[sel], fy[sel] + px_y)
+        c = np.tile(base, (len(sel), 1))
+        for layer in layers:
+            st, ok, scale = layer_st(layer, env, surf, t)
+            rho = None
+            if layer.filter == "trilinear":
+                tex = env.textures[layer.texture]
+                st_x = layer_st(layer, env, surf_dx, t)[0]
+                st_y = layer_st(layer, env, surf_dy, t)[0]
+                size = np.array([tex.width, tex.height], dtype=np.float64)
+                rho = np.maximum(
+                    np.linalg.norm((st_x - st) * size, axis=1),
+                    np.linalg.norm((st_y - st) * size, axis=1),
+                )
+            border = np.array(layer.border_color, dtype=np.float64)
+            texel = sample(chains[layer.texture], st, layer.filter, layer.address, border, rho)
+            if isinstance(layer, ProjectorLayer):
+                texel[:, :3] *= np.clip(scale, 0.0, 1.0)[:, None]
+                texel = np.where(ok[:, None], texel, border)
+            c = combine(layer.combine, c, texel, layer.strength)
+        out[sel] = c
+    img = out.reshape(h, samples, w, samples, 4).mean(axis=(1, 3))
+    cov = (ids >= 0).reshape(h, samples, w, samples).mean(axis=(1, 3))
+    return Reference(img[::-1].copy(), cov[::-1].copy(), samples)
+
+
+def _surface(env: Env, clip: F64, tri: NDArray[np.int64], x: F64, y: F64) -> Surface:
+    b = barycentrics(clip, env.mesh.indices[tri], x, y)
+    return interpolate(env, tri, b)
+
+
+def _used(layers: list[LayerSpec], env: Env) -> dict[str, Texture]:
+    return {layer.texture: env.textures[layer.texture] for layer in layers}
+
+
+def texel_error(a: F64, b: F64, size: tuple[int, int]) -> F64:
+    """Distance between two (n, 2) coordinate sets in texels of a texture of ``size``."""
+    return np.asarray(np.linalg.norm((a - b) * np.array(size, dtype=np.float64), axis=1))
+
+
+def psnr(rmse: float) -> float:
+    return math.inf if rmse == 0 else 20 * math.log10(1.0 / rmse)
