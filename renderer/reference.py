@@ -240,19 +240,28 @@ def render_reference(
     *,
     ctx: Any = None,
     samples: int = 4,
-    width: int | None = None,
-    height: int | None = None,
+    stride: int = 1,
     chunk: int = 1 << 16,
 ) -> Reference:
-    """The reference frame at time ``t`` (optionally at a reduced ``width`` × ``height``)."""
+    """The reference frame at time ``t``. ``stride`` > 1 evaluates only every stride-th pixel
+    in each direction (the per-job accuracy report on large frames): the result is then
+    (ceil(h / stride), ceil(w / stride)) and matches ``frame[::stride, ::stride]`` of a
+    top-row-first frame."""
     from renderer.gl.context import get_context
     from renderer.gl.visibility import triangle_ids
 
-    w = width or scene.output.width
-    h = height or scene.output.height
+    w, h = scene.output.width, scene.output.height
     ctx = ctx or get_context()
     ids = triangle_ids(ctx, env, w * samples, h * samples)
     x, y = sample_points(w, h, samples)
+    if stride > 1:
+        # keep the sample blocks of the pixels on the subgrid (counted from the top row)
+        rows = (h - 1 - np.arange(0, h, stride))[::-1]
+        cols = np.arange(0, w, stride)
+        ri = (rows[:, None] * samples + np.arange(samples)).ravel()
+        ci = (cols[:, None] * samples + np.arange(samples)).ravel()
+        ids, x, y = (a[np.ix_(ri, ci)] for a in (ids, x, y))
+        h, w = len(rows), len(cols)
     clip = texgen.apply(mvp(env), env.centred)
     layers = list(scene.layers)
     chains = {
@@ -262,7 +271,7 @@ def render_reference(
     out = np.tile(np.array(scene.output.background, dtype=np.float64), (ids.size, 1))
     flat_ids, fx, fy = ids.ravel(), x.ravel(), y.ravel()
     covered = np.flatnonzero(flat_ids >= 0)
-    px_x, px_y = 2.0 / w, 2.0 / h  # one output pixel in NDC
+    px_x, px_y = 2.0 / scene.output.width, 2.0 / scene.output.height  # one pixel in NDC
     for start in range(0, len(covered), chunk):
         sel = covered[start : start + chunk]
         tri = flat_ids[sel]
@@ -293,6 +302,32 @@ def render_reference(
     img = out.reshape(h, samples, w, samples, 4).mean(axis=(1, 3))
     cov = (ids >= 0).reshape(h, samples, w, samples).mean(axis=(1, 3))
     return Reference(img[::-1].copy(), cov[::-1].copy(), samples)
+
+
+def reference_coords(
+    scene: Scene, env: Env, t: float, index: int, *, ctx: Any = None
+) -> tuple[F64, Mask]:
+    """Layer ``index``'s float64 (s, t) at each pixel centre, and the pixels whose 3 × 3
+    neighbourhood is all one triangle (silhouettes and triangle edges excluded, where a
+    float32 rasteriser may pick the neighbour); top row first."""
+    from renderer.gl.context import get_context
+    from renderer.gl.visibility import triangle_ids
+
+    w, h = scene.output.width, scene.output.height
+    ids = triangle_ids(ctx or get_context(), env, w, h)
+    x, y = sample_points(w, h, 1)
+    st = np.zeros((h, w, 2))
+    sel = np.flatnonzero(ids.ravel() >= 0)
+    clip = texgen.apply(mvp(env), env.centred)
+    tri = ids.ravel()[sel]
+    surf = _surface(env, clip, tri, x.ravel()[sel], y.ravel()[sel])
+    st.reshape(-1, 2)[sel] = layer_st(scene.layers[index], env, surf, t)[0]
+    pad = np.pad(ids, 1, constant_values=-1)
+    same = ids >= 0
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            same &= pad[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] == ids
+    return st[::-1].copy(), same[::-1].copy()
 
 
 def _surface(env: Env, clip: F64, tri: NDArray[np.int64], x: F64, y: F64) -> Surface:

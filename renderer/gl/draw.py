@@ -225,6 +225,37 @@ class JobGL:
         data = self.resolve.read(components=4, dtype="f4")
         return np.frombuffer(data, dtype=np.float32).reshape(h, w, 4)[::-1]
 
+    def probe(self, t: float, index: int) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+        """Layer ``index``'s (s, t) at each pixel centre (single-sample), and where geometry
+        was drawn; top row first. For accuracy runs: a program variant that also writes them."""
+        program = self.programs.get(self.sig.probing(index))
+        size = self.size
+        color = self._own(self.ctx.renderbuffer(size, 4, dtype="f4"))
+        mask = self._own(self.ctx.renderbuffer(size, 1, dtype="u4"))
+        st = self._own(self.ctx.renderbuffer(size, 4, dtype="f4"))
+        depth = self._own(self.ctx.depth_renderbuffer(size))
+        fbo = self._own(self.ctx.framebuffer([color, mask, st], depth))
+        vao = self._own(
+            self.ctx.vertex_array(
+                program, self.content, index_buffer=self.ibo, index_element_size=4
+            )
+        )
+        write_uniform(program, "u_base", np.array((1.0, 1.0, 1.0, 1.0)))
+        write_uniform(program, "u_mvp", mvp(self.env))
+        for i, layer in enumerate(self.layers):
+            write_uniform(program, f"u_tex{i}", i)
+            write_uniform(program, f"u_strength{i}", layer.strength)
+        self._set_layer_uniforms(program, t)
+        fbo.use()
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        vao.render(moderngl.TRIANGLES)
+        w, h = size
+        coords = np.frombuffer(fbo.read(components=4, dtype="f4", attachment=2), np.float32)
+        bits = np.frombuffer(fbo.read(components=1, dtype="u4", attachment=1), np.uint32)
+        covered = (bits.reshape(h, w) >> 31).astype(bool)
+        return coords.reshape(h, w, 4)[::-1, :, :2].copy(), covered[::-1].copy()
+
     def qa_mask(self, t: float) -> NDArray[np.uint32]:
         """Per-pixel validity bits of each layer (bit i) and coverage (bit 31), single-sample,
         top row first."""

@@ -42,6 +42,10 @@ class Signature:
     attributes: frozenset[str]
     stage: str = "vertex"
     divide: str = "fragment"
+    probe: int | None = None  # a layer whose per-pixel (s, t) the program also writes
+
+    def probing(self, index: int) -> Signature:
+        return Signature(self.layers, self.attributes, self.stage, self.divide, index)
 
     @staticmethod
     def of(
@@ -100,6 +104,7 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "attributes": sig.attributes,
         "stage": sig.stage,
         "divide": sig.divide,
+        "probe": sig.probe,
         "combines": sorted({lay.combine for lay in sig.layers}),
         "eps_q": f"{EPS_Q:.9e}",
         "eps_m": f"{EPS_M:.9e}",

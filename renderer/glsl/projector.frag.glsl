@@ -20,6 +20,7 @@ vec4 sample{{ i }}(inout uint mask) {
 {% else %}    float facing = projector_face{{ i }}(v_p{{ i }}, v_n{{ i }});
 {% endif %}    ok = ok && facing > 0.0;
 {% endif %}    // Sample unconditionally (derivatives stay defined), with q kept positive; select after.
+    g_st{{ i }} = st;
     vec4 c = texture(u_tex{{ i }}, st);
     if (!ok) return u_border{{ i }};
     if (all(greaterThanEqual(st, vec2(0.0))) && all(lessThanEqual(st, vec2(1.0)))) mask |= {{ layer.bit }}u;

@@ -9,6 +9,7 @@ in vec3 v_p{{ i }};
 {% else %}    vec3 stv = sphere_stv{{ i }}(v_n{{ i }}, v_p{{ i }});
     vec2 st = stv.xy;
     float valid = stv.z;
-{% endif %}    if (valid > 0.5) mask |= {{ layer.bit }}u;
+{% endif %}    g_st{{ i }} = st;
+    if (valid > 0.5) mask |= {{ layer.bit }}u;
     return texture(u_tex{{ i }}, st);
 }

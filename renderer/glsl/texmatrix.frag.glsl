@@ -7,5 +7,6 @@ uniform mat4 u_k{{ i }};
 {% else %}    vec3 src = v_src{{ i }};
 {% if layer.sig[0].startswith("normal") %}    src = safe_normalize(src);
 {% endif %}    vec2 st = (u_k{{ i }} * vec4(src, 1.0)).xy;
-{% endif %}    return texture(u_tex{{ i }}, st);
+{% endif %}    g_st{{ i }} = st;
+    return texture(u_tex{{ i }}, st);
 }

@@ -132,7 +132,7 @@ def test_vertex_divide_shows_the_affine_artifact_fragment_divide_does_not() -> N
     vertex = gl_frame({**doc, "quality": {"msaa": 0, "projective_divide": "vertex"}})[..., :2]
     err_f = np.abs(fragment - want)[inside].max()
     err_v = np.abs(vertex - want)[inside].max()
-    assert err_f < 2e-3  # float32 and a half-float texture
+    assert err_f < 1e-4  # float32; the ramp is exact in half floats
     assert err_v > 0.02  # (s/q, t/q) interpolated across the two triangles: visibly wrong
 
 
@@ -196,3 +196,39 @@ def test_filter_override_equals_the_layers_own_setting() -> None:
     own = gl_frame({**doc, "layers": [{**layer, "filter": "nearest"}]})
     np.testing.assert_array_equal(override, own)
     assert np.abs(override - gl_frame(doc)).max() > 0.1  # and it did change the image
+
+
+def test_per_pixel_coordinates_fragment_stage_exact_vertex_stage_off() -> None:
+    from renderer.reference import reference_coords
+    from tests.helpers import gl_job
+
+    doc = {
+        "mesh": {"builtin": "sphere", "subdivisions": 2},
+        "textures": {"t": {"builtin": "uv-grid", "size": 128}},
+        "layers": [{"effect": "sphere_map", "texture": "t"}],
+        "output": {"width": 64, "height": 64},
+    }
+    errors = {}
+    for stage in ("vertex", "fragment"):
+        with gl_job({**doc, "quality": {"msaa": 0, "texgen_stage": stage}}) as (job, inp, sc):
+            st, drawn = job.probe(0.0, 0)
+            ref, inner = reference_coords(sc, inp.env, 0.0, 0)
+        keep = inner & drawn
+        assert keep.sum() > 500
+        errors[stage] = np.linalg.norm((st - ref) * 128, axis=-1)[keep]
+    assert errors["fragment"].max() < 0.01  # texels: float32 only
+    assert errors["vertex"].mean() > 0.5  # interpolating (s, t) across coarse triangles
+
+
+def test_strided_reference_is_the_full_reference_subsampled() -> None:
+    doc = {
+        "mesh": {"builtin": "torus", "subdivisions": 4},
+        "textures": {"t": {"builtin": "checker", "size": 64}},
+        "layers": [{"effect": "matrix", "texture": "t", "filter": "trilinear"}],
+        "output": {"width": 40, "height": 30},
+    }
+    scene = parse_scene(doc)
+    env = load_inputs(scene).env
+    full = render_reference(scene, env, 0.0, samples=2).image
+    part = render_reference(scene, env, 0.0, samples=2, stride=3).image
+    np.testing.assert_allclose(part, full[::3, ::3], atol=1e-12)
