@@ -106,6 +106,12 @@ def cmd_example(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from renderer.accuracy_report import main as accuracy
+
+    return accuracy(list(args.rest))
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(Scene.model_json_schema(), indent=2))
     return 0
@@ -130,6 +136,10 @@ def parser() -> argparse.ArgumentParser:
     e.set_defaults(func=cmd_example)
     s = sub.add_parser("schema", help="print the scene's JSON Schema")
     s.set_defaults(func=cmd_schema)
+    b = sub.add_parser("bench", help="benchmarks that write reports")
+    b.add_argument("which", choices=["accuracy"], help="accuracy: docs/accuracy-cost.md and .png")
+    b.add_argument("rest", nargs=argparse.REMAINDER, help="options of that benchmark (--help)")
+    b.set_defaults(func=cmd_bench)
     return p
 
 

@@ -306,10 +306,10 @@ def render_reference(
 
 def reference_coords(
     scene: Scene, env: Env, t: float, index: int, *, ctx: Any = None
-) -> tuple[F64, Mask]:
-    """Layer ``index``'s float64 (s, t) at each pixel centre, and the pixels whose 3 × 3
-    neighbourhood is all one triangle (silhouettes and triangle edges excluded, where a
-    float32 rasteriser may pick the neighbour); top row first."""
+) -> tuple[F64, NDArray[np.int64], Mask]:
+    """Layer ``index``'s float64 (s, t) at each pixel centre, the triangle there (−1: none),
+    and the pixels whose 3 × 3 neighbourhood is all that triangle (silhouettes and edges
+    excluded); top row first. Compare GL's probe where its triangle is the same."""
     from renderer.gl.context import get_context
     from renderer.gl.visibility import triangle_ids
 
@@ -327,7 +327,7 @@ def reference_coords(
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             same &= pad[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] == ids
-    return st[::-1].copy(), same[::-1].copy()
+    return st[::-1].copy(), ids[::-1].copy(), same[::-1].copy()
 
 
 def _surface(env: Env, clip: F64, tri: NDArray[np.int64], x: F64, y: F64) -> Surface:

@@ -147,6 +147,9 @@ def render_scene(
     out = scene.output
     layers = list(scene.layers)
     unique = times if scene.animated() else times[:1]
+    checked = accuracy_frames(len(unique)) if scene.report.accuracy else set()
+    stride = accuracy_stride(out.width, out.height)
+    kept: dict[int, np.ndarray] = {}
     files: list[str] = []
     nonfinite = 0
     qa_mask = None
@@ -198,6 +201,8 @@ def render_scene(
                         job.finish()
                     with timings.phase("readback"):
                         frame = job.read()
+                    if k in checked:
+                        kept[k] = np.array(frame[::stride, ::stride], dtype=np.float64)
                     pending.append(
                         pool.submit(_encode_frame, out_dir, k, frame, scene, png_compression)
                     )
@@ -216,9 +221,13 @@ def render_scene(
                 progress(len(times), len(times))
         with timings.phase("qa"):
             qa_mask = job.qa_mask(times[0])
+        accuracy = None
+        if kept:
+            with timings.phase("accuracy"):
+                accuracy = frame_accuracy(scene, inputs.env, unique, kept, stride, ctx)
         gl_error = ctx.error
         gl_name = renderer_string(ctx)
-        samples = job.samples
+        samples = job.samples_used
         uploaded = list(job.uploaded)
         upload_bytes = job.upload_bytes
     finally:
@@ -255,6 +264,7 @@ def render_scene(
             "textures_loaded": sorted(inputs.textures),
         },
         "layers": layer_qa(coords, qa_mask),
+        "accuracy": accuracy,
         "mesh": {
             "vertices": len(inputs.mesh.positions),
             "triangles": len(inputs.mesh.indices),
@@ -265,6 +275,63 @@ def render_scene(
     }
     (out_dir / "report.json").write_text(json.dumps(report, indent=2))
     return report
+
+
+ACCURACY_FRAMES = 8
+ACCURACY_PIXELS = 65536
+
+
+def accuracy_frames(n: int) -> set[int]:
+    """Up to ACCURACY_FRAMES frame indices, evenly spread, first and last included."""
+    if n <= ACCURACY_FRAMES:
+        return set(range(n))
+    return {round(i * (n - 1) / (ACCURACY_FRAMES - 1)) for i in range(ACCURACY_FRAMES)}
+
+
+def accuracy_stride(width: int, height: int) -> int:
+    """Every stride-th pixel each way keeps the comparison under ACCURACY_PIXELS pixels."""
+    stride = 1
+    while (-(-width // stride)) * (-(-height // stride)) > ACCURACY_PIXELS:
+        stride += 1
+    return stride
+
+
+def frame_accuracy(
+    scene: Scene,
+    env: Env,
+    times: list[float],
+    frames: dict[int, np.ndarray],
+    stride: int,
+    ctx: Any,
+) -> dict[str, Any]:
+    """Each kept frame against the reference renderer on the same pixel subgrid."""
+    from renderer.reference import psnr, render_reference
+
+    start = time.perf_counter()
+    samples = scene.report.accuracy_samples
+    rows = []
+    for k in sorted(frames):
+        ref = render_reference(scene, env, times[k], ctx=ctx, samples=samples, stride=stride)
+        diff = frames[k][..., :3] - ref.image[..., :3]
+        rmse = float(np.sqrt((diff**2).mean()))
+        rows.append(
+            {
+                "frame": k,
+                "time": times[k],
+                "rmse": round(rmse, 7),
+                "psnr_db": round(psnr(rmse), 3) if rmse > 0 else None,
+                "max_abs": round(float(np.abs(diff).max()), 7),
+                "off_pct": round(float((np.abs(diff).max(axis=-1) > 1 / 255).mean() * 100), 3),
+            }
+        )
+    first = next(iter(frames.values()))
+    return {
+        "frames": rows,
+        "stride": stride,
+        "samples_per_pixel": samples * samples,
+        "pixels_compared": int(first.shape[0] * first.shape[1]),
+        "ms": round((time.perf_counter() - start) * 1e3, 3),
+    }
 
 
 def layer_qa(coords: list[export.LayerCoords], mask: np.ndarray | None) -> list[dict[str, Any]]:

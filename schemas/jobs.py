@@ -92,6 +92,10 @@ class Job(BaseModel):
     )
     work: dict[str, Any] = Field(default_factory=dict)
     qa: list[dict[str, Any]] = Field(default_factory=list)
+    accuracy: dict[str, Any] | None = Field(
+        None,
+        description='error against the reference, when the scene asks: "report": {"accuracy": true}',
+    )
     error: JobError | None = None
     links: JobLinks
 

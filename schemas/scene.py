@@ -502,6 +502,15 @@ Frames = Annotated[
 ]
 
 
+class ReportOptions(Strict):
+    """What report.json holds beyond timings, work and QA. ``accuracy``: each rendered frame's
+    error against the reference renderer (up to 8 frames, evenly spread; on a pixel subgrid
+    of at most ~65k pixels when the frame is larger), and the time that took."""
+
+    accuracy: bool = False
+    accuracy_samples: int = Field(4, ge=1, le=8, description="reference samples per pixel side")
+
+
 class Output(Strict):
     width: int = Field(256, ge=1)
     height: int = Field(256, ge=1)
@@ -580,6 +589,7 @@ class Scene(Strict):
     layers: list[Layer] = Field(default_factory=list)
     frames: Frames = Field(default_factory=lambda: TimesFrames(times=[0.0]))
     output: Output = Field(default_factory=Output)
+    report: ReportOptions = Field(default_factory=ReportOptions)
     quality: Annotated[
         Annotated[Literal["draft", "balanced", "exact"], Tag("~preset")]
         | Annotated[QualityKnobs, Tag("~knobs")],

@@ -48,6 +48,7 @@ def to_job(row: JobRow) -> Job:
         timings=timings,
         work=dict(report.get("work", {})),
         qa=list(report.get("layers", [])),
+        accuracy=report.get("accuracy"),
         error=JobError.model_validate(row.error) if row.error else None,
         links=links,
     )

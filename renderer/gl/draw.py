@@ -169,6 +169,8 @@ class JobGL:
             color = self._own(ctx.renderbuffer(big, 4, samples=self.samples, dtype="f4"))
         depth = self._own(ctx.depth_renderbuffer(big, samples=self.samples))
         self.fbo = self._own(ctx.framebuffer([color], depth))
+        self.fbo.use()
+        self.samples_used = raw.bound_samples() if self.samples else 0
         self._big_tex: moderngl.Texture | None = color if k > 1 and not self.samples else None
         self._big_resolve: moderngl.Framebuffer | None = None
         if self.samples and k > 1:
@@ -225,9 +227,10 @@ class JobGL:
         data = self.resolve.read(components=4, dtype="f4")
         return np.frombuffer(data, dtype=np.float32).reshape(h, w, 4)[::-1]
 
-    def probe(self, t: float, index: int) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
-        """Layer ``index``'s (s, t) at each pixel centre (single-sample), and where geometry
-        was drawn; top row first. For accuracy runs: a program variant that also writes them."""
+    def probe(self, t: float, index: int) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+        """Layer ``index``'s (s, t) at each pixel centre (single-sample) and the triangle drawn
+        there (−1: none); top row first. For accuracy runs: a program variant that also
+        writes them."""
         program = self.programs.get(self.sig.probing(index))
         size = self.size
         color = self._own(self.ctx.renderbuffer(size, 4, dtype="f4"))
@@ -254,7 +257,9 @@ class JobGL:
         coords = np.frombuffer(fbo.read(components=4, dtype="f4", attachment=2), np.float32)
         bits = np.frombuffer(fbo.read(components=1, dtype="u4", attachment=1), np.uint32)
         covered = (bits.reshape(h, w) >> 31).astype(bool)
-        return coords.reshape(h, w, 4)[::-1, :, :2].copy(), covered[::-1].copy()
+        probe = coords.reshape(h, w, 4)
+        ids = np.where(covered, np.rint(probe[..., 2]).astype(np.int64), -1)
+        return probe[::-1, :, :2].copy(), ids[::-1].copy()
 
     def qa_mask(self, t: float) -> NDArray[np.uint32]:
         """Per-pixel validity bits of each layer (bit i) and coverage (bit 31), single-sample,

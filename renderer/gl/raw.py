@@ -44,3 +44,20 @@ def set_mirrored_repeat(sampler_glo: int) -> None:
     fn = _sampler_parameteri()
     fn(sampler_glo, GL_TEXTURE_WRAP_S, GL_MIRRORED_REPEAT)
     fn(sampler_glo, GL_TEXTURE_WRAP_T, GL_MIRRORED_REPEAT)
+
+
+GL_SAMPLES = 0x80A9
+
+
+@cache
+def _get_integerv() -> Any:
+    proto = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))
+    return proto(_proc(b"glGetIntegerv"))
+
+
+def bound_samples() -> int:
+    """GL_SAMPLES of the bound draw framebuffer: what the driver gave (llvmpipe turns a
+    request for 2 into 4), not what was asked."""
+    value = ctypes.c_int(0)
+    _get_integerv()(GL_SAMPLES, ctypes.byref(value))
+    return int(value.value)

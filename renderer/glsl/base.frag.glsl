@@ -2,7 +2,7 @@
 // Fragment program assembled from the layers a scene uses (renderer/gl/programs.py).
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out uint f_mask;  // bit i: layer i valid here; bit 31: geometry
-{% if probe is not none %}layout(location = 2) out vec4 f_probe;  // layer {{ probe }}'s (s, t), for accuracy runs
+{% if probe is not none %}layout(location = 2) out vec4 f_probe;  // layer {{ probe }}'s (s, t) and the triangle, for accuracy runs
 {% endif %}uniform vec4 u_base;
 {% include "common.glsl" %}
 {% for mode in combines %}{% include "combine_" ~ mode ~ ".glsl" %}
@@ -20,6 +20,6 @@ void main() {
 {% for layer in layers %}    c = combine_{{ layer.combine }}(c, sample{{ layer.index }}(mask), u_strength{{ layer.index }});
 {% endfor %}    f_color = c;
     f_mask = mask;
-{% if probe is not none %}    f_probe = vec4(g_st{{ probe }}, 0.0, 1.0);
+{% if probe is not none %}    f_probe = vec4(g_st{{ probe }}, float(gl_PrimitiveID), 1.0);
 {% endif %}
 }

@@ -211,9 +211,9 @@ def test_per_pixel_coordinates_fragment_stage_exact_vertex_stage_off() -> None:
     errors = {}
     for stage in ("vertex", "fragment"):
         with gl_job({**doc, "quality": {"msaa": 0, "texgen_stage": stage}}) as (job, inp, sc):
-            st, drawn = job.probe(0.0, 0)
-            ref, inner = reference_coords(sc, inp.env, 0.0, 0)
-        keep = inner & drawn
+            st, gl_ids = job.probe(0.0, 0)
+            ref, ref_ids, _ = reference_coords(sc, inp.env, 0.0, 0)
+        keep = (gl_ids == ref_ids) & (ref_ids >= 0)
         assert keep.sum() > 500
         errors[stage] = np.linalg.norm((st - ref) * 128, axis=-1)[keep]
     assert errors["fragment"].max() < 0.01  # texels: float32 only
@@ -232,3 +232,25 @@ def test_strided_reference_is_the_full_reference_subsampled() -> None:
     full = render_reference(scene, env, 0.0, samples=2).image
     part = render_reference(scene, env, 0.0, samples=2, stride=3).image
     np.testing.assert_allclose(part, full[::3, ::3], atol=1e-12)
+
+
+def test_job_accuracy_report_small_and_strided(tmp_path: Path) -> None:
+    from renderer.render import accuracy_stride, render_scene
+
+    layer = {"effect": "matrix", "texture": "t", "filter": "nearest", "address": "edge"}
+    doc = scene_doc(layer, {"builtin": "uv-grid", "size": N, "linear": True})
+    doc["report"] = {"accuracy": True, "accuracy_samples": 2}
+    report = render_scene(parse_scene(doc), tmp_path / "a")
+    acc = report["accuracy"]
+    assert acc["stride"] == 1 and acc["pixels_compared"] == N * N
+    assert acc["frames"][0]["rmse"] < 1e-3  # the texel-exact quad: half floats only
+    assert report["timings_ms"]["accuracy"] > 0
+    big = {**doc, "output": {"width": 600, "height": 500, "formats": ["exr"], "texcoords": "none"}}
+    big["frames"] = {"count": 20, "fps": 10}
+    big["layers"] = [{**layer, "scroll_per_s": [0.01, 0]}]
+    report = render_scene(parse_scene(big), tmp_path / "b")
+    acc = report["accuracy"]
+    assert acc["stride"] == accuracy_stride(600, 500) == 3
+    assert [f["frame"] for f in acc["frames"]] == [0, 3, 5, 8, 11, 14, 16, 19]
+    assert all(np.isfinite(f["rmse"]) for f in acc["frames"])
+    assert render_scene(parse_scene({**doc, "report": {}}), tmp_path / "c")["accuracy"] is None

@@ -1,0 +1,332 @@
+"""What accuracy costs: each quality knob's median milliseconds per frame against its error
+from the reference renderer (``renderer.reference``), on real assets.
+
+Used by ``texgen bench accuracy`` / ``bench/accuracy.py``, which write
+``docs/accuracy-cost.md`` and ``docs/accuracy-cost.png``.
+"""
+
+from __future__ import annotations
+
+import base64
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from renderer.reference import psnr, reference_coords, render_reference
+from renderer.render import load_inputs
+from schemas import parse_scene
+from schemas.scene import Scene
+
+F64 = NDArray[np.float64]
+
+# One knob changed at a time from `balanced`, then the presets.
+KNOBS: list[tuple[str, dict[str, Any]]] = [
+    ("balanced", {}),
+    ("texgen_stage=fragment", {"texgen_stage": "fragment"}),
+    ("projective_divide=vertex", {"projective_divide": "vertex"}),
+    ("msaa=0", {"msaa": 0}),
+    ("msaa=2", {"msaa": 2}),
+    ("msaa=8", {"msaa": 8}),
+    ("supersample=2", {"supersample": 2}),
+    ("supersample=4", {"supersample": 4}),
+    ("filter=nearest", {"filter": "nearest"}),
+    ("filter=linear", {"filter": "linear"}),
+    ("anisotropy=4", {"anisotropy": 4}),
+    ("anisotropy=16", {"anisotropy": 16}),
+    ("draft", {"preset": "draft"}),
+    ("exact", {"preset": "exact"}),
+]
+
+
+@dataclass
+class Case:
+    """One effect on one asset at one tessellation."""
+
+    effect: str
+    tessellation: str
+    doc: dict[str, Any]
+    t: float = 0.0
+
+
+@dataclass
+class Row:
+    case: str
+    knob: str
+    ms: float
+    texel_max: float
+    texel_mean: float
+    rmse: float
+    rmse_interior: float
+    psnr: float
+    off_pct: float
+    samples: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def b64(path: Path) -> str:
+    return base64.b64encode(path.read_bytes()).decode()
+
+
+def subdivided(doc_mesh: dict[str, Any]) -> dict[str, Any]:
+    """The mesh split once (each triangle into four, midpoints interpolated): the fine
+    tessellation of the same surface."""
+    import trimesh
+
+    from renderer.meshes import load_mesh
+    from schemas import Limits
+    from schemas.scene import FileMesh
+
+    mesh = load_mesh(FileMesh.model_validate(doc_mesh), Limits())
+    attrs: dict[str, F64] = {"normals": mesh.normals}
+    if mesh.uvs is not None:
+        attrs["uvs"] = mesh.uvs
+    v, f, a = trimesh.remesh.subdivide(mesh.positions, mesh.indices, vertex_attributes=attrs)
+    n = a["normals"]
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    out: dict[str, Any] = {"positions": v, "normals": n, "indices": f}
+    if "uvs" in a:
+        out["uvs"] = a["uvs"]
+    return out
+
+
+def cases(assets: Path, size: int) -> list[Case]:
+    m, t = assets / "meshes", assets / "textures"
+    output = {"width": size, "height": size, "formats": ["exr"], "texcoords": "none"}
+    camera = {"eye": [0.0, 0.4, 2.6], "target": [0, 0, 0], "fov_y_deg": 40}
+    pano = {"sphere_map_from": {"data": b64(t / "pisa.jpg")}, "size": 256}
+    specs = [
+        (
+            "spot, scrolling UVs",
+            {"data": b64(m / "spot.obj"), "format": "obj"},
+            {"tex": {"data": b64(t / "spot_texture.png")}},
+            {"effect": "matrix", "texture": "tex", "scroll_per_s": [0.1, 0.05]},
+            {"rotate_deg": [0, 200, 0], "scale": [1.6, 1.6, 1.6]},
+            0.37,
+        ),
+        (
+            "bunny, projector",
+            {"data": b64(m / "stanford-bunny.obj"), "format": "obj"},
+            {"tex": {"data": b64(t / "field.jpg")}},
+            {
+                "effect": "projector",
+                "texture": "tex",
+                "eye": [1.2, 1.6, 1.8],
+                "target": [0, 0, 0],
+                "fov_y_deg": 30,
+                "backface": "normal",
+            },
+            {"scale": [11, 11, 11], "translate": [0.2, -1.1, 0]},
+            0.0,
+        ),
+        (
+            "teapot, sphere map (normal)",
+            {"data": b64(m / "teapot.obj"), "format": "obj"},
+            {"env": pano},
+            {"effect": "sphere_map", "texture": "env", "mode": "normal"},
+            {"scale": [0.45, 0.45, 0.45], "translate": [0, -0.6, 0]},
+            0.0,
+        ),
+        (
+            "teapot, sphere map (reflection)",
+            {"data": b64(m / "teapot.obj"), "format": "obj"},
+            {"env": pano},
+            {"effect": "sphere_map", "texture": "env", "mode": "reflection"},
+            {"scale": [0.45, 0.45, 0.45], "translate": [0, -0.6, 0]},
+            0.0,
+        ),
+    ]
+    out = []
+    for name, mesh, textures, layer, model, at in specs:
+        for tess in ("coarse", "fine"):
+            doc = {
+                "mesh": mesh if tess == "coarse" else subdivided(mesh),
+                "model": model,
+                "camera": camera,
+                "textures": textures,
+                "layers": [layer],
+                "output": output,
+            }
+            out.append(Case(name, tess, doc, at))
+    return out
+
+
+def knob_quality(knob: dict[str, Any]) -> Any:
+    if "preset" in knob:
+        return knob["preset"]
+    return {"msaa": 4, **knob}
+
+
+def time_frames(job: Any, t: float, runs: int) -> float:
+    job.draw(t)
+    job.finish()
+    job.read()
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        job.draw(t)
+        job.finish()
+        job.read()
+        times.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(times)
+
+
+def measure(
+    case: Case, runs: int, samples: int, log: Callable[[str], None] = lambda _: None
+) -> tuple[list[Row], float]:
+    from renderer.gl.context import get_context
+    from renderer.gl.draw import JobGL
+    from renderer.gl.programs import program_cache
+
+    base = parse_scene(case.doc)
+    inputs = load_inputs(base)
+    ctx = get_context()
+    start = time.perf_counter()
+    ref = render_reference(base, inputs.env, case.t, samples=samples)
+    ref_st, ref_ids, inner = reference_coords(base, inputs.env, case.t, 0)
+    ref_ms = (time.perf_counter() - start) * 1e3
+    tex = inputs.env.textures[base.layers[0].texture]
+    size = np.array([tex.width, tex.height], dtype=np.float64)
+    rows = []
+    for label, knob in KNOBS:
+        if "projective_divide" in knob and base.layers[0].effect != "projector":
+            continue
+        scene: Scene = parse_scene({**case.doc, "quality": knob_quality(knob)})
+        k = scene.knobs()
+        job = JobGL(
+            ctx,
+            program_cache(ctx),
+            list(scene.layers),
+            inputs.env,
+            width=scene.output.width,
+            height=scene.output.height,
+            msaa=k.msaa,
+            background=scene.output.background,
+            base_color=scene.base_color,
+            stage=k.texgen_stage,
+            divide=k.projective_divide,
+            supersample=k.supersample,
+            filter_override=k.filter,
+            anisotropy=k.anisotropy,
+        )
+        try:
+            ms = time_frames(job, case.t, runs)
+            frame = job.read().astype(np.float64)
+            st, gl_ids = job.probe(case.t, 0)
+            used = job.samples_used
+        finally:
+            job.release()
+        keep = (gl_ids == ref_ids) & (ref_ids >= 0)  # same triangle at the pixel centre
+        texel = np.linalg.norm((st - ref_st) * size, axis=-1)[keep]
+        diff = frame[..., :3] - ref.image[..., :3]
+        rmse = float(np.sqrt((diff**2).mean()))
+        # interior: a 3 × 3 neighbourhood of one triangle; too few such pixels on meshes
+        # whose triangles are about a pixel: reported as NaN ("n/a")
+        enough = inner.sum() >= 0.01 * (ref_ids >= 0).sum()
+        rmse_in = float(np.sqrt((diff[inner] ** 2).mean())) if enough else float("nan")
+        off = float((np.abs(diff).max(axis=-1) > 1 / 255).mean() * 100)
+        rows.append(
+            Row(
+                f"{case.effect} — {case.tessellation}",
+                label,
+                ms,
+                float(texel.max()) if texel.size else 0.0,
+                float(texel.mean()) if texel.size else 0.0,
+                rmse,
+                rmse_in,
+                psnr(rmse),
+                off,
+                used,
+            )
+        )
+        log(f"  {label:26s} {ms:8.2f} ms  rmse {rmse:.5f}  texels {rows[-1].texel_mean:.4f}")
+    return rows, ref_ms
+
+
+# --------------------------------------------------------------------------- report
+
+
+def pareto(points: list[tuple[float, float]]) -> list[int]:
+    """Indices of the points no other point beats on both time and error."""
+    order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1]))
+    front, best = [], float("inf")
+    for i in order:
+        if points[i][1] < best:
+            front.append(i)
+            best = points[i][1]
+    return front
+
+
+def export_precision(case: Case, runs: int) -> dict[str, float]:
+    """``coords_precision``: the export's time and its largest error (texels) in f32."""
+    from renderer import export
+
+    scene = parse_scene(case.doc)
+    inputs = load_inputs(scene)
+    layers = list(scene.layers)
+    tex = inputs.env.textures[layers[0].texture]
+    out: dict[str, float] = {}
+    coords = {}
+    for prec in ("f64", "f32"):
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            coords[prec] = export.compute(layers, inputs.env, [case.t], prec)
+            times.append((time.perf_counter() - start) * 1e3)
+        out[f"{prec}_ms"] = statistics.median(times)
+    a = coords["f64"][0].coords[0].astype(np.float64)
+    b = coords["f32"][0].coords[0].astype(np.float64)
+    if a.shape[-1] == 4:  # projector: compare the divided (s, t)
+        a = a[:, :2] / np.where(np.abs(a[:, 3:4]) > 1e-12, a[:, 3:4], 1.0)
+        b = b[:, :2] / np.where(np.abs(b[:, 3:4]) > 1e-12, b[:, 3:4], 1.0)
+    valid = coords["f64"][0].valid[0]
+    err = np.linalg.norm((a - b) * np.array([tex.width, tex.height]), axis=1)[valid]
+    out["f32_texel_max"] = float(err.max()) if err.size else 0.0
+    out["vertices"] = float(len(inputs.mesh.positions))
+    return out
+
+
+def write_plot(rows: list[Row], path: Path) -> bool:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
+    effects = sorted({r.case.split(" — ")[0] for r in rows})
+    for k, effect in enumerate(effects):
+        mine = [r for r in rows if r.case.split(" — ")[0] == effect]
+        colour = f"C{k}"
+        pts = [(r.ms, r.rmse) for r in mine]
+        ax.scatter(
+            [p[0] for p in pts], [p[1] for p in pts], color=colour, s=18, alpha=0.6, label=effect
+        )
+        front = sorted(pareto(pts), key=lambda i: pts[i][0])
+        ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], color=colour, lw=1.5)
+        for i in front:
+            ax.annotate(
+                mine[i].knob,
+                pts[i],
+                fontsize=6,
+                color=colour,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("median ms per frame (llvmpipe)")
+    ax.set_ylabel("RMSE of linear RGB against the reference")
+    ax.set_title("What accuracy costs: each knob, coarse and fine meshes (lines: Pareto front)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return True
