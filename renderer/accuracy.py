@@ -86,7 +86,9 @@ def subdivided(doc_mesh: dict[str, Any]) -> dict[str, Any]:
     attrs: dict[str, F64] = {"normals": mesh.normals}
     if mesh.uvs is not None:
         attrs["uvs"] = mesh.uvs
-    v, f, a = trimesh.remesh.subdivide(mesh.positions, mesh.indices, vertex_attributes=attrs)
+    v, f, a = trimesh.remesh.subdivide(  # type: ignore[no-untyped-call]
+        mesh.positions, mesh.indices, vertex_attributes=attrs
+    )
     n = a["normals"]
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
     out: dict[str, Any] = {"positions": v, "normals": n, "indices": f}

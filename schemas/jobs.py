@@ -94,7 +94,7 @@ class Job(BaseModel):
     qa: list[dict[str, Any]] = Field(default_factory=list)
     accuracy: dict[str, Any] | None = Field(
         None,
-        description='error against the reference, when the scene asks: "report": {"accuracy": true}',
+        description='error against the reference, if asked ("report": {"accuracy": true})',
     )
     error: JobError | None = None
     links: JobLinks
