@@ -223,7 +223,8 @@ def measure(
             used = job.samples_used
         finally:
             job.release()
-        keep = (gl_ids == ref_ids) & (ref_ids >= 0)  # same triangle at the pixel centre
+        # same triangle at the pixel centre, and the layer applies there
+        keep = (gl_ids == ref_ids) & (ref_ids >= 0) & np.isfinite(ref_st).all(axis=-1)
         texel = np.linalg.norm((st - ref_st) * size, axis=-1)[keep]
         diff = frame[..., :3] - ref.image[..., :3]
         rmse = float(np.sqrt((diff**2).mean()))

@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         " included), median.",
         "- **texel err**: per-pixel (s, t) the GPU sampled (a probe program writes them) against"
         " the reference's, in texels of the layer's texture, on pixels where both drew the same"
-        " triangle.",
+        " triangle and the layer applies (a projector's q > ε, front-facing).",
         "- **RMSE / PSNR**: linear RGB against the reference frame; **RMSE interior** leaves out"
         " pixels that are not inside a 3 × 3 block of one triangle (what is left is texgen and"
         " filtering, not coverage; n/a where triangles are about a pixel);"

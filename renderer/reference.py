@@ -307,7 +307,8 @@ def render_reference(
 def reference_coords(
     scene: Scene, env: Env, t: float, index: int, *, ctx: Any = None
 ) -> tuple[F64, NDArray[np.int64], Mask]:
-    """Layer ``index``'s float64 (s, t) at each pixel centre, the triangle there (−1: none),
+    """Layer ``index``'s float64 (s, t) at each pixel centre (NaN where the layer does not
+    apply: a projector's q ≤ ε or back-facing), the triangle there (−1: none),
     and the pixels whose 3 × 3 neighbourhood is all that triangle (silhouettes and edges
     excluded); top row first. Compare GL's probe where its triangle is the same."""
     from renderer.gl.context import get_context
@@ -321,7 +322,8 @@ def reference_coords(
     clip = texgen.apply(mvp(env), env.centred)
     tri = ids.ravel()[sel]
     surf = _surface(env, clip, tri, x.ravel()[sel], y.ravel()[sel])
-    st.reshape(-1, 2)[sel] = layer_st(scene.layers[index], env, surf, t)[0]
+    st_sel, ok, _ = layer_st(scene.layers[index], env, surf, t)
+    st.reshape(-1, 2)[sel] = np.where(ok[:, None], st_sel, np.nan)
     pad = np.pad(ids, 1, constant_values=-1)
     same = ids >= 0
     for dy in (-1, 0, 1):

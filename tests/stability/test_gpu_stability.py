@@ -1,0 +1,198 @@
+"""DESIGN §8 on the GPU: Hypothesis-generated scenes around each singularity, rendered; the
+frames are read back (EXR) and must hold no NaN or Inf, and the per-vertex coordinates the
+vertex stage computed (transform feedback) must match float64 within the stated bound.
+
+Bound (float32, u = 2⁻²⁴), as in tests/render/test_gpu_vs_numpy.py: 16·u·Σ|K_ij·x_j| for a
+coordinate that is a dot product of a matrix row and a homogeneous input. For normals the
+direction error after a normal matrix N is ~3·u·cond(N) rad; it is asserted where that is
+below 1e-3 (cond ≤ 1e4) and only finiteness and unit length above (at cond = 1e12 float32 has
+no correct digits left, and Texgen does not pretend otherwise: it stays finite and unit).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+from renderer import texgen
+from renderer.encode import read_image
+from renderer.layers import matrix_k, matrix_source, projector_matrices
+from renderer.render import render_scene
+from schemas import parse_scene
+from tests.helpers import gl_job
+
+pytestmark = pytest.mark.gl
+U32 = 2.0**-24
+GPU = settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None
+)
+
+
+def grid(n: int, half: float, z: float = 0.0, offset: tuple[float, float, float] = (0, 0, 0)):
+    """An n × n vertex grid in the x-y plane (normals +z, uvs 0..1), two triangles a cell."""
+    c = np.linspace(-half, half, n)
+    x, y = np.meshgrid(c, c)
+    pos = np.stack([x.ravel(), y.ravel(), np.full(n * n, z)], -1) + np.array(offset)
+    uv = np.stack([(x.ravel() + half) / (2 * half), (y.ravel() + half) / (2 * half)], -1)
+    idx = []
+    for j in range(n - 1):
+        for i in range(n - 1):
+            a = j * n + i
+            idx += [[a, a + 1, a + n + 1], [a, a + n + 1, a + n]]
+    return {
+        "positions": pos.tolist(),
+        "normals": [[0.0, 0.0, 1.0]] * (n * n),
+        "uvs": uv.tolist(),
+        "indices": idx,
+    }
+
+
+def frame_is_finite(doc: dict[str, Any]) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        report = render_scene(parse_scene(doc), Path(tmp))
+        img = read_image(Path(tmp) / "frame_0000.exr")
+    assert np.isfinite(img).all()
+    assert report["work"]["nonfinite_pixels"] == 0
+    assert report["gl_error"] == "GL_NO_ERROR"
+
+
+def base(mesh: dict[str, Any], layer: dict[str, Any], **over: Any) -> dict[str, Any]:
+    doc = {
+        "mesh": mesh,
+        "textures": {"t": {"builtin": "checker", "size": 32}},
+        "layers": [layer],
+        "camera": {"eye": [0.0, -3.0, 2.5], "target": [0, 0, 0], "up": [0, 0, 1]},
+        "output": {"width": 32, "height": 32, "formats": ["exr"], "texcoords": "npz"},
+        "quality": {"msaa": 0},
+    }
+    doc.update(over)
+    return doc
+
+
+@GPU
+@given(delta=st.floats(1e-9, 1e-7), side=st.sampled_from([-1.0, 1.0]))
+@example(delta=1e-9, side=1.0)
+def test_vertices_within_1e7_of_the_projector_plane(delta: float, side: float) -> None:
+    """A projector in the plane of the grid, looking along +x: its q = 0 plane is x = 0, and
+    grid columns sit at x = ±delta. Frames stay finite; q matches float64 within its bound,
+    and a vertex whose float64 q clears EPS_Q by more than that bound is valid on the GPU."""
+    mesh = grid(5, 1.0)
+    for v in mesh["positions"]:
+        if abs(v[0]) < 1e-12:
+            v[0] = side * delta
+    layer = {
+        "effect": "projector",
+        "texture": "t",
+        "eye": [0.0, 0.0, 0.0],
+        "target": [1.0, 0.0, 0.0],
+        "up": [0, 0, 1],
+        "fov_y_deg": 90,
+        "backface": "none",
+    }
+    doc = base(mesh, layer)
+    frame_is_finite(doc)
+    with gl_job(doc) as (job, inputs, scene):
+        got = job.capture(0.0)["v_stq0"].astype(np.float64)
+        texmat, _, _ = projector_matrices(scene.layers[0], inputs.env)
+    x = texgen.homogeneous(inputs.env.centred)
+    want = x @ texmat.T
+    bound = 16 * U32 * (np.abs(x) @ np.abs(texmat).T) + 1e-12
+    assert np.isfinite(got).all()
+    assert (np.abs(got - want) <= bound).all()
+
+
+@GPU
+@given(eps=st.floats(-1e-7, 1e-7), phi=st.floats(0, 2 * math.pi))
+@example(eps=0.0, phi=0.0)
+def test_normals_within_1e7_of_grazing_sphere_map(eps: float, phi: float) -> None:
+    """Normals perpendicular to the view (± eps): r → (0, 0, −1), m → 0, the rim fallback.
+    The GPU's (s, t) stay finite and inside the map's disc (within float32 rounding)."""
+    mesh = grid(4, 0.5, z=0.0)
+    d = np.array([math.cos(phi), math.sin(phi), 0.0])
+    mesh["normals"] = [list(d * math.cos(eps) + np.array([0, 0, math.sin(eps)]))] * 16
+    layer = {"effect": "sphere_map", "texture": "t", "mode": "reflection"}
+    doc = base(mesh, layer, camera={"eye": [0, 0, 3], "target": [0, 0, 0]})
+    frame_is_finite(doc)
+    with gl_job(doc) as (job, _, _):
+        out = job.capture(0.0)
+    st_ = out["v_st0"].astype(np.float64)
+    assert np.isfinite(st_).all()
+    assert (np.linalg.norm(st_ - 0.5, axis=1) <= 0.5 + 1e-6).all()
+
+
+@GPU
+@given(log_cond=st.floats(0.0, 12.0), yaw=st.floats(0, 360))
+@example(log_cond=12.0, yaw=0.0)
+def test_model_matrices_with_condition_up_to_1e12(log_cond: float, yaw: float) -> None:
+    c = 10.0**log_cond
+    model = {"translate": [0, 0, 0], "rotate_deg": [20.0, yaw, 0.0], "scale": [1, c**-0.5, 1 / c]}
+    layer = {"effect": "sphere_map", "texture": "t", "mode": "normal"}
+    doc = base({"builtin": "sphere", "subdivisions": 3}, layer, model=model)
+    frame_is_finite(doc)
+    with gl_job(doc) as (job, inputs, scene):
+        got = job.capture(0.0)["v_st0"].astype(np.float64)
+        from renderer.layers import sphere_coords
+
+        want, _ = sphere_coords(scene.layers[0], inputs.env, 0.0)
+    assert np.isfinite(got).all()
+    n_gpu = (got - 0.5) * 2  # the normal form: (s, t) = 0.5 + 0.5 n_xy
+    assert (np.linalg.norm(n_gpu, axis=1) <= 1 + 1e-5).all()
+    if 3 * U32 * c <= 1e-3:
+        assert np.abs(got - want).max() <= 3 * U32 * c + 1e-5
+
+
+@GPU
+@given(t=st.floats(0.0, 1e7), speed=st.floats(-5.0, 5.0))
+@example(t=1e7, speed=0.123)
+def test_scroll_times_up_to_1e7_seconds_on_the_gpu(t: float, speed: float) -> None:
+    layer = {"effect": "matrix", "texture": "t", "scroll_per_s": [speed, -speed / 3]}
+    doc = base(grid(4, 1.0), layer, frames={"times": [t]})
+    frame_is_finite(doc)
+    with gl_job(doc) as (job, inputs, scene):
+        got = job.capture(t)["v_st0"].astype(np.float64)
+        lay = scene.layers[0]
+        k = matrix_k(lay, inputs.env, t)
+        x = matrix_source(lay, inputs.env)
+    want = x @ k.T
+    assert (np.abs(got - want) <= 16 * U32 * (np.abs(x) @ np.abs(k).T) + 1e-6).all()
+
+
+@GPU
+@given(offset=st.floats(-1e7, 1e7), yaw=st.floats(0, 360))
+@example(offset=1e7, yaw=45.0)
+def test_meshes_1e7_from_the_origin(offset: float, yaw: float) -> None:
+    """Positions are centred in float64 before the float32 upload, and the offset is folded
+    into the float64 matrices: a grid 1e7 away projects as precisely as one at the origin."""
+    mesh = grid(4, 1.0, offset=(offset, offset / 2, 0.0))
+    layer = {
+        "effect": "projector",
+        "texture": "t",
+        "eye": [offset + 0.5, offset / 2 + 0.3, 3.0],
+        "target": [offset, offset / 2, 0.0],
+        "fov_y_deg": 60,
+        "backface": "normal",
+    }
+    camera = {
+        "eye": [offset, offset / 2 - 3.0, 2.5],
+        "target": [offset, offset / 2, 0.0],
+        "up": [0, 0, 1],
+    }
+    doc = base(mesh, layer, camera=camera, model={"rotate_deg": [0, 0, 0]})
+    frame_is_finite(doc)
+    with gl_job(doc) as (job, inputs, scene):
+        got = job.capture(0.0)["v_stq0"].astype(np.float64)
+        texmat, _, _ = projector_matrices(scene.layers[0], inputs.env)
+    x = texgen.homogeneous(inputs.env.centred)
+    want = x @ texmat.T
+    assert (np.abs(got - want) <= 16 * U32 * (np.abs(x) @ np.abs(texmat).T) + 1e-9).all()
+    q = want[:, 3]
+    assert (q > 0).all()
+    st_ = want[:, :2] / q[:, None]
+    assert ((st_ > -0.5) & (st_ < 1.5)).all()  # the grid is in view of the projector
