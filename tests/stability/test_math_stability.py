@@ -37,7 +37,7 @@ def test_points_within_1e7_of_the_projector_plane(x: float, y: float, d: float) 
     a hair either side stay finite, are masked exactly where q ≤ EPS_Q, and q moves by at
     most |row q| · |Δp| between neighbours."""
     eye = (0.0, 0.0, 2.0)
-    texmat, view, pn = projector(eye)
+    texmat, view, _ = projector(eye)
     p = np.array([[x * 5, y * 5, 2.0 + d], [x * 5, y * 5, 2.0 + d + 1e-7]])
     stq, valid = texgen.projector_coords(
         p, None, texmat, view, None, orthographic=False, backface="none", depth_clip=False
