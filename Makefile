@@ -41,6 +41,8 @@ bench: setup
 	$(BIN)/python bench/render.py
 	$(BIN)/python bench/service.py
 	$(BIN)/python bench/load.py
+	$(BIN)/python bench/accuracy.py
+	$(BIN)/python bench/stability.py
 
 clean:
 	rm -rf $(VENV) $(OUT) $(DATA) *.egg-info
