@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from renderer.accuracy import KNOBS, Row, cases, export_precision, measure, pareto, write_plot
+from schemas.scene import PRESETS
 
 DEFAULT_ASSETS = Path(__file__).resolve().parent.parent.parent / "shared" / "assets"
 
@@ -105,6 +106,18 @@ def main(argv: list[str] | None = None) -> int:
         "- **samples** is what the driver gave (GL_SAMPLES of the target), not what was asked:"
         " llvmpipe offers 4 at most and turns a request for 2 into 4, so on this machine"
         " `msaa=2` and `msaa=8` render exactly as `balanced` does.",
+        "",
+        "Presets (rows `draft` and `exact` below; `balanced` is the baseline row):",
+        "",
+        *[
+            f"- `{name}`: {', '.join(f'{k}={v}' for k, v in k.model_dump().items())}"
+            for name, k in PRESETS.items()
+        ],
+        "",
+        "`draft` buys speed with one sample per pixel and bilinear filtering without mipmaps"
+        " (aliasing on minified textures); `balanced` adds 4× MSAA and each layer's own filter;"
+        " `exact` adds per-pixel texgen, 2× supersampling and 16× anisotropy: the per-pixel"
+        " texgen is what removes the coarse-mesh sphere-map error, the rest sharpens.",
         "",
         "![error against time](accuracy-cost.png)" if plotted else "(matplotlib missing: no plot)",
         "",

@@ -212,3 +212,17 @@ def test_body_over_limit_is_413_with_length_or_chunked(server: Server) -> None:
         r = c.post("/v1/jobs", content=chunks(), headers={"content-type": "application/json"})
         assert r.status_code == 413
         assert r.json()["status"] == 413
+
+
+def test_job_asks_for_its_accuracy_report(server: Server) -> None:
+    with server.client() as c:
+        doc = scene(report={"accuracy": True, "accuracy_samples": 2})
+        job = wait_terminal(c, post(c, doc).json()["id"])
+        assert job["status"] == "succeeded", job["error"]
+        acc = job["accuracy"]
+        assert [f["frame"] for f in acc["frames"]] == [0, 1]
+        assert all(0 <= f["rmse"] < 0.2 for f in acc["frames"])
+        assert acc["samples_per_pixel"] == 4 and acc["pixels_compared"] == 32 * 32
+        assert job["timings"]["accuracy"] > 0
+        plain = wait_terminal(c, post(c, scene()).json()["id"])
+        assert plain["accuracy"] is None and "accuracy" not in plain["timings"]

@@ -126,6 +126,22 @@ CASES: list[tuple[str, dict[str, Any], str]] = [
     ("strength negative", with_("/layers/0/strength", -1), "/layers/0/strength"),
     ("bad quality", with_("/quality", "ultra"), "/quality"),
     ("bad msaa", with_("/quality", {"msaa": 3}), "/quality/msaa"),
+    ("bad supersample", with_("/quality", {"supersample": 3}), "/quality/supersample"),
+    ("bad anisotropy", with_("/quality", {"anisotropy": 0}), "/quality/anisotropy"),
+    ("bad stage", with_("/quality", {"texgen_stage": "geometry"}), "/quality/texgen_stage"),
+    ("bad divide", with_("/quality", {"projective_divide": "never"}), "/quality/projective_divide"),
+    ("bad filter knob", with_("/quality", {"filter": "cubic"}), "/quality/filter"),
+    (
+        "supersampled side over the limit",
+        with_("/quality", {"supersample": 4, "msaa": 0}, with_("/output", {"width": 4096})),
+        "/quality/supersample",
+    ),
+    (
+        "bad accuracy samples",
+        with_("/report", {"accuracy": True, "accuracy_samples": 0}),
+        "/report/accuracy_samples",
+    ),
+    ("unknown report field", with_("/report", {"accuracy": True, "pixels": 3}), "/report/pixels"),
     ("bad background", with_("/output", {"background": [0, 0, 0]}), "/output/background/3"),
     (
         "bad model row",
