@@ -148,7 +148,7 @@ def render_scene(
     layers = list(scene.layers)
     unique = times if scene.animated() else times[:1]
     checked = accuracy_frames(len(unique)) if scene.report.accuracy else set()
-    stride = accuracy_stride(out.width, out.height)
+    stride = accuracy_stride(out.width, out.height, scene.report.accuracy_samples)
     kept: dict[int, np.ndarray] = {}
     files: list[str] = []
     nonfinite = 0
@@ -278,7 +278,7 @@ def render_scene(
 
 
 ACCURACY_FRAMES = 8
-ACCURACY_PIXELS = 65536
+ACCURACY_SAMPLES = 1 << 20  # reference samples per checked frame: about a second on 2 cores
 
 
 def accuracy_frames(n: int) -> set[int]:
@@ -288,10 +288,11 @@ def accuracy_frames(n: int) -> set[int]:
     return {round(i * (n - 1) / (ACCURACY_FRAMES - 1)) for i in range(ACCURACY_FRAMES)}
 
 
-def accuracy_stride(width: int, height: int) -> int:
-    """Every stride-th pixel each way keeps the comparison under ACCURACY_PIXELS pixels."""
+def accuracy_stride(width: int, height: int, samples: int = 4) -> int:
+    """Every stride-th pixel each way keeps a frame's check under ACCURACY_SAMPLES reference
+    samples (65536 pixels at the default 4 × 4 samples)."""
     stride = 1
-    while (-(-width // stride)) * (-(-height // stride)) > ACCURACY_PIXELS:
+    while (-(-width // stride)) * (-(-height // stride)) * samples * samples > ACCURACY_SAMPLES:
         stride += 1
     return stride
 

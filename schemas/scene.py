@@ -505,7 +505,8 @@ Frames = Annotated[
 class ReportOptions(Strict):
     """What report.json holds beyond timings, work and QA. ``accuracy``: each rendered frame's
     error against the reference renderer (up to 8 frames, evenly spread; on a pixel subgrid
-    of at most ~65k pixels when the frame is larger), and the time that took."""
+    when the frame is large: at most 2²⁰ reference samples a frame, 65536 pixels at the
+    default 4 × 4 samples), and the time that took."""
 
     accuracy: bool = False
     accuracy_samples: int = Field(4, ge=1, le=8, description="reference samples per pixel side")

@@ -250,7 +250,8 @@ def test_job_accuracy_report_small_and_strided(tmp_path: Path) -> None:
     big["layers"] = [{**layer, "scroll_per_s": [0.01, 0]}]
     report = render_scene(parse_scene(big), tmp_path / "b")
     acc = report["accuracy"]
-    assert acc["stride"] == accuracy_stride(600, 500) == 3
+    assert acc["stride"] == accuracy_stride(600, 500, 2) == 2
+    assert accuracy_stride(600, 500) == 3 and accuracy_stride(600, 500, 8) == 5
     assert [f["frame"] for f in acc["frames"]] == [0, 3, 5, 8, 11, 14, 16, 19]
     assert all(np.isfinite(f["rmse"]) for f in acc["frames"])
     assert render_scene(parse_scene({**doc, "report": {}}), tmp_path / "c")["accuracy"] is None
