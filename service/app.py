@@ -14,10 +14,12 @@ from schemas import Scene
 from schemas.jobs import Problem
 from service import logs, problems
 from service.assets import AssetStore
+from service.backend import JobQueue, Store
 from service.deps import Services
 from service.metrics import Metrics
 from service.middleware import BodyLimit, RequestLog
 from service.pool import EmbeddedPool
+from service.results import ResultStore
 from service.routes import assets, health, jobs, render
 from service.settings import Settings
 from service.store import JobStore
@@ -76,12 +78,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
-        store = JobStore(settings.data_dir / "jobs.sqlite")
         metrics = Metrics()
-        pool = EmbeddedPool(settings, store, metrics)
-        services = Services(
-            settings, store, AssetStore(settings.data_dir / "assets"), pool, metrics
-        )
+        results = ResultStore(settings.result_store or settings.data_dir / "results")
+        assets = AssetStore(settings.asset_dir or settings.data_dir / "assets")
+        store: Store
+        pool: JobQueue
+        if settings.broker:
+            from service.celery_backend import CeleryQueue
+            from service.redis_store import RedisJobStore
+
+            store = RedisJobStore(settings.broker)
+            pool = CeleryQueue(settings, store, metrics, results)
+        else:
+            sqlite = JobStore(settings.data_dir / "jobs.sqlite")
+            store = sqlite
+            pool = EmbeddedPool(settings, sqlite, metrics, results)
+        services = Services(settings, store, assets, pool, metrics, results)
 
         def live() -> dict[str, Any]:
             states: dict[str, int] = {}
@@ -96,6 +108,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             log,
             logging.INFO,
             "service started",
+            backend="celery" if settings.broker else "embedded",
             workers=settings.workers,
             data_dir=str(settings.data_dir),
         )

@@ -24,6 +24,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         overrides["workers"] = args.workers
     if args.data_dir is not None:
         overrides["data_dir"] = Path(args.data_dir)
+    if args.broker is not None:
+        overrides["broker"] = args.broker
     settings = Settings(**overrides)
     logs.setup(args.log_level.upper())
     uvicorn.run(
@@ -35,6 +37,24 @@ def cmd_serve(args: argparse.Namespace) -> int:
         timeout_graceful_shutdown=int(settings.drain_grace_s) + 5,
     )
     return 0
+
+
+def cmd_worker(args: argparse.Namespace) -> int:
+    from service import logs
+    from service.celery_backend import run_worker
+    from service.settings import Settings
+
+    overrides: dict[str, Any] = {}
+    if args.broker is not None:
+        overrides["broker"] = args.broker
+    if args.data_dir is not None:
+        overrides["data_dir"] = Path(args.data_dir)
+    settings = Settings(**overrides)
+    if not settings.broker:
+        print("error: texgen worker needs --broker redis://… (or TEXGEN_BROKER)", file=sys.stderr)
+        return 2
+    logs.setup(args.log_level.upper())
+    return run_worker(settings, args.concurrency, args.device_index, args.log_level)
 
 
 def cmd_submit(args: argparse.Namespace) -> int:
@@ -127,7 +147,15 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=None, help="GL worker processes")
     s.add_argument("--data-dir", default=None, help="job table, results and assets")
     s.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
+    s.add_argument("--broker", default=None, help="redis://…: enqueue to Celery workers instead")
     s.set_defaults(func=cmd_serve)
+    w = sub.add_parser("worker", help="run a Celery GL worker for texgen serve --broker")
+    w.add_argument("--broker", default=None, help="redis://… (or TEXGEN_BROKER)")
+    w.add_argument("--concurrency", type=int, default=1, help="prefork children (GL contexts)")
+    w.add_argument("--device-index", type=int, default=None, help="EGL device (GPU) index")
+    w.add_argument("--data-dir", default=None, help="shared results and assets directory")
+    w.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
+    w.set_defaults(func=cmd_worker)
     m = sub.add_parser("submit", help="submit a scene to a server, follow it, download results")
     m.add_argument("scene", help="scene JSON file, or - for standard input")
     m.add_argument("--server", default="http://127.0.0.1:8000")

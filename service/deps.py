@@ -9,19 +9,20 @@ from typing import Annotated
 from fastapi import Depends, Request
 
 from service.assets import AssetStore
+from service.backend import JobQueue, Store
 from service.metrics import Metrics
-from service.pool import EmbeddedPool
+from service.results import ResultStore
 from service.settings import Settings
-from service.store import JobStore
 
 
 @dataclass
 class Services:
     settings: Settings
-    store: JobStore
+    store: Store
     assets: AssetStore
-    pool: EmbeddedPool
+    pool: JobQueue
     metrics: Metrics
+    results: ResultStore
     started: float = field(default_factory=time.monotonic)
     closing: bool = False
 

@@ -24,6 +24,7 @@ from typing import Any
 from schemas.jobs import JobStatus, Worker, WorkerState
 from service import logs, worker
 from service.metrics import Metrics
+from service.results import ResultStore
 from service.settings import Settings
 from service.store import JobRow, JobStore
 
@@ -66,9 +67,12 @@ def _signal_name(code: int | None) -> str:
 class EmbeddedPool:
     """The ``JobQueue`` of ``texgen serve`` without a broker."""
 
-    def __init__(self, settings: Settings, store: JobStore, metrics: Metrics) -> None:
+    def __init__(
+        self, settings: Settings, store: JobStore, metrics: Metrics, results: ResultStore
+    ) -> None:
         self.settings = settings
         self.store = store
+        self.results = results
         self.metrics = metrics
         self.slots = [Slot(i, SPAWN.Event()) for i in range(settings.workers)]
         self.lock = threading.RLock()
@@ -79,6 +83,8 @@ class EmbeddedPool:
         self.wake_r, self.wake_w = SPAWN.Pipe(duplex=False)
         self.cfg = {
             "data_dir": str(settings.data_dir),
+            "results": str(settings.result_store or settings.data_dir / "results"),
+            "assets": str(settings.asset_dir or settings.data_dir / "assets"),
             "limits": settings.limits.model_dump(),
             "png_compression": settings.png_compression,
             "encode_threads": settings.encoders_per_worker(),
@@ -90,9 +96,9 @@ class EmbeddedPool:
     # ------------------------------------------------------------------ lifecycle
 
     def start(self) -> None:
-        results = self.settings.data_dir / "results"
-        results.mkdir(parents=True, exist_ok=True)
-        for stale in results.glob(".tmp-*"):  # attempts cut short by a previous process
+        scratch = self.settings.data_dir / "tmp"
+        scratch.mkdir(parents=True, exist_ok=True)
+        for stale in scratch.glob("*"):  # attempts cut short by a previous process
             shutil.rmtree(stale, ignore_errors=True)
         for job_id in self.store.recover(self.settings.max_attempts):
             logs.log(log, logging.WARNING, "job recovered after restart", job_id=job_id)
@@ -158,8 +164,11 @@ class EmbeddedPool:
                     slot.cancel.set()
                     slot.cancel_at = time.monotonic()
 
+    def enqueue(self, job_id: str) -> None:
+        """A job was queued (it is in the store): dispatch now rather than at the next tick."""
+        self.wake()
+
     def wake(self) -> None:
-        """A job was queued: dispatch now rather than at the next tick."""
         try:
             self.wake_w.send_bytes(b"!")
         except OSError:
@@ -347,6 +356,6 @@ class EmbeddedPool:
         """Delete jobs (and their results) finished longer ago than the retention period."""
         before = time.time() - self.settings.retention_s
         for job_id in self.store.expired(before):
-            shutil.rmtree(self.settings.data_dir / "results" / job_id, ignore_errors=True)
+            self.results.remove(job_id)
             self.store.delete(job_id)
             logs.log(log, logging.INFO, "job expired", job_id=job_id)

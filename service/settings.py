@@ -39,7 +39,23 @@ class Settings(BaseSettings):
         None, ge=1, description="llvmpipe threads per worker; default cores / workers"
     )
     fault_injection: bool = Field(False, description="honour X-Texgen-Fault (tests only)")
+    broker: str | None = Field(
+        None, description="redis://…: the distributed back-end (Celery); unset: embedded"
+    )
+    result_store: str | None = Field(
+        None, description="results: a directory or fsspec URL shared with the workers"
+    )
+    asset_dir: Path | None = Field(None, description="assets: a directory shared with workers")
+    visibility_timeout_s: float | None = Field(
+        None, gt=0, description="broker redelivery of an unacked job; default time limit + 60"
+    )
+    lease_s: float = Field(
+        30.0, gt=0, description="a running job without a heartbeat for this long is re-queued"
+    )
     limits: Limits = Field(default_factory=Limits)
+
+    def visibility(self) -> float:
+        return self.visibility_timeout_s or self.time_limit_s + 60.0
 
     def share(self) -> int:
         """This worker's share of the cores: llvmpipe and the encoders must not fight."""

@@ -60,11 +60,11 @@ def run_job(conn: Connection, cancel: MPEvent, job: dict[str, Any], cfg: dict[st
     from renderer.render import RenderCancelledError, render_scene
     from schemas import Limits, SceneError, parse_scene_json
     from service.assets import AssetStore
+    from service.results import ResultStore
 
     job_id: str = job["id"]
-    data_dir = Path(cfg["data_dir"])
-    final = data_dir / "results" / job_id
-    tmp = data_dir / "results" / f".tmp-{job_id}-{job['attempt']}-{os.getpid()}"
+    results = ResultStore(cfg["results"])
+    tmp = Path(cfg["data_dir"]) / "tmp" / f"{job_id}-{job['attempt']}-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     fault = job.get("fault")
     try:
@@ -83,12 +83,9 @@ def run_job(conn: Connection, cancel: MPEvent, job: dict[str, Any], cfg: dict[st
             cancelled=cancel.is_set,
             png_compression=cfg["png_compression"],
             encode_threads=cfg["encode_threads"],
-            assets=AssetStore(data_dir / "assets").lookup,
+            assets=AssetStore(Path(cfg["assets"])).lookup,
         )
-        if final.exists():  # a duplicate run: results are deterministic, keep the first
-            shutil.rmtree(tmp, ignore_errors=True)
-        else:
-            os.replace(tmp, final)
+        results.publish(tmp, job_id)
         conn.send(("done", job_id, report))
     except RenderCancelledError:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-from collections.abc import AsyncIterator
-from pathlib import Path
+from collections.abc import AsyncIterator, Iterator
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Request, Response
 from fastapi import Path as PathParam
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, StreamingResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
 
 from renderer.render import frame_name
@@ -61,7 +60,7 @@ def submit(
             "this Idempotency-Key was used with a different scene",
             errors=[],
         ) from None
-    services.pool.wake()
+    services.pool.enqueue(made[0].id)
     return made
 
 
@@ -162,19 +161,37 @@ async def job_events(
     return EventSourceResponse(stream(), ping=10)
 
 
-def result_file(services: Services, job_id: str, name: str) -> Path:
+def result_file(
+    services: Services, job_id: str, name: str, media: str, filename: str | None = None
+) -> Response:
+    """A succeeded job's file: 409 before it has succeeded, 404 if it has no such file."""
     row = get_row(services, job_id)
     if row.status != JobStatus.succeeded:
         raise ProblemError(
             409, f"job {job_id} is {row.status.value}: results exist once it has succeeded"
         )
-    path = services.settings.data_dir / "results" / job_id / name
-    if not path.is_file():
+    return file_response(services, job_id, name, media, filename)
+
+
+def file_response(
+    services: Services, job_id: str, name: str, media: str, filename: str | None = None
+) -> Response:
+    results = services.results
+    path = results.local_path(job_id, name)
+    if path is not None:
+        return FileResponse(path, media_type=media, filename=filename)
+    if results.local or not results.exists(job_id, name):
         raise ProblemError(404, f"job {job_id} has no {name}")
-    return path
+
+    def chunks() -> Iterator[bytes]:
+        with results.open(job_id, name) as f:
+            while block := f.read(1 << 20):
+                yield block
+
+    return StreamingResponse(chunks(), media_type=media)
 
 
-def _frame(services: Services, job_id: str, n: int, fmt: str) -> FileResponse:
+def _frame(services: Services, job_id: str, n: int, fmt: str) -> Response:
     row = get_row(services, job_id)
     if row.status == JobStatus.succeeded and fmt not in row.formats:
         raise ProblemError(404, f"job {job_id} was not asked for {fmt} frames")
@@ -183,7 +200,7 @@ def _frame(services: Services, job_id: str, n: int, fmt: str) -> FileResponse:
             404, f"job {job_id} has {row.frames_total} frames (0 to {row.frames_total - 1})"
         )
     media = "image/png" if fmt == "png" else "image/x-exr"
-    return FileResponse(result_file(services, job_id, frame_name(n, fmt)), media_type=media)
+    return result_file(services, job_id, frame_name(n, fmt), media)
 
 
 FrameNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="frame index, from 0")]
@@ -195,7 +212,7 @@ BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
     response_class=FileResponse,
     responses={200: {"content": {"image/png": BINARY}}, **problems(404, 409)},
 )
-def frame_png(job_id: JobId, n: FrameNo, services: Svc) -> FileResponse:
+def frame_png(job_id: JobId, n: FrameNo, services: Svc) -> Response:
     return _frame(services, job_id, n, "png")
 
 
@@ -204,7 +221,7 @@ def frame_png(job_id: JobId, n: FrameNo, services: Svc) -> FileResponse:
     response_class=FileResponse,
     responses={200: {"content": {"image/x-exr": BINARY}}, **problems(404, 409)},
 )
-def frame_exr(job_id: JobId, n: FrameNo, services: Svc) -> FileResponse:
+def frame_exr(job_id: JobId, n: FrameNo, services: Svc) -> Response:
     return _frame(services, job_id, n, "exr")
 
 
@@ -213,9 +230,8 @@ def frame_exr(job_id: JobId, n: FrameNo, services: Svc) -> FileResponse:
     response_class=FileResponse,
     responses={200: {"content": {"application/x-npz": BINARY}}, **problems(404, 409)},
 )
-def texcoords_npz(job_id: JobId, services: Svc) -> FileResponse:
-    path = result_file(services, job_id, "texcoords.npz")
-    return FileResponse(path, media_type="application/x-npz", filename="texcoords.npz")
+def texcoords_npz(job_id: JobId, services: Svc) -> Response:
+    return result_file(services, job_id, "texcoords.npz", "application/x-npz", "texcoords.npz")
 
 
 @router.get(
@@ -226,9 +242,8 @@ def texcoords_npz(job_id: JobId, services: Svc) -> FileResponse:
         **problems(404, 409),
     },
 )
-def texcoords_json(job_id: JobId, services: Svc) -> FileResponse:
-    path = result_file(services, job_id, "texcoords.json")
-    return FileResponse(path, media_type="application/json")
+def texcoords_json(job_id: JobId, services: Svc) -> Response:
+    return result_file(services, job_id, "texcoords.json", "application/json")
 
 
 @router.get(
@@ -240,5 +255,5 @@ def texcoords_json(job_id: JobId, services: Svc) -> FileResponse:
         **problems(404, 409),
     },
 )
-def report_json(job_id: JobId, services: Svc) -> FileResponse:
-    return FileResponse(result_file(services, job_id, "report.json"), media_type="application/json")
+def report_json(job_id: JobId, services: Svc) -> Response:
+    return result_file(services, job_id, "report.json", "application/json")

@@ -19,7 +19,7 @@ from service.deps import Svc
 from service.problems import ProblemError, invalid
 from service.resources import job_path
 from service.routes.common import problems, read_scene, scene_body
-from service.routes.jobs import submit
+from service.routes.jobs import file_response, submit
 
 router = APIRouter(prefix="/v1", tags=["render"])
 BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
@@ -75,7 +75,7 @@ async def render(
     wait_s: Annotated[
         float | None, Query(gt=0, le=3600, description="how long to wait (default: the setting)")
     ] = None,
-) -> FileResponse:
+) -> Response:
     fmt = accepted(accept, {"image/png": "png", "image/x-exr": "exr"}, "png")
     scene = await read_scene(request, services)
     if not services.pool.ready():
@@ -103,9 +103,10 @@ async def render(
     finally:
         notifier.unsubscribe(row.id, wake)
     if current.status == JobStatus.succeeded:
-        path = services.settings.data_dir / "results" / row.id / frame_name(0, fmt)
         media = "image/png" if fmt == "png" else "image/x-exr"
-        return FileResponse(path, media_type=media, headers={"Location": job_path(row.id)})
+        response = file_response(services, row.id, frame_name(0, fmt), media)
+        response.headers["Location"] = job_path(row.id)
+        return response
     err = current.error or {}
     if err.get("kind") == "invalid":
         details = [ProblemDetail.model_validate(e) for e in err.get("errors") or []]

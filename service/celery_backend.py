@@ -1,0 +1,362 @@
+"""The distributed back-end: Celery on Redis. ``texgen serve --broker redis://…`` only
+enqueues and reads state; ``texgen worker --broker redis://…`` runs GL workers anywhere.
+
+Texgen keeps its own job state (``RedisJobStore``): the broker counts no attempts, so every
+delivery of a job first claims an attempt there, and a job whose attempts are used up fails
+instead of looping. Delivery is at least once:
+
+- ``task_acks_late`` + ``task_reject_on_worker_lost``: a worker child that dies (SIGKILL,
+  segfault, the hard time limit) puts its job back at once; a whole worker that dies leaves it
+  unacked, and Redis redelivers it after ``visibility_timeout`` (set above the hard limit).
+- A duplicate run is harmless: results are a deterministic function of the scene, the
+  first ``finish`` wins, a late one changes nothing.
+- Each API process also reaps: a running job whose heartbeat (every 2 s from the task) is
+  older than ``TEXGEN_LEASE_S`` is re-queued and sent again; a queued job that was never sent
+  (the API died in between) is sent.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import socket
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from celery import Celery, signals
+from celery.exceptions import SoftTimeLimitExceeded
+
+from schemas.jobs import JobStatus, Worker
+from service import logs
+from service.metrics import Metrics
+from service.redis_store import RedisJobStore
+from service.results import ResultStore
+from service.settings import Settings
+
+log = logging.getLogger("texgen.celery")
+QUEUE = "texgen"
+
+
+def make_app(settings: Settings) -> Celery:
+    assert settings.broker
+    app = Celery("texgen", broker=settings.broker, backend=settings.broker)
+    hard = settings.time_limit_s + 5.0
+    app.conf.update(
+        task_default_queue=QUEUE,
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        worker_prefetch_multiplier=1,
+        task_soft_time_limit=settings.time_limit_s,
+        task_time_limit=hard,
+        broker_transport_options={"visibility_timeout": max(settings.visibility(), hard + 1)},
+        result_backend_transport_options={"visibility_timeout": settings.visibility()},
+        worker_proc_alive_timeout=60.0,
+        broker_connection_retry_on_startup=True,
+        task_serializer="json",
+        result_serializer="json",
+        accept_content=["json"],
+        result_expires=3600,
+        worker_hijack_root_logger=False,
+        worker_cancel_long_running_tasks_on_connection_loss=False,
+    )
+    app.task(name="texgen.render", bind=True)(_render_task)
+    return app
+
+
+# --------------------------------------------------------------------------- the worker side
+
+_state: dict[str, Any] = {}
+
+
+def _settings() -> Settings:
+    s = _state.get("settings")
+    if s is None:
+        s = _state["settings"] = Settings()
+    return s
+
+
+def _store() -> RedisJobStore:
+    store = _state.get("store")
+    if store is None:
+        store = _state["store"] = RedisJobStore(_settings().broker or "")
+    return store
+
+
+@signals.worker_process_init.connect  # type: ignore[untyped-decorator]
+def _child_start(**_: Any) -> None:
+    """Each prefork child creates its own GL context (never the parent: a context made
+    before the fork hangs the children)."""
+    settings = _settings()
+    concurrency = int(os.environ.get("TEXGEN_WORKER_CONCURRENCY", "1"))
+    os.environ["LP_NUM_THREADS"] = str(
+        settings.gl_threads or max(1, (os.cpu_count() or 1) // concurrency)
+    )
+    from renderer.gl.context import get_context, renderer_string
+
+    ctx = get_context()
+    _state["gl"] = renderer_string(ctx)
+    logs.log(log, logging.INFO, "worker child ready", pid=os.getpid(), gl=_state["gl"])
+
+
+def _heartbeat(store: RedisJobStore, job_id: str, stop: threading.Event) -> None:
+    while not stop.wait(2.0):
+        store.r.hset(f"texgen:job:{job_id}", "heartbeat", repr(time.time()))
+
+
+def _render_task(self: Any, job_id: str) -> str:
+    from renderer.render import RenderCancelledError, render_scene
+    from schemas import SceneError, parse_scene_json
+    from service.assets import AssetStore
+    from service.worker import inject
+
+    settings = _settings()
+    store = _store()
+    row = store.get(job_id)
+    if row is None or row.status.terminal:
+        return "gone"
+    if row.cancel_requested:
+        store.finish(job_id, JobStatus.cancelled)
+        return "cancelled"
+    if row.attempts >= settings.max_attempts:  # every attempt died: do not loop
+        deadline = float(store.field(job_id, "deadline") or 0)
+        timed_out = deadline and time.time() >= deadline - 1.0
+        kind = "timeout" if timed_out else "crashed"
+        why = (
+            f"over the time limit of {settings.time_limit_s:g} s"
+            if timed_out
+            else "the worker died"
+        )
+        store.finish(
+            job_id,
+            JobStatus.failed,
+            error={"kind": kind, "message": f"{why} on each of {row.attempts} attempts"},
+        )
+        return "failed"
+    hostname = f"{socket.gethostname()}:{os.getpid()}"
+    claimed = store.claim(job_id, hostname, deadline=time.time() + settings.time_limit_s + 5.0)
+    if claimed is None:
+        return "gone"
+    token = logs.job_id.set(job_id)
+    stop = threading.Event()
+    beat = threading.Thread(target=_heartbeat, args=(store, job_id, stop), daemon=True)
+    beat.start()
+    tmp = Path(tempfile.mkdtemp(prefix=f"texgen-{job_id}-"))
+    fault = claimed.fault if settings.fault_injection else None
+    checked = {"at": 0.0, "cancel": False}
+
+    def cancelled() -> bool:
+        now = time.monotonic()
+        if now - checked["at"] > 0.05:
+            checked["at"] = now
+            checked["cancel"] = store.field(job_id, "cancel_requested") == "1"
+        return bool(checked["cancel"])
+
+    def progress(done: int, total: int) -> None:
+        store.progress(job_id, done, total)
+        self.update_state(state="PROGRESS", meta={"frames_done": done, "frames_total": total})
+        inject(fault, done)
+
+    try:
+        scene = parse_scene_json(claimed.scene, settings.limits)
+        report = render_scene(
+            scene,
+            tmp,
+            limits=settings.limits,
+            progress=progress,
+            cancelled=cancelled,
+            png_compression=settings.png_compression,
+            encode_threads=settings.encode_threads or 1,
+            assets=AssetStore(settings.asset_dir or settings.data_dir / "assets").lookup,
+        )
+        ResultStore(settings.result_store or settings.data_dir / "results").publish(tmp, job_id)
+        store.finish(job_id, JobStatus.succeeded, report=report)
+        return "succeeded"
+    except RenderCancelledError:
+        store.finish(job_id, JobStatus.cancelled)
+        return "cancelled"
+    except SoftTimeLimitExceeded:
+        message = f"over the time limit of {settings.time_limit_s:g} s"
+        if claimed.attempts >= settings.max_attempts:
+            error = {
+                "kind": "timeout",
+                "message": f"{message} on each of {claimed.attempts} attempts",
+            }
+            store.finish(job_id, JobStatus.failed, error=error)
+            return "failed"
+        store.requeue(job_id, message)
+        send(self.app, store, job_id)
+        return "requeued"
+    except SceneError as exc:
+        errors = [e.as_dict() for e in exc.errors]
+        store.finish(
+            job_id,
+            JobStatus.failed,
+            error={"kind": "invalid", "message": str(exc), "errors": errors},
+        )
+        return "failed"
+    except Exception as exc:
+        log.exception("render failed")
+        error = {"kind": "render", "message": f"{type(exc).__name__}: {exc}"}
+        store.finish(job_id, JobStatus.failed, error=error)
+        return "failed"
+    finally:
+        stop.set()
+        shutil.rmtree(tmp, ignore_errors=True)
+        logs.job_id.reset(token)
+
+
+def send(app: Celery, store: RedisJobStore, job_id: str) -> None:
+    """Send (again) a job's task; each send has its own task id."""
+    n = store.mark_sent(job_id)
+    app.send_task("texgen.render", args=[job_id], task_id=f"{job_id}.{n}", queue=QUEUE)
+
+
+def run_worker(
+    settings: Settings, concurrency: int, device_index: int | None, loglevel: str
+) -> int:
+    """``texgen worker``: a prefork Celery worker; each child makes its GL context."""
+    if device_index is not None:
+        os.environ["TEXGEN_DEVICE_INDEX"] = str(device_index)
+    os.environ["TEXGEN_WORKER_CONCURRENCY"] = str(concurrency)
+    _state["settings"] = settings
+    app = make_app(settings)
+    name = f"texgen-{socket.gethostname()}-{os.getpid()}@%h"
+    app.worker_main(
+        [
+            "worker",
+            "--pool=prefork",
+            f"--concurrency={concurrency}",
+            f"--loglevel={loglevel}",
+            "-Q",
+            QUEUE,
+            "-n",
+            name,
+            "--without-gossip",
+            "--without-mingle",
+            "-E",
+        ]
+    )
+    return 0
+
+
+# --------------------------------------------------------------------------- the API side
+
+
+class CeleryQueue:
+    """The ``JobQueue`` of ``texgen serve --broker``: enqueue, cancel, reap, inspect."""
+
+    def __init__(
+        self, settings: Settings, store: RedisJobStore, metrics: Metrics, results: ResultStore
+    ) -> None:
+        self.settings = settings
+        self.store = store
+        self.metrics = metrics
+        self.results = results
+        self.app = make_app(settings)
+        self.draining = False
+        self.stopping = threading.Event()
+        self.threads: list[threading.Thread] = []
+        self.seen: list[Worker] = []
+        self.seen_at = 0.0
+
+    def start(self) -> None:
+        for target in (self._reap_loop, self._inspect_loop):
+            t = threading.Thread(target=target, daemon=True, name=target.__name__)
+            t.start()
+            self.threads.append(t)
+
+    def drain(self) -> None:
+        self.draining = True
+        self.stopping.set()
+        for t in self.threads:
+            t.join(timeout=5)
+        self.store.close()
+
+    def enqueue(self, job_id: str) -> None:
+        send(self.app, self.store, job_id)
+
+    def cancel(self, job_id: str) -> None:
+        """The flag is set (the task stops before its next frame); if it has not stopped
+        after the grace period, its child is killed by revoke(terminate=True)."""
+
+        def later() -> None:
+            if self.stopping.wait(self.settings.cancel_grace_s):
+                return
+            row = self.store.get(job_id)
+            if row is not None and row.status == JobStatus.running:
+                n = int(self.store.field(job_id, "sends") or 0)
+                self.app.control.revoke(f"{job_id}.{n}", terminate=True, signal="SIGKILL")
+                logs.log(
+                    log, logging.WARNING, "revoked a job that ignored its cancel", job_id=job_id
+                )
+
+        threading.Thread(target=later, daemon=True).start()
+
+    def ready(self) -> bool:
+        return any(w.state in ("idle", "busy") for w in self.workers())
+
+    def workers(self) -> list[Worker]:
+        return list(self.seen)
+
+    def depth(self) -> int:
+        return self.store.queued()
+
+    def _inspect_loop(self) -> None:
+        while not self.stopping.is_set():
+            try:
+                insp = self.app.control.inspect(timeout=1.0)
+                stats = insp.stats() or {}
+                active = insp.active() or {}
+                seen = []
+                for i, (name, st) in enumerate(sorted(stats.items())):
+                    jobs = [t["args"][0] for t in active.get(name, []) if t.get("args")]
+                    pool = st.get("pool", {})
+                    seen.append(
+                        Worker(
+                            index=i,
+                            pid=int(st.get("pid", 0)) or None,
+                            state="busy" if jobs else "idle",
+                            gl_renderer=f"{name} (prefork × {pool.get('max-concurrency', '?')})",
+                            job=jobs[0] if jobs else None,
+                            restarts=0,
+                        )
+                    )
+                self.seen, self.seen_at = seen, time.monotonic()
+            except Exception as exc:  # the broker is away: no worker is known to be ready
+                self.seen = []
+                logs.log(log, logging.WARNING, "inspect failed", error=str(exc))
+            self.stopping.wait(2.0)
+
+    def _reap_loop(self) -> None:
+        while not self.stopping.wait(1.0):
+            try:
+                self.reap()
+            except Exception as exc:  # Redis restarting: try again next second
+                logs.log(log, logging.WARNING, "reaper skipped", error=str(exc))
+
+    def reap(self) -> None:
+        now = time.time()
+        for job_id in self.store.ids("running"):
+            beat = self.store.field(job_id, "heartbeat")
+            if beat and now - float(beat) > self.settings.lease_s:
+                row = self.store.get(job_id)
+                if row is None:
+                    continue
+                if row.cancel_requested:
+                    self.store.finish(job_id, JobStatus.cancelled)
+                elif self.store.requeue(job_id, "its worker stopped sending heartbeats"):
+                    send(self.app, self.store, job_id)
+        for job_id in self.store.ids("queued"):
+            sends = int(self.store.field(job_id, "sends") or 0)
+            created = float(self.store.field(job_id, "created_at") or now)
+            if sends == 0 and now - created > 5.0:
+                send(self.app, self.store, job_id)
+        if now - _state.get("cleaned", 0.0) > self.settings.cleanup_interval_s:
+            _state["cleaned"] = now
+            for job_id in self.store.expired(now - self.settings.retention_s):
+                self.results.remove(job_id)
+                self.store.delete(job_id)

@@ -1,0 +1,319 @@
+"""The job table and event log in Redis, for the distributed back-end: the API processes and
+every worker share it, so the API is stateless and any number of API processes can run.
+
+One hash per job (the columns of the SQLite table), one set per status (counts, depth), one
+list per job for its events. Every state change and its event are one MULTI/EXEC under WATCH
+of the job's hash, so a state change is never half-written and never lost between two writers
+(a duplicate run's late ``finish`` finds the job terminal and changes nothing).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import secrets
+import time
+from collections.abc import Callable
+from typing import Any
+
+import redis
+
+from schemas.jobs import JobStatus
+from service.store import ACTIVE, Event, IdempotencyConflictError, JobRow
+
+P = "texgen"
+
+
+def _k(*parts: str) -> str:
+    return ":".join((P, *parts))
+
+
+class PollingNotifier:
+    """The ``Notifier`` interface over a shared store: waiters poll (50 ms)."""
+
+    def subscribe(self, job_id: str) -> asyncio.Event:
+        return asyncio.Event()
+
+    def unsubscribe(self, job_id: str, event: asyncio.Event) -> None:
+        pass
+
+    def notify(self, job_id: str) -> None:
+        pass
+
+    async def wait(self, job_id: str, event: asyncio.Event, timeout: float) -> None:
+        await asyncio.sleep(min(timeout, 0.05))
+
+
+def _row(job_id: str, h: dict[str, str]) -> JobRow:
+    def f(name: str) -> float | None:
+        v = h.get(name)
+        return float(v) if v not in (None, "") else None
+
+    return JobRow(
+        id=job_id,
+        kind=h["kind"],
+        idem_key=h.get("idem_key") or None,
+        body_hash=h["body_hash"],
+        scene=h["scene"],
+        fault=h.get("fault") or None,
+        status=JobStatus(h["status"]),
+        attempts=int(h.get("attempts", 0)),
+        frames_done=int(h.get("frames_done", 0)),
+        frames_total=int(h["frames_total"]),
+        formats=json.loads(h["formats"]),
+        texcoords=h["texcoords"],
+        created_at=float(h["created_at"]),
+        started_at=f("started_at"),
+        finished_at=f("finished_at"),
+        worker=None,
+        cancel_requested=h.get("cancel_requested") == "1",
+        report=json.loads(h["report"]) if h.get("report") else None,
+        error=json.loads(h["error"]) if h.get("error") else None,
+    )
+
+
+class RedisJobStore:
+    def __init__(self, url: str) -> None:
+        self.url = url
+        self.r: Any = redis.Redis.from_url(url, decode_responses=True)  # str in, str out
+        self.notifier = PollingNotifier()
+
+    def close(self) -> None:
+        self.r.close()
+
+    # ------------------------------------------------------------------ plumbing
+
+    def _change(
+        self,
+        job_id: str,
+        decide: Callable[[dict[str, str]], tuple[dict[str, str], str, dict[str, Any]] | None],
+    ) -> bool:
+        """Atomically: read the job, let ``decide`` return (fields, event, data) or None, and
+        write the fields, move its status set and append the event."""
+        key = _k("job", job_id)
+
+        def tx(pipe: Any) -> bool:
+            h = pipe.hgetall(key)
+            if not h:
+                pipe.multi()
+                return False
+            out = decide(h)
+            pipe.multi()
+            if out is None:
+                return False
+            fields, event, data = out
+            pipe.hset(key, mapping=fields)
+            new = fields.get("status")
+            if new and new != h["status"]:
+                pipe.srem(_k("status", h["status"]), job_id)
+                pipe.sadd(_k("status", new), job_id)
+                if new in ("succeeded", "failed", "cancelled"):
+                    pipe.zadd(_k("finished"), {job_id: float(fields["finished_at"])})
+            if event:
+                pipe.rpush(_k("events", job_id), json.dumps({"event": event, "data": data}))
+            return True
+
+        result: bool = self.r.transaction(tx, key, value_from_callable=True)
+        return result
+
+    # ------------------------------------------------------------------ the store interface
+
+    def events_after(self, job_id: str, seq: int) -> list[Event]:
+        items = self.r.lrange(_k("events", job_id), seq, -1)
+        out = []
+        for i, raw in enumerate(items):
+            item = json.loads(raw)
+            out.append(Event(seq + i + 1, item["event"], item["data"]))
+        return out
+
+    def create(
+        self,
+        *,
+        kind: str,
+        scene: str,
+        body_hash: str,
+        frames_total: int,
+        formats: list[str],
+        texcoords: str,
+        idem_key: str | None = None,
+        fault: str | None = None,
+    ) -> tuple[JobRow, bool]:
+        job_id = secrets.token_urlsafe(12)
+        if idem_key is not None:
+            ikey = _k("idem", idem_key)
+            if not self.r.set(ikey, job_id, nx=True):
+                old_id = self.r.get(ikey)
+                old = self.get(old_id) if old_id else None
+                if old is None:
+                    raise IdempotencyConflictError(idem_key)
+                if old.body_hash != body_hash:
+                    raise IdempotencyConflictError(idem_key)
+                return old, False
+        now = time.time()
+        fields = {
+            "kind": kind,
+            "idem_key": idem_key or "",
+            "body_hash": body_hash,
+            "scene": scene,
+            "fault": fault or "",
+            "status": "queued",
+            "attempts": "0",
+            "frames_done": "0",
+            "frames_total": str(frames_total),
+            "formats": json.dumps(formats),
+            "texcoords": texcoords,
+            "created_at": repr(now),
+            "started_at": "",
+            "finished_at": "",
+            "cancel_requested": "0",
+            "report": "",
+            "error": "",
+            "deadline": "",
+            "heartbeat": "",
+            "sends": "0",
+        }
+        pipe = self.r.pipeline(transaction=True)
+        pipe.hset(_k("job", job_id), mapping=fields)
+        pipe.sadd(_k("status", "queued"), job_id)
+        pipe.rpush(
+            _k("events", job_id),
+            json.dumps(
+                {"event": "queued", "data": {"status": "queued", "frames_total": frames_total}}
+            ),
+        )
+        pipe.execute()
+        row = self.get(job_id)
+        assert row is not None
+        return row, True
+
+    def get(self, job_id: str) -> JobRow | None:
+        h = self.r.hgetall(_k("job", job_id))
+        return _row(job_id, h) if h else None
+
+    def field(self, job_id: str, name: str) -> str | None:
+        value: str | None = self.r.hget(_k("job", job_id), name)
+        return value
+
+    def claim(self, job_id: str, worker: str, deadline: float) -> JobRow | None:
+        """A worker starts an attempt: running, one more attempt, its hard deadline noted."""
+
+        def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
+            if h["status"] not in ACTIVE:
+                return None
+            attempts = int(h["attempts"]) + 1
+            now = time.time()
+            return (
+                {
+                    "status": "running",
+                    "attempts": str(attempts),
+                    "frames_done": "0",
+                    "started_at": h["started_at"] or repr(now),
+                    "deadline": repr(deadline),
+                    "heartbeat": repr(now),
+                    "worker": worker,
+                },
+                "running",
+                {"status": "running", "attempt": attempts},
+            )
+
+        return self.get(job_id) if self._change(job_id, decide) else None
+
+    def progress(self, job_id: str, done: int, total: int) -> None:
+        def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
+            if h["status"] != "running":
+                return None
+            fields = {"frames_done": str(done), "heartbeat": repr(time.time())}
+            return fields, "progress", {"frames_done": done, "frames_total": total}
+
+        self._change(job_id, decide)
+
+    def finish(
+        self,
+        job_id: str,
+        status: JobStatus,
+        *,
+        report: dict[str, Any] | None = None,
+        error: dict[str, Any] | None = None,
+    ) -> bool:
+        assert status.terminal
+
+        def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
+            if h["status"] not in ACTIVE:
+                return None
+            fields = {
+                "status": status.value,
+                "finished_at": repr(time.time()),
+                "report": json.dumps(report) if report is not None else "",
+                "error": json.dumps(error) if error is not None else "",
+            }
+            if status == JobStatus.succeeded:
+                fields["frames_done"] = h["frames_total"]
+            data: dict[str, Any] = {"status": status.value}
+            if error is not None:
+                data["error"] = error
+            return fields, status.value, data
+
+        return self._change(job_id, decide)
+
+    def requeue(self, job_id: str, reason: str, *, refund: bool = False) -> bool:
+        def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
+            if h["status"] != "running":
+                return None
+            attempts = int(h["attempts"]) - (1 if refund else 0)
+            fields = {"status": "queued", "frames_done": "0", "attempts": str(attempts)}
+            return fields, "queued", {"status": "queued", "reason": reason}
+
+        return self._change(job_id, decide)
+
+    def request_cancel(self, job_id: str) -> JobRow | None:
+        def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
+            if h["status"] == "queued":
+                fields = {"status": "cancelled", "finished_at": repr(time.time())}
+                return fields, "cancelled", {"status": "cancelled"}
+            if h["status"] == "running":
+                return {"cancel_requested": "1"}, "", {}
+            return None
+
+        self._change(job_id, decide)
+        return self.get(job_id)
+
+    def mark_sent(self, job_id: str) -> int:
+        return int(self.r.hincrby(_k("job", job_id), "sends", 1))
+
+    def recover(self, max_attempts: int) -> list[str]:
+        return []  # nothing is lost with the API: the broker holds the queue
+
+    def ids(self, status: str) -> list[str]:
+        return sorted(self.r.smembers(_k("status", status)))
+
+    def counts(self) -> dict[str, int]:
+        pipe = self.r.pipeline()
+        for s in JobStatus:
+            pipe.scard(_k("status", s.value))
+        return {s.value: int(n) for s, n in zip(JobStatus, pipe.execute(), strict=True)}
+
+    def queued(self) -> int:
+        return int(self.r.scard(_k("status", "queued")))
+
+    def expired(self, before: float) -> list[str]:
+        return list(self.r.zrangebyscore(_k("finished"), "-inf", before))
+
+    def delete(self, job_id: str) -> None:
+        row = self.get(job_id)
+        pipe = self.r.pipeline(transaction=True)
+        if row is not None:
+            pipe.srem(_k("status", row.status.value), job_id)
+            if row.idem_key:
+                pipe.delete(_k("idem", row.idem_key))
+        pipe.delete(_k("job", job_id), _k("events", job_id))
+        pipe.zrem(_k("finished"), job_id)
+        pipe.execute()
+
+    def mean_run_s(self) -> float:
+        recent = self.r.zrevrange(_k("finished"), 0, 49)
+        spans = []
+        for job_id in recent:
+            row = self.get(job_id)
+            if row and row.status == JobStatus.succeeded and row.started_at and row.finished_at:
+                spans.append(row.finished_at - row.started_at)
+        return sum(spans) / len(spans) if spans else 1.0
