@@ -1,0 +1,32 @@
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.queue.deploy import REDIS, CeleryDeployment, Deployment
+
+BACKENDS = ["embedded", "celery"]
+
+
+@pytest.fixture(params=BACKENDS)
+def deploy(
+    request: pytest.FixtureRequest, tmp_path: Path
+) -> Iterator[Callable[..., Deployment]]:
+    """A factory: ``deploy(**settings)`` starts the back-end under test with those settings
+    (TEXGEN_* names, lower case) and stops it after the test."""
+    made: list[Deployment] = []
+    if request.param == "celery" and not REDIS:
+        pytest.skip("redis-server is not installed")
+
+    def make(**settings: Any) -> Deployment:
+        cls = CeleryDeployment if request.param == "celery" else Deployment
+        d = cls(tmp_path / f"d{len(made)}", **settings)
+        made.append(d)
+        return d.start()
+
+    yield make
+    for d in made:
+        d.stop()

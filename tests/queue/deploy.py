@@ -1,0 +1,178 @@
+"""Real deployments for the conformance suite: the embedded back-end (one ``texgen serve``)
+and the distributed one (a private ``redis-server`` with AOF, ``texgen serve --broker`` and
+``texgen worker`` subprocesses). Nothing is mocked, nothing runs in-thread."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+from service.launch import Server, free_port
+from tests.api.server import wait_for
+
+REDIS = shutil.which("redis-server")
+
+
+class RedisServer:
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.port = free_port()
+        self.proc: subprocess.Popen[bytes] | None = None
+
+    @property
+    def url(self) -> str:
+        return f"redis://127.0.0.1:{self.port}/0"
+
+    def start(self) -> RedisServer:
+        assert REDIS, "redis-server is not installed (.ci/run installs it)"
+        self.root.mkdir(parents=True, exist_ok=True)
+        cmd = [REDIS, "--port", str(self.port), "--bind", "127.0.0.1", "--dir", str(self.root),
+               "--appendonly", "yes", "--appendfsync", "always", "--save", "",
+               "--logfile", str(self.root / "redis.log")]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        import redis
+
+        client = redis.Redis(port=self.port)
+        wait_for(lambda: _ping(client), timeout=10)
+        return self
+
+    def stop(self, hard: bool = False) -> None:
+        if self.proc is None:
+            return
+        self.proc.send_signal(signal.SIGKILL if hard else signal.SIGTERM)
+        self.proc.wait(10)
+        self.proc = None
+
+
+def _ping(client: Any) -> bool:
+    try:
+        return bool(client.ping())
+    except Exception:
+        return False
+
+
+class Worker:
+    """``texgen worker`` in its own session, so the whole worker (main + children) can be
+    killed at once."""
+
+    def __init__(self, root: Path, broker: str, env: dict[str, str], concurrency: int) -> None:
+        self.root, self.broker, self.env, self.concurrency = root, broker, env, concurrency
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.log = root / f"worker-{time.monotonic_ns()}.log"
+
+    def start(self) -> Worker:
+        cmd = [sys.executable, "-m", "service.cli", "worker", "--broker", self.broker,
+               "--concurrency", str(self.concurrency)]
+        with self.log.open("ab") as log:
+            self.proc = subprocess.Popen(
+                cmd, env={**os.environ, **self.env}, stdout=log, stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
+        return self
+
+    def kill(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(10)
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(20)
+            except subprocess.TimeoutExpired:
+                self.kill()
+
+
+class Deployment:
+    """What the conformance tests drive, whatever the back-end."""
+
+    kind = "embedded"
+
+    def __init__(self, root: Path, **settings: Any) -> None:
+        self.root = root
+        self.settings = {"fault_injection": 1, **settings}
+        self.api = Server(root / "data", workers=2, **self.settings)
+
+    def start(self) -> Deployment:
+        self.api.start()
+        return self
+
+    def client(self) -> httpx.Client:
+        return self.api.client()
+
+    def child_of(self, c: httpx.Client, job_id: str) -> int:
+        """The pid of the process rendering ``job_id`` (waits until there is one)."""
+
+        def find() -> int | None:
+            for w in c.get("/readyz").json()["workers"]:
+                if w["job"] == job_id and w["pid"]:
+                    return int(w["pid"])
+            return None
+
+        pid: int = wait_for(find)
+        return pid
+
+    def restart_api(self) -> None:
+        self.api.kill()
+        self.api.start()
+
+    def stop(self) -> None:
+        self.api.stop()
+
+
+class CeleryDeployment(Deployment):
+    kind = "celery"
+
+    def __init__(self, root: Path, workers: int = 1, concurrency: int = 2, **settings: Any):
+        self.redis = RedisServer(root / "redis")
+        super().__init__(root, **settings)
+        self.n_workers, self.concurrency = workers, concurrency
+        self.workers: list[Worker] = []
+
+    def env(self) -> dict[str, str]:
+        env = {f"TEXGEN_{k.upper()}": str(v) for k, v in self.settings.items()}
+        env["TEXGEN_DATA_DIR"] = str(self.root / "data")
+        env["TEXGEN_BROKER"] = self.redis.url
+        return env
+
+    def start(self) -> CeleryDeployment:
+        self.redis.start()
+        self.settings["broker"] = self.redis.url
+        self.api = Server(self.root / "data", workers=2, **self.settings)
+        for _ in range(self.n_workers):
+            self.add_worker()
+        self.api.start()
+        return self
+
+    def add_worker(self) -> Worker:
+        w = Worker(self.root, self.redis.url, self.env(), self.concurrency).start()
+        self.workers.append(w)
+        return w
+
+    def child_of(self, c: httpx.Client, job_id: str) -> int:
+        import redis
+
+        r = redis.Redis(port=self.redis.port, decode_responses=True)
+
+        def find() -> int | None:
+            status = r.hget(f"texgen:job:{job_id}", "status")
+            who = r.hget(f"texgen:job:{job_id}", "worker")
+            return int(who.rsplit(":", 1)[1]) if status == "running" and who else None
+
+        pid: int = wait_for(find)
+        return pid
+
+    def stop(self) -> None:
+        self.api.stop()
+        for w in self.workers:
+            w.stop()
+        self.redis.stop()

@@ -1,0 +1,119 @@
+"""One conformance suite, run against both back-ends (embedded, and Celery on Redis): the
+same requests, the same faults, the same answers."""
+
+from __future__ import annotations
+
+import io
+import os
+import signal
+import time
+from collections.abc import Callable
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from tests.api.conftest import scene
+from tests.api.server import wait_for, wait_terminal
+from tests.queue.deploy import Deployment
+
+pytestmark = pytest.mark.gl
+Deploy = Callable[..., Deployment]
+SLOW = {"X-Texgen-Fault": "slow"}
+
+
+def submit(c: httpx.Client, doc: dict[str, Any], headers: dict[str, str] | None = None) -> str:
+    r = c.post("/v1/jobs", json=doc, headers=headers or {})
+    assert r.status_code == 202, r.text
+    return str(r.json()["id"])
+
+
+def frames_done(c: httpx.Client, job_id: str) -> int:
+    return int(c.get(f"/v1/jobs/{job_id}").json()["progress"]["frames_done"])
+
+
+def npz(c: httpx.Client, job_id: str) -> dict[str, bytes]:
+    data = np.load(io.BytesIO(c.get(f"/v1/jobs/{job_id}/texcoords.npz").content))
+    return {k: data[k].tobytes() for k in data.files}
+
+
+def test_submit_progress_results(deploy: Deploy) -> None:
+    d = deploy()
+    with d.client() as c:
+        job_id = submit(c, scene(frames={"count": 4, "fps": 8}))
+        job = wait_terminal(c, job_id)
+        assert job["status"] == "succeeded" and job["attempts"] == 1
+        assert job["progress"] == {"frames_done": 4, "frames_total": 4}
+        assert job["work"]["frames_rendered"] == 4
+        events = c.get(f"/v1/jobs/{job_id}/events").text
+        assert events.count("event: progress") == 4 and "event: succeeded" in events
+        assert c.get(f"/v1/jobs/{job_id}/frames/3.png").content.startswith(b"\x89PNG")
+        assert set(npz(c, job_id)) >= {"positions", "times", "layer0", "layer0_valid"}
+
+
+def test_idempotency_and_cancel(deploy: Deploy) -> None:
+    d = deploy()
+    with d.client() as c:
+        a = c.post("/v1/jobs", json=scene(), headers={"Idempotency-Key": "same"})
+        b = c.post("/v1/jobs", json=scene(), headers={"Idempotency-Key": "same"})
+        assert (a.status_code, b.status_code) == (202, 200)
+        assert a.json()["id"] == b.json()["id"]
+        running = submit(c, scene(frames={"count": 40, "fps": 8}), SLOW)
+        wait_for(lambda: frames_done(c, running) >= 1)
+        assert c.delete(f"/v1/jobs/{running}").status_code == 202
+        job = wait_terminal(c, running, timeout=20)
+        assert job["status"] == "cancelled" and job["progress"]["frames_done"] < 40
+        assert c.get(f"/v1/jobs/{running}/frames/0.png").status_code == 409
+
+
+def test_sigkill_worker_child_mid_job(deploy: Deploy) -> None:
+    d = deploy()
+    with d.client() as c:
+        doc = scene(frames={"count": 8, "fps": 8})
+        clean = submit(c, doc)
+        victim = submit(c, doc, SLOW)
+        pid = d.child_of(c, victim)
+        wait_for(lambda: frames_done(c, victim) >= 2)
+        os.kill(pid, signal.SIGKILL)
+        job = wait_terminal(c, victim, timeout=90)
+        assert job["status"] == "succeeded", job
+        assert job["attempts"] == 2
+        assert wait_terminal(c, clean)["status"] == "succeeded"
+        assert npz(c, victim) == npz(c, clean)  # byte-identical coordinates
+
+
+def test_poison_job_fails_after_three_attempts(deploy: Deploy) -> None:
+    d = deploy()
+    with d.client() as c:
+        poison = submit(c, scene(), {"X-Texgen-Fault": "segfault"})
+        others = [submit(c, scene(base_color=[1, 1, 1, i / 10])) for i in range(4)]
+        job = wait_terminal(c, poison, timeout=120)
+        assert job["status"] == "failed" and job["attempts"] == 3
+        assert job["error"]["kind"] == "crashed"
+        assert "3 attempts" in job["error"]["message"]
+        for o in others:
+            assert wait_terminal(c, o, timeout=60)["status"] == "succeeded"
+
+
+def test_hung_render_is_stopped_at_the_time_limit(deploy: Deploy) -> None:
+    d = deploy(time_limit_s=1.5)
+    with d.client() as c:
+        t0 = time.monotonic()
+        job = wait_terminal(c, submit(c, scene(), {"X-Texgen-Fault": "hang"}), timeout=120)
+        assert job["status"] == "failed" and job["error"]["kind"] == "timeout"
+        assert job["attempts"] == 3 and time.monotonic() - t0 >= 3 * 1.5
+        assert wait_terminal(c, submit(c, scene()))["status"] == "succeeded"
+
+
+def test_api_killed_and_restarted_mid_queue(deploy: Deploy) -> None:
+    d = deploy()
+    doc = scene(frames={"count": 4, "fps": 8})
+    with d.client() as c:
+        ids = [submit(c, doc, SLOW) for _ in range(5)]
+        wait_for(lambda: frames_done(c, ids[0]) >= 1)
+    d.restart_api()
+    with d.client() as c:
+        jobs = [wait_terminal(c, i, timeout=90) for i in ids]
+    assert [j["status"] for j in jobs] == ["succeeded"] * 5
+    assert all(1 <= j["attempts"] <= 2 for j in jobs)
