@@ -12,9 +12,7 @@ BACKENDS = ["embedded", "celery"]
 
 
 @pytest.fixture(params=BACKENDS)
-def deploy(
-    request: pytest.FixtureRequest, tmp_path: Path
-) -> Iterator[Callable[..., Deployment]]:
+def deploy(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Callable[..., Deployment]]:
     """A factory: ``deploy(**settings)`` starts the back-end under test with those settings
     (TEXGEN_* names, lower case) and stops it after the test."""
     made: list[Deployment] = []

@@ -34,9 +34,23 @@ class RedisServer:
     def start(self) -> RedisServer:
         assert REDIS, "redis-server is not installed (.ci/run installs it)"
         self.root.mkdir(parents=True, exist_ok=True)
-        cmd = [REDIS, "--port", str(self.port), "--bind", "127.0.0.1", "--dir", str(self.root),
-               "--appendonly", "yes", "--appendfsync", "always", "--save", "",
-               "--logfile", str(self.root / "redis.log")]
+        cmd = [
+            REDIS,
+            "--port",
+            str(self.port),
+            "--bind",
+            "127.0.0.1",
+            "--dir",
+            str(self.root),
+            "--appendonly",
+            "yes",
+            "--appendfsync",
+            "always",
+            "--save",
+            "",
+            "--logfile",
+            str(self.root / "redis.log"),
+        ]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         import redis
 
@@ -69,11 +83,22 @@ class Worker:
         self.log = root / f"worker-{time.monotonic_ns()}.log"
 
     def start(self) -> Worker:
-        cmd = [sys.executable, "-m", "service.cli", "worker", "--broker", self.broker,
-               "--concurrency", str(self.concurrency)]
+        cmd = [
+            sys.executable,
+            "-m",
+            "service.cli",
+            "worker",
+            "--broker",
+            self.broker,
+            "--concurrency",
+            str(self.concurrency),
+        ]
         with self.log.open("ab") as log:
             self.proc = subprocess.Popen(
-                cmd, env={**os.environ, **self.env}, stdout=log, stderr=subprocess.STDOUT,
+                cmd,
+                env={**os.environ, **self.env},
+                stdout=log,
+                stderr=subprocess.STDOUT,
                 start_new_session=True,
             )
         return self
@@ -151,6 +176,14 @@ class CeleryDeployment(Deployment):
         for _ in range(self.n_workers):
             self.add_worker()
         self.api.start()
+        return self
+
+    def start_without_workers(self) -> CeleryDeployment:
+        """The API and Redis only (``/readyz`` stays 503 until a worker comes)."""
+        self.redis.start()
+        self.settings["broker"] = self.redis.url
+        self.api = Server(self.root / "data", workers=2, **self.settings)
+        self.api.start(wait_ready=False)
         return self
 
     def add_worker(self) -> Worker:
