@@ -50,6 +50,11 @@ def test_submit_progress_results(deploy: Deploy) -> None:
         assert events.count("event: progress") == 4 and "event: succeeded" in events
         assert c.get(f"/v1/jobs/{job_id}/frames/3.png").content.startswith(b"\x89PNG")
         assert set(npz(c, job_id)) >= {"positions", "times", "layer0", "layer0_valid"}
+        metrics = c.get("/metrics").text
+        assert 'texgen_jobs{state="succeeded"}' in metrics and "texgen_queue_depth" in metrics
+        wait_for(lambda: 'texgen_workers{state="idle"}' in c.get("/metrics").text)
+        ready = c.get("/readyz").json()
+        assert ready["ready"] and ready["workers"]
 
 
 def test_idempotency_and_cancel(deploy: Deploy) -> None:
