@@ -169,7 +169,10 @@ def _render_task(self: Any, job_id: str) -> str:
             progress=progress,
             cancelled=cancelled,
             png_compression=settings.png_compression,
-            encode_threads=settings.encode_threads or 1,
+            encode_threads=settings.encode_threads
+            or max(
+                1, (os.cpu_count() or 1) // int(os.environ.get("TEXGEN_WORKER_CONCURRENCY", "1"))
+            ),
             assets=AssetStore(settings.asset_dir or settings.data_dir / "assets").lookup,
         )
         ResultStore(settings.result_store or settings.data_dir / "results").publish(tmp, job_id)

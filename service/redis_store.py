@@ -29,7 +29,8 @@ def _k(*parts: str) -> str:
 
 
 class PollingNotifier:
-    """The ``Notifier`` interface over a shared store: waiters poll (50 ms)."""
+    """The ``Notifier`` interface over a shared store: waiters poll (every 10 ms; a Redis
+    read is ~0.1 ms on loopback)."""
 
     def subscribe(self, job_id: str) -> asyncio.Event:
         return asyncio.Event()
@@ -41,7 +42,7 @@ class PollingNotifier:
         pass
 
     async def wait(self, job_id: str, event: asyncio.Event, timeout: float) -> None:
-        await asyncio.sleep(min(timeout, 0.05))
+        await asyncio.sleep(min(timeout, 0.01))
 
 
 def _row(job_id: str, h: dict[str, str]) -> JobRow:

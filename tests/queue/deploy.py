@@ -4,117 +4,15 @@ and the distributed one (a private ``redis-server`` with AOF, ``texgen serve --b
 
 from __future__ import annotations
 
-import os
-import shutil
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import httpx
 
-from service.launch import Server, free_port
+from service.launch import REDIS, RedisServer, Server, Worker
 from tests.api.server import wait_for
 
-REDIS = shutil.which("redis-server")
-
-
-class RedisServer:
-    def __init__(self, root: Path) -> None:
-        self.root = root
-        self.port = free_port()
-        self.proc: subprocess.Popen[bytes] | None = None
-
-    @property
-    def url(self) -> str:
-        return f"redis://127.0.0.1:{self.port}/0"
-
-    def start(self) -> RedisServer:
-        assert REDIS, "redis-server is not installed (.ci/run installs it)"
-        self.root.mkdir(parents=True, exist_ok=True)
-        cmd = [
-            REDIS,
-            "--port",
-            str(self.port),
-            "--bind",
-            "127.0.0.1",
-            "--dir",
-            str(self.root),
-            "--appendonly",
-            "yes",
-            "--appendfsync",
-            "always",
-            "--save",
-            "",
-            "--logfile",
-            str(self.root / "redis.log"),
-        ]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        import redis
-
-        client = redis.Redis(port=self.port)
-        wait_for(lambda: _ping(client), timeout=10)
-        return self
-
-    def stop(self, hard: bool = False) -> None:
-        if self.proc is None:
-            return
-        self.proc.send_signal(signal.SIGKILL if hard else signal.SIGTERM)
-        self.proc.wait(10)
-        self.proc = None
-
-
-def _ping(client: Any) -> bool:
-    try:
-        return bool(client.ping())
-    except Exception:
-        return False
-
-
-class Worker:
-    """``texgen worker`` in its own session, so the whole worker (main + children) can be
-    killed at once."""
-
-    def __init__(self, root: Path, broker: str, env: dict[str, str], concurrency: int) -> None:
-        self.root, self.broker, self.env, self.concurrency = root, broker, env, concurrency
-        self.proc: subprocess.Popen[bytes] | None = None
-        self.log = root / f"worker-{time.monotonic_ns()}.log"
-
-    def start(self) -> Worker:
-        cmd = [
-            sys.executable,
-            "-m",
-            "service.cli",
-            "worker",
-            "--broker",
-            self.broker,
-            "--concurrency",
-            str(self.concurrency),
-        ]
-        with self.log.open("ab") as log:
-            self.proc = subprocess.Popen(
-                cmd,
-                env={**os.environ, **self.env},
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )
-        return self
-
-    def kill(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(10)
-
-    def stop(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGTERM)
-            try:
-                self.proc.wait(20)
-            except subprocess.TimeoutExpired:
-                self.kill()
+__all__ = ["REDIS", "CeleryDeployment", "Deployment", "RedisServer", "Worker"]
 
 
 class Deployment:
