@@ -41,6 +41,7 @@ bench: setup
 	$(BIN)/python bench/render.py
 	$(BIN)/python bench/service.py
 	$(BIN)/python bench/load.py
+	$(BIN)/python bench/celery.py
 	$(BIN)/python bench/accuracy.py
 	$(BIN)/python bench/stability.py
 
