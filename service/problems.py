@@ -108,6 +108,23 @@ def install(app: FastAPI) -> None:
         headers = dict(exc.headers) if exc.headers else None
         return problem_response(exc.status_code, detail, request, headers=headers)
 
+    try:
+        from redis.exceptions import ConnectionError as RedisDown
+        from redis.exceptions import TimeoutError as RedisSlow
+
+        @app.exception_handler(RedisDown)
+        @app.exception_handler(RedisSlow)
+        async def _store_down(request: Request, exc: Exception) -> JSONResponse:
+            log.warning("job store unreachable: %s", exc)
+            return problem_response(
+                503,
+                "the job store (Redis) is unreachable; retry",
+                request,
+                headers={"Retry-After": "2"},
+            )
+    except ImportError:  # redis is only needed by the distributed back-end
+        pass
+
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
         log.exception("unhandled error")

@@ -71,6 +71,10 @@ def test_redis_restart_with_aof_keeps_queued_jobs(tmp_path: Path) -> None:
         with d.client() as c:
             ids = [submit(c, scene(base_color=[1, 1, 1, 0.5 + i / 20])) for i in range(4)]
         d.redis.stop()  # SIGTERM: AOF is fsynced on every write
+        with d.client() as c:  # meanwhile: 503 with Retry-After, never a 500
+            down = c.post("/v1/jobs", json=scene())
+            assert down.status_code == 503 and down.headers["retry-after"]
+            assert c.get(f"/v1/jobs/{ids[0]}").status_code == 503
         d.redis.start()
         d.add_worker()
         with d.client() as c:

@@ -122,3 +122,18 @@ def test_api_killed_and_restarted_mid_queue(deploy: Deploy) -> None:
         jobs = [wait_terminal(c, i, timeout=90) for i in ids]
     assert [j["status"] for j in jobs] == ["succeeded"] * 5
     assert all(1 <= j["attempts"] <= 2 for j in jobs)
+
+
+def test_cancel_a_hung_job_kills_it_after_the_grace(deploy: Deploy) -> None:
+    """A render that never reaches its next frame ignores the cancel flag: after
+    TEXGEN_CANCEL_GRACE_S its worker (embedded) or its child (Celery: revoke with terminate)
+    is killed, and the job ends cancelled, not retried."""
+    d = deploy(cancel_grace_s=1, lease_s=3, time_limit_s=60)
+    with d.client() as c:
+        job_id = submit(c, scene(), {"X-Texgen-Fault": "hang"})
+        wait_for(lambda: frames_done(c, job_id) >= 1)
+        assert c.delete(f"/v1/jobs/{job_id}").status_code == 202
+        job = wait_terminal(c, job_id, timeout=30)
+        assert job["status"] == "cancelled"
+        assert job["attempts"] == 1
+        assert wait_terminal(c, submit(c, scene()))["status"] == "succeeded"
