@@ -32,7 +32,7 @@ class Deployment:
     def client(self) -> httpx.Client:
         return self.api.client()
 
-    def child_of(self, c: httpx.Client, job_id: str) -> int:
+    def child_of(self, c: httpx.Client, job_id: str, timeout: float = 30.0) -> int:
         """The pid of the process rendering ``job_id`` (waits until there is one)."""
 
         def find() -> int | None:
@@ -41,7 +41,7 @@ class Deployment:
                     return int(w["pid"])
             return None
 
-        pid: int = wait_for(find)
+        pid: int = wait_for(find, timeout=timeout)
         return pid
 
     def restart_api(self) -> None:
@@ -89,7 +89,7 @@ class CeleryDeployment(Deployment):
         self.workers.append(w)
         return w
 
-    def child_of(self, c: httpx.Client, job_id: str) -> int:
+    def child_of(self, c: httpx.Client, job_id: str, timeout: float = 30.0) -> int:
         import redis
 
         r = redis.Redis(port=self.redis.port, decode_responses=True)
@@ -99,7 +99,7 @@ class CeleryDeployment(Deployment):
             who = r.hget(f"texgen:job:{job_id}", "worker")
             return int(who.rsplit(":", 1)[1]) if status == "running" and who else None
 
-        pid: int = wait_for(find)
+        pid: int = wait_for(find, timeout=timeout)
         return pid
 
     def stop(self) -> None:

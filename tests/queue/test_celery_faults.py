@@ -94,35 +94,34 @@ def test_chaos_every_job_ends_terminal_none_lost(tmp_path: Path) -> None:
     try:
         with d.client() as c:
             ids = [
-                submit(
-                    c,
-                    scene(frames={"count": 3, "fps": 8}, base_color=[1, 1, 1, i / 40]),
-                    SLOW if i % 3 == 0 else {},
-                )
+                submit(c, scene(frames={"count": 4, "fps": 8}, base_color=[1, 1, 1, i / 40]), SLOW)
                 for i in range(30)
             ]
-            deadline = time.monotonic() + 25
+            deadline = time.monotonic() + 40
             kills = 0
             while time.monotonic() < deadline:
-                time.sleep(rng.uniform(0.5, 1.5))
-                running = [i for i in ids if c.get(f"/v1/jobs/{i}").json()["status"] == "running"]
-                if not running:
+                time.sleep(rng.uniform(0.4, 1.2))
+                states = {i: c.get(f"/v1/jobs/{i}").json()["status"] for i in ids}
+                if all(s in ("succeeded", "failed", "cancelled") for s in states.values()):
                     break
+                running = [i for i, s in states.items() if s == "running"]
+                if not running:
+                    continue
                 if rng.random() < 0.7:
                     try:
-                        pid = d.child_of(c, rng.choice(running))
+                        pid = d.child_of(c, rng.choice(running), timeout=2.0)
                         if alive(pid):
                             os.kill(pid, signal.SIGKILL)
                             kills += 1
                     except (AssertionError, ProcessLookupError):
                         pass
                 else:
-                    victim = rng.choice([w for w in d.workers if w.proc and w.proc.poll() is None])
-                    victim.kill()
+                    live = [w for w in d.workers if w.proc and w.proc.poll() is None]
+                    rng.choice(live).kill()
                     d.add_worker()
                     kills += 1
             jobs = [wait_terminal(c, i, timeout=180) for i in ids]
-        assert kills >= 3
+        assert kills >= 3, kills
         assert all(j["status"] in ("succeeded", "failed") for j in jobs)
         assert all(1 <= j["attempts"] <= 3 for j in jobs)
         assert sum(j["status"] == "succeeded" for j in jobs) >= 20
