@@ -151,17 +151,7 @@ def isolated(level: int, runs: int = 7) -> dict[str, float]:
     scene = parse_scene({**doc, "output": {"width": side, "height": side}})
     inputs = load_inputs(scene)
     ctx = get_context()
-    job = JobGL(
-        ctx,
-        program_cache(ctx),
-        list(scene.layers),
-        inputs.env,
-        width=side,
-        height=side,
-        msaa=scene.knobs().msaa,
-        background=(0, 0, 0, 0),
-        base_color=(1, 1, 1, 1),
-    )
+    job = JobGL.for_scene(ctx, program_cache(ctx), scene, inputs.env)
     try:
         render, enc = [], []
         with tempfile.TemporaryDirectory() as tmp:

@@ -199,23 +199,7 @@ def measure(
         if "projective_divide" in knob and base.layers[0].effect != "projector":
             continue
         scene: Scene = parse_scene({**case.doc, "quality": knob_quality(knob)})
-        k = scene.knobs()
-        job = JobGL(
-            ctx,
-            program_cache(ctx),
-            list(scene.layers),
-            inputs.env,
-            width=scene.output.width,
-            height=scene.output.height,
-            msaa=k.msaa,
-            background=scene.output.background,
-            base_color=scene.base_color,
-            stage=k.texgen_stage,
-            divide=k.projective_divide,
-            supersample=k.supersample,
-            filter_override=k.filter,
-            anisotropy=k.anisotropy,
-        )
+        job = JobGL.for_scene(ctx, program_cache(ctx), scene, inputs.env)
         try:
             ms = time_frames(job, case.t, runs)
             frame = job.read().astype(np.float64)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -143,8 +144,11 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args: Any = parser().parse_args(argv)
+def main(
+    argv: list[str] | None = None, make_parser: Callable[[], argparse.ArgumentParser] = parser
+) -> int:
+    """Run a command; ``make_parser`` lets ``service.cli`` add its commands to these."""
+    args: Any = make_parser().parse_args(argv)
     try:
         return int(args.func(args))
     except SceneError as exc:

@@ -156,22 +156,7 @@ def render_scene(
     job: JobGL | None = None
     try:
         with timings.phase("upload"):  # compilation is timed inside, and moved out below
-            job = JobGL(
-                ctx,
-                programs,
-                layers,
-                inputs.env,
-                width=out.width,
-                height=out.height,
-                msaa=knobs.msaa,
-                background=out.background,
-                base_color=scene.base_color,
-                stage=knobs.texgen_stage,
-                divide=knobs.projective_divide,
-                supersample=knobs.supersample,
-                filter_override=knobs.filter,
-                anisotropy=knobs.anisotropy,
-            )
+            job = JobGL.for_scene(ctx, programs, scene, inputs.env)
         timings.ms["compile"] = job.compile_ms
         timings.ms["upload"] -= job.compile_ms
         threads = encode_threads or os.cpu_count() or 1

@@ -166,17 +166,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args: Any = parser().parse_args(argv)
-    try:
-        return int(args.func(args))
-    except renderer_cli.SceneError as exc:
-        renderer_cli._print_errors(exc)
-        return 2
-    except KeyboardInterrupt:
-        return 130
-    except Exception as exc:
-        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 1
+    return renderer_cli.main(argv, parser)
 
 
 if __name__ == "__main__":

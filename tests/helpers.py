@@ -19,24 +19,7 @@ def gl_job(doc: dict[str, Any]) -> Iterator[tuple[JobGL, Any, Scene]]:
     inputs = load_inputs(scene)
     ctx = get_context()
     programs = program_cache(ctx)
-    out = scene.output
-    knobs = scene.knobs()
-    job = JobGL(
-        ctx,
-        programs,
-        list(scene.layers),
-        inputs.env,
-        width=out.width,
-        height=out.height,
-        msaa=knobs.msaa,
-        background=out.background,
-        base_color=scene.base_color,
-        stage=knobs.texgen_stage,
-        divide=knobs.projective_divide,
-        supersample=knobs.supersample,
-        filter_override=knobs.filter,
-        anisotropy=knobs.anisotropy,
-    )
+    job = JobGL.for_scene(ctx, programs, scene, inputs.env)
     try:
         yield job, inputs, scene
     finally:

@@ -19,6 +19,7 @@ from renderer.gl.programs import ProgramCache, Signature, utility_program
 from renderer.gl.raw import set_mirrored_repeat
 from renderer.layers import Env, LayerSpec, effect_of, mvp
 from renderer.textures import Texture
+from schemas.scene import Scene
 
 T = TypeVar("T")
 F64 = NDArray[np.float64]
@@ -93,6 +94,30 @@ class JobGL:
         except BaseException:
             self.release()
             raise
+
+    @classmethod
+    def for_scene(
+        cls, ctx: moderngl.Context, programs: ProgramCache, scene: Scene, env: Env
+    ) -> JobGL:
+        """The job for a scene: its layers, output size and background, base colour and every
+        quality knob."""
+        out, k = scene.output, scene.knobs()
+        return cls(
+            ctx,
+            programs,
+            list(scene.layers),
+            env,
+            width=out.width,
+            height=out.height,
+            msaa=k.msaa,
+            background=out.background,
+            base_color=scene.base_color,
+            stage=k.texgen_stage,
+            divide=k.projective_divide,
+            supersample=k.supersample,
+            filter_override=k.filter,
+            anisotropy=k.anisotropy,
+        )
 
     def _own(self, obj: T) -> T:
         self.objects.append(obj)
