@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import logging
 import os
-import shutil
 import socket
 import tempfile
 import threading
@@ -32,6 +31,7 @@ from celery.exceptions import SoftTimeLimitExceeded
 
 from schemas.jobs import JobStatus, Worker
 from service import logs
+from service.assets import AssetStore
 from service.metrics import Metrics
 from service.redis_store import RedisJobStore
 from service.results import ResultStore
@@ -79,6 +79,26 @@ def _settings() -> Settings:
     return s
 
 
+def _concurrency() -> int:
+    return int(os.environ.get("TEXGEN_WORKER_CONCURRENCY", "1"))
+
+
+def _results() -> ResultStore:
+    results = _state.get("results")
+    if results is None:
+        s = _settings()
+        results = _state["results"] = ResultStore(s.result_store or s.data_dir / "results")
+    return results
+
+
+def _assets() -> AssetStore:
+    assets = _state.get("assets")
+    if assets is None:
+        s = _settings()
+        assets = _state["assets"] = AssetStore(s.asset_dir or s.data_dir / "assets")
+    return assets
+
+
 def _store() -> RedisJobStore:
     store = _state.get("store")
     if store is None:
@@ -90,11 +110,7 @@ def _store() -> RedisJobStore:
 def _child_start(**_: Any) -> None:
     """Each prefork child creates its own GL context (never the parent: a context made
     before the fork hangs the children)."""
-    settings = _settings()
-    concurrency = int(os.environ.get("TEXGEN_WORKER_CONCURRENCY", "1"))
-    os.environ["LP_NUM_THREADS"] = str(
-        settings.gl_threads or max(1, (os.cpu_count() or 1) // concurrency)
-    )
+    os.environ["LP_NUM_THREADS"] = str(_settings().threads_per_worker(_concurrency()))
     from renderer.gl.context import get_context, renderer_string
 
     ctx = get_context()
@@ -108,9 +124,7 @@ def _heartbeat(store: RedisJobStore, job_id: str, stop: threading.Event) -> None
 
 
 def _render_task(self: Any, job_id: str) -> str:
-    from renderer.render import RenderCancelledError, render_scene
-    from schemas import SceneError, parse_scene_json
-    from service.assets import AssetStore
+    from service.attempt import run_attempt
     from service.worker import inject
 
     settings = _settings()
@@ -161,26 +175,19 @@ def _render_task(self: Any, job_id: str) -> str:
         inject(fault, done)
 
     try:
-        scene = parse_scene_json(claimed.scene, settings.limits)
-        report = render_scene(
-            scene,
+        outcome = run_attempt(
+            job_id,
+            claimed.scene,
             tmp,
             limits=settings.limits,
+            png_compression=settings.png_compression,
+            results=_results(),
+            assets=_assets(),
             progress=progress,
             cancelled=cancelled,
-            png_compression=settings.png_compression,
-            encode_threads=settings.encode_threads
-            or max(
-                1, (os.cpu_count() or 1) // int(os.environ.get("TEXGEN_WORKER_CONCURRENCY", "1"))
-            ),
-            assets=AssetStore(settings.asset_dir or settings.data_dir / "assets").lookup,
+            encode_threads=settings.encoders_per_worker(_concurrency()),
+            reraise=(SoftTimeLimitExceeded,),
         )
-        ResultStore(settings.result_store or settings.data_dir / "results").publish(tmp, job_id)
-        store.finish(job_id, JobStatus.succeeded, report=report)
-        return "succeeded"
-    except RenderCancelledError:
-        store.finish(job_id, JobStatus.cancelled)
-        return "cancelled"
     except SoftTimeLimitExceeded:
         message = f"over the time limit of {settings.time_limit_s:g} s"
         if claimed.attempts >= settings.max_attempts:
@@ -193,23 +200,11 @@ def _render_task(self: Any, job_id: str) -> str:
         store.requeue(job_id, message)
         send(self.app, store, job_id)
         return "requeued"
-    except SceneError as exc:
-        errors = [e.as_dict() for e in exc.errors]
-        store.finish(
-            job_id,
-            JobStatus.failed,
-            error={"kind": "invalid", "message": str(exc), "errors": errors},
-        )
-        return "failed"
-    except Exception as exc:
-        log.exception("render failed")
-        error = {"kind": "render", "message": f"{type(exc).__name__}: {exc}"}
-        store.finish(job_id, JobStatus.failed, error=error)
-        return "failed"
     finally:
         stop.set()
-        shutil.rmtree(tmp, ignore_errors=True)
         logs.job_id.reset(token)
+    store.finish(job_id, outcome.status, report=outcome.report, error=outcome.error)
+    return outcome.status.value
 
 
 def send(app: Celery, store: RedisJobStore, job_id: str) -> None:

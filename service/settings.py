@@ -57,12 +57,13 @@ class Settings(BaseSettings):
     def visibility(self) -> float:
         return self.visibility_timeout_s or self.time_limit_s + 60.0
 
-    def share(self) -> int:
-        """This worker's share of the cores: llvmpipe and the encoders must not fight."""
-        return max(1, (os.cpu_count() or 1) // self.workers)
+    def share(self, per_machine: int | None = None) -> int:
+        """One worker's share of the cores when ``per_machine`` (default: ``workers``) run
+        here: llvmpipe and the encoders must not fight."""
+        return max(1, (os.cpu_count() or 1) // (per_machine or self.workers))
 
-    def threads_per_worker(self) -> int:
-        return self.gl_threads or self.share()
+    def threads_per_worker(self, per_machine: int | None = None) -> int:
+        return self.gl_threads or self.share(per_machine)
 
-    def encoders_per_worker(self) -> int:
-        return self.encode_threads or self.share()
+    def encoders_per_worker(self, per_machine: int | None = None) -> int:
+        return self.encode_threads or self.share(per_machine)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import ctypes
 import logging
 import os
-import shutil
 import signal
 import threading
 import time
@@ -19,6 +18,8 @@ from multiprocessing.connection import Connection
 from multiprocessing.synchronize import Event as MPEvent
 from pathlib import Path
 from typing import Any
+
+from schemas.jobs import JobStatus
 
 log = logging.getLogger("texgen.worker")
 
@@ -57,47 +58,36 @@ def inject(fault: str | None, frame: int) -> None:
 
 
 def run_job(conn: Connection, cancel: MPEvent, job: dict[str, Any], cfg: dict[str, Any]) -> None:
-    from renderer.render import RenderCancelledError, render_scene
-    from schemas import Limits, SceneError, parse_scene_json
+    from schemas import Limits
     from service.assets import AssetStore
+    from service.attempt import run_attempt
     from service.results import ResultStore
 
     job_id: str = job["id"]
-    results = ResultStore(cfg["results"])
-    tmp = Path(cfg["data_dir"]) / "tmp" / f"{job_id}-{job['attempt']}-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
     fault = job.get("fault")
-    try:
-        limits = Limits.model_validate(cfg["limits"])
-        scene = parse_scene_json(job["scene"], limits)
 
-        def progress(done: int, total: int) -> None:
-            conn.send(("progress", job_id, done, total))
-            inject(fault, done)
+    def progress(done: int, total: int) -> None:
+        conn.send(("progress", job_id, done, total))
+        inject(fault, done)
 
-        report = render_scene(
-            scene,
-            tmp,
-            limits=limits,
-            progress=progress,
-            cancelled=cancel.is_set,
-            png_compression=cfg["png_compression"],
-            encode_threads=cfg["encode_threads"],
-            assets=AssetStore(Path(cfg["assets"])).lookup,
-        )
-        results.publish(tmp, job_id)
-        conn.send(("done", job_id, report))
-    except RenderCancelledError:
-        shutil.rmtree(tmp, ignore_errors=True)
+    outcome = run_attempt(
+        job_id,
+        job["scene"],
+        Path(cfg["data_dir"]) / "tmp" / f"{job_id}-{job['attempt']}-{os.getpid()}",
+        limits=Limits.model_validate(cfg["limits"]),
+        png_compression=cfg["png_compression"],
+        results=ResultStore(cfg["results"]),
+        assets=AssetStore(Path(cfg["assets"])),
+        progress=progress,
+        cancelled=cancel.is_set,
+        encode_threads=cfg["encode_threads"],
+    )
+    if outcome.status == JobStatus.succeeded:
+        conn.send(("done", job_id, outcome.report))
+    elif outcome.status == JobStatus.cancelled:
         conn.send(("cancelled", job_id))
-    except SceneError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        errors = [e.as_dict() for e in exc.errors]
-        conn.send(("failed", job_id, {"kind": "invalid", "message": str(exc), "errors": errors}))
-    except Exception as exc:  # an error while rendering: reported, the worker lives on
-        shutil.rmtree(tmp, ignore_errors=True)
-        log.exception("render failed", extra={"job_id": job_id})
-        conn.send(("failed", job_id, {"kind": "render", "message": f"{type(exc).__name__}: {exc}"}))
+    else:
+        conn.send(("failed", job_id, outcome.error))
 
 
 def main(index: int, conn: Connection, cancel: MPEvent, cfg: dict[str, Any]) -> None:

@@ -1,0 +1,77 @@
+"""One attempt at a job, the same for both back-ends: parse the scene, render it into a
+scratch directory, publish the results; the outcome as the job store records it."""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from schemas import Limits
+from schemas.jobs import JobStatus
+from service.assets import AssetStore
+from service.results import ResultStore
+
+log = logging.getLogger("texgen.attempt")
+
+
+@dataclass(frozen=True)
+class Outcome:
+    status: JobStatus  # succeeded, cancelled or failed
+    report: dict[str, Any] | None = None
+    error: dict[str, Any] | None = None
+
+
+def run_attempt(
+    job_id: str,
+    scene_json: str,
+    tmp: Path,
+    *,
+    limits: Limits,
+    png_compression: int,
+    results: ResultStore,
+    assets: AssetStore,
+    progress: Callable[[int, int], None],
+    cancelled: Callable[[], bool],
+    encode_threads: int,
+    reraise: tuple[type[BaseException], ...] = (),
+) -> Outcome:
+    """Render ``scene_json`` (validated against ``limits``) into ``tmp`` and publish
+    it. Bad input and render errors become a ``failed`` outcome (the worker lives on);
+    exceptions in ``reraise`` (Celery's soft time limit) propagate. ``tmp`` is gone after."""
+    from renderer.render import RenderCancelledError, render_scene
+    from schemas import SceneError, parse_scene_json
+
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        scene = parse_scene_json(scene_json, limits)
+        report = render_scene(
+            scene,
+            tmp,
+            limits=limits,
+            progress=progress,
+            cancelled=cancelled,
+            png_compression=png_compression,
+            encode_threads=encode_threads,
+            assets=assets.lookup,
+        )
+        results.publish(tmp, job_id)
+        return Outcome(JobStatus.succeeded, report=report)
+    except reraise:
+        raise
+    except RenderCancelledError:
+        return Outcome(JobStatus.cancelled)
+    except SceneError as exc:
+        errors = [e.as_dict() for e in exc.errors]
+        error = {"kind": "invalid", "message": str(exc), "errors": errors}
+        return Outcome(JobStatus.failed, error=error)
+    except Exception as exc:  # an error while rendering: reported, the worker lives on
+        log.exception("render failed", extra={"job_id": job_id})
+        return Outcome(
+            JobStatus.failed, error={"kind": "render", "message": f"{type(exc).__name__}: {exc}"}
+        )
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
