@@ -161,15 +161,21 @@ async def job_events(
     return EventSourceResponse(stream(), ping=10)
 
 
-def result_file(
-    services: Services, job_id: str, name: str, media: str, filename: str | None = None
-) -> Response:
-    """A succeeded job's file: 409 before it has succeeded, 404 if it has no such file."""
+def succeeded_row(services: Services, job_id: str) -> JobRow:
+    """The job, if it has succeeded: 404 if there is none, 409 before it has succeeded."""
     row = get_row(services, job_id)
     if row.status != JobStatus.succeeded:
         raise ProblemError(
             409, f"job {job_id} is {row.status.value}: results exist once it has succeeded"
         )
+    return row
+
+
+def result_file(
+    services: Services, job_id: str, name: str, media: str, filename: str | None = None
+) -> Response:
+    """A succeeded job's file: 409 before it has succeeded, 404 if it has no such file."""
+    succeeded_row(services, job_id)
     return file_response(services, job_id, name, media, filename)
 
 
@@ -192,15 +198,15 @@ def file_response(
 
 
 def _frame(services: Services, job_id: str, n: int, fmt: str) -> Response:
-    row = get_row(services, job_id)
-    if row.status == JobStatus.succeeded and fmt not in row.formats:
+    row = succeeded_row(services, job_id)
+    if fmt not in row.formats:
         raise ProblemError(404, f"job {job_id} was not asked for {fmt} frames")
-    if row.status == JobStatus.succeeded and n >= row.frames_total:
+    if n >= row.frames_total:
         raise ProblemError(
             404, f"job {job_id} has {row.frames_total} frames (0 to {row.frames_total - 1})"
         )
     media = "image/png" if fmt == "png" else "image/x-exr"
-    return result_file(services, job_id, frame_name(n, fmt), media)
+    return file_response(services, job_id, frame_name(n, fmt), media)
 
 
 FrameNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="frame index, from 0")]
