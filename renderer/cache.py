@@ -56,8 +56,3 @@ class LRU(Generic[V]):
                 _, (_, dropped) = self.items.popitem(last=False)
                 self.bytes -= dropped
         return value
-
-    def clear(self) -> None:
-        with self.lock:
-            self.items.clear()
-            self.bytes = 0

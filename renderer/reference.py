@@ -341,10 +341,5 @@ def _used(layers: list[LayerSpec], env: Env) -> dict[str, Texture]:
     return {layer.texture: env.textures[layer.texture] for layer in layers}
 
 
-def texel_error(a: F64, b: F64, size: tuple[int, int]) -> F64:
-    """Distance between two (n, 2) coordinate sets in texels of a texture of ``size``."""
-    return np.asarray(np.linalg.norm((a - b) * np.array(size, dtype=np.float64), axis=1))
-
-
 def psnr(rmse: float) -> float:
     return math.inf if rmse == 0 else 20 * math.log10(1.0 / rmse)

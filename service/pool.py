@@ -15,7 +15,7 @@ import shutil
 import signal
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from multiprocessing.synchronize import Event as MPEvent
@@ -50,7 +50,6 @@ class Slot:
     next_spawn: float = 0.0
     failures: int = 0
     last_error: str | None = None
-    meta: dict[str, Any] = field(default_factory=dict)
 
 
 def _signal_name(code: int | None) -> str:
