@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -11,13 +12,23 @@ from tests.queue.deploy import REDIS, CeleryDeployment, Deployment
 BACKENDS = ["embedded", "celery"]
 
 
+def need_redis() -> None:
+    """Skip without redis-server (a bare pytest), fail in CI (.ci/run sets
+    TEXGEN_REQUIRE_REDIS, and `make test` installs it)."""
+    if REDIS:
+        return
+    if os.environ.get("TEXGEN_REQUIRE_REDIS"):
+        pytest.fail("redis-server is not installed")
+    pytest.skip("redis-server is not installed")
+
+
 @pytest.fixture(params=BACKENDS)
 def deploy(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Callable[..., Deployment]]:
     """A factory: ``deploy(**settings)`` starts the back-end under test with those settings
     (TEXGEN_* names, lower case) and stops it after the test."""
     made: list[Deployment] = []
-    if request.param == "celery" and not REDIS:
-        pytest.skip("redis-server is not installed")
+    if request.param == "celery":
+        need_redis()
 
     def make(**settings: Any) -> Deployment:
         cls = CeleryDeployment if request.param == "celery" else Deployment

@@ -14,10 +14,16 @@ import pytest
 
 from tests.api.conftest import scene
 from tests.api.server import alive, wait_for, wait_terminal
-from tests.queue.deploy import REDIS, CeleryDeployment
+from tests.queue.conftest import need_redis
+from tests.queue.deploy import CeleryDeployment
 from tests.queue.test_conformance import SLOW, frames_done, npz, submit
 
-pytestmark = [pytest.mark.gl, pytest.mark.skipif(not REDIS, reason="redis-server missing")]
+pytestmark = pytest.mark.gl
+
+
+@pytest.fixture(autouse=True)
+def _redis_present() -> None:
+    need_redis()
 
 
 def test_whole_worker_killed_job_returns_after_visibility_timeout(tmp_path: Path) -> None:
