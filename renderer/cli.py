@@ -10,7 +10,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from schemas import Scene, SceneError, parse_scene_json
+from schemas import Scene, SceneError, parse_scene_json, scene_json_schema
 
 __all__ = ["SceneError", "main", "parser"]
 
@@ -114,7 +114,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
-    print(json.dumps(Scene.model_json_schema(), indent=2))
+    print(json.dumps(scene_json_schema(), indent=2))
     return 0
 
 

@@ -23,7 +23,14 @@ from renderer.meshes import Mesh, load_mesh
 from renderer.textures import Texture, load_texture
 from schemas import DEFAULT_LIMITS, Limits, Scene, SceneError
 from schemas.errors import escape
-from schemas.scene import MatrixLayer
+from schemas.scene import (
+    AssetTexture,
+    BuiltinMesh,
+    DataTexture,
+    InlineMesh,
+    MatrixLayer,
+    SphereMapFrom,
+)
 
 Progress = Callable[[int, int], None]
 
@@ -68,6 +75,27 @@ def load_inputs(
         if name in used
     }
     return Inputs(mesh, textures, make_env(scene, mesh, textures))
+
+
+def check_inputs(
+    scene: Scene, limits: Limits = DEFAULT_LIMITS, assets: AssetLookup = no_assets
+) -> None:
+    """Decode every byte a scene carries or names — a mesh file, each image, inline or an
+    asset — and check what is known only then (the mesh has uvs a layer reads, an image's
+    size), without rendering: the service does this before it accepts a job, so a request
+    whose bytes are bad is answered 422, not accepted and failed later. Raises
+    ``SceneError`` with the pointer of the bad bytes."""
+    if not isinstance(scene.mesh, BuiltinMesh | InlineMesh):
+        mesh = load_mesh(scene.mesh, limits, assets)
+        for i, layer in enumerate(scene.layers):
+            if isinstance(layer, MatrixLayer) and layer.source == "uv" and mesh.uvs is None:
+                raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
+    for name, spec in scene.textures.items():
+        ptr = f"/textures/{escape(name)}"
+        if isinstance(spec, SphereMapFrom):
+            spec, ptr = spec.sphere_map_from, ptr + "/sphere_map_from"
+        if isinstance(spec, DataTexture | AssetTexture):
+            load_texture(spec, ptr, limits, assets)
 
 
 def check_export(scene: Scene, vertices: int, limits: Limits) -> None:

@@ -2,7 +2,7 @@
 
 from schemas.errors import FieldError, SceneError
 from schemas.limits import DEFAULT_LIMITS, Limits
-from schemas.scene import Scene, parse_scene, parse_scene_json
+from schemas.scene import Scene, canonical, parse_scene, parse_scene_json, scene_json_schema
 
 __all__ = [
     "DEFAULT_LIMITS",
@@ -10,6 +10,8 @@ __all__ = [
     "Limits",
     "Scene",
     "SceneError",
+    "canonical",
     "parse_scene",
     "parse_scene_json",
+    "scene_json_schema",
 ]

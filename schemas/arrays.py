@@ -24,6 +24,11 @@ def _first_bad_row(value: list[Any], width: int) -> int | None:
     return None
 
 
+MAX_COORD = 1e30
+"""Largest magnitude of a mesh array's number: the arrays go to the GPU as float32 (largest
+3.4e38), so a bound well inside it keeps every product with a matrix finite."""
+
+
 def _check_numbers(value: Any, width: int, integer: bool) -> NDArray[Any]:
     if isinstance(value, np.ndarray):
         arr = value
@@ -54,11 +59,21 @@ def _check_numbers(value: Any, width: int, integer: bool) -> NDArray[Any]:
             raise _error(
                 "finite_number", "must be a finite number (no NaN or Infinity)", f"{i}/{j}"
             )
+        big = np.abs(arr) > MAX_COORD
+        if big.any():
+            i, j = np.argwhere(big)[0]
+            raise _error(
+                "number_range", f"must be within ±{MAX_COORD:g} (float32-safe)", f"{i}/{j}"
+            )
     return arr
 
 
 def _array_type(width: int, integer: bool) -> Any:
-    item = {"type": "integer", "minimum": 0} if integer else {"type": "number"}
+    item: dict[str, Any] = (
+        {"type": "integer", "minimum": 0, "maximum": 2**31 - 1}
+        if integer
+        else {"type": "number", "minimum": -MAX_COORD, "maximum": MAX_COORD}
+    )
     schema = {
         "type": "array",
         "items": {"type": "array", "items": item, "minItems": width, "maxItems": width},

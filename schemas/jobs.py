@@ -20,7 +20,7 @@ class JobStatus(StrEnum):
     failed = "failed"
     """It cannot succeed: bad input found while loading, or its attempts are used up."""
     cancelled = "cancelled"
-    """Cancelled by ``DELETE`` before it finished."""
+    """Cancelled (``POST /v1/jobs/{id}/cancel``) before it finished."""
 
     @property
     def terminal(self) -> bool:
@@ -97,6 +97,11 @@ class Job(BaseModel):
         description='error against the reference, if asked ("report": {"accuracy": true})',
     )
     error: JobError | None = None
+    cached_from: str | None = Field(
+        None,
+        description="answered from this earlier job's files: the same scene had succeeded, so"
+        " nothing was rendered (work.frames_rendered = 0)",
+    )
     links: JobLinks
 
 
@@ -104,10 +109,14 @@ class Asset(BaseModel):
     """An uploaded mesh or image, named by the sha256 of its bytes."""
 
     id: str = Field(pattern=r"^[0-9a-f]{64}$")
-    size: int = Field(ge=1)
+    size: int = Field(ge=0)
     media_type: str
     format: str | None = Field(None, description="mesh format; null for an image")
-    kind: Literal["mesh", "image"]
+    kind: Literal["mesh", "image", "other"] = Field(
+        description="what the bytes are: a mesh (a format was given), an image (PNG, JPEG or"
+        " OpenEXR magic bytes), or other (kept as given; a scene naming it is refused if its"
+        " bytes do not decode)"
+    )
 
 
 WorkerState = Literal["starting", "idle", "busy", "dead", "stopped"]
@@ -127,3 +136,20 @@ class Ready(BaseModel):
     ready: bool
     draining: bool
     workers: list[Worker]
+
+
+class TexcoordsLayer(BaseModel):
+    index: int
+    effect: str
+    components: list[str]
+    coords: list[Any] = Field(description="per frame: one row of components per vertex")
+    valid: list[Any] = Field(description="per frame: one bool per vertex")
+
+
+class Texcoords(BaseModel):
+    """texcoords.json (DESIGN §4): the positions the coordinates align to, the frame times,
+    and each layer's coordinates and valid mask."""
+
+    positions: list[list[float]]
+    times: list[float]
+    layers: list[TexcoordsLayer]

@@ -29,6 +29,16 @@ class Limits(BaseSettings):
         512 * 1024 * 1024, gt=0, description="largest texture-coordinate export"
     )
     builtin_subdivisions: int = Field(256, gt=0, description="largest builtin-mesh subdivision")
+    work_pixels: int = Field(
+        2**31,
+        gt=0,
+        description="frames × rendered pixels (× supersample²) of one job: the work budget",
+    )
+    output_bytes: int = Field(
+        16 * 1024**3,
+        gt=0,
+        description="uncompressed bytes of one job's frames (every format, its bit depth)",
+    )
 
 
 DEFAULT_LIMITS = Limits()

@@ -55,7 +55,14 @@ def fail(message: str, field: str | None = None, at: str = "") -> PydanticCustom
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+    """Every model: unknown fields rejected, immutable, and strict types (no coercion: ``"4"``
+    is not an integer, ``0`` and ``"yes"`` are not booleans), so the JSON Schema says exactly
+    what is accepted. Scenes are validated from JSON text (``parse_scene_json``), where strict
+    mode still takes an array for a tuple and an integer for a number."""
+
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, arbitrary_types_allowed=True, strict=True
+    )
 
 
 def by_keys(options: dict[str, str], name: str) -> Callable[[Any], str | None]:
@@ -410,9 +417,13 @@ class MatrixLayer(LayerBase):
         if self.matrix is not None:
             if tuple(self.matrix[2]) != (0.0, 0.0, 1.0):
                 raise fail("must be affine: its last row must be [0, 0, 1]", "matrix", "2")
-            for name in ("offset", "rotate_deg", "scale"):
-                if name in self.model_fields_set:
-                    raise fail("cannot be given together with 'matrix'", name)
+            # By value, not by presence: the canonical form (``canonical``) writes every field,
+            # so a check on which fields were given would reject the service's own copy.
+            for name in ("offset", "rotate_deg", "scale", "center"):
+                if getattr(self, name) != type(self).model_fields[name].default:
+                    raise fail(
+                        "cannot be given together with 'matrix' (leave it at its default)", name
+                    )
         return self
 
     def animated(self) -> bool:
@@ -532,6 +543,13 @@ class Output(Strict):
         return self
 
 
+def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
+    """Uncompressed bytes per pixel of one RGBA frame in ``fmt``."""
+    if fmt == "png":
+        return 4 * output.png_bits // 8
+    return 4 * (2 if output.exr_type == "half" else 4)
+
+
 class QualityKnobs(Strict):
     """What accuracy costs (DESIGN §7; measured in docs/accuracy-cost.md).
 
@@ -630,6 +648,7 @@ class Scene(Strict):
                 f"the supersampled side {side} exceeds the limit of {limits.render_side}",
                 "quality/supersample" if not isinstance(self.quality, str) else "quality",
             )
+        self._work_budget(limits, len(times), ss)
         if isinstance(self.mesh, BuiltinMesh):
             v, t = self.mesh.counts()
             if v > limits.vertices or t > limits.triangles:
@@ -649,6 +668,30 @@ class Scene(Strict):
             ):
                 raise fail(f"layer {i} reads uvs but the mesh has none", "mesh/uvs")
         return self
+
+    def _work_budget(self, limits: Limits, frames: int, ss: int) -> None:
+        """Each limit holds alone; this bounds their product (DESIGN §9): the pixels rendered
+        over all frames, and the uncompressed bytes of the frames written."""
+        out = self.output
+        pixels = out.width * out.height
+        rendered = frames * pixels * ss * ss
+        field = "frames/times" if isinstance(self.frames, TimesFrames) else "frames/count"
+        if rendered > limits.work_pixels:
+            raise fail(
+                f"{frames} frames × {out.width}×{out.height} pixels"
+                + (f" × supersample {ss}²" if ss > 1 else "")
+                + f" = {rendered} pixels exceed the work budget of {limits.work_pixels}"
+                " (TEXGEN_LIMIT_WORK_PIXELS)",
+                field,
+            )
+        written = frames * pixels * sum(frame_bytes_per_pixel(out, f) for f in out.formats)
+        if written > limits.output_bytes:
+            raise fail(
+                f"{frames} frames of {out.width}×{out.height} as {', '.join(out.formats)} are"
+                f" {written} bytes uncompressed, over the budget of {limits.output_bytes}"
+                " (TEXGEN_LIMIT_OUTPUT_BYTES)",
+                field,
+            )
 
     def knobs(self) -> QualityKnobs:
         return PRESETS[self.quality] if isinstance(self.quality, str) else self.quality
@@ -676,27 +719,88 @@ class Scene(Strict):
         return refs
 
 
+def canonical(scene: Scene) -> str:
+    """The one JSON text of a validated scene (DESIGN §11): every field written, defaults
+    included, keys sorted, no whitespace, floats in their shortest round-trip form. The job
+    store keeps it, workers parse it, the result key hashes it; ``parse_scene_json`` of it
+    gives the same scene back."""
+    import json
+
+    return json.dumps(
+        scene.model_dump(mode="json"),
+        sort_keys=True,
+        separators=(",", ":"),
+        ensure_ascii=False,
+        allow_nan=False,
+    )
+
+
 def parse_scene(data: Any, limits: Limits | None = None) -> Scene:
-    """Validate a decoded JSON document; raise ``SceneError`` naming every bad field."""
-    from pydantic import ValidationError
-
-    from schemas.errors import from_validation_error
-
-    try:
-        return Scene.model_validate(data, context={"limits": limits or DEFAULT_LIMITS})
-    except ValidationError as exc:
-        raise from_validation_error(exc) from None
-
-
-def parse_scene_json(text: str | bytes, limits: Limits | None = None) -> Scene:
-    """Validate JSON text. ``NaN``/``Infinity`` literals parse to floats that the finite-number
-    checks then reject, with their pointer."""
+    """Validate a decoded JSON document; raise ``SceneError`` naming every bad field. The
+    document goes through JSON text, so it is validated exactly as a request body is."""
     import json
 
     from schemas.errors import SceneError
 
     try:
-        data = json.loads(text)
-    except ValueError as exc:
-        raise SceneError.at("", f"not valid JSON: {exc}") from None
-    return parse_scene(data, limits)
+        text = json.dumps(data, allow_nan=True)
+    except (TypeError, ValueError) as exc:
+        raise SceneError.at("", f"not a JSON document: {exc}") from None
+    return parse_scene_json(text, limits)
+
+
+def parse_scene_json(text: str | bytes, limits: Limits | None = None) -> Scene:
+    """Validate JSON text (strict types, see ``Strict``). ``NaN``/``Infinity`` literals parse
+    to floats that the finite-number checks then reject, with their pointer."""
+    from pydantic import ValidationError
+
+    from schemas.errors import SceneError, from_validation_error
+
+    try:
+        return Scene.model_validate_json(text, context={"limits": limits or DEFAULT_LIMITS})
+    except ValidationError as exc:
+        bad_json = [e for e in exc.errors(include_url=False) if e["type"] == "json_invalid"]
+        if bad_json:
+            raise SceneError.at("", f"not valid JSON: {bad_json[0]['msg']}") from None
+        raise from_validation_error(exc) from None
+
+
+def scene_json_schema(
+    limits: Limits | None = None, ref_template: str = "#/$defs/{model}"
+) -> dict[str, Any]:
+    """The Scene's JSON Schema with this service's limits as bounds (``maximum``,
+    ``maxItems``, ``maxLength``), so the schema states what validation enforces. What a
+    schema cannot state (cross references, products of limits, pose geometry, decoded file
+    bytes) is checked by validation and answered with a pointer."""
+    limits = limits or DEFAULT_LIMITS
+    doc = Scene.model_json_schema(ref_template=ref_template)
+    defs = doc.get("$defs", {})
+
+    def prop(model: str, name: str) -> dict[str, Any]:
+        schema: dict[str, Any] = (
+            defs[model]["properties"][name] if model else doc["properties"][name]
+        )
+        for alt in schema.get("anyOf", []):  # an optional field: bound its non-null member
+            if alt.get("type") != "null":
+                member: dict[str, Any] = alt
+                return member
+        return schema
+
+    data_chars = 4 * -(-limits.body_bytes // 3)
+    prop("BuiltinMesh", "subdivisions")["maximum"] = limits.builtin_subdivisions
+    for model in ("BuiltinTexture", "SphereMapFrom"):
+        prop(model, "size")["maximum"] = limits.texture_side
+    for name in ("width", "height"):
+        prop("Output", name)["maximum"] = limits.output_side
+    prop("Output", "formats")["uniqueItems"] = True
+    prop("TimesFrames", "times")["maxItems"] = limits.frames
+    prop("CountFrames", "count")["maximum"] = limits.frames
+    prop("", "layers")["maxItems"] = limits.layers
+    for name in ("positions", "normals", "uvs"):
+        prop("InlineMesh", name)["maxItems"] = limits.vertices
+    prop("InlineMesh", "positions")["minItems"] = 1
+    prop("InlineMesh", "indices")["maxItems"] = limits.triangles
+    prop("InlineMesh", "indices")["minItems"] = 1
+    for model in ("FileMesh", "DataTexture"):
+        prop(model, "data")["maxLength"] = data_chars
+    return doc

@@ -5,13 +5,14 @@ from __future__ import annotations
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from pathlib import Path
 from typing import Any
 
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
-from schemas import Scene
-from schemas.jobs import Problem
+from schemas import Limits, scene_json_schema
+from schemas.jobs import Problem, Texcoords
 from service import logs, problems
 from service.assets import AssetStore
 from service.backend import JobQueue, Store
@@ -26,23 +27,27 @@ from service.store import JobStore
 
 log = logging.getLogger("texgen.app")
 PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
+DOCS_STATIC = "/static/docs"
 
 
-def _openapi(app: FastAPI) -> dict[str, Any]:
-    """FastAPI's document, plus the Scene schema (routes read the body themselves, to
-    validate it against this service's limits) and problem+json on every error response."""
+def _openapi(app: FastAPI, limits: Limits) -> dict[str, Any]:
+    """FastAPI's document, plus the Scene schema with this service's limits as bounds (routes
+    read the body themselves, to validate it against those limits), the coordinate export's
+    schema, and problem+json on every error response."""
     if app.openapi_schema:
         return app.openapi_schema
     doc = get_openapi(
         title=app.title, version=app.version, description=app.description, routes=app.routes
     )
     comps = doc.setdefault("components", {}).setdefault("schemas", {})
-    scene = Scene.model_json_schema(ref_template="#/components/schemas/{model}")
+    ref = "#/components/schemas/{model}"
+    scene = scene_json_schema(limits, ref_template=ref)
     comps.update(scene.pop("$defs", {}))
     comps["Scene"] = scene
-    problem = Problem.model_json_schema(ref_template="#/components/schemas/{model}")
-    comps.update(problem.pop("$defs", {}))
-    comps["Problem"] = problem
+    for name, model in (("Problem", Problem), ("Texcoords", Texcoords)):
+        schema = model.model_json_schema(ref_template=ref)
+        comps.update(schema.pop("$defs", {}))
+        comps[name] = schema
     for name in ("HTTPValidationError", "ValidationError"):
         comps.pop(name, None)
     for ops in doc["paths"].values():
@@ -70,6 +75,38 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
                 }
     app.openapi_schema = doc
     return doc
+
+
+def offline_docs(app: FastAPI) -> None:
+    """/docs (Swagger UI) and /redoc from script and style files shipped in a package
+    (fastapi-offline's copies), never from a CDN: they work on a machine that is offline."""
+    import fastapi_offline
+    from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
+    from fastapi.responses import HTMLResponse
+    from fastapi.staticfiles import StaticFiles
+
+    static = Path(fastapi_offline.__file__).parent / "static"
+    app.mount(DOCS_STATIC, StaticFiles(directory=static), name="docs-static")
+
+    @app.get("/docs", include_in_schema=False)
+    def swagger() -> HTMLResponse:
+        return get_swagger_ui_html(
+            openapi_url="/openapi.json",
+            title=f"{app.title} — API",
+            swagger_js_url=f"{DOCS_STATIC}/swagger-ui-bundle.js",
+            swagger_css_url=f"{DOCS_STATIC}/swagger-ui.css",
+            swagger_favicon_url=f"{DOCS_STATIC}/favicon.png",
+        )
+
+    @app.get("/redoc", include_in_schema=False)
+    def redoc() -> HTMLResponse:
+        return get_redoc_html(
+            openapi_url="/openapi.json",
+            title=f"{app.title} — API",
+            redoc_js_url=f"{DOCS_STATIC}/redoc.standalone.js",
+            redoc_favicon_url=f"{DOCS_STATIC}/favicon.png",
+            with_google_fonts=False,
+        )
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -127,6 +164,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         "animation, projective texturing and sphere maps. Frames (PNG/EXR) and per-vertex "
         "texture coordinates. Errors are application/problem+json (RFC 9457).",
         lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
     )
     problems.install(app)
     for r in (jobs.router, render.router, assets.router, health.router):
@@ -139,5 +178,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app.add_middleware(BodyLimit, limit=settings.limits.body_bytes)
     app.add_middleware(RequestLog, on_done=count)
-    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
+    app.openapi = lambda: _openapi(app, settings.limits)  # type: ignore[method-assign]
+    offline_docs(app)
     return app

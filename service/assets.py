@@ -21,6 +21,10 @@ MESH_MEDIA = {
     "off": "application/octet-stream",
 }
 
+OTHER_MEDIA = "application/octet-stream"
+IMAGE_MEDIA = ("image/png", "image/jpeg", "image/x-exr")
+ASSET_MEDIA = tuple(dict.fromkeys([*IMAGE_MEDIA, *MESH_MEDIA.values(), OTHER_MEDIA]))
+
 
 def sniff_image(data: bytes) -> str | None:
     """The media type of a PNG, JPEG or OpenEXR file, from its magic bytes."""
@@ -49,7 +53,7 @@ class AssetStore:
             size=len(data),
             media_type=media_type,
             format=fmt,
-            kind="mesh" if fmt else "image",
+            kind="mesh" if fmt else "image" if media_type in IMAGE_MEDIA else "other",
         )
         path = self._path(asset_id)
         if path.exists():

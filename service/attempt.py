@@ -3,6 +3,7 @@ scratch directory, publish the results; the outcome as the job store records it.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import shutil
 from collections.abc import Callable
@@ -23,6 +24,19 @@ class Outcome:
     status: JobStatus  # succeeded, cancelled or failed
     report: dict[str, Any] | None = None
     error: dict[str, Any] | None = None
+
+
+def digests(directory: Path) -> dict[str, str]:
+    """sha256 (hex) of each result file: the downloads' ETags."""
+    out = {}
+    for path in sorted(directory.iterdir()):
+        if path.is_file():
+            h = hashlib.sha256()
+            with path.open("rb") as f:
+                while block := f.read(1 << 20):
+                    h.update(block)
+            out[path.name] = h.hexdigest()
+    return out
 
 
 def run_attempt(
@@ -58,6 +72,7 @@ def run_attempt(
             encode_threads=encode_threads,
             assets=assets.lookup,
         )
+        report["files"] = digests(tmp)
         results.publish(tmp, job_id)
         return Outcome(JobStatus.succeeded, report=report)
     except reraise:

@@ -32,6 +32,7 @@ from celery.exceptions import SoftTimeLimitExceeded
 from schemas.jobs import JobStatus, Worker
 from service import logs
 from service.assets import AssetStore
+from service.jobs import expire, settle
 from service.metrics import Metrics
 from service.redis_store import RedisJobStore
 from service.results import ResultStore
@@ -203,7 +204,7 @@ def _render_task(self: Any, job_id: str) -> str:
     finally:
         stop.set()
         logs.job_id.reset(token)
-    store.finish(job_id, outcome.status, report=outcome.report, error=outcome.error)
+    settle(store, _results(), job_id, outcome.status, report=outcome.report, error=outcome.error)
     return outcome.status.value
 
 
@@ -355,6 +356,4 @@ class CeleryQueue:
                 send(self.app, self.store, job_id)
         if now - _state.get("cleaned", 0.0) > self.settings.cleanup_interval_s:
             _state["cleaned"] = now
-            for job_id in self.store.expired(now - self.settings.retention_s):
-                self.results.remove(job_id)
-                self.store.delete(job_id)
+            expire(self.store, self.results, self.settings.retention_s)

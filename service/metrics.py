@@ -50,6 +50,11 @@ class Metrics:
         self.finished = Counter(
             "texgen_jobs_finished", "Jobs finished by outcome", ["outcome"], registry=self.registry
         )
+        self.cache_hits = Counter(
+            "texgen_cache_hits",
+            "Jobs answered from an identical succeeded job's files",
+            registry=self.registry,
+        )
         self.requests = Counter(
             "texgen_http_requests",
             "HTTP requests by route and status",

@@ -23,6 +23,7 @@ from typing import Any
 
 from schemas.jobs import JobStatus, Worker, WorkerState
 from service import logs, worker
+from service.jobs import expire, settle
 from service.metrics import Metrics
 from service.results import ResultStore
 from service.settings import Settings
@@ -258,13 +259,13 @@ class EmbeddedPool:
             self.store.progress(job.id, msg[2], msg[3])
             return
         if kind == "done":
-            self.store.finish(job.id, JobStatus.succeeded, report=msg[2])
+            settle(self.store, self.results, job.id, JobStatus.succeeded, report=msg[2])
             queued = (job.started_at - job.created_at) if job.started_at else None
             self.metrics.observe_report(msg[2], queued_s=queued)
         elif kind == "cancelled":
-            self.store.finish(job.id, JobStatus.cancelled)
+            settle(self.store, self.results, job.id, JobStatus.cancelled)
         elif kind == "failed":
-            self.store.finish(job.id, JobStatus.failed, error=msg[2])
+            settle(self.store, self.results, job.id, JobStatus.failed, error=msg[2])
         detail = {"error": msg[2]} if kind == "failed" else {}
         logs.log(log, logging.INFO, "job " + kind, job_id=job.id, worker=slot.index, **detail)
         self.metrics.job_finished(kind)
@@ -353,8 +354,4 @@ class EmbeddedPool:
 
     def cleanup(self) -> None:
         """Delete jobs (and their results) finished longer ago than the retention period."""
-        before = time.time() - self.settings.retention_s
-        for job_id in self.store.expired(before):
-            self.results.remove(job_id)
-            self.store.delete(job_id)
-            logs.log(log, logging.INFO, "job expired", job_id=job_id)
+        expire(self.store, self.results, self.settings.retention_s)

@@ -79,6 +79,20 @@ def _param_errors(exc: RequestValidationError) -> list[ProblemDetail]:
     return out
 
 
+def allowed_methods(app: FastAPI, request: Request) -> list[str]:
+    """Every method some route offers at this path. Starlette's 405 names only the first
+    matching route's methods; a path served by several routes (GET and DELETE on a job)
+    needs them all in ``Allow``."""
+    from starlette.routing import Match
+
+    methods: set[str] = set()
+    for route in app.router.routes:
+        match, _ = route.matches(request.scope)
+        if match != Match.NONE:
+            methods.update(getattr(route, "methods", None) or ())
+    return sorted(methods)
+
+
 def install(app: FastAPI) -> None:
     @app.exception_handler(ProblemError)
     async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
@@ -106,6 +120,8 @@ def install(app: FastAPI) -> None:
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         detail = exc.detail if isinstance(exc.detail, str) else None
         headers = dict(exc.headers) if exc.headers else None
+        if exc.status_code == 405:
+            headers = {**(headers or {}), "Allow": ", ".join(allowed_methods(app, request))}
         return problem_response(exc.status_code, detail, request, headers=headers)
 
     try:

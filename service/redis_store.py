@@ -19,7 +19,7 @@ from typing import Any
 import redis
 
 from schemas.jobs import JobStatus
-from service.store import ACTIVE, Event, IdempotencyConflictError, JobRow
+from service.store import ACTIVE, Event, IdempotencyConflictError, JobRow, cached_report
 
 P = "texgen"
 
@@ -70,6 +70,9 @@ def _row(job_id: str, h: dict[str, str]) -> JobRow:
         cancel_requested=h.get("cancel_requested") == "1",
         report=json.loads(h["report"]) if h.get("report") else None,
         error=json.loads(h["error"]) if h.get("error") else None,
+        result_key=h.get("result_key", ""),
+        files=h.get("files") or job_id,
+        cached_from=h.get("cached_from") or None,
     )
 
 
@@ -110,6 +113,8 @@ class RedisJobStore:
                 pipe.sadd(_k("status", new), job_id)
                 if new in ("succeeded", "failed", "cancelled"):
                     pipe.zadd(_k("finished"), {job_id: float(fields["finished_at"])})
+                if new == "succeeded" and h.get("result_key"):
+                    pipe.sadd(_k("result", h["result_key"]), job_id)
             if event:
                 pipe.rpush(_k("events", job_id), json.dumps({"event": event, "data": data}))
             return True
@@ -136,9 +141,16 @@ class RedisJobStore:
         frames_total: int,
         formats: list[str],
         texcoords: str,
+        result_key: str = "",
+        use_cache: bool = False,
         idem_key: str | None = None,
         fault: str | None = None,
     ) -> tuple[JobRow, bool]:
+        """As ``JobStore.create``. The result key → succeeded jobs map is a set per key
+        (``texgen:result:KEY``), and each result directory has the set of jobs that share it
+        (``texgen:refs:DIR``); a cache hit is written under WATCH of the source's hash and
+        that set, so a concurrent delete of the source cannot leave the new job pointing at
+        removed files."""
         job_id = secrets.token_urlsafe(12)
         if idem_key is not None:
             ikey = _k("idem", idem_key)
@@ -172,20 +184,70 @@ class RedisJobStore:
             "deadline": "",
             "heartbeat": "",
             "sends": "0",
+            "result_key": result_key,
+            "files": job_id,
+            "cached_from": "",
         }
+        queued_event = json.dumps(
+            {"event": "queued", "data": {"status": "queued", "frames_total": frames_total}}
+        )
+        if use_cache and result_key:
+            for source_id in sorted(self.r.smembers(_k("result", result_key))):
+                if self._create_cached(job_id, fields, queued_event, source_id, now):
+                    row = self.get(job_id)
+                    assert row is not None
+                    return row, True
         pipe = self.r.pipeline(transaction=True)
         pipe.hset(_k("job", job_id), mapping=fields)
         pipe.sadd(_k("status", "queued"), job_id)
-        pipe.rpush(
-            _k("events", job_id),
-            json.dumps(
-                {"event": "queued", "data": {"status": "queued", "frames_total": frames_total}}
-            ),
-        )
+        pipe.sadd(_k("refs", job_id), job_id)
+        pipe.rpush(_k("events", job_id), queued_event)
         pipe.execute()
         row = self.get(job_id)
         assert row is not None
         return row, True
+
+    def _create_cached(
+        self, job_id: str, fields: dict[str, str], queued_event: str, source_id: str, now: float
+    ) -> bool:
+        """Write ``job_id`` as succeeded from ``source_id``'s files, if that job still is a
+        succeeded job; False (nothing written) otherwise."""
+        skey = _k("job", source_id)
+
+        def tx(pipe: Any) -> bool:
+            src = pipe.hgetall(skey)
+            if not src or src.get("status") != "succeeded":
+                pipe.multi()
+                pipe.srem(_k("result", fields["result_key"]), source_id)
+                return False
+            files = src.get("files") or source_id
+            report = json.loads(src["report"]) if src.get("report") else None
+            done = {
+                **fields,
+                "status": "succeeded",
+                "started_at": repr(now),
+                "finished_at": repr(now),
+                "frames_done": fields["frames_total"],
+                "files": files,
+                "cached_from": source_id,
+                "report": json.dumps(cached_report(report, int(fields["frames_total"]))),
+            }
+            pipe.multi()
+            pipe.hset(_k("job", job_id), mapping=done)
+            pipe.sadd(_k("status", "succeeded"), job_id)
+            pipe.zadd(_k("finished"), {job_id: now})
+            pipe.sadd(_k("refs", files), job_id)
+            pipe.sadd(_k("result", fields["result_key"]), job_id)
+            succeeded = {"status": "succeeded", "cached_from": source_id}
+            pipe.rpush(
+                _k("events", job_id),
+                queued_event,
+                json.dumps({"event": "succeeded", "data": succeeded}),
+            )
+            return True
+
+        ok: bool = self.r.transaction(tx, skey, value_from_callable=True)
+        return ok
 
     def get(self, job_id: str) -> JobRow | None:
         h = self.r.hgetall(_k("job", job_id))
@@ -299,16 +361,31 @@ class RedisJobStore:
     def expired(self, before: float) -> list[str]:
         return list(self.r.zrangebyscore(_k("finished"), "-inf", before))
 
-    def delete(self, job_id: str) -> None:
-        row = self.get(job_id)
-        pipe = self.r.pipeline(transaction=True)
-        if row is not None:
-            pipe.srem(_k("status", row.status.value), job_id)
-            if row.idem_key:
-                pipe.delete(_k("idem", row.idem_key))
-        pipe.delete(_k("job", job_id), _k("events", job_id))
-        pipe.zrem(_k("finished"), job_id)
-        pipe.execute()
+    def delete(self, job_id: str) -> str | None:
+        """As ``JobStore.delete``: the result directory to remove, when this was the last
+        job sharing it."""
+        key = _k("job", job_id)
+
+        def tx(pipe: Any) -> str | None:
+            h = pipe.hgetall(key)
+            files = (h.get("files") or job_id) if h else None
+            refs = _k("refs", files) if files else None
+            left = pipe.scard(refs) - (1 if pipe.sismember(refs, job_id) else 0) if refs else 0
+            pipe.multi()
+            if h:
+                pipe.srem(_k("status", h["status"]), job_id)
+                if h.get("idem_key"):
+                    pipe.delete(_k("idem", h["idem_key"]))
+                if h.get("result_key"):
+                    pipe.srem(_k("result", h["result_key"]), job_id)
+            if refs:
+                pipe.srem(refs, job_id)
+            pipe.delete(key, _k("events", job_id))
+            pipe.zrem(_k("finished"), job_id)
+            return files if files and left == 0 else None
+
+        gone: str | None = self.r.transaction(tx, key, value_from_callable=True)
+        return gone
 
     def mean_run_s(self) -> float:
         recent = self.r.zrevrange(_k("finished"), 0, 49)

@@ -50,5 +50,6 @@ def to_job(row: JobRow) -> Job:
         qa=list(report.get("layers", [])),
         accuracy=report.get("accuracy"),
         error=JobError.model_validate(row.error) if row.error else None,
+        cached_from=row.cached_from,
         links=links,
     )

@@ -39,6 +39,11 @@ class Settings(BaseSettings):
         None, ge=1, description="llvmpipe threads per worker; default cores / workers"
     )
     fault_injection: bool = Field(False, description="honour X-Texgen-Fault (tests only)")
+    result_cache: bool = Field(
+        True,
+        description="answer a scene identical to a succeeded job's from that job's files"
+        " (DESIGN §11); false renders every job",
+    )
     broker: str | None = Field(
         None, description="redis://…: the distributed back-end (Celery); unset: embedded"
     )

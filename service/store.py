@@ -40,7 +40,11 @@ CREATE TABLE IF NOT EXISTS jobs (
     worker INTEGER,
     cancel_requested INTEGER NOT NULL DEFAULT 0,
     report TEXT,
-    error TEXT
+    error TEXT,
+    result_key TEXT NOT NULL DEFAULT '',  -- sha256 of what decides the result's bytes (§11)
+    files TEXT,                           -- the result directory: this job's id, or the
+                                          -- one of the job whose files it shares (a cache hit)
+    cached_from TEXT
 );
 CREATE INDEX IF NOT EXISTS jobs_queue ON jobs (status, created_at);
 CREATE TABLE IF NOT EXISTS events (
@@ -53,6 +57,29 @@ CREATE TABLE IF NOT EXISTS events (
 """
 
 ACTIVE = (JobStatus.queued.value, JobStatus.running.value)
+INDEXES = """
+CREATE INDEX IF NOT EXISTS jobs_result ON jobs (result_key, status);
+CREATE INDEX IF NOT EXISTS jobs_files ON jobs (files);
+"""
+ADDED_COLUMNS = {  # columns newer than the first job table: added to an older data directory
+    "result_key": "TEXT NOT NULL DEFAULT ''",
+    "files": "TEXT",
+    "cached_from": "TEXT",
+}
+
+
+def cached_report(source: dict[str, Any] | None, frames_total: int) -> dict[str, Any]:
+    """The report of a job answered from an earlier job's files: that job's QA, accuracy and
+    file digests, and no work done (DESIGN §11: ``frames_rendered = 0``)."""
+    report = dict(source or {})
+    report["timings_ms"] = {}
+    report["work"] = {
+        "frames_rendered": 0,
+        "frames_reused": frames_total,
+        "programs_compiled": 0,
+        "program_cache_hits": 0,
+    }
+    return report
 
 
 @dataclass(frozen=True)
@@ -76,6 +103,10 @@ class JobRow:
     cancel_requested: bool
     report: dict[str, Any] | None
     error: dict[str, Any] | None
+    result_key: str = ""
+    files: str = ""
+    """The result directory's name: the job's own id, or a cache source's."""
+    cached_from: str | None = None
 
     @staticmethod
     def of(r: sqlite3.Row) -> JobRow:
@@ -99,6 +130,9 @@ class JobRow:
             cancel_requested=bool(r["cancel_requested"]),
             report=json.loads(r["report"]) if r["report"] else None,
             error=json.loads(r["error"]) if r["error"] else None,
+            result_key=r["result_key"],
+            files=r["files"] or r["id"],
+            cached_from=r["cached_from"],
         )
 
 
@@ -122,6 +156,11 @@ class JobStore:
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
         self.db.executescript(SCHEMA)
+        have = {r["name"] for r in self.db.execute("PRAGMA table_info(jobs)")}
+        for name, decl in ADDED_COLUMNS.items():
+            if name not in have:
+                self.db.execute(f"ALTER TABLE jobs ADD COLUMN {name} {decl}")
+        self.db.executescript(INDEXES)
         self.lock = threading.RLock()
 
     def close(self) -> None:
@@ -175,11 +214,15 @@ class JobStore:
         frames_total: int,
         formats: list[str],
         texcoords: str,
+        result_key: str = "",
+        use_cache: bool = False,
         idem_key: str | None = None,
         fault: str | None = None,
     ) -> tuple[JobRow, bool]:
         """Insert a queued job; with an ``idem_key`` seen before, return that job instead
-        (``created`` is then False). Raises ``IdempotencyConflictError`` for a different body."""
+        (``created`` is then False). Raises ``IdempotencyConflictError`` for a different body.
+        With ``use_cache``, a succeeded job of the same ``result_key`` makes the new job
+        succeeded at once, sharing that job's files (``cached_from``)."""
         with self.tx() as db:
             if idem_key is not None:
                 old = db.execute("SELECT * FROM jobs WHERE idem_key = ?", (idem_key,)).fetchone()
@@ -187,11 +230,20 @@ class JobStore:
                     if old["body_hash"] != body_hash:
                         raise IdempotencyConflictError(idem_key)
                     return JobRow.of(old), False
+            source = None
+            if use_cache and result_key:
+                found = db.execute(
+                    "SELECT * FROM jobs WHERE result_key = ? AND status = 'succeeded'"
+                    " ORDER BY finished_at DESC LIMIT 1",
+                    (result_key,),
+                ).fetchone()
+                source = JobRow.of(found) if found else None
             job_id = secrets.token_urlsafe(12)
+            now = time.time()
             db.execute(
                 "INSERT INTO jobs (id, kind, idem_key, body_hash, scene, fault, status,"
-                " frames_total, formats, texcoords, created_at)"
-                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?)",
+                " frames_total, formats, texcoords, created_at, result_key, files)"
+                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?)",
                 (
                     job_id,
                     kind,
@@ -202,10 +254,27 @@ class JobStore:
                     frames_total,
                     json.dumps(formats),
                     texcoords,
-                    time.time(),
+                    now,
+                    result_key,
+                    job_id,
                 ),
             )
             self._event(db, job_id, "queued", status="queued", frames_total=frames_total)
+            if source is not None:
+                db.execute(
+                    "UPDATE jobs SET status = 'succeeded', started_at = ?, finished_at = ?,"
+                    " frames_done = frames_total, files = ?, cached_from = ?, report = ?"
+                    " WHERE id = ?",
+                    (
+                        now,
+                        now,
+                        source.files,
+                        source.id,
+                        json.dumps(cached_report(source.report, frames_total)),
+                        job_id,
+                    ),
+                )
+                self._event(db, job_id, "succeeded", status="succeeded", cached_from=source.id)
             row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
         return JobRow.of(row), True
 
@@ -344,10 +413,18 @@ class JobStore:
             ).fetchall()
         return [r[0] for r in rows]
 
-    def delete(self, job_id: str) -> None:
+    def delete(self, job_id: str) -> str | None:
+        """Delete a job and its events; returns its result directory when no job is left that
+        shares it (the caller removes the files), else None."""
         with self.tx() as db:
+            row = db.execute("SELECT id, files FROM jobs WHERE id = ?", (job_id,)).fetchone()
             db.execute("DELETE FROM jobs WHERE id = ?", (job_id,))
             db.execute("DELETE FROM events WHERE job_id = ?", (job_id,))
+            if row is None:
+                return None
+            files = row["files"] or row["id"]
+            left = db.execute("SELECT COUNT(*) FROM jobs WHERE files = ?", (files,)).fetchone()
+        return files if left[0] == 0 else None
 
     def mean_run_s(self) -> float:
         with self.lock:

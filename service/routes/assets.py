@@ -11,7 +11,7 @@ from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException
 
 from schemas.jobs import Asset, ProblemDetail
-from service.assets import MESH_FORMATS, MESH_MEDIA, sniff_image
+from service.assets import ASSET_MEDIA, MESH_FORMATS, MESH_MEDIA, OTHER_MEDIA, sniff_image
 from service.deps import Svc
 from service.problems import ProblemError
 from service.routes.common import problems
@@ -26,7 +26,8 @@ BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
     "",
     status_code=201,
     response_model=Asset,
-    summary="Upload a mesh (give format) or a PNG/JPEG/EXR image: raw body or multipart 'file'",
+    summary="Upload a mesh (give format) or a PNG/JPEG/EXR image: raw body or multipart 'file'."
+    " Any bytes are stored; a scene that names an asset whose bytes do not decode is a 422",
     openapi_extra={
         "requestBody": {
             "required": True,
@@ -86,20 +87,9 @@ async def upload(
         raise ProblemError(415, "send the file as the raw body or as multipart/form-data")
     else:
         data = await request.body()
-    if not data:
-        raise ProblemError(
-            422, "the asset is empty", errors=[ProblemDetail(pointer="", message="empty")]
-        )
-    if fmt is None:
-        media = sniff_image(data)
-        if media is None:
-            raise ProblemError(
-                415,
-                "not a PNG, JPEG or OpenEXR image; for a mesh, give ?format="
-                + "|".join(MESH_FORMATS),
-            )
-    else:
-        media = MESH_MEDIA[fmt]
+    # An asset is a content-addressed blob: any bytes are stored. Whether they decode is
+    # checked where a scene names them (a 422 with that pointer), as for inline data.
+    media = MESH_MEDIA[fmt] if fmt is not None else sniff_image(data) or OTHER_MEDIA
     asset, new = services.assets.put(data, media_type=media, fmt=fmt)
     response.status_code = 201 if new else 200
     response.headers["Location"] = f"/v1/assets/{asset.id}"
@@ -110,7 +100,13 @@ async def upload(
     "/{asset_id}",
     response_class=FileResponse,
     summary="The asset's bytes",
-    responses={200: {"content": {"application/octet-stream": BINARY}}, **problems(404)},
+    responses={
+        200: {
+            "content": dict.fromkeys(ASSET_MEDIA, BINARY),
+            "description": "the bytes, as the media type they were uploaded as",
+        },
+        **problems(404),
+    },
 )
 def download(asset_id: AssetId, services: Svc) -> FileResponse:
     info, path = services.assets.info(asset_id), services.assets.path(asset_id)

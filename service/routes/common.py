@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
-import math
+from collections.abc import Iterator
 from importlib import resources
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import Request
+from fastapi import Query, Request, Response
+from fastapi.responses import FileResponse, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from schemas import Scene, SceneError, parse_scene
+from schemas import Scene, SceneError, parse_scene_json
 from schemas.jobs import ProblemDetail
 from service.deps import Services
 from service.problems import ProblemError, invalid
+from service.store import JobRow
 
 JSON_TYPES = ("application/json", "application/scene+json")
 
@@ -26,12 +27,13 @@ def check_json(request: Request) -> None:
 
 
 def _parse(body: bytes, services: Services) -> Scene:
+    """Validate the body exactly as a worker will (strict JSON, this service's limits), check
+    that the assets it names exist, and decode every byte it carries or names."""
+    from renderer.render import check_inputs
+
+    limits = services.settings.limits
     try:
-        data = json.loads(body)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise invalid(SceneError.at("", f"not valid JSON: {exc}")) from None
-    try:
-        scene = parse_scene(data, services.settings.limits)
+        scene = parse_scene_json(body, limits)
     except SceneError as exc:
         raise invalid(exc) from None
     missing = [
@@ -41,6 +43,10 @@ def _parse(body: bytes, services: Services) -> Scene:
     ]
     if missing:
         raise ProblemError(422, "the scene names assets that do not exist", errors=missing)
+    try:
+        check_inputs(scene, limits, services.assets.lookup)
+    except SceneError as exc:
+        raise invalid(exc) from None
     return scene
 
 
@@ -49,16 +55,6 @@ async def read_scene(request: Request, services: Services) -> Scene:
     check_json(request)
     body = await request.body()
     return await run_in_threadpool(_parse, body, services)
-
-
-def scene_hash(scene: Scene) -> str:
-    return hashlib.sha256(scene.model_dump_json().encode()).hexdigest()
-
-
-def retry_after(services: Services) -> str:
-    queued = services.store.queued()
-    per_job = services.store.mean_run_s()
-    return str(max(1, math.ceil(queued * per_job / services.settings.workers)))
 
 
 def examples() -> dict[str, Any]:
@@ -106,3 +102,78 @@ def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
             }
         out[c] = entry
     return out
+
+
+ImmutableHeaders: dict[str, Any] = {
+    "ETag": {"schema": {"type": "string"}, "description": "the file's sha256, quoted"},
+    "Cache-Control": {
+        "schema": {"type": "string"},
+        "description": "immutable: results never change",
+    },
+}
+
+
+CacheQuery = Annotated[
+    bool,
+    Query(
+        description="false renders even when an identical scene has succeeded before"
+        " (as does the request header Cache-Control: no-cache)"
+    ),
+]
+
+
+def use_cache(cache: bool, request: Request) -> bool:
+    directives = request.headers.get("cache-control", "").lower()
+    return cache and "no-cache" not in directives and "no-store" not in directives
+
+
+IMMUTABLE = "public, max-age=31536000, immutable"
+
+
+def _matches(if_none_match: str, etag: str) -> bool:
+    tags = [t.strip().removeprefix("W/") for t in if_none_match.split(",")]
+    return "*" in tags or etag in tags
+
+
+def file_response(
+    request: Request,
+    services: Services,
+    row: JobRow,
+    name: str,
+    media: str,
+    filename: str | None = None,
+) -> Response:
+    """A result file, from the directory the job's files live in (its own, or its cache
+    source's), with its sha256 as ETag; ``If-None-Match`` that matches is a 304."""
+    results = services.results
+    digest = ((row.report or {}).get("files") or {}).get(name)
+    headers = {"Cache-Control": IMMUTABLE}
+    if digest:
+        headers["ETag"] = f'"{digest}"'
+        inm = request.headers.get("if-none-match")
+        if inm and _matches(inm, headers["ETag"]):
+            return Response(status_code=304, headers=headers)
+    path = results.local_path(row.files, name)
+    if path is not None:
+        return FileResponse(path, media_type=media, filename=filename, headers=headers)
+    if results.local or not results.exists(row.files, name):
+        raise ProblemError(404, f"job {row.id} has no {name}")
+
+    def chunks() -> Iterator[bytes]:
+        with results.open(row.files, name) as f:
+            while block := f.read(1 << 20):
+                yield block
+
+    return StreamingResponse(chunks(), media_type=media, headers=headers)
+
+
+def downloaded(media: dict[str, Any]) -> dict[int | str, dict[str, Any]]:
+    """The responses of a result download: the file (with ETag), 304, 404, 409."""
+    return {
+        200: {"content": media, "headers": ImmutableHeaders},
+        304: {
+            "description": "If-None-Match matched: the copy you have is current",
+            "headers": ImmutableHeaders,
+        },
+        **problems(404, 409),
+    }

@@ -3,65 +3,55 @@
 from __future__ import annotations
 
 import json
-from collections.abc import AsyncIterator, Iterator
+from collections.abc import AsyncIterator
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Request, Response
 from fastapi import Path as PathParam
-from fastapi.responses import FileResponse, StreamingResponse
+from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
+from starlette.concurrency import run_in_threadpool
 
 from renderer.render import frame_name
-from schemas import Scene
 from schemas.jobs import Job, JobStatus
 from service.deps import Services, Svc
+from service.jobs import remove, submit
 from service.problems import ProblemError
 from service.resources import job_path, to_job
-from service.routes.common import problems, read_scene, retry_after, scene_body, scene_hash
-from service.store import IdempotencyConflictError, JobRow
+from service.routes.common import (
+    CacheQuery,
+    downloaded,
+    file_response,
+    problems,
+    read_scene,
+    scene_body,
+    use_cache,
+)
+from service.store import JobRow
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]
-FAULTS = ("crash", "segfault", "hang", "slow")
 TERMINAL_EVENTS = ("succeeded", "failed", "cancelled")
 
 
-def submit(
-    services: Services,
-    scene: Scene,
-    *,
-    kind: str = "job",
-    idem_key: str | None = None,
-    fault: str | None = None,
-) -> tuple[JobRow, bool]:
-    """Enqueue a validated scene; 429 when the queue is full, 503 while draining."""
-    if services.closing or services.pool.draining:
-        raise ProblemError(503, "the service is shutting down", headers={"Retry-After": "5"})
-    if services.store.queued() >= services.settings.queue_capacity:
-        raise ProblemError(
-            429,
-            f"the queue holds {services.settings.queue_capacity} jobs, its capacity",
-            headers={"Retry-After": retry_after(services)},
-        )
-    try:
-        made = services.store.create(
-            kind=kind,
-            scene=scene.model_dump_json(),
-            body_hash=scene_hash(scene),
-            frames_total=len(scene.times()),
-            formats=list(scene.output.formats),
-            texcoords=scene.output.texcoords,
-            idem_key=idem_key,
-            fault=fault if fault in FAULTS and services.settings.fault_injection else None,
-        )
-    except IdempotencyConflictError:
-        raise ProblemError(
-            422,
-            "this Idempotency-Key was used with a different scene",
-            errors=[],
-        ) from None
-    services.pool.enqueue(made[0].id)
-    return made
+def _job_links() -> dict[str, Any]:
+    """OpenAPI links from a job in a response body to the operations on it."""
+    job = {"job_id": "$response.body#/id"}
+    ops = {
+        "GetJob": ("get_job", job),
+        "JobEvents": ("job_events", job),
+        "CancelJob": ("cancel_job", job),
+        "DeleteJob": ("delete_job", job),
+        "FramePng": ("frame_png", {**job, "n": 0}),
+        "TexcoordsNpz": ("texcoords_npz", job),
+        "TexcoordsJson": ("texcoords_json", job),
+        "Report": ("report_json", job),
+    }
+    return {name: {"operationId": op, "parameters": params} for name, (op, params) in ops.items()}
+
+
+JOB_LINKS = _job_links()
+LOCATION = {"Location": {"schema": {"type": "string"}, "description": "the job's path"}}
 
 
 def get_row(services: Services, job_id: str) -> JobRow:
@@ -75,11 +65,24 @@ def get_row(services: Services, job_id: str) -> JobRow:
     "",
     status_code=202,
     response_model=Job,
-    summary="Validate a scene and queue it",
+    operation_id="create_job",
+    summary="Validate a scene and queue it (or answer it from an identical succeeded job)",
     openapi_extra=scene_body(),
     responses={
-        200: {"model": Job, "description": "the job made earlier with this Idempotency-Key"},
-        202: {"headers": {"Location": {"schema": {"type": "string"}}}},
+        200: {
+            "model": Job,
+            "description": "the job made earlier with this Idempotency-Key",
+            "headers": LOCATION,
+            "links": JOB_LINKS,
+        },
+        201: {
+            "model": Job,
+            "description": "an identical scene has succeeded before: this job is already"
+            " succeeded, sharing its files (`cached_from`)",
+            "headers": LOCATION,
+            "links": JOB_LINKS,
+        },
+        202: {"description": "queued", "headers": LOCATION, "links": JOB_LINKS},
         **problems(413, 415, 422, 429, 503),
     },
 )
@@ -87,45 +90,96 @@ async def create_job(
     request: Request,
     response: Response,
     services: Svc,
+    cache: CacheQuery = True,
     idempotency_key: Annotated[str | None, Header(max_length=256)] = None,
 ) -> Job:
     scene = await read_scene(request, services)
-    row, created = submit(
-        services, scene, idem_key=idempotency_key, fault=request.headers.get("x-texgen-fault")
+    row, created = await run_in_threadpool(
+        submit,
+        services,
+        scene,
+        use_cache=use_cache(cache, request),
+        idem_key=idempotency_key,
+        fault=request.headers.get("x-texgen-fault"),
     )
-    response.status_code = 202 if created else 200
+    if not created:
+        response.status_code = 200
+    else:
+        response.status_code = 201 if row.cached_from else 202
     response.headers["Location"] = job_path(row.id)
     return to_job(row)
 
 
-@router.get("/{job_id}", response_model=Job, responses=problems(404))
+@router.get("/{job_id}", response_model=Job, operation_id="get_job", responses=problems(404))
 def get_job(job_id: JobId, services: Svc) -> Job:
     return to_job(get_row(services, job_id))
 
 
-@router.delete(
-    "/{job_id}",
+def cancel(services: Services, row: JobRow) -> JobRow:
+    """Cancel a queued job at once; ask a running one to stop before its next frame."""
+    current = services.store.request_cancel(row.id) or row
+    if current.status == JobStatus.running:
+        services.pool.cancel(row.id)
+    return current
+
+
+@router.post(
+    "/{job_id}/cancel",
     response_model=Job,
-    summary="Cancel: a queued job at once, a running one before its next frame",
-    responses={202: {"model": Job, "description": "cancel requested"}, **problems(404, 409)},
+    operation_id="cancel_job",
+    summary="Cancel: a queued job at once, a running one before its next frame; the job stays",
+    responses={
+        202: {"model": Job, "description": "the job is running: it stops before its next frame"},
+        **problems(404, 409),
+    },
 )
 def cancel_job(job_id: JobId, services: Svc, response: Response) -> Job:
     row = get_row(services, job_id)
     if row.status in (JobStatus.succeeded, JobStatus.failed):
         raise ProblemError(409, f"job {job_id} has already {row.status.value}")
-    row = services.store.request_cancel(job_id) or row
+    row = cancel(services, row)
     if row.status == JobStatus.running:
-        services.pool.cancel(job_id)
         response.status_code = 202
     return to_job(row)
 
 
+@router.delete(
+    "/{job_id}",
+    status_code=204,
+    operation_id="delete_job",
+    summary="Delete the job (cancelled first if it is still active) and its results",
+    responses={204: {"description": "deleted: the job and its results are gone"}, **problems(404)},
+)
+def delete_job(job_id: JobId, services: Svc) -> Response:
+    row = get_row(services, job_id)
+    if not row.status.terminal:
+        cancel(services, row)
+    remove(services.store, services.results, job_id)
+    return Response(status_code=204)
+
+
+EVENT_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "description": "one Server-Sent Event: `event` names it, `data` is a JSON object (the"
+    " status, progress or error), `id` its sequence number (for Last-Event-ID)",
+    "properties": {
+        "event": {"type": "string", "enum": ["queued", "running", "progress", *TERMINAL_EVENTS]},
+        "data": {"type": "string", "contentMediaType": "application/json"},
+        "id": {"type": "string", "pattern": "^[0-9]+$"},
+        "retry": {"type": "integer"},
+    },
+    "required": ["event", "data", "id"],
+}
+
+
 @router.get(
     "/{job_id}/events",
-    summary="Server-Sent Events: progress, then the final state (resumable: Last-Event-ID)",
+    operation_id="job_events",
+    summary="Server-Sent Events: progress, then the final state (resumable: Last-Event-ID;"
+    " a resume point at or past the final event closes at once)",
     response_class=EventSourceResponse,
     responses={
-        200: {"content": {"text/event-stream": {"schema": {"type": "string"}}}},
+        200: {"content": {"text/event-stream": {"schema": EVENT_SCHEMA}}},
         **problems(404),
     },
 )
@@ -152,8 +206,11 @@ async def job_events(
                     yield ServerSentEvent(data=json.dumps(ev.data), event=ev.event, id=str(seq))
                     if ev.event in TERMINAL_EVENTS:
                         return
-                if services.closing or services.store.get(job_id) is None:
+                row = services.store.get(job_id)
+                if services.closing or row is None:
                     return
+                if row.status.terminal and not services.store.events_after(job_id, seq):
+                    return  # resumed at or past the final event: nothing more will come
                 await notifier.wait(job_id, wake, 1.0)
         finally:
             notifier.unsubscribe(job_id, wake)
@@ -172,32 +229,19 @@ def succeeded_row(services: Services, job_id: str) -> JobRow:
 
 
 def result_file(
-    services: Services, job_id: str, name: str, media: str, filename: str | None = None
+    request: Request,
+    services: Services,
+    job_id: str,
+    name: str,
+    media: str,
+    filename: str | None = None,
 ) -> Response:
     """A succeeded job's file: 409 before it has succeeded, 404 if it has no such file."""
-    succeeded_row(services, job_id)
-    return file_response(services, job_id, name, media, filename)
+    row = succeeded_row(services, job_id)
+    return file_response(request, services, row, name, media, filename)
 
 
-def file_response(
-    services: Services, job_id: str, name: str, media: str, filename: str | None = None
-) -> Response:
-    results = services.results
-    path = results.local_path(job_id, name)
-    if path is not None:
-        return FileResponse(path, media_type=media, filename=filename)
-    if results.local or not results.exists(job_id, name):
-        raise ProblemError(404, f"job {job_id} has no {name}")
-
-    def chunks() -> Iterator[bytes]:
-        with results.open(job_id, name) as f:
-            while block := f.read(1 << 20):
-                yield block
-
-    return StreamingResponse(chunks(), media_type=media)
-
-
-def _frame(services: Services, job_id: str, n: int, fmt: str) -> Response:
+def _frame(request: Request, services: Services, job_id: str, n: int, fmt: str) -> Response:
     row = succeeded_row(services, job_id)
     if fmt not in row.formats:
         raise ProblemError(404, f"job {job_id} was not asked for {fmt} frames")
@@ -206,7 +250,7 @@ def _frame(services: Services, job_id: str, n: int, fmt: str) -> Response:
             404, f"job {job_id} has {row.frames_total} frames (0 to {row.frames_total - 1})"
         )
     media = "image/png" if fmt == "png" else "image/x-exr"
-    return file_response(services, job_id, frame_name(n, fmt), media)
+    return file_response(request, services, row, frame_name(n, fmt), media)
 
 
 FrameNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="frame index, from 0")]
@@ -216,50 +260,52 @@ BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
 @router.get(
     "/{job_id}/frames/{n}.png",
     response_class=FileResponse,
-    responses={200: {"content": {"image/png": BINARY}}, **problems(404, 409)},
+    operation_id="frame_png",
+    responses=downloaded({"image/png": BINARY}),
 )
-def frame_png(job_id: JobId, n: FrameNo, services: Svc) -> Response:
-    return _frame(services, job_id, n, "png")
+def frame_png(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Response:
+    return _frame(request, services, job_id, n, "png")
 
 
 @router.get(
     "/{job_id}/frames/{n}.exr",
     response_class=FileResponse,
-    responses={200: {"content": {"image/x-exr": BINARY}}, **problems(404, 409)},
+    operation_id="frame_exr",
+    responses=downloaded({"image/x-exr": BINARY}),
 )
-def frame_exr(job_id: JobId, n: FrameNo, services: Svc) -> Response:
-    return _frame(services, job_id, n, "exr")
+def frame_exr(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Response:
+    return _frame(request, services, job_id, n, "exr")
 
 
 @router.get(
     "/{job_id}/texcoords.npz",
     response_class=FileResponse,
-    responses={200: {"content": {"application/x-npz": BINARY}}, **problems(404, 409)},
+    operation_id="texcoords_npz",
+    responses=downloaded({"application/x-npz": BINARY}),
 )
-def texcoords_npz(job_id: JobId, services: Svc) -> Response:
-    return result_file(services, job_id, "texcoords.npz", "application/x-npz", "texcoords.npz")
+def texcoords_npz(job_id: JobId, services: Svc, request: Request) -> Response:
+    return result_file(
+        request, services, job_id, "texcoords.npz", "application/x-npz", "texcoords.npz"
+    )
 
 
 @router.get(
     "/{job_id}/texcoords.json",
     response_class=FileResponse,
-    responses={
-        200: {"content": {"application/json": {"schema": {"type": "object"}}}},
-        **problems(404, 409),
-    },
+    operation_id="texcoords_json",
+    responses=downloaded({"application/json": {"schema": {"type": "object"}}}),
 )
-def texcoords_json(job_id: JobId, services: Svc) -> Response:
-    return result_file(services, job_id, "texcoords.json", "application/json")
+def texcoords_json(job_id: JobId, services: Svc, request: Request) -> Response:
+    return result_file(request, services, job_id, "texcoords.json", "application/json")
 
 
 @router.get(
     "/{job_id}/report.json",
     response_class=FileResponse,
-    summary="The renderer's report: timings, work counters, GL renderer, per-layer QA",
-    responses={
-        200: {"content": {"application/json": {"schema": {"type": "object"}}}},
-        **problems(404, 409),
-    },
+    summary="The report of the render that made the job's files: timings, work counters, GL"
+    " renderer, per-layer QA",
+    operation_id="report_json",
+    responses=downloaded({"application/json": {"schema": {"type": "object"}}}),
 )
-def report_json(job_id: JobId, services: Svc) -> Response:
-    return result_file(services, job_id, "report.json", "application/json")
+def report_json(job_id: JobId, services: Svc, request: Request) -> Response:
+    return result_file(request, services, job_id, "report.json", "application/json")

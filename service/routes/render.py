@@ -2,24 +2,32 @@
 
 from __future__ import annotations
 
+import re
 import tempfile
 import time
 from pathlib import Path
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Query, Request
-from fastapi.responses import FileResponse, Response
+from fastapi.responses import FileResponse, JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
 from renderer.render import frame_name, texcoords_only
 from schemas import Scene, SceneError
-from schemas.jobs import JobStatus, ProblemDetail
+from schemas.jobs import Job, JobStatus, ProblemDetail
 from schemas.scene import TimesFrames
 from service.deps import Svc
+from service.jobs import submit
 from service.problems import ProblemError, invalid
-from service.resources import job_path
-from service.routes.common import problems, read_scene, scene_body
-from service.routes.jobs import file_response, submit
+from service.resources import job_path, to_job
+from service.routes.common import (
+    CacheQuery,
+    file_response,
+    problems,
+    read_scene,
+    scene_body,
+    use_cache,
+)
 
 router = APIRouter(prefix="/v1", tags=["render"])
 BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
@@ -58,29 +66,58 @@ def one_frame(scene: Scene, fmt: str) -> Scene:
     return scene.model_copy(update={"frames": frames, "output": out})
 
 
+def accept_header(offers: tuple[str, ...]) -> Any:
+    """The Accept header a route takes, as a pattern the schema states: media ranges that
+    name one of ``offers`` (or a wildcard), each with an optional q > 0."""
+    media = "|".join([*(re.escape(o) for o in offers), r"image/\*", r"application/\*", r"\*/\*"])
+    item = rf"\s*({media})(\s*;\s*q=(1(\.0*)?|0\.0*[1-9][0-9]*))?\s*"
+    # Stated in the schema, not enforced by FastAPI: a value outside it is a 406 (below),
+    # the status RFC 9110 gives an Accept that no offer satisfies.
+    return Header(
+        json_schema_extra={"pattern": rf"^{item}(,{item})*$"},
+        description=f"one of {', '.join(offers)} (or a wildcard), optionally with q;"
+        " anything else is a 406",
+    )
+
+
 @router.post(
     "/render",
     summary="Render frame 0 and wait for it: PNG, or EXR by Accept",
     response_class=FileResponse,
+    operation_id="render",
     openapi_extra=scene_body(),
     responses={
-        200: {"content": {"image/png": BINARY, "image/x-exr": BINARY}},
-        **problems(406, 413, 415, 422, 429, 502, 503, 504),
+        200: {
+            "content": {"image/png": BINARY, "image/x-exr": BINARY},
+            "headers": {"Location": {"schema": {"type": "string"}}},
+        },
+        202: {
+            "model": Job,
+            "description": "the wait ran out: the job goes on, see Location",
+            "headers": {
+                "Location": {"schema": {"type": "string"}},
+                "Retry-After": {"schema": {"type": "integer"}, "description": "seconds"},
+            },
+        },
+        **problems(406, 409, 413, 415, 422, 429, 502, 503),
     },
 )
 async def render(
     request: Request,
     services: Svc,
-    accept: Annotated[str | None, Header()] = None,
+    accept: Annotated[str | None, accept_header(("image/png", "image/x-exr"))] = None,
     wait_s: Annotated[
         float | None, Query(gt=0, le=3600, description="how long to wait (default: the setting)")
     ] = None,
+    cache: CacheQuery = True,
 ) -> Response:
     fmt = accepted(accept, {"image/png": "png", "image/x-exr": "exr"}, "png")
     scene = await read_scene(request, services)
-    if not services.pool.ready():
+    row, _ = await run_in_threadpool(
+        submit, services, one_frame(scene, fmt), kind="render", use_cache=use_cache(cache, request)
+    )
+    if not row.status.terminal and not services.pool.ready():
         raise ProblemError(503, "no worker is ready", headers={"Retry-After": "2"})
-    row, _ = submit(services, one_frame(scene, fmt), kind="render")
     notifier = services.store.notifier
     wake = notifier.subscribe(row.id)
     deadline = time.monotonic() + (wait_s or services.settings.render_wait_s)
@@ -88,23 +125,23 @@ async def render(
         while True:
             current = services.store.get(row.id)
             if current is None:
-                raise ProblemError(404, f"job {row.id} expired")
+                raise ProblemError(404, f"job {row.id} was deleted")
             if current.status.terminal:
                 break
             left = deadline - time.monotonic()
             if left <= 0:
-                raise ProblemError(
-                    504,
-                    f"job {row.id} did not finish in time; it goes on: see Location",
-                    headers={"Location": job_path(row.id)},
-                    job_id=row.id,
+                body = to_job(current).model_dump(mode="json", by_alias=True)
+                return JSONResponse(
+                    body,
+                    status_code=202,
+                    headers={"Location": job_path(row.id), "Retry-After": "1"},
                 )
             await notifier.wait(row.id, wake, min(left, 1.0))
     finally:
         notifier.unsubscribe(row.id, wake)
     if current.status == JobStatus.succeeded:
         media = "image/png" if fmt == "png" else "image/x-exr"
-        response = file_response(services, row.id, frame_name(0, fmt), media)
+        response = file_response(request, services, current, frame_name(0, fmt), media)
         response.headers["Location"] = job_path(row.id)
         return response
     err = current.error or {}
@@ -113,8 +150,7 @@ async def render(
         raise ProblemError(422, "the scene cannot be rendered", errors=details, job_id=row.id)
     if current.status == JobStatus.cancelled:
         raise ProblemError(409, f"job {row.id} was cancelled", job_id=row.id)
-    status = 504 if err.get("kind") == "timeout" else 502
-    raise ProblemError(status, err.get("message", "the render failed"), job_id=row.id)
+    raise ProblemError(502, err.get("message", "the render failed"), job_id=row.id)
 
 
 @router.post(
@@ -123,12 +159,19 @@ async def render(
     response_class=Response,
     openapi_extra=scene_body(),
     responses={
-        200: {"content": {"application/x-npz": BINARY, "application/json": {"schema": {}}}},
+        200: {
+            "content": {
+                "application/x-npz": BINARY,
+                "application/json": {"schema": {"$ref": "#/components/schemas/Texcoords"}},
+            }
+        },
         **problems(406, 413, 415, 422),
     },
 )
 async def texcoords(
-    request: Request, services: Svc, accept: Annotated[str | None, Header()] = None
+    request: Request,
+    services: Svc,
+    accept: Annotated[str | None, accept_header(("application/x-npz", "application/json"))] = None,
 ) -> Response:
     fmt = accepted(accept, {"application/x-npz": "npz", "application/json": "json"}, "npz")
     scene = await read_scene(request, services)

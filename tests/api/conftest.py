@@ -15,6 +15,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         tmp_path_factory.mktemp("serve"),
         workers=2,
         fault_injection=1,
+        result_cache=0,  # these tests submit the same scene again and expect a render
         limit_body_bytes=2 * 1024 * 1024,
         queue_capacity=64,
     ).start()

@@ -94,6 +94,7 @@ def test_unknown_job_is_404_problem(server: Server) -> None:
             assert r.headers["content-type"] == "application/problem+json"
             assert r.json()["status"] == 404
         assert c.delete("/v1/jobs/nope").status_code == 404
+        assert c.post("/v1/jobs/nope/cancel").status_code == 404
 
 
 def test_results_of_unfinished_job_are_409(server: Server) -> None:
@@ -104,7 +105,7 @@ def test_results_of_unfinished_job_are_409(server: Server) -> None:
             r = c.get(f"/v1/jobs/{job['id']}/{path}")
             assert r.status_code == 409, r.text
             assert "results exist once it has succeeded" in r.json()["detail"]
-        c.delete(f"/v1/jobs/{job['id']}")
+        c.post(f"/v1/jobs/{job['id']}/cancel")
         assert wait_terminal(c, job["id"])["status"] == "cancelled"
 
 
@@ -113,20 +114,20 @@ def test_cancel_running_job_stops_within_a_frame(server: Server) -> None:
         doc = scene(frames={"count": 40, "fps": 24})
         job = post(c, doc, **{"X-Texgen-Fault": "slow"}).json()
         wait_for(lambda: c.get(f"/v1/jobs/{job['id']}").json()["progress"]["frames_done"] >= 2)
-        r = c.delete(f"/v1/jobs/{job['id']}")
+        r = c.post(f"/v1/jobs/{job['id']}/cancel")
         assert r.status_code == 202
         at_cancel = r.json()["progress"]["frames_done"]
         final = wait_terminal(c, job["id"], timeout=10)
         assert final["status"] == "cancelled"
         assert final["progress"]["frames_done"] <= at_cancel + 2  # the frame in flight, at most
         assert c.get(f"/v1/jobs/{job['id']}/frames/0.png").status_code == 409
-        assert c.delete(f"/v1/jobs/{job['id']}").status_code == 200  # cancelling again: no-op
+        assert c.post(f"/v1/jobs/{job['id']}/cancel").status_code == 200  # cancelling again: no-op
 
 
 def test_cancel_finished_job_is_409(server: Server) -> None:
     with server.client() as c:
         job = wait_terminal(c, post(c, scene()).json()["id"])
-        r = c.delete(f"/v1/jobs/{job['id']}")
+        r = c.post(f"/v1/jobs/{job['id']}/cancel")
         assert r.status_code == 409
         assert r.json()["detail"] == f"job {job['id']} has already succeeded"
 

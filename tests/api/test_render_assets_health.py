@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import io
 import json
 import tempfile
@@ -35,14 +36,19 @@ def test_render_png_and_exr_by_accept(server: Server) -> None:
         assert r.headers["content-type"] == "application/problem+json"
 
 
-def test_render_timeout_is_504_with_job_id(server: Server) -> None:
+def test_render_short_wait_is_202_with_the_job(server: Server) -> None:
+    """A wait that runs out is not a server error (DESIGN §11): 202, the job, its Location and
+    Retry-After; the job goes on. Also for the smallest positive wait a client can send."""
     with server.client() as c:
-        doc = scene(output={"width": 512, "height": 512, "formats": ["png"]})
-        r = c.post("/v1/render", json=doc, params={"wait_s": 0.001})
-        assert r.status_code == 504
-        body = r.json()
-        assert body["job_id"] and r.headers["location"] == f"/v1/jobs/{body['job_id']}"
-        assert wait_terminal(c, body["job_id"])["status"] == "succeeded"  # it went on
+        for wait in (0.001, 5e-324):
+            doc = scene(output={"width": 512, "height": 512, "formats": ["png"]})
+            r = c.post("/v1/render", json=doc, params={"wait_s": wait})
+            assert r.status_code == 202, r.text
+            body = r.json()
+            assert body["status"] in ("queued", "running")
+            assert r.headers["location"] == f"/v1/jobs/{body['id']}"
+            assert int(r.headers["retry-after"]) >= 1
+            assert wait_terminal(c, body["id"])["status"] == "succeeded"  # it went on
 
 
 def test_render_invalid_scene_is_422(server: Server) -> None:
@@ -104,20 +110,56 @@ def test_assets_upload_and_use(server: Server) -> None:
         job = wait_terminal(c, c.post("/v1/jobs", json=doc).json()["id"])
         assert job["status"] == "succeeded", job["error"]
         assert job["work"]["textures_loaded"] == ["img"]
-        assert (
-            c.post(
-                "/v1/assets", content=b"hello", headers={"content-type": "text/plain"}
-            ).status_code
-            == 415
-        )
-        r = c.post(
+        assert c.get("/v1/assets/" + "f" * 64).status_code == 404
+
+
+def test_assets_are_blobs_checked_where_a_scene_names_them(server: Server) -> None:
+    """Any bytes are stored (content-addressed, answered with the type they came as); a scene
+    naming an asset whose bytes do not decode is a 422 at that asset's pointer, before a job
+    exists."""
+    with server.client() as c:
+        r = c.post("/v1/assets", content=b"hello", headers={"content-type": "text/plain"})
+        assert r.status_code == 201 and r.json()["kind"] == "other"
+        got = c.get(f"/v1/assets/{r.json()['id']}")
+        assert got.content == b"hello"
+        assert got.headers["content-type"] == "application/octet-stream"
+        text_id = r.json()["id"]
+        png_id = c.post(  # truncated
+            "/v1/assets", content=_png_bytes()[:40], headers={"content-type": "image/png"}
+        ).json()["id"]
+        empty = c.post(
             "/v1/assets",
             params={"format": "obj"},
             content=b"",
-            headers={"content-type": "model/obj"},
+            headers={"content-type": "application/octet-stream"},
         )
+        assert empty.status_code == 201 and empty.json()["size"] == 0
+        for doc, ptr in (
+            (scene(textures={"grid": {"asset": text_id}}), "/textures/grid/asset"),
+            (scene(textures={"grid": {"asset": png_id}}), "/textures/grid/asset"),
+            (scene(mesh={"asset": empty.json()["id"]}), "/mesh/asset"),
+        ):
+            r = c.post("/v1/jobs", json=doc)
+            assert r.status_code == 422, r.text
+            assert [e["pointer"] for e in r.json()["errors"]] == [ptr]
+
+
+def test_request_bytes_are_decoded_before_202(server: Server) -> None:
+    """Inline image data that is truncated, a header only or empty is the request's fault:
+    a 422 naming it, never an accepted job that fails later."""
+    png = _png_bytes()
+    with server.client() as c:
+        for data in (png[: len(png) // 2], png[:33], b""):
+            doc = scene(textures={"grid": {"data": base64.b64encode(data).decode()}})
+            r = c.post("/v1/jobs", json=doc)
+            assert r.status_code == 422, r.text
+            assert r.json()["errors"][0]["pointer"] == "/textures/grid/data"
+        doc = scene(textures={"grid": {"data": base64.b64encode(png).decode()}})
+        assert c.post("/v1/jobs", json=doc).status_code == 202
+        huge = {"positions": [[1e308, 0, 0], [0, 1, 0], [1, 0, 0]]}
+        r = c.post("/v1/jobs", json=scene(mesh=huge, layers=[], textures={}))
         assert r.status_code == 422
-        assert c.get("/v1/assets/" + "f" * 64).status_code == 404
+        assert r.json()["errors"][0]["pointer"] == "/mesh/positions/0/0"
 
 
 def _png_bytes() -> bytes:

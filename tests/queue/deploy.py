@@ -22,7 +22,8 @@ class Deployment:
 
     def __init__(self, root: Path, **settings: Any) -> None:
         self.root = root
-        self.settings = {"fault_injection": 1, **settings}
+        # the suite submits the same scene again and expects a render each time
+        self.settings = {"fault_injection": 1, "result_cache": 0, **settings}
         self.api = Server(root / "data", workers=2, **self.settings)
 
     def start(self) -> Deployment:

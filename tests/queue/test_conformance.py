@@ -66,7 +66,7 @@ def test_idempotency_and_cancel(deploy: Deploy) -> None:
         assert a.json()["id"] == b.json()["id"]
         running = submit(c, scene(frames={"count": 40, "fps": 8}), SLOW)
         wait_for(lambda: frames_done(c, running) >= 1)
-        assert c.delete(f"/v1/jobs/{running}").status_code == 202
+        assert c.post(f"/v1/jobs/{running}/cancel").status_code == 202
         job = wait_terminal(c, running, timeout=20)
         assert job["status"] == "cancelled" and job["progress"]["frames_done"] < 40
         assert c.get(f"/v1/jobs/{running}/frames/0.png").status_code == 409
@@ -132,7 +132,7 @@ def test_cancel_a_hung_job_kills_it_after_the_grace(deploy: Deploy) -> None:
     with d.client() as c:
         job_id = submit(c, scene(), {"X-Texgen-Fault": "hang"})
         wait_for(lambda: frames_done(c, job_id) >= 1)
-        assert c.delete(f"/v1/jobs/{job_id}").status_code == 202
+        assert c.post(f"/v1/jobs/{job_id}/cancel").status_code == 202
         job = wait_terminal(c, job_id, timeout=30)
         assert job["status"] == "cancelled"
         assert job["attempts"] == 1

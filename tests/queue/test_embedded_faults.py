@@ -52,7 +52,7 @@ def npz(c: httpx.Client, job_id: str) -> dict[str, bytes]:
 
 
 def test_sigkill_worker_mid_job_retries_with_identical_coordinates(tmp_path: Path) -> None:
-    srv = Server(tmp_path, workers=2, fault_injection=1).start()
+    srv = Server(tmp_path, workers=2, fault_injection=1, result_cache=0).start()
     try:
         with srv.client() as c:
             doc = scene(frames={"count": 8, "fps": 8})
@@ -75,7 +75,7 @@ def test_sigkill_worker_mid_job_retries_with_identical_coordinates(tmp_path: Pat
 
 
 def test_poison_job_fails_after_three_attempts_others_complete(tmp_path: Path) -> None:
-    srv = Server(tmp_path, workers=2, fault_injection=1).start()
+    srv = Server(tmp_path, workers=2, fault_injection=1, result_cache=0).start()
     try:
         with srv.client() as c:
             poison = submit(c, scene(), {"X-Texgen-Fault": "segfault"})
@@ -97,7 +97,7 @@ def test_poison_job_fails_after_three_attempts_others_complete(tmp_path: Path) -
 
 
 def test_hung_render_is_killed_at_the_time_limit(tmp_path: Path) -> None:
-    srv = Server(tmp_path, workers=1, fault_injection=1, time_limit_s=1.5).start()
+    srv = Server(tmp_path, workers=1, fault_injection=1, result_cache=0, time_limit_s=1.5).start()
     try:
         with srv.client() as c:
             t0 = time.monotonic()
@@ -115,7 +115,7 @@ def test_hung_render_is_killed_at_the_time_limit(tmp_path: Path) -> None:
 
 
 def test_api_killed_and_restarted_mid_queue_loses_nothing(tmp_path: Path) -> None:
-    srv = Server(tmp_path, workers=1, fault_injection=1).start()
+    srv = Server(tmp_path, workers=1, fault_injection=1, result_cache=0).start()
     doc = scene(frames={"count": 4, "fps": 8})
     with srv.client() as c:
         ids = [submit(c, doc, SLOW) for _ in range(5)]
@@ -137,7 +137,7 @@ def test_api_killed_and_restarted_mid_queue_loses_nothing(tmp_path: Path) -> Non
 
 
 def test_sigterm_drains_running_job_then_resumes_queue(tmp_path: Path) -> None:
-    srv = Server(tmp_path, workers=1, fault_injection=1, drain_grace_s=10).start()
+    srv = Server(tmp_path, workers=1, fault_injection=1, result_cache=0, drain_grace_s=10).start()
     doc = scene(frames={"count": 6, "fps": 8})
     with srv.client() as c:
         running = submit(c, doc, SLOW)
@@ -160,7 +160,7 @@ def test_sigterm_drains_running_job_then_resumes_queue(tmp_path: Path) -> None:
 
 
 def test_sigterm_grace_over_requeues_without_charging_an_attempt(tmp_path: Path) -> None:
-    srv = Server(tmp_path, workers=1, fault_injection=1, drain_grace_s=0.5).start()
+    srv = Server(tmp_path, workers=1, fault_injection=1, result_cache=0, drain_grace_s=0.5).start()
     with srv.client() as c:
         job_id = submit(c, scene(frames={"count": 20, "fps": 8}), SLOW)
         wait_for(lambda: frames_done(c, job_id) >= 1)
@@ -175,7 +175,7 @@ def test_sigterm_grace_over_requeues_without_charging_an_attempt(tmp_path: Path)
 
 
 def test_full_queue_is_429_with_retry_after(tmp_path: Path) -> None:
-    srv = Server(tmp_path, workers=1, fault_injection=1, queue_capacity=2).start()
+    srv = Server(tmp_path, workers=1, fault_injection=1, result_cache=0, queue_capacity=2).start()
     try:
         with srv.client() as c:
             doc = scene(frames={"count": 8, "fps": 8})
@@ -187,13 +187,13 @@ def test_full_queue_is_429_with_retry_after(tmp_path: Path) -> None:
             assert int(full.headers["retry-after"]) >= 1
             for r in statuses:
                 if r.status_code == 202:
-                    c.delete(f"/v1/jobs/{r.json()['id']}")
+                    c.post(f"/v1/jobs/{r.json()['id']}/cancel")
     finally:
         srv.stop()
 
 
 def test_results_expire_after_retention(tmp_path: Path) -> None:
-    srv = Server(tmp_path, workers=1, retention_s=1, cleanup_interval_s=0.2).start()
+    srv = Server(tmp_path, workers=1, result_cache=0, retention_s=1, cleanup_interval_s=0.2).start()
     try:
         with srv.client() as c:
             job_id = submit(c, scene())

@@ -1,0 +1,131 @@
+"""What the routes do with jobs, written once for both back-ends (DESIGN §11): submit a
+validated scene (its canonical JSON stored, its result key looked up), settle an attempt's
+outcome, delete a job and the files no other job shares, expire old jobs."""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import time
+from importlib import metadata
+from typing import Any
+
+from schemas import Scene, canonical
+from schemas.jobs import JobStatus
+from service import logs
+from service.backend import Store
+from service.deps import Services
+from service.problems import ProblemError
+from service.results import ResultStore
+from service.store import IdempotencyConflictError, JobRow
+
+log = logging.getLogger("texgen.jobs")
+FAULTS = ("crash", "segfault", "hang", "slow")
+
+
+def texgen_version() -> str:
+    try:
+        return metadata.version("texgen")
+    except metadata.PackageNotFoundError:  # a source tree that is not installed
+        return "0+unknown"
+
+
+def result_key(scene_json: str, png_compression: int) -> str:
+    """sha256 of what decides a result's bytes: the canonical scene, Texgen's version and the
+    PNG settings (DESIGN §11)."""
+    head = f"texgen {texgen_version()}\npng_compression {png_compression}\n"
+    return hashlib.sha256((head + scene_json).encode()).hexdigest()
+
+
+def retry_after(services: Services) -> str:
+    import math
+
+    queued = services.store.queued()
+    per_job = services.store.mean_run_s()
+    return str(max(1, math.ceil(queued * per_job / services.settings.workers)))
+
+
+def submit(
+    services: Services,
+    scene: Scene,
+    *,
+    kind: str = "job",
+    use_cache: bool = True,
+    idem_key: str | None = None,
+    fault: str | None = None,
+) -> tuple[JobRow, bool]:
+    """Store a validated scene as a job: answered from an identical succeeded job's files
+    when there is one (and ``use_cache``), else queued; 429 when the queue is full, 503
+    while draining. Returns the job and whether it is new (False: an ``idem_key`` replay)."""
+    if services.closing or services.pool.draining:
+        raise ProblemError(503, "the service is shutting down", headers={"Retry-After": "5"})
+    text = canonical(scene)
+    key = result_key(text, services.settings.png_compression)
+    fault = fault if fault in FAULTS and services.settings.fault_injection else None
+    use_cache = use_cache and services.settings.result_cache and fault is None
+    fields: dict[str, Any] = {
+        "kind": kind,
+        "scene": text,
+        "body_hash": hashlib.sha256(text.encode()).hexdigest(),
+        "result_key": key,
+        "frames_total": len(scene.times()),
+        "formats": list(scene.output.formats),
+        "texcoords": scene.output.texcoords,
+        "idem_key": idem_key,
+        "fault": fault,
+    }
+    full = services.store.queued() >= services.settings.queue_capacity
+    try:
+        row, created = services.store.create(use_cache=use_cache, **fields)
+    except IdempotencyConflictError:
+        raise ProblemError(
+            422, "this Idempotency-Key was used with a different scene", errors=[]
+        ) from None
+    if not created or row.status == JobStatus.succeeded:
+        if created:
+            services.metrics.cache_hits.inc()
+        return row, created
+    if full:  # a cache hit needs no queue room; a new render does
+        services.store.delete(row.id)
+        raise ProblemError(
+            429,
+            f"the queue holds {services.settings.queue_capacity} jobs, its capacity",
+            headers={"Retry-After": retry_after(services)},
+        )
+    services.pool.enqueue(row.id)
+    return row, created
+
+
+def remove(store: Store, results: ResultStore, job_id: str) -> None:
+    """Delete a job; its files go too unless another job (a cache hit) shares them."""
+    files = store.delete(job_id)
+    if files is not None:
+        results.remove(files)
+
+
+def settle(
+    store: Store,
+    results: ResultStore,
+    job_id: str,
+    status: JobStatus,
+    *,
+    report: dict[str, Any] | None = None,
+    error: dict[str, Any] | None = None,
+) -> bool:
+    """Record an attempt's outcome. A job deleted while it ran is gone: the files its
+    attempt published are removed, so nothing is left that no job refers to."""
+    if store.finish(job_id, status, report=report, error=error):
+        return True
+    if store.get(job_id) is None:
+        results.remove(job_id)
+    return False
+
+
+def expire(store: Store, results: ResultStore, retention_s: float) -> list[str]:
+    """Delete the jobs finished longer ago than the retention period, with the files no
+    remaining job shares. Returns their ids."""
+    gone = store.expired(time.time() - retention_s)
+    for job_id in gone:
+        remove(store, results, job_id)
+        logs.log(log, logging.INFO, "job expired", job_id=job_id)
+    return gone
