@@ -61,7 +61,14 @@ class Strict(BaseModel):
     mode still takes an array for a tuple and an integer for a number."""
 
     model_config = ConfigDict(
-        extra="forbid", frozen=True, arbitrary_types_allowed=True, strict=True
+        extra="forbid",
+        frozen=True,
+        arbitrary_types_allowed=True,
+        strict=True,
+        # a default is checked like a given value: under a limit below it (a subdivision
+        # or output size) the omitted field is refused, as the canonical form, which
+        # writes it, would be
+        validate_default=True,
     )
 
 
@@ -272,14 +279,19 @@ Camera = Annotated[
 
 def check_pose(eye: Vec3, target: Vec3, up: Vec3) -> None:
     """A look-at frame must exist: eye ≠ target, up not parallel to the view direction."""
-    f = np.subtract(target, eye)
+    # in units of the largest coordinate, so no finite input overflows (1e308 − (−1e308))
+    e, t = np.asarray(eye, dtype=np.float64), np.asarray(target, dtype=np.float64)
+    scale = max(1.0, float(np.abs(e).max()), float(np.abs(t).max()))
+    f = t / scale - e / scale
     nf = float(np.linalg.norm(f))
-    if not nf > 1e-12 * max(1.0, float(np.abs(eye).max())):
+    if not nf > 1e-12 * max(1.0, float(np.abs(e).max())) / scale:
         raise fail("must differ from eye", "target")
     u = np.asarray(up, dtype=np.float64)
-    nu = float(np.linalg.norm(u))
-    if not nu > 0:
+    top = float(np.abs(u).max())
+    if not top > 0:
         raise fail("must not be the zero vector", "up")
+    u = u / top
+    nu = float(np.linalg.norm(u))
     if float(np.linalg.norm(np.cross(f / nf, u / nu))) < 1e-9:
         raise fail("must not be parallel to the view direction (target − eye)", "up")
 

@@ -52,6 +52,13 @@ def _openapi(app: FastAPI, limits: Limits) -> dict[str, Any]:
         comps.pop(name, None)
     for ops in doc["paths"].values():
         for op in ops.values():
+            for param in op.get("parameters", []):
+                # an optional parameter is absent, never null: no query or header is "null"
+                alts = param.get("schema", {}).get("anyOf")
+                if alts and {"type": "null"} in alts and len(alts) == 2:
+                    rest = dict(param["schema"])
+                    rest.pop("anyOf")
+                    param["schema"] = {**next(a for a in alts if a != {"type": "null"}), **rest}
             for code, resp in op.get("responses", {}).items():
                 if not code.isdigit() or int(code) < 400:
                     continue

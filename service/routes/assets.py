@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi import Path as PathParam
@@ -14,12 +14,11 @@ from schemas.jobs import Asset, ProblemDetail
 from service.assets import ASSET_MEDIA, MESH_FORMATS, MESH_MEDIA, OTHER_MEDIA, sniff_image
 from service.deps import Svc
 from service.problems import ProblemError
-from service.routes.common import problems
+from service.routes.common import BINARY, problems
 
 router = APIRouter(prefix="/v1/assets", tags=["assets"])
 AssetId = Annotated[str, PathParam(pattern=r"^[0-9a-f]{64}$", description="sha256, hex")]
 MeshFormat = Literal["obj", "glb", "gltf", "ply", "stl", "off"]
-BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
 
 
 @router.post(

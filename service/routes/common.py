@@ -146,6 +146,9 @@ def file_response(
     """A result file, from the directory the job's files live in (its own, or its cache
     source's), with its sha256 as ETag; ``If-None-Match`` that matches is a 304."""
     results = services.results
+    accept = request.headers.get("accept", "")
+    if OCTET in accept and media not in accept:  # the generic binary type, when asked for
+        media = OCTET
     digest = ((row.report or {}).get("files") or {}).get(name)
     headers = {"Cache-Control": IMMUTABLE}
     if digest:
@@ -165,6 +168,17 @@ def file_response(
                 yield block
 
     return StreamingResponse(chunks(), media_type=media, headers=headers)
+
+
+OCTET = "application/octet-stream"
+BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
+
+
+def binary(*media: str) -> dict[str, Any]:
+    """Binary response content: each media type, then ``application/octet-stream`` (also
+    served, with ``Accept: application/octet-stream``), which generated clients that know
+    only that binary type (openapi-python-client) keep as bytes."""
+    return {**dict.fromkeys(media, BINARY), OCTET: BINARY}
 
 
 def downloaded(media: dict[str, Any]) -> dict[int | str, dict[str, Any]]:

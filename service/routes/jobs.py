@@ -20,6 +20,7 @@ from service.problems import ProblemError
 from service.resources import job_path, to_job
 from service.routes.common import (
     CacheQuery,
+    binary,
     downloaded,
     file_response,
     problems,
@@ -42,10 +43,8 @@ def _job_links() -> dict[str, Any]:
         "JobEvents": ("job_events", job),
         "CancelJob": ("cancel_job", job),
         "DeleteJob": ("delete_job", job),
-        "FramePng": ("frame_png", {**job, "n": 0}),
-        "TexcoordsNpz": ("texcoords_npz", job),
-        "TexcoordsJson": ("texcoords_json", job),
-        "Report": ("report_json", job),
+        "Report": ("report_json", job),  # every succeeded job has one; frames and
+        # coordinates exist only in the formats a scene asked for, so they are not linked
     }
     return {name: {"operationId": op, "parameters": params} for name, (op, params) in ops.items()}
 
@@ -254,14 +253,13 @@ def _frame(request: Request, services: Services, job_id: str, n: int, fmt: str) 
 
 
 FrameNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="frame index, from 0")]
-BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
 
 
 @router.get(
     "/{job_id}/frames/{n}.png",
     response_class=FileResponse,
     operation_id="frame_png",
-    responses=downloaded({"image/png": BINARY}),
+    responses=downloaded(binary("image/png")),
 )
 def frame_png(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Response:
     return _frame(request, services, job_id, n, "png")
@@ -271,7 +269,7 @@ def frame_png(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Res
     "/{job_id}/frames/{n}.exr",
     response_class=FileResponse,
     operation_id="frame_exr",
-    responses=downloaded({"image/x-exr": BINARY}),
+    responses=downloaded(binary("image/x-exr")),
 )
 def frame_exr(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Response:
     return _frame(request, services, job_id, n, "exr")
@@ -281,7 +279,7 @@ def frame_exr(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Res
     "/{job_id}/texcoords.npz",
     response_class=FileResponse,
     operation_id="texcoords_npz",
-    responses=downloaded({"application/x-npz": BINARY}),
+    responses=downloaded(binary("application/x-npz")),
 )
 def texcoords_npz(job_id: JobId, services: Svc, request: Request) -> Response:
     return result_file(

@@ -22,6 +22,7 @@ from service.problems import ProblemError, invalid
 from service.resources import job_path, to_job
 from service.routes.common import (
     CacheQuery,
+    binary,
     file_response,
     problems,
     read_scene,
@@ -30,12 +31,11 @@ from service.routes.common import (
 )
 
 router = APIRouter(prefix="/v1", tags=["render"])
-BINARY: dict[str, Any] = {"schema": {"type": "string", "format": "binary"}}
 
 
 def accepted(accept: str | None, offers: dict[str, str], default: str) -> str:
     """The offer (media type → key) the Accept header prefers; 406 if none is acceptable."""
-    if not accept:
+    if not accept or not accept.strip():
         return default
     best, best_q = None, 0.0
     for part in accept.split(","):
@@ -74,9 +74,9 @@ def accept_header(offers: tuple[str, ...]) -> Any:
     # Stated in the schema, not enforced by FastAPI: a value outside it is a 406 (below),
     # the status RFC 9110 gives an Accept that no offer satisfies.
     return Header(
-        json_schema_extra={"pattern": rf"^{item}(,{item})*$"},
-        description=f"one of {', '.join(offers)} (or a wildcard), optionally with q;"
-        " anything else is a 406",
+        json_schema_extra={"pattern": rf"^({item}(,{item})*)?$"},
+        description=f"one of {', '.join(offers)} (or a wildcard), optionally with q; empty"
+        " or absent: the default; anything else is a 406",
     )
 
 
@@ -88,7 +88,7 @@ def accept_header(offers: tuple[str, ...]) -> Any:
     openapi_extra=scene_body(),
     responses={
         200: {
-            "content": {"image/png": BINARY, "image/x-exr": BINARY},
+            "content": binary("image/png", "image/x-exr"),
             "headers": {"Location": {"schema": {"type": "string"}}},
         },
         202: {
@@ -161,7 +161,7 @@ async def render(
     responses={
         200: {
             "content": {
-                "application/x-npz": BINARY,
+                **binary("application/x-npz"),
                 "application/json": {"schema": {"$ref": "#/components/schemas/Texcoords"}},
             }
         },

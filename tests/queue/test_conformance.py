@@ -17,6 +17,7 @@ import pytest
 from tests.api.conftest import scene
 from tests.api.server import wait_for, wait_terminal
 from tests.queue.deploy import Deployment
+from tests.scenes import LAYERS, full
 
 pytestmark = pytest.mark.gl
 Deploy = Callable[..., Deployment]
@@ -137,3 +138,73 @@ def test_cancel_a_hung_job_kills_it_after_the_grace(deploy: Deploy) -> None:
         assert job["status"] == "cancelled"
         assert job["attempts"] == 1
         assert wait_terminal(c, submit(c, scene()))["status"] == "succeeded"
+
+
+def test_every_effect_with_every_option_succeeds(deploy: Deploy) -> None:
+    """The worker parses exactly what the API validated (the canonical scene): a layer of each
+    effect with every optional field given — the explicit texture matrix included — renders."""
+    d = deploy()
+    with d.client() as c:
+        ids = {effect: submit(c, full(effect)) for effect in sorted(LAYERS)}
+        for effect, job_id in ids.items():
+            job = wait_terminal(c, job_id)
+            assert job["status"] == "succeeded", (effect, job["error"])
+            assert job["work"]["frames_rendered"] >= 1
+
+
+def test_identical_scene_is_answered_from_the_cache(deploy: Deploy) -> None:
+    """Content-addressed results (DESIGN §11): the same scene again succeeds at once from the
+    first job's files (shared, same ETag), unless asked not to; a cancelled job is never a
+    source; files go with the last job that refers to them."""
+    d = deploy(result_cache=1)
+    with d.client() as c:
+        doc = scene()
+        first = wait_terminal(c, submit(c, doc))
+        assert first["status"] == "succeeded" and first["cached_from"] is None
+        r = c.post("/v1/jobs", json=doc)
+        assert r.status_code == 201, r.text
+        hit = r.json()
+        assert hit["status"] == "succeeded" and hit["cached_from"] == first["id"]
+        assert hit["work"]["frames_rendered"] == 0
+        assert r.headers["location"] == f"/v1/jobs/{hit['id']}"
+        a = c.get(f"/v1/jobs/{first['id']}/frames/1.png")
+        b = c.get(f"/v1/jobs/{hit['id']}/frames/1.png")
+        assert a.content == b.content and a.headers["etag"] == b.headers["etag"]
+        assert "immutable" in b.headers["cache-control"]
+        assert 'texgen_cache_hits_total 1.0' in c.get("/metrics").text
+        assert c.post("/v1/jobs", json=doc, params={"cache": "false"}).status_code == 202
+        again = c.post("/v1/jobs", json=doc, headers={"Cache-Control": "no-cache"})
+        assert again.status_code == 202
+        assert wait_terminal(c, again.json()["id"])["work"]["frames_rendered"] == 2
+        # the source deleted: the hit keeps the files; deleted too: a new render
+        assert c.delete(f"/v1/jobs/{first['id']}").status_code == 204
+        assert c.get(f"/v1/jobs/{first['id']}").status_code == 404
+        assert c.get(f"/v1/jobs/{hit['id']}/frames/1.png").content == a.content
+        # a cancelled job is never a source
+        slow = scene(frames={"count": 40, "fps": 8})
+        cancelled = submit(c, slow, SLOW)
+        c.post(f"/v1/jobs/{cancelled}/cancel")
+        assert wait_terminal(c, cancelled)["status"] == "cancelled"
+        r = c.post("/v1/jobs", json=slow)
+        assert r.status_code == 202 and r.json()["cached_from"] is None
+        c.post(f"/v1/jobs/{r.json()['id']}/cancel")
+
+
+def test_delete_removes_the_job_and_its_files(deploy: Deploy) -> None:
+    d = deploy()
+    results = d.root / "data" / "results"
+    with d.client() as c:
+        job_id = submit(c, scene())
+        assert wait_terminal(c, job_id)["status"] == "succeeded"
+        assert (results / job_id).is_dir()
+        assert c.delete(f"/v1/jobs/{job_id}").status_code == 204
+        assert not (results / job_id).exists()
+        for path in ("", "/events", "/frames/0.png", "/texcoords.npz"):
+            assert c.get(f"/v1/jobs/{job_id}{path}").status_code == 404
+        assert c.delete(f"/v1/jobs/{job_id}").status_code == 404
+        running = submit(c, scene(frames={"count": 40, "fps": 8}), SLOW)
+        wait_for(lambda: frames_done(c, running) >= 1)
+        assert c.delete(f"/v1/jobs/{running}").status_code == 204
+        assert c.get(f"/v1/jobs/{running}").status_code == 404
+        time.sleep(1.0)  # the attempt stops at its next frame and publishes nothing
+        assert not (results / running).exists()

@@ -1,0 +1,166 @@
+"""The canonical scene (DESIGN §11): ``parse(canonical(parse(x))) == parse(x)`` for every
+valid x, over scenes generated from the published JSON Schema; strict types; the schema's
+bounds are the configured limits."""
+
+from __future__ import annotations
+
+import copy
+import json
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+from schemas import Limits, Scene, SceneError, canonical, parse_scene, parse_scene_json
+from schemas.scene import scene_json_schema
+from tests.jsonschema_strategy import from_schema
+from tests.scenes import BASE, LAYERS, full
+
+SMALL = Limits(  # small, but above every default (a default is validated too)
+    vertices=1000,
+    triangles=1000,
+    output_side=256,
+    frames=4,
+    layers=2,
+    texture_side=512,
+    builtin_subdivisions=4,
+    body_bytes=4096,
+)
+
+
+def plain(scene: Scene) -> Any:
+    """A scene's values as plain JSON data (arrays included), for comparison."""
+    return json.loads(canonical(scene))
+
+
+VALID: list[int] = []
+
+
+def round_trips(doc: Any, limits: Limits = SMALL) -> None:
+    try:
+        first = parse_scene(doc, limits)
+    except SceneError:
+        return  # not a valid x: the property is about valid ones
+    VALID.append(1)
+    text = canonical(first)
+    again = parse_scene_json(text, limits)
+    assert plain(again) == plain(first)
+    assert canonical(again) == text
+    assert [type(a) for a in again.layers] == [type(a) for a in first.layers]
+    assert type(again.mesh) is type(first.mesh) and type(again.quality) is type(first.quality)
+
+
+def scenes_from_schema() -> st.SearchStrategy[Any]:
+    """Scenes drawn from the JSON Schema, with textures the layers can name (a cross
+    reference the schema cannot state), so most draws are valid."""
+    schema = scene_json_schema(SMALL)
+    schema["properties"]["textures"] = {
+        "type": "object",
+        "properties": {"t": schema["properties"]["textures"]["additionalProperties"]},
+        "required": ["t"],
+        "additionalProperties": False,
+    }
+    for name in ("MatrixLayer", "ProjectorLayer", "SphereMapLayer"):
+        schema["$defs"][name]["properties"]["texture"] = {"const": "t"}
+    return from_schema(schema)
+
+
+@settings(
+    max_examples=120,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(scenes_from_schema())
+@example({**full("matrix_explicit")})
+@example({**full("matrix_trs")})
+@example({**full("projector")})
+@example({**full("sphere_map")})
+@example({**BASE, "layers": list(LAYERS.values())[:2], "quality": {"texgen_stage": "fragment"}})
+def test_canonical_round_trip(doc: Any) -> None:
+    round_trips(doc, Limits() if doc.get("textures", {}).get("grid") else SMALL)
+
+
+def test_the_round_trip_saw_valid_scenes() -> None:
+    """The property is only as good as its valid draws: most of them must be valid."""
+    assert len(VALID) >= 20, len(VALID)
+
+
+@pytest.mark.parametrize("effect", sorted(LAYERS))
+def test_every_optional_field_given_is_valid_and_survives(effect: str) -> None:
+    scene = parse_scene(full(effect))
+    back = parse_scene_json(canonical(scene))
+    assert plain(back) == plain(scene)
+
+
+def test_explicit_matrix_with_defaults_in_the_stored_form() -> None:
+    """The issue's bug: the stored JSON carries every default, and a presence check rejected
+    it. Giving a TRS field *with* a matrix is still an error (by value)."""
+    scene = parse_scene(full("matrix_explicit"))
+    stored = json.loads(canonical(scene))
+    assert stored["layers"][0]["offset"] == [0.0, 0.0]
+    parse_scene_json(canonical(scene))
+    doc = copy.deepcopy(full("matrix_explicit"))
+    doc["layers"][0]["offset"] = [0.5, 0]
+    with pytest.raises(SceneError) as err:
+        parse_scene(doc)
+    assert err.value.errors[0].pointer == "/layers/0/offset"
+
+
+def test_canonical_is_sorted_compact_and_shortest() -> None:
+    text = canonical(parse_scene({"mesh": {"builtin": "cube"}, "base_color": [0.1, 1, 1, 1]}))
+    assert " " not in text.replace("uv-grid", "")
+    data = json.loads(text)
+    assert list(data) == sorted(data)
+    assert '"base_color":[0.1,1.0,1.0,1.0]' in text
+
+
+@pytest.mark.parametrize(
+    ("patch", "ptr"),
+    [
+        ({"mesh": {"builtin": "sphere", "subdivisions": "4"}}, "/mesh/subdivisions"),
+        ({"textures": {"t": {"builtin": "checker", "linear": "yes"}}}, "/textures/t/linear"),
+        ({"textures": {"t": {"builtin": "checker", "linear": 0}}}, "/textures/t/linear"),
+        ({"frames": {"count": True}}, "/frames/count"),
+        ({"output": {"width": 16.5}}, "/output/width"),
+        ({"base_color": ["1", 1, 1, 1]}, "/base_color/0"),
+    ],
+)
+def test_no_silent_coercion(patch: dict[str, Any], ptr: str) -> None:
+    with pytest.raises(SceneError) as err:
+        parse_scene({"mesh": {"builtin": "cube"}, **patch})
+    assert [e.pointer for e in err.value.errors] == [ptr]
+
+
+def test_schema_bounds_are_the_configured_limits() -> None:
+    limits = Limits(output_side=640, frames=12, layers=3, texture_side=128)
+    schema = scene_json_schema(limits)
+    defs = schema["$defs"]
+    assert defs["Output"]["properties"]["width"]["maximum"] == 640
+    assert defs["Output"]["properties"]["formats"]["uniqueItems"] is True
+    assert defs["CountFrames"]["properties"]["count"]["maximum"] == 12
+    assert defs["TimesFrames"]["properties"]["times"]["maxItems"] == 12
+    assert schema["properties"]["layers"]["maxItems"] == 3
+    assert defs["BuiltinTexture"]["properties"]["size"]["maximum"] == 128
+    assert defs["BuiltinMesh"]["properties"]["subdivisions"]["maximum"] == 256
+    # and validation enforces exactly those bounds
+    parse_scene({"mesh": {"builtin": "cube"}, "output": {"width": 640}}, limits)
+    with pytest.raises(SceneError):
+        parse_scene({"mesh": {"builtin": "cube"}, "output": {"width": 641}}, limits)
+
+
+def test_work_budget_bounds_the_product() -> None:
+    """Each limit alone holds (1000 frames, 4096²) but their product is refused, naming it."""
+    doc = {
+        "mesh": {"builtin": "cube"},
+        "frames": {"count": 1000},
+        "output": {"width": 4096, "height": 4096, "formats": ["png", "exr"]},
+    }
+    with pytest.raises(SceneError) as err:
+        parse_scene(doc)
+    assert err.value.errors[0].pointer == "/frames/count"
+    assert "work budget" in err.value.errors[0].message
+    parse_scene({**doc, "frames": {"count": 60}})
+    with pytest.raises(SceneError) as err:
+        parse_scene({**doc, "frames": {"count": 60}}, Limits(output_bytes=10**9))
+    assert "TEXGEN_LIMIT_OUTPUT_BYTES" in err.value.errors[0].message
