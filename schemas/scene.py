@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -36,6 +37,23 @@ Mat3 = tuple[Vec3, Vec3, Vec3]
 Mat4 = tuple[Vec4, Vec4, Vec4, Vec4]
 Color = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+# Frustum ranges: wide, but inside what tests/stability proves finite (a 5e-324° field of
+# view or a 1e-320 aspect would overflow the projection matrix); stated in the schema.
+FovDeg = Annotated[float, Field(ge=1e-6, lt=180, allow_inf_nan=False)]
+Depth = Annotated[float, Field(ge=1e-9, le=1e15, allow_inf_nan=False)]
+Extent = Annotated[float, Field(ge=1e-6, le=1e6, allow_inf_nan=False)]
+
+def _integer(value: Any) -> Any:
+    """An integer choice takes integers only: a Literal alone would take ``true`` for 1 and
+    ``4.0`` for 4 (they compare equal)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise PydanticCustomError("int_type", "Input should be a valid integer")
+    return value
+
+
+IntegerOnly = BeforeValidator(_integer)
+IntegerSchema = Field(json_schema_extra={"type": "integer"})
+"""Annotations of an integer ``Literal``: integers only, and the schema says so."""
 
 MESH_FORMATS = ("obj", "glb", "gltf", "ply", "stl", "off")
 
@@ -240,10 +258,10 @@ class LookAtCamera(Strict):
     eye: Vec3 = (0.0, 0.0, 3.0)
     target: Vec3 = (0.0, 0.0, 0.0)
     up: Vec3 = (0.0, 1.0, 0.0)
-    fov_y_deg: float = Field(45.0, gt=0, lt=180, allow_inf_nan=False)
-    near: Positive = 0.1
-    far: Positive = 100.0
-    aspect: Positive | None = Field(None, description="default: output width / height")
+    fov_y_deg: FovDeg = 45.0
+    near: Depth = 0.1
+    far: Depth = 100.0
+    aspect: Extent | None = Field(None, description="default: output width / height")
 
     @model_validator(mode="after")
     def _frame(self) -> LookAtCamera:
@@ -454,11 +472,11 @@ class ProjectorLayer(LayerBase):
     target: Vec3
     up: Vec3 = (0.0, 1.0, 0.0)
     projection: Literal["perspective", "orthographic"] = "perspective"
-    fov_y_deg: float = Field(30.0, gt=0, lt=180, allow_inf_nan=False)
-    height: Positive = Field(2.0, description="orthographic: the extent along up")
-    aspect: Positive | None = Field(None, description="default: the texture's width / height")
-    near: Positive = 0.1
-    far: Positive = 100.0
+    fov_y_deg: FovDeg = 30.0
+    height: Extent = Field(2.0, description="orthographic: the extent along up")
+    aspect: Extent | None = Field(None, description="default: the texture's width / height")
+    near: Depth = 0.1
+    far: Depth = 100.0
     backface: Literal["normal", "lighting", "none"] = "normal"
     depth_clip: bool = False
 
@@ -539,7 +557,7 @@ class Output(Strict):
     width: int = Field(256, ge=1)
     height: int = Field(256, ge=1)
     formats: list[Literal["png", "exr"]] = Field(default_factory=lambda: ["png"])  # type: ignore[arg-type]
-    png_bits: Literal[8, 16] = 8
+    png_bits: Annotated[Literal[8, 16], IntegerOnly, IntegerSchema] = 8
     exr_type: Literal["half", "float"] = "half"
     background: Color = (0.0, 0.0, 0.0, 0.0)
     texcoords: Literal["npz", "json", "none"] = "npz"
@@ -580,8 +598,8 @@ class QualityKnobs(Strict):
 
     texgen_stage: Literal["vertex", "fragment"] = "vertex"
     projective_divide: Literal["fragment", "vertex"] = "fragment"
-    msaa: Literal[0, 2, 4, 8] = 4
-    supersample: Literal[1, 2, 4] = 1
+    msaa: Annotated[Literal[0, 2, 4, 8], IntegerOnly, IntegerSchema] = 4
+    supersample: Annotated[Literal[1, 2, 4], IntegerOnly, IntegerSchema] = 1
     filter: Literal["layer", "nearest", "linear", "trilinear"] = "layer"
     anisotropy: int | None = Field(None, ge=1, le=16)
     coords_precision: Literal["f32", "f64"] = "f64"

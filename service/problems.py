@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import re
 from http import HTTPStatus
 from typing import Any
 
@@ -80,16 +81,15 @@ def _param_errors(exc: RequestValidationError) -> list[ProblemDetail]:
 
 
 def allowed_methods(app: FastAPI, request: Request) -> list[str]:
-    """Every method some route offers at this path. Starlette's 405 names only the first
-    matching route's methods; a path served by several routes (GET and DELETE on a job)
-    needs them all in ``Allow``."""
-    from starlette.routing import Match
-
+    """Every method the API document lists for this path. Starlette's 405 names only the
+    first matching route's methods; a path served by several routes (GET and DELETE on a
+    job) needs them all in ``Allow``, exactly as documented."""
     methods: set[str] = set()
-    for route in app.router.routes:
-        match, _ = route.matches(request.scope)
-        if match != Match.NONE:
-            methods.update(getattr(route, "methods", None) or ())
+    for template, ops in app.openapi().get("paths", {}).items():
+        parts = re.split(r"(\{[^}]+\})", template)
+        pattern = "".join("[^/]+" if p.startswith("{") else re.escape(p) for p in parts)
+        if re.fullmatch(pattern, request.url.path):
+            methods.update(m.upper() for m in ops)
     return sorted(methods)
 
 
