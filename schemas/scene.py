@@ -43,6 +43,7 @@ FovDeg = Annotated[float, Field(ge=1e-6, lt=180, allow_inf_nan=False)]
 Depth = Annotated[float, Field(ge=1e-9, le=1e15, allow_inf_nan=False)]
 Extent = Annotated[float, Field(ge=1e-6, le=1e6, allow_inf_nan=False)]
 
+
 def _integer(value: Any) -> Any:
     """An integer choice takes integers only: a Literal alone would take ``true`` for 1 and
     ``4.0`` for 4 (they compare equal)."""

@@ -84,7 +84,8 @@ def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
     text = {
         404: "no such job, frame or asset",
         406: "the Accept header asks for a type this route cannot give",
-        409: "the job has not succeeded (or has finished and cannot be cancelled)",
+        409: "the job has not succeeded, was not asked for that output, or has finished and"
+        " cannot be cancelled",
         413: "the body is over the size limit",
         415: "the body's content type is not accepted",
         422: "invalid input: `errors` names each field by JSON pointer",

@@ -243,7 +243,8 @@ def result_file(
 def _frame(request: Request, services: Services, job_id: str, n: int, fmt: str) -> Response:
     row = succeeded_row(services, job_id)
     if fmt not in row.formats:
-        raise ProblemError(404, f"job {job_id} was not asked for {fmt} frames")
+        # the job exists and has succeeded; what it was asked to make conflicts: 409
+        raise ProblemError(409, f"job {job_id} was not asked for {fmt} frames")
     if n >= row.frames_total:
         raise ProblemError(
             404, f"job {job_id} has {row.frames_total} frames (0 to {row.frames_total - 1})"
@@ -282,9 +283,7 @@ def frame_exr(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Res
     responses=downloaded(binary("application/x-npz")),
 )
 def texcoords_npz(job_id: JobId, services: Svc, request: Request) -> Response:
-    return result_file(
-        request, services, job_id, "texcoords.npz", "application/x-npz", "texcoords.npz"
-    )
+    return _texcoords(request, services, job_id, "npz")
 
 
 @router.get(
@@ -294,7 +293,18 @@ def texcoords_npz(job_id: JobId, services: Svc, request: Request) -> Response:
     responses=downloaded({"application/json": {"schema": {"type": "object"}}}),
 )
 def texcoords_json(job_id: JobId, services: Svc, request: Request) -> Response:
-    return result_file(request, services, job_id, "texcoords.json", "application/json")
+    return _texcoords(request, services, job_id, "json")
+
+
+def _texcoords(request: Request, services: Services, job_id: str, fmt: str) -> Response:
+    row = succeeded_row(services, job_id)
+    if row.texcoords != fmt:
+        asked = "no coordinates" if row.texcoords == "none" else f"{row.texcoords} coordinates"
+        raise ProblemError(409, f"job {job_id} was asked for {asked} (output.texcoords)")
+    if fmt == "npz":
+        name, media = "texcoords.npz", "application/x-npz"
+        return file_response(request, services, row, name, media, name)
+    return file_response(request, services, row, "texcoords.json", "application/json")
 
 
 @router.get(

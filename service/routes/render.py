@@ -69,7 +69,8 @@ def one_frame(scene: Scene, fmt: str) -> Scene:
 def accept_header(offers: tuple[str, ...]) -> Any:
     """The Accept header a route takes, as a pattern the schema states: media ranges that
     name one of ``offers`` (or a wildcard), each with an optional q > 0."""
-    media = "|".join([*(re.escape(o) for o in offers), r"image/\*", r"application/\*", r"\*/\*"])
+    ranges = sorted({o.split("/")[0] + "/*" for o in offers})  # image/* for images
+    media = "|".join(re.escape(m) for m in (*offers, *ranges, "*/*"))
     item = rf"\s*({media})(\s*;\s*q=(1(\.0*)?|0\.0*[1-9][0-9]*))?\s*"
     # Stated in the schema, not enforced by FastAPI: a value outside it is a 406 (below),
     # the status RFC 9110 gives an Accept that no offer satisfies.

@@ -64,9 +64,11 @@ def test_submit_status_results(server: Server, tmp_path) -> None:  # type: ignor
             np.testing.assert_array_equal(got[k], ref[k])
         report = c.get(links["report"]).json()
         assert report["gl_renderer"]
-        # results of a succeeded job that are not there
+        # results of a succeeded job that are not there: a frame past the last is 404; a
+        # format the scene did not ask for conflicts with what the job is: 409
         assert c.get(f"/v1/jobs/{job['id']}/frames/2.png").status_code == 404
-        assert c.get(f"/v1/jobs/{job['id']}/texcoords.json").status_code == 404
+        r = c.get(f"/v1/jobs/{job['id']}/texcoords.json")
+        assert r.status_code == 409 and "output.texcoords" in r.json()["detail"]
 
 
 def test_texcoords_json_and_exr_only(server: Server) -> None:
@@ -75,7 +77,7 @@ def test_texcoords_json_and_exr_only(server: Server) -> None:
         job = wait_terminal(c, post(c, doc).json()["id"])
         assert job["status"] == "succeeded"
         assert c.get(job["links"]["frames"][0]).status_code == 200
-        assert c.get(f"/v1/jobs/{job['id']}/frames/0.png").status_code == 404
+        assert c.get(f"/v1/jobs/{job['id']}/frames/0.png").status_code == 409
         data = c.get(job["links"]["texcoords"]).json()
         assert data["layers"][0]["components"] == ["s", "t"]
         assert len(data["times"]) == 2

@@ -171,7 +171,7 @@ def test_identical_scene_is_answered_from_the_cache(deploy: Deploy) -> None:
         b = c.get(f"/v1/jobs/{hit['id']}/frames/1.png")
         assert a.content == b.content and a.headers["etag"] == b.headers["etag"]
         assert "immutable" in b.headers["cache-control"]
-        assert 'texgen_cache_hits_total 1.0' in c.get("/metrics").text
+        assert "texgen_cache_hits_total 1.0" in c.get("/metrics").text
         assert c.post("/v1/jobs", json=doc, params={"cache": "false"}).status_code == 202
         again = c.post("/v1/jobs", json=doc, headers={"Cache-Control": "no-cache"})
         assert again.status_code == 202
