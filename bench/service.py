@@ -1,8 +1,9 @@
-"""Service benchmark: overhead of a tiny job, start-up to first job, 2 workers vs 1, and
-frames/s of a 48-frame 1024² PNG job against its bound, all against real ``texgen serve``
-subprocesses on loopback.
+"""Service benchmark: overhead of a tiny job, an identical repeated job answered from the
+result cache beside a rendered one, start-up to first job, 2 workers vs 1, and frames/s of a
+48-frame 1024² PNG job against its bound, all against real ``texgen serve`` subprocesses on
+loopback.
 
-    .venv/bin/python bench/service.py [--runs 30] [--jobs 12] [--frames 48]
+    .venv/bin/python bench/service.py [--runs 30] [--jobs 12] [--frames 48] [--latency-only]
 """
 
 from __future__ import annotations
@@ -61,6 +62,41 @@ def wait_done(c: httpx.Client, job_id: str, timeout: float = 600) -> dict[str, A
     return job
 
 
+NO_CACHE = {"cache": "false"}  # these figures are about rendering: never a cache hit
+
+
+def post(c: httpx.Client, doc: dict[str, Any]) -> dict[str, Any]:
+    job: dict[str, Any] = c.post("/v1/jobs", json=doc, params=NO_CACHE).json()
+    return job
+
+
+def bench_cached(srv: Server, runs: int) -> dict[str, float]:
+    """An identical repeated job (DESIGN §11): POST /v1/jobs answers from the first job's
+    files, already succeeded, beside the same job rendered (cache=false, followed to its
+    final event). Milliseconds per job, as a client sees it."""
+    doc = tiny(777)
+    hit_ms, render_ms = [], []
+    with srv.client() as c:
+        wait_done(c, c.post("/v1/jobs", json=doc).json()["id"])
+        for _ in range(3):  # warm both paths
+            c.post("/v1/jobs", json=doc).raise_for_status()
+            wait_done(c, post(c, doc)["id"])
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            r = c.post("/v1/jobs", json=doc)
+            hit_ms.append((time.perf_counter() - t0) * 1e3)
+            assert r.status_code == 201 and r.json()["status"] == "succeeded", r.text
+            t0 = time.perf_counter()
+            wait_done(c, post(c, doc)["id"])
+            render_ms.append((time.perf_counter() - t0) * 1e3)
+    return {
+        "hit_p50": statistics.median(hit_ms),
+        "hit_p90": pct(hit_ms, 0.9),
+        "render_p50": statistics.median(render_ms),
+        "render_p90": pct(render_ms, 0.9),
+    }
+
+
 def pct(xs: list[float], q: float) -> float:
     xs = sorted(xs)
     return xs[min(len(xs) - 1, round(q * (len(xs) - 1)))]
@@ -74,12 +110,12 @@ def bench_latency(srv: Server, runs: int) -> list[tuple[str, float, float, float
         render_ms, own_ms, job_ms, job_own = [], [], [], []
         for i in range(runs):
             t0 = time.perf_counter()
-            r = c.post("/v1/render", json=tiny(100 + i))
+            r = c.post("/v1/render", json=tiny(100 + i), params=NO_CACHE)
             render_ms.append((time.perf_counter() - t0) * 1e3)
             r.raise_for_status()
             own_ms.append(c.get(r.headers["location"]).json()["timings"]["total"])
             t0 = time.perf_counter()
-            job = c.post("/v1/jobs", json=tiny(10_000 + i)).json()
+            job = c.post("/v1/jobs", json=tiny(10_000 + i), params=NO_CACHE).json()
             done = wait_done(c, job["id"])
             c.get(done["links"]["frames"][0]).raise_for_status()
             job_ms.append((time.perf_counter() - t0) * 1e3)
@@ -117,12 +153,10 @@ def bench_throughput(
     try:
         with srv.client() as c:
             for i in range(workers * 2):
-                wait_done(c, c.post("/v1/jobs", json=medium(90_000 + i)).json()["id"])
+                wait_done(c, post(c, medium(90_000 + i))["id"])
             for r in range(rounds):
                 t0 = time.perf_counter()
-                ids = [
-                    c.post("/v1/jobs", json=medium(r * 1000 + i)).json()["id"] for i in range(jobs)
-                ]
+                ids = [post(c, medium(r * 1000 + i))["id"] for i in range(jobs)]
                 for job_id in ids:
                     assert wait_done(c, job_id)["status"] == "succeeded"
                 walls.append(time.perf_counter() - t0)
@@ -180,11 +214,9 @@ def bench_frames(data: Path, frames: int, level: int) -> dict[str, float]:
     doc["output"] = {"width": 1024, "height": 1024, "formats": ["png"], "texcoords": "none"}
     try:
         with srv.client() as c:
-            wait_done(
-                c, c.post("/v1/jobs", json={**doc, "base_color": [1, 1, 1, 0.5]}).json()["id"]
-            )
+            wait_done(c, post(c, {**doc, "base_color": [1, 1, 1, 0.5]})["id"])
             t0 = time.perf_counter()
-            job = wait_done(c, c.post("/v1/jobs", json=doc).json()["id"])
+            job = wait_done(c, post(c, doc)["id"])
             wall = time.perf_counter() - t0
             assert job["status"] == "succeeded", job
             tm = job["timings"]
@@ -219,6 +251,9 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=12)
     ap.add_argument("--frames", type=int, default=48)
     ap.add_argument("--json", help="also write the figures here")
+    ap.add_argument(
+        "--latency-only", action="store_true", help="only the tiny-job and cache-hit tables"
+    )
     ap.add_argument("--isolated", type=int, metavar="LEVEL", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.isolated is not None:
@@ -232,6 +267,7 @@ def main() -> None:
             with srv.client() as c:
                 gl = c.get("/readyz").json()["workers"][0]["gl_renderer"]
             lat = bench_latency(srv, args.runs)
+            cached = bench_cached(srv, args.runs)
         finally:
             srv.stop()
         print(f"GL: {gl}; {CORES} cores\n")
@@ -240,6 +276,21 @@ def main() -> None:
         for name, total, own, over in lat:
             print(f"| {name} | {total:.1f} | {own:.1f} | {over:.1f} |")
         out["latency"] = lat
+        print(f"\nAn identical repeated job through POST /v1/jobs, {args.runs} runs (target: a")
+        print("cache hit ≤ 5 ms p50):\n| job | p50 ms | p90 ms |\n|---|---|---|")
+        print(
+            f"| cache hit (201, succeeded at once) | {cached['hit_p50']:.2f} |"
+            f" {cached['hit_p90']:.2f} |"
+        )
+        print(
+            f"| rendered (cache=false, to its final event) | {cached['render_p50']:.1f} |"
+            f" {cached['render_p90']:.1f} |"
+        )
+        out["cached"] = cached
+        if args.latency_only:
+            if args.json:
+                Path(args.json).write_text(json.dumps(out, indent=2))
+            return
 
         ready, first, total = bench_startup(root / "startup")
         print("\nStart-up (texgen serve, 2 workers):")
