@@ -40,7 +40,7 @@ Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 # Frustum ranges: wide, but inside what tests/stability proves finite (a 5e-324° field of
 # view or a 1e-320 aspect would overflow the projection matrix); stated in the schema.
 FovDeg = Annotated[float, Field(ge=1e-6, lt=180, allow_inf_nan=False)]
-Depth = Annotated[float, Field(ge=1e-9, le=1e15, allow_inf_nan=False)]
+Depth = Annotated[float, Field(gt=0, le=1e150, allow_inf_nan=False)]  # 2·far·near finite
 Extent = Annotated[float, Field(ge=1e-6, le=1e6, allow_inf_nan=False)]
 
 

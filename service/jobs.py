@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import math
 import time
 from importlib import metadata
 from typing import Any
@@ -38,8 +39,7 @@ def result_key(scene_json: str, png_compression: int) -> str:
 
 
 def retry_after(services: Services) -> str:
-    import math
-
+    """Seconds until the queue has room, estimated from its depth and the mean run time."""
     queued = services.store.queued()
     per_job = services.store.mean_run_s()
     return str(max(1, math.ceil(queued * per_job / services.settings.workers)))

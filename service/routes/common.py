@@ -97,7 +97,7 @@ def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
     out: dict[int | str, dict[str, Any]] = {}
     for c in codes:
         entry: dict[str, Any] = {"description": text[c]}
-        if c == 429:
+        if c in (429, 503):
             entry["headers"] = {
                 "Retry-After": {"schema": {"type": "integer"}, "description": "seconds"}
             }

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -21,6 +22,24 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     ).start()
     yield srv
     srv.stop()
+
+
+TIGHT: dict[str, Any] = {
+    # a server whose limits keep every schema-valid scene cheap to render (256² output,
+    # 8 frames, small meshes and textures): what the schemathesis runs talk to
+    "workers": 2,
+    "queue_capacity": 16,
+    "render_wait_s": 10,
+    "time_limit_s": 30,
+    "limit_output_side": 256,
+    "limit_frames": 8,
+    "limit_vertices": 20000,
+    "limit_triangles": 40000,
+    "limit_builtin_subdivisions": 16,
+    "limit_texture_side": 256,
+    "limit_texture_pixels": 4 * 256 * 256,
+    "limit_body_bytes": 1024 * 1024,
+}
 
 
 def scene(**over: object) -> dict[str, object]:

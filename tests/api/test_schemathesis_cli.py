@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.api.conftest import TIGHT
 from tests.api.server import Server
 
 pytestmark = pytest.mark.gl
@@ -29,21 +30,7 @@ CASES_PER_OPERATION = 25
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    srv = Server(
-        tmp_path_factory.mktemp("st-cli"),
-        workers=2,
-        queue_capacity=16,
-        render_wait_s=10,
-        time_limit_s=30,
-        limit_output_side=256,
-        limit_frames=8,
-        limit_vertices=20000,
-        limit_triangles=40000,
-        limit_builtin_subdivisions=16,
-        limit_texture_side=256,
-        limit_texture_pixels=4 * 256 * 256,
-        limit_body_bytes=1024 * 1024,
-    ).start()
+    srv = Server(tmp_path_factory.mktemp("st-cli"), **TIGHT).start()
     yield srv
     srv.stop()
 

@@ -208,3 +208,22 @@ def test_delete_removes_the_job_and_its_files(deploy: Deploy) -> None:
         assert c.get(f"/v1/jobs/{running}").status_code == 404
         time.sleep(1.0)  # the attempt stops at its next frame and publishes nothing
         assert not (results / running).exists()
+
+
+def test_retention_keeps_shared_files_until_the_last_job(deploy: Deploy) -> None:
+    """Retention counts references: the cache source expires first, its files stay for the
+    job that shares them, and go with it."""
+    d = deploy(result_cache=1, retention_s=4, cleanup_interval_s=0.2)
+    results = d.root / "data" / "results"
+    with d.client() as c:
+        source = submit(c, scene())
+        assert wait_terminal(c, source)["status"] == "succeeded"
+        time.sleep(2.0)  # the hit expires 2 s after its source: time for the reaper to run
+        r = c.post("/v1/jobs", json=scene())
+        assert r.status_code == 201 and r.json()["cached_from"] == source
+        hit = r.json()["id"]
+        wait_for(lambda: c.get(f"/v1/jobs/{source}").status_code == 404, timeout=20)
+        assert (results / source).is_dir()  # the files are the hit's too
+        assert c.get(f"/v1/jobs/{hit}/frames/0.png").status_code == 200
+        wait_for(lambda: c.get(f"/v1/jobs/{hit}").status_code == 404, timeout=20)
+        wait_for(lambda: not (results / source).exists(), timeout=5)
