@@ -450,7 +450,8 @@ class MatrixLayer(LayerBase):
                 raise fail("must be affine: its last row must be [0, 0, 1]", "matrix", "2")
             # By value, not by presence: the canonical form (``canonical``) writes every field,
             # so a check on which fields were given would reject the service's own copy.
-            for name in ("offset", "rotate_deg", "scale", "center"):
+            # (``center`` stays allowed: it is the pivot of ``rotate_deg_per_s``)
+            for name in ("offset", "rotate_deg", "scale"):
                 if getattr(self, name) != type(self).model_fields[name].default:
                     raise fail(
                         "cannot be given together with 'matrix' (leave it at its default)", name

@@ -48,8 +48,9 @@ LAYERS: dict[str, dict[str, Any]] = {
         "address": "repeat",
         "source": "uv",
         "matrix": [[2, 0, 0.25], [0, 2, -0.1], [0, 0, 1]],
+        "center": [0.25, 0.75],
         "scroll_per_s": [0.1, 0],
-        "rotate_deg_per_s": 0,
+        "rotate_deg_per_s": 12,
     },
     "matrix_trs": {
         **SAMPLER,

@@ -172,14 +172,22 @@ def test_identical_scene_is_answered_from_the_cache(deploy: Deploy) -> None:
         assert a.content == b.content and a.headers["etag"] == b.headers["etag"]
         assert "immutable" in b.headers["cache-control"]
         assert "texgen_cache_hits_total 1.0" in c.get("/metrics").text
-        assert c.post("/v1/jobs", json=doc, params={"cache": "false"}).status_code == 202
+        fresh = c.post("/v1/jobs", json=doc, params={"cache": "false"})
+        assert fresh.status_code == 202
         again = c.post("/v1/jobs", json=doc, headers={"Cache-Control": "no-cache"})
         assert again.status_code == 202
         assert wait_terminal(c, again.json()["id"])["work"]["frames_rendered"] == 2
-        # the source deleted: the hit keeps the files; deleted too: a new render
+        wait_terminal(c, fresh.json()["id"])
+        # the source deleted: the hit keeps the files
         assert c.delete(f"/v1/jobs/{first['id']}").status_code == 204
         assert c.get(f"/v1/jobs/{first['id']}").status_code == 404
         assert c.get(f"/v1/jobs/{hit['id']}/frames/1.png").content == a.content
+        # every job of this scene deleted: none is a source, the next one renders
+        for job_id in (hit["id"], fresh.json()["id"], again.json()["id"]):
+            assert c.delete(f"/v1/jobs/{job_id}").status_code == 204
+        r = c.post("/v1/jobs", json=doc)
+        assert r.status_code == 202 and r.json()["cached_from"] is None
+        assert wait_terminal(c, r.json()["id"])["work"]["frames_rendered"] == 2
         # a cancelled job is never a source
         slow = scene(frames={"count": 40, "fps": 8})
         cancelled = submit(c, slow, SLOW)
