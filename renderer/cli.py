@@ -124,7 +124,14 @@ def parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render a scene to frames, coordinates and a report")
     r.add_argument("scene", help="scene JSON file, or - for standard input")
     r.add_argument("-o", "--out", required=True, help="output directory")
-    r.add_argument("--png-compression", type=int, default=6, choices=range(10), metavar="0-9")
+    r.add_argument(
+        "--png-compression",
+        type=int,
+        default=1,
+        choices=range(10),
+        metavar="0-9",
+        help="1 (default): fpng for 8-bit frames, the fastest; 0 and 2–9: zlib at that level",
+    )
     r.add_argument("-q", "--quiet", action="store_true")
     r.set_defaults(func=cmd_render)
     t = sub.add_parser("texcoords", help="texture coordinates only (numpy, no GL)")

@@ -1,4 +1,5 @@
-"""Frame files through OpenImageIO: PNG (sRGB, 8/16-bit) and EXR (linear, half/float).
+"""Frame files: PNG (sRGB, 8/16-bit) and EXR (linear, half/float) through OpenImageIO, and
+8-bit PNG at the fast level through fpng (the same pixels).
 
 Frames arrive as linear RGBA float32, top row first; files are written top row first.
 """
@@ -90,14 +91,50 @@ def _write(
         out.close()
 
 
+FPNG_LEVEL = 1
+"""The compression level at which 8-bit frames go through fpng (Rich Geldreich's fast PNG
+encoder), 5–7× faster than OIIO's zlib at 1024² and a few % larger (bench/png.py) — when
+every alpha is 0 or 255. OIIO de-associates partial alpha on write (it divides colour by
+alpha), which fpng does not, so a frame with partial alpha (antialiased edges over a
+transparent background) goes through OIIO and its pixels stay what they were. Other levels,
+and 16-bit frames, go through OIIO's libpng."""
+
+
+@cache
+def _fpng() -> Any:
+    try:
+        import fpng
+
+        return fpng
+    except ImportError:  # no wheel for this platform: OIIO writes every level
+        return None
+
+
+def binary_alpha(pixels: NDArray[np.uint8] | NDArray[np.uint16]) -> bool:
+    """Every alpha is 0 or 255 (where OIIO and fpng write the same pixels)."""
+    alpha = pixels[..., 3]
+    return bool(np.all((alpha == 0) | (alpha == 255)))
+
+
 def write_png(path: Path, frame: F32, *, bits: int = 8, compression: int = 6) -> None:
+    pixels = to_png_pixels(frame, bits)
+    fast = _fpng() if bits == 8 and compression == FPNG_LEVEL else None
+    if fast is not None and binary_alpha(pixels):
+        path.write_bytes(fast.from_ndarray(pixels))
+        return
+    write_png_oiio(path, pixels, compression)
+
+
+def write_png_oiio(
+    path: Path, pixels: NDArray[np.uint8] | NDArray[np.uint16], compression: int
+) -> None:
+    """Quantised pixels through OIIO's libpng writer (sRGB-tagged) at a zlib level."""
     import OpenImageIO as oiio
 
-    pixels = to_png_pixels(frame, bits)
     _write(
         path,
         pixels,
-        oiio.UINT8 if bits == 8 else oiio.UINT16,
+        oiio.UINT8 if pixels.dtype == np.uint8 else oiio.UINT16,
         {"png:compressionLevel": compression, "oiio:ColorSpace": "sRGB"},
     )
 

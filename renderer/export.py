@@ -50,13 +50,24 @@ def compute(
         effect = effect_of(layer)
         ts = times if layer.animated() else times[:1]
         slices = [effect.coords(layer, env, t) for t in ts]
-        coords = np.stack([c for c, _ in slices]).astype(dtype)
-        valid = np.stack([v for _, v in slices])
+        if len(slices) == 1:  # a view, not a copy, of the one slice
+            coords = slices[0][0][None].astype(dtype, copy=False)
+            valid = slices[0][1][None]
+        else:
+            coords = np.stack([c for c, _ in slices]).astype(dtype, copy=False)
+            valid = np.stack([v for _, v in slices])
         out.append(LayerCoords(i, layer.effect, effect.components, coords, valid))
     return out
 
 
-def write_npz(path: Path, positions: F64, times: list[float], layers: list[LayerCoords]) -> None:
+def write_npz(
+    path: Path,
+    positions: F64,
+    times: list[float],
+    layers: list[LayerCoords],
+    *,
+    compress: bool = False,
+) -> None:
     arrays: dict[str, NDArray[np.generic]] = {
         "positions": np.asarray(positions, dtype=np.float64),
         "times": np.asarray(times, dtype=np.float64),
@@ -64,8 +75,9 @@ def write_npz(path: Path, positions: F64, times: list[float], layers: list[Layer
     for lc in layers:
         arrays[f"layer{lc.index}"] = lc.coords
         arrays[f"layer{lc.index}_valid"] = lc.valid
+    save = np.savez_compressed if compress else np.savez
     with open(path, "wb") as f:
-        np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
+        save(f, **arrays)  # type: ignore[arg-type]
 
 
 def to_json(positions: F64, times: list[float], layers: list[LayerCoords]) -> dict[str, object]:

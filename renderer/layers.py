@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -45,8 +46,9 @@ class Env:
     proj: F64
     textures: dict[str, Texture]
 
-    @property
+    @cached_property
     def centred(self) -> F64:
+        """The positions as uploaded (centred), computed once per job."""
         return self.mesh.positions - self.mesh.center
 
 

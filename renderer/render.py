@@ -117,7 +117,8 @@ def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.Lay
     if path.suffix == ".json":
         export.write_json(path, inputs.mesh.positions, times, coords)
     else:
-        export.write_npz(path, inputs.mesh.positions, times, coords)
+        compress = scene.output.npz_compression
+        export.write_npz(path, inputs.mesh.positions, times, coords, compress=compress)
     return coords
 
 

@@ -29,7 +29,7 @@ def safe_normalize(v: F64, eps: float = EPS_N) -> tuple[F64, Mask]:
     """Unit vectors, and where the input was shorter than ``eps``: zero and not ok."""
     length = np.linalg.norm(v, axis=-1, keepdims=True)
     ok = length[..., 0] > eps
-    out = np.where(ok[..., None], v / np.where(ok[..., None], length, 1.0), 0.0)
+    out = np.divide(v, length, out=np.zeros_like(v), where=ok[..., None])
     return out, ok
 
 

@@ -563,6 +563,11 @@ class Output(Strict):
     exr_type: Literal["half", "float"] = "half"
     background: Color = (0.0, 0.0, 0.0, 0.0)
     texcoords: Literal["npz", "json", "none"] = "npz"
+    npz_compression: bool = Field(
+        False,
+        description="zlib-compress texcoords.npz: about half the bytes, several times the"
+        " time (bench/export.py); off by default",
+    )
 
     @model_validator(mode="after")
     def _size(self, info: ValidationInfo) -> Output:

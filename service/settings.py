@@ -31,7 +31,12 @@ class Settings(BaseSettings):
     drain_grace_s: float = Field(10.0, ge=0, description="running jobs get this on SIGTERM")
     cancel_grace_s: float = Field(5.0, gt=0, description="then a cancelled worker is killed")
     worker_start_s: float = Field(60.0, gt=0, description="EGL start-up allowance")
-    png_compression: int = Field(1, ge=0, le=9, description="zlib level of PNG frames")
+    png_compression: int = Field(
+        1,
+        ge=0,
+        le=9,
+        description="PNG frames: 1 = fpng for 8-bit (fastest, exact pixels), else zlib level",
+    )
     encode_threads: int | None = Field(
         None, ge=1, description="PNG/EXR encoding threads per worker; default cores / workers"
     )

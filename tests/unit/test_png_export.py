@@ -1,0 +1,111 @@
+"""The faster frame and export paths give the same results: fpng PNGs decode (libpng through
+OIIO, and Pillow) to the pixels OIIO's writer gives; npz coordinates are the same arrays
+compressed or not."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from PIL import Image
+
+from renderer import encode
+from renderer.render import texcoords_only
+from schemas import parse_scene
+
+
+def frame(partial_alpha: bool) -> np.ndarray:
+    rng = np.random.default_rng(3)
+    f = rng.random((48, 64, 4)).astype(np.float32)
+    f[..., 3] = rng.random((48, 64)) if partial_alpha else (f[..., 3] > 0.3)
+    return f
+
+
+def decoded(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The file's 8-bit pixels as Pillow and as libpng (OIIO, asked for raw values) read
+    them."""
+    with Image.open(path) as im:
+        pil = np.asarray(im)
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(path), config)
+    assert inp is not None, oiio.geterror()
+    try:
+        raw = np.asarray(inp.read_image(0, 0, 0, 4, "uint8"))
+    finally:
+        inp.close()
+    return pil, raw
+
+
+def test_fpng_frame_decodes_to_the_formula_and_to_oiios_pixels(tmp_path: Path) -> None:
+    f = frame(partial_alpha=False)
+    want = encode.to_png8_pixels(f)
+    fast, slow = tmp_path / "fast.png", tmp_path / "slow.png"
+    encode.write_png(fast, f, bits=8, compression=encode.FPNG_LEVEL)
+    encode.write_png(slow, f, bits=8, compression=6)
+    assert fast.read_bytes() != slow.read_bytes()  # another encoder wrote it
+    with Image.open(fast) as im:
+        im.verify()
+    for got in (*decoded(fast), *decoded(slow)):
+        np.testing.assert_array_equal(got, want)
+
+
+def test_partial_alpha_goes_through_oiio(tmp_path: Path) -> None:
+    """OIIO de-associates partial alpha and fpng would not: such a frame keeps OIIO's
+    pixels at the fast level too."""
+    f = frame(partial_alpha=True)
+    one, oiio1 = tmp_path / "one.png", tmp_path / "oiio1.png"
+    encode.write_png(one, f, bits=8, compression=encode.FPNG_LEVEL)
+    encode.write_png_oiio(oiio1, encode.to_png8_pixels(f), encode.FPNG_LEVEL)
+    assert one.read_bytes() == oiio1.read_bytes()
+
+
+def test_without_fpng_every_level_goes_through_oiio(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    f = frame(partial_alpha=False)
+    monkeypatch.setattr(encode, "_fpng", lambda: None)
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    encode.write_png(a, f, bits=8, compression=1)
+    encode.write_png_oiio(b, encode.to_png8_pixels(f), 1)
+    assert a.read_bytes() == b.read_bytes()
+    c = tmp_path / "c.png"
+    encode.write_png(c, f, bits=16, compression=1)  # 16-bit: OIIO
+    inp = oiio.ImageInput.open(str(c))
+    assert inp is not None and inp.spec().format == oiio.UINT16
+    inp.close()
+
+
+SCENE = {
+    "mesh": {"builtin": "sphere", "subdivisions": 3},
+    "textures": {"t": {"builtin": "checker", "size": 8}},
+    "layers": [
+        {"effect": "matrix", "texture": "t", "scroll_per_s": [0.1, 0]},
+        {"effect": "projector", "texture": "t", "eye": [2, 2, 2], "target": [0, 0, 0]},
+        {"effect": "sphere_map", "texture": "t"},
+    ],
+    "frames": {"times": [0.0, 0.25]},
+}
+
+
+def test_npz_is_stored_uncompressed_unless_asked(tmp_path: Path) -> None:
+    plain, packed = tmp_path / "plain.npz", tmp_path / "packed.npz"
+    texcoords_only(parse_scene(SCENE), plain)
+    texcoords_only(parse_scene({**SCENE, "output": {"npz_compression": True}}), packed)
+    kinds = {i.compress_type for i in zipfile.ZipFile(plain).infolist()}
+    assert kinds == {zipfile.ZIP_STORED}
+    assert {i.compress_type for i in zipfile.ZipFile(packed).infolist()} == {zipfile.ZIP_DEFLATED}
+    a, b = np.load(plain), np.load(packed)
+    assert sorted(a.files) == sorted(b.files)
+    for k in a.files:
+        np.testing.assert_array_equal(a[k], b[k])
+    # an animated layer has a slice per time, a static one a single slice, equal to frame 0
+    assert a["layer0"].shape[0] == 2 and a["layer1"].shape[0] == 1
+    static = np.load(plain)["layer1"][0]
+    one = tmp_path / "one.npz"
+    texcoords_only(parse_scene({**SCENE, "frames": {"times": [0.0]}}), one)
+    np.testing.assert_array_equal(np.load(one)["layer1"][0], static)
+    np.testing.assert_array_equal(np.load(one)["layer0"][0], a["layer0"][0])
