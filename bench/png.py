@@ -1,7 +1,7 @@
 """PNG writers on 1024² RGBA8 frames (DESIGN §17): OIIO's libpng at zlib levels 1 and 6, and
 fpng (the level-1 path of renderer.encode), on a rendered-looking frame (smooth shading with
 texture detail), a noisy one and one with partial alpha; every file decoded back (Pillow) and
-compared with the formula's pixels (OIIO de-associates partial alpha, so those differ).
+compared with what OIIO at zlib 6 stores (it de-associates partial alpha; so does the fpng path).
 
     .venv/bin/python bench/png.py [--runs 9]
 """
@@ -31,7 +31,7 @@ def frames(side: int = 1024) -> dict[str, np.ndarray]:
     noisy = np.clip(smooth + rng.normal(0, 0.02, smooth.shape), 0, 1)
     noisy[..., 3] = smooth[..., 3]  # alpha 0 or 1: the fpng path
     edges = smooth.copy()
-    edges[..., 3] = np.clip(shade * 4, 0, 1)  # partial alpha: OIIO writes it at level 1 too
+    edges[..., 3] = np.clip(shade * 4, 0, 1)  # partial alpha: de-associated first
     return {
         "rendered": smooth.astype(np.float32),
         "noisy": noisy.astype(np.float32),
@@ -45,19 +45,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--runs", type=int, default=9)
     args = ap.parse_args()
-    print(
-        "| frame | writer | encode ms (quantised pixels → file) | bytes |"
-        " decodes to the formula's pixels |\n|---|---|---|---|---|"
-    )
+    print("| frame | writer | ms (quantised pixels → file) | bytes | same pixels as OIIO zlib 6 |")
+    print("|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
+        ref = Path(tmp) / "ref.png"
         for name, frame in frames().items():
             pixels = encode.to_png8_pixels(frame)
+            encode.write_png_oiio(ref, pixels.copy(), 6)
+            with Image.open(ref) as im:
+                want = np.asarray(im)
             writers = {
-                "write_png level 1 (fpng when alpha is 0/255)": lambda p, f=frame: encode.write_png(
+                "write_png level 1 (fpng)": lambda p, f=frame: encode.write_png(
                     p, f, bits=8, compression=1
                 ),
-                "OIIO zlib 1": lambda p, x=pixels: encode.write_png_oiio(p, x, 1),
-                "OIIO zlib 6": lambda p, x=pixels: encode.write_png_oiio(p, x, 6),
+                "OIIO zlib 1": lambda p, x=pixels: encode.write_png_oiio(p, x.copy(), 1),
+                "OIIO zlib 6": lambda p, x=pixels: encode.write_png_oiio(p, x.copy(), 6),
             }
             for label, write in writers.items():
                 path = Path(tmp) / "f.png"
@@ -66,12 +68,15 @@ def main() -> None:
                     t0 = time.perf_counter()
                     write(path)
                     times.append((time.perf_counter() - t0) * 1e3)
-                if label.startswith("write_png"):  # it quantises too: time that part out
-                    t0 = time.perf_counter()
-                    encode.to_png8_pixels(frame)
-                    quantise = (time.perf_counter() - t0) * 1e3
-                    times = [t - quantise for t in times]
-                same = np.array_equal(np.asarray(Image.open(path)), pixels)
+                if label.startswith("write_png"):  # it quantises too: take that part out
+                    spent = []
+                    for _ in range(args.runs):
+                        t0 = time.perf_counter()
+                        encode.to_png8_pixels(frame)
+                        spent.append((time.perf_counter() - t0) * 1e3)
+                    times = [t - statistics.median(spent) for t in times]
+                with Image.open(path) as im:
+                    same = bool(np.array_equal(np.asarray(im), want))
                 print(
                     f"| {name} | {label} | {statistics.median(times):.1f} |"
                     f" {path.stat().st_size} | {same} |"

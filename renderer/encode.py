@@ -93,11 +93,10 @@ def _write(
 
 FPNG_LEVEL = 1
 """The compression level at which 8-bit frames go through fpng (Rich Geldreich's fast PNG
-encoder), 5–7× faster than OIIO's zlib at 1024² and a few % larger (bench/png.py) — when
-every alpha is 0 or 255. OIIO de-associates partial alpha on write (it divides colour by
-alpha), which fpng does not, so a frame with partial alpha (antialiased edges over a
-transparent background) goes through OIIO and its pixels stay what they were. Other levels,
-and 16-bit frames, go through OIIO's libpng."""
+encoder): 8–17× faster than OIIO's zlib level 1 at 1024², a few % larger or smaller
+(bench/png.py), and the same pixels — OIIO de-associates partial alpha when it writes a PNG,
+and ``deassociate_like_oiio`` does exactly that first. Other levels, and 16-bit frames, go
+through OIIO's libpng."""
 
 
 @cache
@@ -110,19 +109,40 @@ def _fpng() -> Any:
         return None
 
 
-def binary_alpha(pixels: NDArray[np.uint8] | NDArray[np.uint16]) -> bool:
-    """Every alpha is 0 or 255 (where OIIO and fpng write the same pixels)."""
+@cache
+def oiio_deassociation() -> NDArray[np.uint8]:
+    """``table[alpha, code]``: the 8-bit colour code OIIO's PNG writer stores for ``code``
+    under partial ``alpha`` (it divides colour by alpha: both to float by × (1/255), the
+    quotient clamped to [0, 1], × 255, rounded to nearest even — all in float32; alpha 0
+    keeps the code). tests/unit/test_png_export.py checks every (code, alpha) pair against
+    OIIO itself."""
+    f32 = np.float32
+    unit = np.arange(256, dtype=f32) * (f32(1) / f32(255))
+    alpha = np.where(unit > 0, unit, f32(1))[:, None]  # row 0 is replaced below
+    quotient = np.clip(unit[None, :] / alpha, f32(0), f32(1))
+    table = np.rint(quotient * f32(255)).astype(np.uint8)
+    table[0] = np.arange(256, dtype=np.uint8)
+    return table
+
+
+def deassociate_like_oiio(pixels: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """The pixels OIIO would store for these, in place: colour de-associated where alpha is
+    partial (antialiased edges over a transparent background)."""
     alpha = pixels[..., 3]
-    return bool(np.all((alpha == 0) | (alpha == 255)))
+    partial = (alpha != 0) & (alpha != 255)
+    if partial.any():
+        sel = pixels[partial]
+        sel[:, :3] = oiio_deassociation()[sel[:, 3:4], sel[:, :3]]
+        pixels[partial] = sel
+    return pixels
 
 
 def write_png(path: Path, frame: F32, *, bits: int = 8, compression: int = 6) -> None:
-    pixels = to_png_pixels(frame, bits)
     fast = _fpng() if bits == 8 and compression == FPNG_LEVEL else None
-    if fast is not None and binary_alpha(pixels):
-        path.write_bytes(fast.from_ndarray(pixels))
+    if fast is not None:
+        path.write_bytes(fast.from_ndarray(deassociate_like_oiio(to_png8_pixels(frame))))
         return
-    write_png_oiio(path, pixels, compression)
+    write_png_oiio(path, to_png_pixels(frame, bits), compression)
 
 
 def write_png_oiio(

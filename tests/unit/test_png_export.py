@@ -53,14 +53,24 @@ def test_fpng_frame_decodes_to_the_formula_and_to_oiios_pixels(tmp_path: Path) -
         np.testing.assert_array_equal(got, want)
 
 
-def test_partial_alpha_goes_through_oiio(tmp_path: Path) -> None:
-    """OIIO de-associates partial alpha and fpng would not: such a frame keeps OIIO's
-    pixels at the fast level too."""
-    f = frame(partial_alpha=True)
-    one, oiio1 = tmp_path / "one.png", tmp_path / "oiio1.png"
+def test_partial_alpha_is_stored_as_oiio_stores_it(tmp_path: Path) -> None:
+    """OIIO de-associates partial alpha when it writes a PNG; the fpng path does the same
+    first, so both files decode to the same pixels — for every (code, alpha) pair."""
+    code, alpha = np.meshgrid(np.arange(256), np.arange(256))
+    pixels = np.stack([code, 255 - code, code // 2, alpha], axis=-1).astype(np.uint8)
+    ref = tmp_path / "oiio.png"
+    encode.write_png_oiio(ref, pixels.copy(), 6)
+    fast = tmp_path / "fast.png"
+    fast.write_bytes(encode._fpng().from_ndarray(encode.deassociate_like_oiio(pixels.copy())))
+    for a, b in zip(decoded(ref), decoded(fast), strict=True):
+        np.testing.assert_array_equal(a, b)
+    f = frame(partial_alpha=True)  # and through write_png itself
+    one, six = tmp_path / "one.png", tmp_path / "six.png"
     encode.write_png(one, f, bits=8, compression=encode.FPNG_LEVEL)
-    encode.write_png_oiio(oiio1, encode.to_png8_pixels(f), encode.FPNG_LEVEL)
-    assert one.read_bytes() == oiio1.read_bytes()
+    encode.write_png(six, f, bits=8, compression=6)
+    assert one.read_bytes() != six.read_bytes()
+    for a, b in zip(decoded(one), decoded(six), strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_without_fpng_every_level_goes_through_oiio(
