@@ -40,7 +40,8 @@ import math, os, sys
 os.environ["PYOPENGL_PLATFORM"] = "egl"
 import numpy as np, trimesh, pyrender
 from PIL import Image
-obj, tex_path, out, frames, side = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5])
+obj, tex_path, out = sys.argv[1:4]
+frames, side = int(sys.argv[4]), int(sys.argv[5])
 mesh = trimesh.load(obj, process=False, force="mesh")
 uv0 = np.asarray(mesh.visual.uv, dtype=np.float64)
 image = Image.open(tex_path).convert("RGBA")
@@ -48,7 +49,8 @@ scene = pyrender.Scene(bg_color=[0, 0, 0, 0], ambient_light=[1.0, 1.0, 1.0])
 eye = np.array([0.0, 0.6, 3.0]); f = -eye / np.linalg.norm(eye)
 r = np.cross(f, [0, 1, 0]); r /= np.linalg.norm(r); u = np.cross(r, f)
 pose = np.eye(4); pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = r, u, -f, eye
-scene.add(pyrender.PerspectiveCamera(yfov=math.radians(45), aspectRatio=1.0, znear=0.1, zfar=100), pose=pose)
+camera = pyrender.PerspectiveCamera(yfov=math.radians(45), aspectRatio=1.0, znear=0.1, zfar=100)
+scene.add(camera, pose=pose)
 renderer = pyrender.OffscreenRenderer(side, side)
 flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.RGBA
 for k in range(frames):

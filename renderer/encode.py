@@ -43,19 +43,29 @@ def srgb8_lut() -> NDArray[np.uint8]:
     return np.asarray(np.rint(linear_to_srgb(lin) * 255.0), dtype=np.uint8)
 
 
+@cache
+def png8_tables() -> NDArray[np.uint8]:
+    """(4, 65536): the 8-bit code of each quantised linear value i / 65535, per channel —
+    sRGB for colour, the straight linear code (i·255 + 32767) // 65535 for alpha."""
+    alpha = (np.arange(LUT_STEPS + 1, dtype=np.uint32) * 255 + LUT_STEPS // 2) // LUT_STEPS
+    colour = srgb8_lut()
+    return np.stack([colour, colour, colour, alpha.astype(np.uint8)])
+
+
 def to_png8_pixels(frame: F32) -> NDArray[np.uint8]:
-    """8-bit sRGB through a 65536-entry table: three passes over the frame instead of the
-    float pow of ``linear_to_srgb`` (about 4× faster at 1024²)."""
+    """8-bit sRGB through 65536-entry tables: the frame quantised to 16 bits once, then one
+    table look-up per channel (instead of the float pow of ``linear_to_srgb``; 2× the
+    speed of a look-up of all three colour channels at once)."""
     h, w, _ = frame.shape
-    idx = np.empty((h, w, 4), dtype=np.float32)
-    np.clip(frame, 0.0, 1.0, out=idx)
-    idx *= np.float32(LUT_STEPS)
+    idx = np.multiply(frame, np.float32(LUT_STEPS))
+    np.clip(idx, np.float32(0), np.float32(LUT_STEPS), out=idx)
     idx += np.float32(0.5)
-    codes = idx.astype(np.uint16)
-    out = np.empty((h, w, 4), dtype=np.uint8)
-    np.take(srgb8_lut(), codes[..., :3], out=out[..., :3])
-    out[..., 3] = (codes[..., 3].astype(np.uint32) * 255 + LUT_STEPS // 2) // LUT_STEPS
-    return out
+    codes = idx.astype(np.uint16).reshape(-1, 4)
+    tables = png8_tables()
+    out = np.empty((h * w, 4), dtype=np.uint8)
+    for c in range(4):
+        np.take(tables[c], codes[:, c], out=out[:, c])
+    return out.reshape(h, w, 4)
 
 
 def to_png_pixels(frame: F32, bits: int) -> NDArray[np.uint8] | NDArray[np.uint16]:
