@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import time
 from collections import deque
@@ -154,11 +153,12 @@ def render_scene(
 ) -> dict[str, Any]:
     """Render every frame of ``scene`` into ``out_dir``; write coordinates and report.json.
 
-    Frames are encoded on ``encode_threads`` threads (default: the CPU count) while the next
+    Frames are encoded on ``encode_threads`` threads (default: the cores the GL leaves free,
+    at least one; ``renderer.gl.context.encoder_threads``) while the next
     frame renders; OIIO releases the GIL while it compresses. ``progress(done, total)`` is called
     as frames are written; ``cancelled()`` is checked before each frame and raises
     ``RenderCancelledError``."""
-    from renderer.gl.context import get_context, renderer_string
+    from renderer.gl.context import encoder_threads, get_context, renderer_string
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
 
@@ -188,7 +188,7 @@ def render_scene(
             job = JobGL.for_scene(ctx, programs, scene, inputs.env)
         timings.ms["compile"] = job.compile_ms
         timings.ms["upload"] -= job.compile_ms
-        threads = encode_threads or os.cpu_count() or 1
+        threads = encode_threads or encoder_threads(ctx)
         with ThreadPoolExecutor(threads, thread_name_prefix="encode") as pool:
             pending: deque[Future[tuple[list[str], int, float]]] = deque()
             done = 0

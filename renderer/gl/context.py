@@ -48,6 +48,23 @@ def renderer_string(ctx: moderngl.Context) -> str:
     return f"{info['GL_RENDERER']} | {info['GL_VERSION']}"
 
 
+def encoder_threads(ctx: moderngl.Context) -> int:
+    """Encoder threads for a job: the cores the GL leaves free. llvmpipe renders on
+    LP_NUM_THREADS threads (default: every core), so beside it one encoder thread (measured
+    with bench/peers.py: two encoders on 2 cores cost ~4% of the job); a GPU leaves every
+    core to the encoders."""
+    import os
+
+    cores = os.cpu_count() or 1
+    if "llvmpipe" not in ctx.info["GL_RENDERER"]:
+        return cores
+    try:
+        gl_threads = int(os.environ.get("LP_NUM_THREADS", cores))
+    except ValueError:
+        gl_threads = cores
+    return max(1, cores - gl_threads)
+
+
 _idle: dict[int, moderngl.Framebuffer] = {}
 
 
