@@ -51,6 +51,11 @@ class Env:
         """The positions as uploaded (centred), computed once per job."""
         return self.mesh.positions - self.mesh.center
 
+    @cached_property
+    def centred_h(self) -> F64:
+        """``centred`` with w = 1, (n, 4): made once for every layer that transforms it."""
+        return texgen.homogeneous(self.centred)
+
 
 def make_env(scene: Scene, mesh: Mesh, textures: dict[str, Texture]) -> Env:
     m = scene.model
@@ -112,7 +117,7 @@ def matrix_source(layer: MatrixLayer, env: Env) -> F64:
         assert mesh.uvs is not None
         return np.column_stack([mesh.uvs, np.zeros(n), np.ones(n)])
     if layer.source.startswith("position"):
-        return texgen.homogeneous(env.centred)
+        return env.centred_h
     normals = mesh.normals
     if layer.source == "normal_eye":
         normals = normals @ tf.normal_matrix(env.view @ env.model).T
@@ -162,7 +167,7 @@ def projector_uniforms(layer: ProjectorLayer, env: Env, t: float) -> dict[str, F
 def projector_coords(layer: ProjectorLayer, env: Env, t: float) -> tuple[F64, NDArray[np.bool_]]:
     texmat, projview, projnormal = projector_matrices(layer, env)
     return texgen.projector_coords(
-        env.centred,
+        env.centred_h,
         env.mesh.normals,
         texmat,
         projview,
@@ -185,7 +190,7 @@ def sphere_uniforms(layer: SphereMapLayer, env: Env, t: float) -> dict[str, F64]
 
 def sphere_coords(layer: SphereMapLayer, env: Env, t: float) -> tuple[F64, NDArray[np.bool_]]:
     return texgen.sphere_map_coords(
-        env.centred,
+        env.centred_h,
         env.mesh.normals,
         env.view @ env.model_c,
         tf.normal_matrix(env.view @ env.model),

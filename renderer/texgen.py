@@ -21,8 +21,10 @@ def homogeneous(p: F64) -> F64:
 
 
 def apply(m: F64, p: F64) -> F64:
-    """``m @ [p, 1]`` for every row of ``p`` (n, 3), keeping the 4 components."""
-    return homogeneous(p) @ m.T
+    """``m @ [p, 1]`` for every row of ``p`` (n, 3) — or of ``p`` (n, 4) already
+    homogeneous, so a caller transforming the same points several times makes [p, 1] once —
+    keeping the 4 components."""
+    return (p if p.shape[-1] == 4 else homogeneous(p)) @ m.T
 
 
 def safe_normalize(v: F64, eps: float = EPS_N) -> tuple[F64, Mask]:
@@ -56,7 +58,7 @@ def projector_coords(
 ) -> tuple[F64, Mask]:
     """Projective texturing: ``(s, t, r, q) = texmat · [p, 1]`` with ``texmat = B·P·L·M``.
 
-    positions : (n, 3) object space.
+    positions : (n, 3) object space, or (n, 4) with w = 1.
     projview : (4, 4) ``L · M`` (object → projector view space, where the projector sits at
         the origin looking down −Z; L is rigid, so angles there are world angles).
     projnormal : (3, 3) normal matrix of ``L · M``.
@@ -94,7 +96,7 @@ def lambert(normals: F64, projnormal: F64) -> F64:
 def sphere_map_coords(
     positions: F64, normals: F64, modelview: F64, normal_eye: F64, *, mode: str
 ) -> tuple[F64, Mask]:
-    """Sphere mapping from eye-space normals.
+    """Sphere mapping from eye-space normals (``positions`` (n, 3), or (n, 4) with w = 1).
 
     ``normal``: ``s = 0.5 + 0.5 n_x``, ``t = 0.5 + 0.5 n_y`` (the article's form).
     ``reflection``: OpenGL's GL_SPHERE_MAP: ``u = normalize(p_eye)``, ``r = u − 2n(n·u)``,
@@ -107,12 +109,14 @@ def sphere_map_coords(
         return 0.5 + 0.5 * n[:, :2], n_ok
     p = apply(modelview, positions)[:, :3]
     u, u_ok = safe_normalize(p)
-    u[~u_ok] = (0.0, 0.0, -1.0)
+    if not u_ok.all():
+        u[~u_ok] = (0.0, 0.0, -1.0)
     r = u - 2.0 * n * np.einsum("ij,ij->i", n, u)[:, None]
     m = 2.0 * np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2 + (r[:, 2] + 1.0) ** 2)
     ok = m >= EPS_M
-    st = np.empty((len(p), 2))
-    st[ok] = r[ok, :2] / m[ok, None] + 0.5
+    st = np.zeros((len(p), 2))
+    np.divide(r[:, :2], m[:, None], out=st, where=ok[:, None])  # no boolean gather
+    st += 0.5
     bad = ~ok
     if bad.any():
         st[bad] = 0.5 + 0.5 * rim_direction(r[bad, :2], n[bad, :2])
