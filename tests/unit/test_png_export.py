@@ -119,3 +119,26 @@ def test_npz_is_stored_uncompressed_unless_asked(tmp_path: Path) -> None:
     texcoords_only(parse_scene({**SCENE, "frames": {"times": [0.0]}}), one)
     np.testing.assert_array_equal(np.load(one)["layer1"][0], static)
     np.testing.assert_array_equal(np.load(one)["layer0"][0], a["layer0"][0])
+
+
+def test_streamed_json_is_the_text_of_the_whole_document(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """texcoords.json goes out in chunks of rows; the text is the one json.dump of the whole
+    document gives, at any chunk size (7 rows here, so chunks and frames both split)."""
+    import json
+
+    from renderer import export
+    from renderer.render import load_inputs
+
+    scene = parse_scene(SCENE)
+    inputs = load_inputs(scene)
+    coords = export.compute(list(scene.layers), inputs.env, scene.times(), "f64")
+    whole = json.dumps(
+        export.to_json(inputs.mesh.positions, scene.times(), coords), separators=(",", ":")
+    )
+    for rows in (7, export.ROWS_PER_CHUNK):
+        monkeypatch.setattr(export, "ROWS_PER_CHUNK", rows)
+        path = tmp_path / f"c{rows}.json"
+        export.write_json(path, inputs.mesh.positions, scene.times(), coords)
+        assert path.read_text() == whole
