@@ -142,3 +142,23 @@ def test_streamed_json_is_the_text_of_the_whole_document(
         path = tmp_path / f"c{rows}.json"
         export.write_json(path, inputs.mesh.positions, scene.times(), coords)
         assert path.read_text() == whole
+
+
+DATA = Path(__file__).with_name("data")
+
+
+def test_export_is_bit_equal_to_the_export_before_the_speed_work(tmp_path: Path) -> None:
+    """``data/export_f10a591.npz`` was written by the code at f10a591, before the export was
+    made faster (compressed then): every array of the same scene — two matrix layers (one
+    animated, one on eye normals, mirrored), a perspective and an orthographic projector, both
+    sphere-map modes, times up to 1e6 s — is bit-equal now."""
+    from schemas import parse_scene_json
+
+    scene = parse_scene_json((DATA / "export_scene.json").read_text())
+    out = tmp_path / "now.npz"
+    texcoords_only(scene, out)
+    old, now = np.load(DATA / "export_f10a591.npz"), np.load(out)
+    assert sorted(old.files) == sorted(now.files)
+    for k in old.files:
+        assert old[k].dtype == now[k].dtype, k
+        np.testing.assert_array_equal(now[k], old[k], err_msg=k)
