@@ -230,6 +230,7 @@ def test_retention_keeps_shared_files_until_the_last_job(deploy: Deploy) -> None
         r = c.post("/v1/jobs", json=scene())
         assert r.status_code == 201 and r.json()["cached_from"] == source
         hit = r.json()["id"]
+        assert not (results / hit).exists()  # shared, not copied
         wait_for(lambda: c.get(f"/v1/jobs/{source}").status_code == 404, timeout=20)
         assert (results / source).is_dir()  # the files are the hit's too
         assert c.get(f"/v1/jobs/{hit}/frames/0.png").status_code == 200
