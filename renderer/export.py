@@ -81,23 +81,6 @@ def write_npz(
         save(f, **arrays)  # type: ignore[arg-type]
 
 
-def to_json(positions: F64, times: list[float], layers: list[LayerCoords]) -> dict[str, object]:
-    return {
-        "positions": np.asarray(positions, dtype=np.float64).tolist(),
-        "times": [float(t) for t in times],
-        "layers": [
-            {
-                "index": lc.index,
-                "effect": lc.effect,
-                "components": list(lc.components),
-                "coords": lc.coords.tolist(),
-                "valid": lc.valid.tolist(),
-            }
-            for lc in layers
-        ],
-    }
-
-
 ROWS_PER_CHUNK = 1 << 15
 
 
@@ -118,7 +101,8 @@ def _rows(f: TextIO, array: NDArray[np.generic]) -> None:
 
 def write_json(path: Path, positions: F64, times: list[float], layers: list[LayerCoords]) -> None:
     """texcoords.json, streamed: each array goes out in chunks of rows, so the file never
-    exists as one Python list (the text is what ``json.dump(to_json(...))`` writes)."""
+    exists as one Python list (DESIGN §4: positions, times, and per layer its index, effect,
+    components, coords per frame and valid per frame; compact separators)."""
     with open(path, "w") as f:
         f.write('{"positions":')
         _rows(f, np.asarray(positions, dtype=np.float64))

@@ -60,13 +60,18 @@ class Inputs:
     env: Env
 
 
+def check_uvs(scene: Scene, mesh: Mesh) -> None:
+    """A layer that reads uvs needs a mesh that has them (known once a file is loaded)."""
+    for i, layer in enumerate(scene.layers):
+        if isinstance(layer, MatrixLayer) and layer.source == "uv" and mesh.uvs is None:
+            raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
+
+
 def load_inputs(
     scene: Scene, limits: Limits = DEFAULT_LIMITS, assets: AssetLookup = no_assets
 ) -> Inputs:
     mesh = load_mesh(scene.mesh, limits, assets)
-    for i, layer in enumerate(scene.layers):
-        if isinstance(layer, MatrixLayer) and layer.source == "uv" and mesh.uvs is None:
-            raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
+    check_uvs(scene, mesh)
     used = {layer.texture for layer in scene.layers}
     textures = {
         name: load_texture(spec, f"/textures/{escape(name)}", limits, assets)
@@ -85,10 +90,7 @@ def check_inputs(
     whose bytes are bad is answered 422, not accepted and failed later. Raises
     ``SceneError`` with the pointer of the bad bytes."""
     if not isinstance(scene.mesh, BuiltinMesh | InlineMesh):
-        mesh = load_mesh(scene.mesh, limits, assets)
-        for i, layer in enumerate(scene.layers):
-            if isinstance(layer, MatrixLayer) and layer.source == "uv" and mesh.uvs is None:
-                raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
+        check_uvs(scene, load_mesh(scene.mesh, limits, assets))
     for name, spec in scene.textures.items():
         ptr = f"/textures/{escape(name)}"
         if isinstance(spec, SphereMapFrom):

@@ -8,6 +8,7 @@ import hashlib
 import logging
 import math
 import time
+from functools import cache
 from importlib import metadata
 from typing import Any
 
@@ -24,7 +25,9 @@ log = logging.getLogger("texgen.jobs")
 FAULTS = ("crash", "segfault", "hang", "slow")
 
 
+@cache
 def texgen_version() -> str:
+    """The installed package's version, read once (it is part of every result key)."""
     try:
         return metadata.version("texgen")
     except metadata.PackageNotFoundError:  # a source tree that is not installed

@@ -40,11 +40,7 @@ CREATE TABLE IF NOT EXISTS jobs (
     worker INTEGER,
     cancel_requested INTEGER NOT NULL DEFAULT 0,
     report TEXT,
-    error TEXT,
-    result_key TEXT NOT NULL DEFAULT '',  -- sha256 of what decides the result's bytes (§11)
-    files TEXT,                           -- the result directory: this job's id, or the
-                                          -- one of the job whose files it shares (a cache hit)
-    cached_from TEXT
+    error TEXT
 );
 CREATE INDEX IF NOT EXISTS jobs_queue ON jobs (status, created_at);
 CREATE TABLE IF NOT EXISTS events (
@@ -61,8 +57,10 @@ INDEXES = """
 CREATE INDEX IF NOT EXISTS jobs_result ON jobs (result_key, status);
 CREATE INDEX IF NOT EXISTS jobs_files ON jobs (files);
 """
-ADDED_COLUMNS = {  # columns newer than the first job table: added to an older data directory
+ADDED_COLUMNS = {  # columns newer than the first job table, added to it when missing
+    # sha256 of what decides the result's bytes (DESIGN §11)
     "result_key": "TEXT NOT NULL DEFAULT ''",
+    # the result directory: this job's id, or that of the job whose files it shares
     "files": "TEXT",
     "cached_from": "TEXT",
 }

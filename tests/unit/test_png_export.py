@@ -134,9 +134,21 @@ def test_streamed_json_is_the_text_of_the_whole_document(
     scene = parse_scene(SCENE)
     inputs = load_inputs(scene)
     coords = export.compute(list(scene.layers), inputs.env, scene.times(), "f64")
-    whole = json.dumps(
-        export.to_json(inputs.mesh.positions, scene.times(), coords), separators=(",", ":")
-    )
+    document = {  # DESIGN §4, built whole: what the stream must equal
+        "positions": np.asarray(inputs.mesh.positions, dtype=np.float64).tolist(),
+        "times": [float(t) for t in scene.times()],
+        "layers": [
+            {
+                "index": lc.index,
+                "effect": lc.effect,
+                "components": list(lc.components),
+                "coords": lc.coords.tolist(),
+                "valid": lc.valid.tolist(),
+            }
+            for lc in coords
+        ],
+    }
+    whole = json.dumps(document, separators=(",", ":"))
     for rows in (7, export.ROWS_PER_CHUNK):
         monkeypatch.setattr(export, "ROWS_PER_CHUNK", rows)
         path = tmp_path / f"c{rows}.json"
