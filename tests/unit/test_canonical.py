@@ -34,21 +34,19 @@ def plain(scene: Scene) -> Any:
     return json.loads(canonical(scene))
 
 
-VALID: list[int] = []
-
-
-def round_trips(doc: Any, limits: Limits = SMALL) -> None:
+def round_trips(doc: Any, limits: Limits = SMALL) -> bool:
+    """The property for one draw; False when the draw is not a valid scene."""
     try:
         first = parse_scene(doc, limits)
     except SceneError:
-        return  # not a valid x: the property is about valid ones
-    VALID.append(1)
+        return False  # not a valid x: the property is about valid ones
     text = canonical(first)
     again = parse_scene_json(text, limits)
     assert plain(again) == plain(first)
     assert canonical(again) == text
     assert [type(a) for a in again.layers] == [type(a) for a in first.layers]
     assert type(again.mesh) is type(first.mesh) and type(again.quality) is type(first.quality)
+    return True
 
 
 def scenes_from_schema() -> st.SearchStrategy[Any]:
@@ -81,9 +79,20 @@ def test_canonical_round_trip(doc: Any) -> None:
     round_trips(doc, Limits() if doc.get("textures", {}).get("grid") else SMALL)
 
 
-def test_the_round_trip_saw_valid_scenes() -> None:
-    """The property is only as good as its valid draws: most of them must be valid."""
-    assert len(VALID) >= 20, len(VALID)
+def test_the_round_trip_sees_valid_scenes() -> None:
+    """The property is only as good as its valid draws: the strategy must make valid scenes
+    (counted over a run of its own, so the count does not depend on test order)."""
+    valid: list[bool] = []
+
+    @settings(
+        max_examples=120, deadline=None, database=None, suppress_health_check=list(HealthCheck)
+    )
+    @given(scenes_from_schema())
+    def draw(doc: Any) -> None:
+        valid.append(round_trips(doc))
+
+    draw()
+    assert sum(valid) >= 20, f"{sum(valid)} of {len(valid)} draws were valid"
 
 
 @pytest.mark.parametrize("effect", sorted(LAYERS))
