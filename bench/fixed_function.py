@@ -25,7 +25,7 @@ from OpenGL import EGL, GL
 
 from renderer import transforms as tf
 from renderer.meshes import builtin_mesh
-from schemas.scene import BuiltinMesh
+from schemas.mesh import BuiltinMesh
 
 
 def make_context() -> None:

@@ -23,7 +23,7 @@ def main() -> None:
 
     from renderer.meshes import builtin_mesh, mesh_from_bytes
     from schemas import Limits
-    from schemas.scene import BuiltinMesh
+    from schemas.mesh import BuiltinMesh
 
     LIMITS = Limits(vertices=4_000_000)  # STL stores 3 vertices a triangle
     ap = argparse.ArgumentParser(description=__doc__)

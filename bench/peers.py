@@ -73,7 +73,8 @@ def make_inputs(root: Path) -> tuple[Path, Path, Path]:
     from renderer import encode
     from renderer.meshes import builtin_mesh
     from renderer.textures import builtin_texture
-    from schemas.scene import BuiltinMesh, BuiltinTexture
+    from schemas.mesh import BuiltinMesh
+    from schemas.texture import BuiltinTexture
 
     m = builtin_mesh(BuiltinMesh(builtin="sphere", subdivisions=SUBDIVISIONS))
     visual = trimesh.visual.TextureVisuals(uv=m.uvs)

@@ -21,10 +21,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from renderer import encode
 from renderer.gl.context import get_context, renderer_string
-from renderer.gl.draw import JobGL
+from renderer.gl.draw import FrameSpec, JobGL
 from renderer.gl.programs import program_cache
-from renderer.render import load_inputs
+from renderer.inputs import load_inputs
 from schemas import parse_scene
+from schemas.quality import QualityKnobs
 
 LAYERS: dict[str, dict[str, Any]] = {
     "matrix": {
@@ -71,11 +72,8 @@ def ours(effect: str, size: int, subdivisions: int, msaa: int, runs: int) -> dic
         program_cache(ctx),
         list(scene.layers),
         inputs.env,
-        width=size,
-        height=size,
-        msaa=msaa,
-        background=(0, 0, 0, 0),
-        base_color=(1, 1, 1, 1),
+        FrameSpec(size, size),
+        QualityKnobs(msaa=msaa),
     )
     try:
         t = [0.0]

@@ -176,7 +176,7 @@ def isolated(level: int, runs: int = 7) -> dict[str, float]:
     from renderer.gl.context import get_context
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
-    from renderer.render import load_inputs
+    from renderer.inputs import load_inputs
     from schemas import parse_scene
 
     doc = tiny()

@@ -25,10 +25,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import numpy as np
 
 from renderer import transforms as tf
+from renderer.effects.matrix import uv_matrix
+from renderer.effects.projector import projector_matrices
 from renderer.encode import read_image, write_exr
-from renderer.layers import projector_matrices, uv_matrix
+from renderer.inputs import load_inputs
 from renderer.reference import reference_coords
-from renderer.render import load_inputs, render_scene
+from renderer.render import render_scene
 from schemas import SceneError, parse_scene
 
 RAMP = 256

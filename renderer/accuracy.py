@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from renderer.inputs import load_inputs
 from renderer.reference import psnr, reference_coords, render_reference
-from renderer.render import load_inputs
 from schemas import parse_scene
 from schemas.scene import Scene
 
@@ -80,7 +80,7 @@ def subdivided(doc_mesh: dict[str, Any]) -> dict[str, Any]:
 
     from renderer.meshes import load_mesh
     from schemas import Limits
-    from schemas.scene import FileMesh
+    from schemas.mesh import FileMesh
 
     mesh = load_mesh(FileMesh.model_validate(doc_mesh), Limits())
     attrs: dict[str, F64] = {"normals": mesh.normals}

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from renderer.accuracy import KNOBS, Row, cases, export_precision, measure, pareto, write_plot
-from schemas.scene import PRESETS
+from schemas.quality import PRESETS
 
 DEFAULT_ASSETS = Path(__file__).resolve().parent.parent.parent / "shared" / "assets"
 

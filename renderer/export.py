@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -10,7 +11,9 @@ from typing import TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from renderer.layers import Env, LayerSpec, effect_of
+from renderer.effects.registry import effect_of
+from renderer.env import Env
+from schemas.layers import LayerBase
 
 F64 = NDArray[np.float64]
 
@@ -24,7 +27,7 @@ class LayerCoords:
     valid: NDArray[np.bool_]  # (F_i, V)
 
 
-def export_bytes(vertices: int, layers: list[LayerSpec], frames: int, precision: str) -> int:
+def export_bytes(vertices: int, layers: Sequence[LayerBase], frames: int, precision: str) -> int:
     """The size of the coordinate arrays an export would hold, known before computing them."""
     item = 8 if precision == "f64" else 4
     total = vertices * 3 * 8 + frames * 8
@@ -35,7 +38,7 @@ def export_bytes(vertices: int, layers: list[LayerSpec], frames: int, precision:
 
 
 def compute(
-    layers: list[LayerSpec],
+    layers: Sequence[LayerBase],
     env: Env,
     times: list[float],
     precision: str,
@@ -50,14 +53,14 @@ def compute(
             continue
         effect = effect_of(layer)
         ts = times if layer.animated() else times[:1]
-        slices = [effect.coords(layer, env, t) for t in ts]
+        slices = [effect.coords(layer, env, env.vertices, t) for t in ts]
         if len(slices) == 1:  # a view, not a copy, of the one slice
             coords = slices[0][0][None].astype(dtype, copy=False)
             valid = slices[0][1][None]
         else:
             coords = np.stack([c for c, _ in slices]).astype(dtype, copy=False)
             valid = np.stack([v for _, v in slices])
-        out.append(LayerCoords(i, layer.effect, effect.components, coords, valid))
+        out.append(LayerCoords(i, effect.name, effect.components, coords, valid))
     return out
 
 

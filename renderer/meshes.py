@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
 from schemas import Limits, SceneError
-from schemas.scene import AssetMesh, BuiltinMesh, FileMesh, InlineMesh
+from schemas.mesh import AssetMesh, BuiltinMesh, FileMesh, InlineMesh
 
 F64 = NDArray[np.float64]
 

@@ -23,6 +23,7 @@ Anisotropic filtering is not modelled: the reference is isotropic.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,23 +31,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from renderer import texgen
-from renderer import transforms as tf
-from renderer.layers import Env, LayerSpec, matrix_k, mvp, projector_matrices
+from renderer.effects.base import Fragment
+from renderer.effects.registry import effect_of
+from renderer.env import Env, Surface
 from renderer.textures import Texture
-from schemas.scene import MatrixLayer, ProjectorLayer, Scene, SphereMapLayer
+from schemas.layers import LayerBase
+from schemas.scene import Scene
 
 F64 = NDArray[np.float64]
 Mask = NDArray[np.bool_]
 Ints = NDArray[np.integer[Any]]
-
-
-@dataclass(frozen=True)
-class Surface:
-    """Per-sample float64 inputs: centred object position, object normal, uv (or None)."""
-
-    position: F64
-    normal: F64
-    uv: F64 | None
 
 
 def sample_points(width: int, height: int, samples: int) -> tuple[F64, F64]:
@@ -84,51 +78,10 @@ def interpolate(env: Env, tri: NDArray[np.int64], b: F64) -> Surface:
 # --------------------------------------------------------------------------- texgen per sample
 
 
-def layer_st(
-    layer: LayerSpec, env: Env, s: Surface, t: float
-) -> tuple[F64, NDArray[np.bool_], F64]:
-    """(s, t) per sample, whether the layer applies there, and a colour scale (the projector's
-    ``lighting`` term; 1 elsewhere)."""
-    n = len(s.position)
-    ones = np.ones(n)
-    if isinstance(layer, MatrixLayer):
-        if layer.source == "uv":
-            assert s.uv is not None
-            src = np.column_stack([s.uv, np.zeros(n), ones])
-        elif layer.source.startswith("position"):
-            src = texgen.homogeneous(s.position)
-        else:
-            normals = s.normal
-            if layer.source == "normal_eye":
-                normals = normals @ tf.normal_matrix(env.view @ env.model).T
-            src = texgen.homogeneous(texgen.safe_normalize(normals)[0])
-        st, ok = texgen.matrix_coords(src, matrix_k(layer, env, t))
-        return st, ok, ones
-    if isinstance(layer, ProjectorLayer):
-        texmat, projview, projnormal = projector_matrices(layer, env)
-        stq, ok = texgen.projector_coords(
-            s.position,
-            s.normal,
-            texmat,
-            projview,
-            projnormal,
-            orthographic=layer.projection == "orthographic",
-            backface=layer.backface,
-            depth_clip=layer.depth_clip,
-        )
-        q = np.where(ok, stq[:, 3], 1.0)
-        st = stq[:, :2] / q[:, None]
-        scale = texgen.lambert(s.normal, projnormal) if layer.backface == "lighting" else ones
-        return st, ok, scale
-    assert isinstance(layer, SphereMapLayer)
-    st, ok = texgen.sphere_map_coords(
-        s.position,
-        s.normal,
-        env.view @ env.model_c,
-        tf.normal_matrix(env.view @ env.model),
-        mode=layer.mode,
-    )
-    return st, np.ones(n, dtype=bool), ones  # an invalid sphere-map texel is still drawn
+def layer_fragment(layer: LayerBase, env: Env, s: Surface, t: float) -> Fragment:
+    """Per sample: the (s, t) the layer samples, where it applies, and its colour scale —
+    the layer's effect computes them (``renderer.effects``)."""
+    return effect_of(layer).fragment(layer, env, s, t)
 
 
 # --------------------------------------------------------------------------- sampling
@@ -262,7 +215,7 @@ def render_reference(
         ci = (cols[:, None] * samples + np.arange(samples)).ravel()
         ids, x, y = (a[np.ix_(ri, ci)] for a in (ids, x, y))
         h, w = len(rows), len(cols)
-    clip = texgen.apply(mvp(env), env.centred)
+    clip = texgen.apply(env.mvp, env.centred)
     layers = list(scene.layers)
     chains = {
         name: mip_chain(tex.pixels.astype(np.float64)) for name, tex in _used(layers, env).items()
@@ -272,36 +225,55 @@ def render_reference(
     flat_ids, fx, fy = ids.ravel(), x.ravel(), y.ravel()
     covered = np.flatnonzero(flat_ids >= 0)
     px_x, px_y = 2.0 / scene.output.width, 2.0 / scene.output.height  # one pixel in NDC
+    trilinear = any(layer.filter == "trilinear" for layer in layers)
     for start in range(0, len(covered), chunk):
         sel = covered[start : start + chunk]
         tri = flat_ids[sel]
         surf = _surface(env, clip, tri, fx[sel], fy[sel])
-        if any(layer.filter == "trilinear" for layer in layers):
-            surf_dx = _surface(env, clip, tri, fx[sel] + px_x, fy[sel])
-            surf_dy = _surface(env, clip, tri, fx[sel], fy[sel] + px_y)
-        c = np.tile(base, (len(sel), 1))
-        for layer in layers:
-            st, ok, scale = layer_st(layer, env, surf, t)
-            rho = None
-            if layer.filter == "trilinear":
-                tex = env.textures[layer.texture]
-                st_x = layer_st(layer, env, surf_dx, t)[0]
-                st_y = layer_st(layer, env, surf_dy, t)[0]
-                size = np.array([tex.width, tex.height], dtype=np.float64)
-                rho = np.maximum(
-                    np.linalg.norm((st_x - st) * size, axis=1),
-                    np.linalg.norm((st_y - st) * size, axis=1),
-                )
-            border = np.array(layer.border_color, dtype=np.float64)
-            texel = sample(chains[layer.texture], st, layer.filter, layer.address, border, rho)
-            if isinstance(layer, ProjectorLayer):
-                texel[:, :3] *= np.clip(scale, 0.0, 1.0)[:, None]
-                texel = np.where(ok[:, None], texel, border)
-            c = combine(layer.combine, c, texel, layer.strength)
-        out[sel] = c
+        beside = None
+        if trilinear:
+            beside = (
+                _surface(env, clip, tri, fx[sel] + px_x, fy[sel]),
+                _surface(env, clip, tri, fx[sel], fy[sel] + px_y),
+            )
+        out[sel] = shade(layers, env, chains, surf, beside, t, base)
     img = out.reshape(h, samples, w, samples, 4).mean(axis=(1, 3))
     cov = (ids >= 0).reshape(h, samples, w, samples).mean(axis=(1, 3))
     return Reference(img[::-1].copy(), cov[::-1].copy(), samples)
+
+
+def shade(
+    layers: Sequence[LayerBase],
+    env: Env,
+    chains: dict[str, list[F64]],
+    surf: Surface,
+    beside: tuple[Surface, Surface] | None,
+    t: float,
+    base: F64,
+) -> F64:
+    """The colour of each sample: the layers combined over ``base`` as the shader combines
+    them. ``beside``: the surface one output pixel to the side and above, for the trilinear
+    mip level."""
+    c = np.tile(base, (len(surf), 1))
+    for layer in layers:
+        frag = layer_fragment(layer, env, surf, t)
+        rho = None
+        if layer.filter == "trilinear":
+            assert beside is not None
+            tex = env.textures[layer.texture]
+            st_x = layer_fragment(layer, env, beside[0], t).st
+            st_y = layer_fragment(layer, env, beside[1], t).st
+            size = np.array([tex.width, tex.height], dtype=np.float64)
+            rho = np.maximum(
+                np.linalg.norm((st_x - frag.st) * size, axis=1),
+                np.linalg.norm((st_y - frag.st) * size, axis=1),
+            )
+        border = np.array(layer.border_color, dtype=np.float64)
+        texel = sample(chains[layer.texture], frag.st, layer.filter, layer.address, border, rho)
+        texel[:, :3] *= np.clip(frag.scale, 0.0, 1.0)[:, None]
+        texel = np.where(frag.applies[:, None], texel, border)
+        c = combine(layer.combine, c, texel, layer.strength)
+    return c
 
 
 def reference_coords(
@@ -319,11 +291,11 @@ def reference_coords(
     x, y = sample_points(w, h, 1)
     st = np.zeros((h, w, 2))
     sel = np.flatnonzero(ids.ravel() >= 0)
-    clip = texgen.apply(mvp(env), env.centred)
+    clip = texgen.apply(env.mvp, env.centred)
     tri = ids.ravel()[sel]
     surf = _surface(env, clip, tri, x.ravel()[sel], y.ravel()[sel])
-    st_sel, ok, _ = layer_st(scene.layers[index], env, surf, t)
-    st.reshape(-1, 2)[sel] = np.where(ok[:, None], st_sel, np.nan)
+    frag = layer_fragment(scene.layers[index], env, surf, t)
+    st.reshape(-1, 2)[sel] = np.where(frag.applies[:, None], frag.st, np.nan)
     pad = np.pad(ids, 1, constant_values=-1)
     same = ids >= 0
     for dy in (-1, 0, 1):
@@ -337,7 +309,7 @@ def _surface(env: Env, clip: F64, tri: NDArray[np.int64], x: F64, y: F64) -> Sur
     return interpolate(env, tri, b)
 
 
-def _used(layers: list[LayerSpec], env: Env) -> dict[str, Texture]:
+def _used(layers: Sequence[LayerBase], env: Env) -> dict[str, Texture]:
     return {layer.texture: env.textures[layer.texture] for layer in layers}
 
 

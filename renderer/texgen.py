@@ -37,7 +37,7 @@ def safe_normalize(v: F64, eps: float = EPS_N) -> tuple[F64, Mask]:
 
 def matrix_coords(source: F64, k: F64) -> tuple[F64, Mask]:
     """The texture-matrix effect: ``(s', t') = K · [x, y, z, 1]`` with ``K`` (2, 4) = the uv
-    matrix composed with the source selection (see ``renderer.layers``).
+    matrix composed with the source selection (see ``renderer.effects.matrix``).
 
     source : (n, 4) float64 — the source vector, already homogeneous.
     """

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
 from schemas import Limits, SceneError
-from schemas.scene import AssetTexture, BuiltinTexture, DataTexture, SphereMapFrom
+from schemas.texture import AssetTexture, BuiltinTexture, DataTexture, SphereMapFrom
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from renderer import cli as renderer_cli
-from renderer.render import frame_name
+from renderer.pipeline import frame_name
 
 
 def cmd_serve(args: argparse.Namespace) -> int:

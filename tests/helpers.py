@@ -9,7 +9,7 @@ from typing import Any
 from renderer.gl.context import get_context
 from renderer.gl.draw import JobGL
 from renderer.gl.programs import program_cache
-from renderer.render import load_inputs
+from renderer.inputs import load_inputs
 from schemas import Scene, parse_scene
 
 

@@ -1,12 +1,14 @@
 """Shader programs assembled from the layers a scene uses, compiled once per signature.
 
-A signature is the tuple of (effect, its shader-relevant settings, combine mode) per layer,
-plus the attribute set; animated values are uniforms, never template inputs. The GLSL lives in
-``renderer/glsl/`` (Jinja templates with StrictUndefined: a missing variable fails loudly).
+A signature is, per layer, its effect, its named shader options, where its texgen runs and its
+combine mode, plus the attribute set; animated values are uniforms, never template inputs.
+The GLSL lives in ``renderer/glsl/`` (Jinja templates with StrictUndefined: a missing variable
+fails loudly); each effect's in ``glsl/effects/`` (see ``renderer.effects.base``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
@@ -15,75 +17,89 @@ import jinja2
 import moderngl
 
 from renderer.constants import EPS_M, EPS_N2_GLSL, EPS_Q, EPS_RIM
-from renderer.layers import LayerSpec, attributes_read, effect_of
+from renderer.effects.base import Varying
+from renderer.effects.registry import attributes_read, effect_of
+from schemas.layers import LayerBase
+from schemas.quality import QualityKnobs
 
 
 @dataclass(frozen=True)
 class LayerSig:
+    """One layer's part of a program: ``options`` is its effect's named options, ``stage``
+    where its texgen runs, ``inputs``/``outputs`` its varyings (``renderer.effects.base``)."""
+
     index: int
     effect: str
-    snippet: str
-    sig: tuple[Any, ...]
+    options: Any
+    stage: str
+    inputs: tuple[Varying, ...]
+    outputs: tuple[Varying, ...]
     combine: str
 
     @property
     def bit(self) -> int:
         return 1 << self.index
 
+    @property
+    def varyings(self) -> tuple[Varying, ...]:
+        """What passes from the vertex to the fragment stage: the outputs where texgen runs
+        per vertex, else the inputs."""
+        return self.outputs if self.stage == "vertex" else self.inputs
+
+    def varying(self, v: Varying) -> str:
+        return f"v_{v.name}{self.index}"
+
+    def varyings_of(self, vs: tuple[Varying, ...]) -> str:
+        return ", ".join(self.varying(v) for v in vs)
+
+    @staticmethod
+    def names(vs: tuple[Varying, ...]) -> str:
+        return ", ".join(v.name for v in vs)
+
 
 @dataclass(frozen=True)
 class Signature:
-    """What a program is compiled from. ``stage`` (``vertex`` | ``fragment``: where texgen runs)
-    and ``divide`` (``fragment`` | ``vertex``: where projective coordinates are divided by q)
-    are the quality knobs that change shader code; ``divide`` is normalised to ``fragment``
-    when no layer is a projector, so it never splits the cache for nothing."""
+    """What a program is compiled from: the layers' parts and the attributes read.
+    The knobs that change shader code (``texgen_stage``, ``projective_divide``) reach it
+    through each effect's options and stage, so a knob no layer uses never splits the
+    cache."""
 
     layers: tuple[LayerSig, ...]
     attributes: frozenset[str]
-    stage: str = "vertex"
-    divide: str = "fragment"
     probe: int | None = None  # a layer whose per-pixel (s, t) the program also writes
 
     def probing(self, index: int) -> Signature:
-        return Signature(self.layers, self.attributes, self.stage, self.divide, index)
+        return Signature(self.layers, self.attributes, index)
 
     @staticmethod
-    def of(
-        layers: list[LayerSpec], *, stage: str = "vertex", divide: str = "fragment"
-    ) -> Signature:
-        if not any(layer.effect == "projector" for layer in layers):
-            divide = "fragment"
-        sigs = tuple(
-            LayerSig(
-                i,
-                layer.effect,
-                effect_of(layer).snippet,
-                effect_of(layer).signature(layer),
-                layer.combine,
+    def of(layers: Sequence[LayerBase], knobs: QualityKnobs | None = None) -> Signature:
+        knobs = knobs or QualityKnobs()
+        sigs = []
+        for i, layer in enumerate(layers):
+            effect = effect_of(layer)
+            options = effect.options(layer, knobs)
+            sigs.append(
+                LayerSig(
+                    index=i,
+                    effect=effect.name,
+                    options=options,
+                    stage=effect.stage(options, knobs.texgen_stage),
+                    inputs=effect.inputs(options),
+                    outputs=effect.outputs(options),
+                    combine=layer.combine,
+                )
             )
-            for i, layer in enumerate(layers)
-        )
-        return Signature(sigs, attributes_read(layers), stage, divide)
+        return Signature(tuple(sigs), attributes_read(layers))
 
     def varyings(self) -> list[tuple[str, int]]:
         """(name, float count) of what a transform-feedback capture of the vertex stage
-        records, in order (vertex-stage texgen only: otherwise there is nothing per vertex)."""
-        if self.stage != "vertex":
-            raise ValueError("capture needs texgen_stage 'vertex'")
+        records, in order: every layer's outputs (so every layer's texgen must run per
+        vertex)."""
         out: list[tuple[str, int]] = []
         for lay in self.layers:
-            i = lay.index
-            if lay.effect == "projector":
-                if self.divide == "vertex":
-                    out += [(f"v_st{i}", 2), (f"v_ok{i}", 1), (f"v_rq{i}", 1)]
-                else:
-                    out.append((f"v_stq{i}", 4))
-                if lay.sig[0] != "none":
-                    out.append((f"v_face{i}", 1))
-            else:
-                out.append((f"v_st{i}", 2))
-                if lay.effect == "sphere_map":
-                    out.append((f"v_valid{i}", 1))
+            if lay.stage != "vertex":
+                raise ValueError("capture needs texgen_stage 'vertex'")
+            out += [(lay.varying(v), v.floats) for v in lay.outputs]
         return out
 
 
@@ -93,6 +109,8 @@ def _env() -> jinja2.Environment:
         loader=jinja2.PackageLoader("renderer", "glsl"),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
     )
 
 
@@ -102,8 +120,6 @@ def assemble(sig: Signature) -> tuple[str, str]:
     values = {
         "layers": sig.layers,
         "attributes": sig.attributes,
-        "stage": sig.stage,
-        "divide": sig.divide,
         "probe": sig.probe,
         "combines": sorted({lay.combine for lay in sig.layers}),
         "eps_q": f"{EPS_Q:.9e}",

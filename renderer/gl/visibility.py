@@ -7,8 +7,8 @@ import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
+from renderer.env import Env
 from renderer.gl.programs import utility_program
-from renderer.layers import Env, mvp
 
 
 def triangle_ids(ctx: moderngl.Context, env: Env, width: int, height: int) -> NDArray[np.int64]:
@@ -28,7 +28,7 @@ def triangle_ids(ctx: moderngl.Context, env: Env, width: int, height: int) -> ND
         objects += [ids, depth]
         fbo = ctx.framebuffer([ids], depth)
         objects.append(fbo)
-        m = np.ascontiguousarray(mvp(env).T, dtype=np.float32)
+        m = np.ascontiguousarray(env.mvp.T, dtype=np.float32)
         uniform = program["u_mvp"]
         assert isinstance(uniform, moderngl.Uniform)
         uniform.write(m.tobytes())

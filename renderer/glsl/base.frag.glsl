@@ -1,25 +1,52 @@
 #version 330 core
 // Fragment program assembled from the layers a scene uses (renderer/gl/programs.py).
+// Per layer: where texgen runs per fragment, texgen{i}() computes the outputs from the
+// interpolated inputs here; sample{i}() samples with the outputs.
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out uint f_mask;  // bit i: layer i valid here; bit 31: geometry
-{% if probe is not none %}layout(location = 2) out vec4 f_probe;  // layer {{ probe }}'s (s, t) and the triangle, for accuracy runs
-{% endif %}uniform vec4 u_base;
+{% if probe is not none %}
+layout(location = 2) out vec4 f_probe;  // layer {{ probe }}'s (s, t) and the triangle, for accuracy runs
+{% endif %}
+uniform vec4 u_base_color;
 {% include "common.glsl" %}
-{% for mode in combines %}{% include "combine_" ~ mode ~ ".glsl" %}
+{% for mode in combines %}
+{% include "combine_" ~ mode ~ ".glsl" %}
 {% endfor %}
 {% for layer in layers %}
-// ---- layer {{ layer.index }}: {{ layer.effect }}
-vec2 g_st{{ layer.index }} = vec2(0.0);  // the (s, t) it sampled (read only by a probe)
-uniform sampler2D u_tex{{ layer.index }};
-uniform float u_strength{{ layer.index }};
-{% include layer.snippet ~ ".frag.glsl" %}
+
+// ---- layer {{ layer.index }}: {{ layer.effect }}, texgen per {{ layer.stage }}
+{% for v in layer.varyings %}
+in {{ v.type }} {{ layer.varying(v) }};
 {% endfor %}
+vec2 g_st{{ layer.index }} = vec2(0.0);  // the (s, t) it sampled (read only by a probe)
+uniform sampler2D u_texture{{ layer.index }};
+uniform float u_strength{{ layer.index }};
+{% if layer.stage == "fragment" %}
+{% include "effects/" ~ layer.effect ~ ".fn.glsl" %}
+{% endif %}
+{% include "effects/" ~ layer.effect ~ ".frag.glsl" %}
+vec4 layer{{ layer.index }}(inout uint mask) {
+{% if layer.stage == "fragment" %}
+{% for v in layer.outputs %}
+    {{ v.type }} {{ v.name }};
+{% endfor %}
+    texgen{{ layer.index }}({{ layer.varyings_of(layer.inputs) }}, {{ layer.names(layer.outputs) }});
+    return sample{{ layer.index }}({{ layer.names(layer.outputs) }}, mask);
+{% else %}
+    return sample{{ layer.index }}({{ layer.varyings_of(layer.outputs) }}, mask);
+{% endif %}
+}
+{% endfor %}
+
 void main() {
-    vec4 c = u_base;
+    vec4 c = u_base_color;
     uint mask = 0x80000000u;
-{% for layer in layers %}    c = combine_{{ layer.combine }}(c, sample{{ layer.index }}(mask), u_strength{{ layer.index }});
-{% endfor %}    f_color = c;
+{% for layer in layers %}
+    c = combine_{{ layer.combine }}(c, layer{{ layer.index }}(mask), u_strength{{ layer.index }});
+{% endfor %}
+    f_color = c;
     f_mask = mask;
-{% if probe is not none %}    f_probe = vec4(g_st{{ probe }}, float(gl_PrimitiveID), 1.0);
+{% if probe is not none %}
+    f_probe = vec4(g_st{{ probe }}, float(gl_PrimitiveID), 1.0);
 {% endif %}
 }

@@ -1,16 +1,43 @@
 #version 330 core
 // Vertex program assembled from the layers a scene uses (renderer/gl/programs.py).
+// Per layer: inputs{i}() reads the attributes; where texgen runs per vertex, texgen{i}()
+// computes the outputs here and they are the varyings, otherwise the inputs are.
 in vec3 in_position;
-{% if "normal" in attributes %}in vec3 in_normal;
-{% endif %}{% if "uv" in attributes %}in vec2 in_uv;
+{% if "normal" in attributes %}
+in vec3 in_normal;
+{% endif %}
+{% if "uv" in attributes %}
+in vec2 in_uv;
 {% endif %}
 uniform mat4 u_mvp;
 {% include "common.glsl" %}
 {% for layer in layers %}
-// ---- layer {{ layer.index }}: {{ layer.effect }}
-{% include layer.snippet ~ ".vert.glsl" %}
+
+// ---- layer {{ layer.index }}: {{ layer.effect }}, texgen per {{ layer.stage }}
+{% include "effects/" ~ layer.effect ~ ".vert.glsl" %}
+{% if layer.stage == "vertex" %}
+{% include "effects/" ~ layer.effect ~ ".fn.glsl" %}
+{% endif %}
+{% for v in layer.varyings %}
+out {{ v.type }} {{ layer.varying(v) }};
 {% endfor %}
+{% endfor %}
+
 void main() {
     gl_Position = u_mvp * vec4(in_position, 1.0);
-{% for layer in layers %}    texgen{{ layer.index }}();
-{% endfor %}}
+{% for layer in layers %}
+    {
+{% for v in layer.inputs %}
+        {{ v.type }} {{ v.name }};
+{% endfor %}
+        inputs{{ layer.index }}({{ layer.names(layer.inputs) }});
+{% if layer.stage == "vertex" %}
+        texgen{{ layer.index }}({{ layer.names(layer.inputs) }}, {{ layer.varyings_of(layer.outputs) }});
+{% else %}
+{% for v in layer.inputs %}
+        {{ layer.varying(v) }} = {{ v.name }};
+{% endfor %}
+{% endif %}
+    }
+{% endfor %}
+}

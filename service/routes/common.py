@@ -29,7 +29,7 @@ def check_json(request: Request) -> None:
 def _parse(body: bytes, services: Services) -> Scene:
     """Validate the body exactly as a worker will (strict JSON, this service's limits), check
     that the assets it names exist, and decode every byte it carries or names."""
-    from renderer.render import check_inputs
+    from renderer.inputs import check_inputs
 
     limits = services.settings.limits
     try:

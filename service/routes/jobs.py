@@ -12,7 +12,7 @@ from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
-from renderer.render import frame_name
+from renderer.pipeline import frame_name
 from schemas.jobs import Job, JobStatus
 from service.deps import Services, Svc
 from service.jobs import remove, submit

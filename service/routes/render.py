@@ -12,10 +12,11 @@ from fastapi import APIRouter, Header, Query, Request
 from fastapi.responses import FileResponse, JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
-from renderer.render import frame_name, texcoords_only
+from renderer.pipeline import frame_name
+from renderer.render import texcoords_only
 from schemas import Scene, SceneError
+from schemas.frames import TimesFrames
 from schemas.jobs import Job, JobStatus, ProblemDetail
-from schemas.scene import TimesFrames
 from service.deps import Svc
 from service.jobs import submit
 from service.problems import ProblemError, invalid

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from renderer.encode import write_exr
+from renderer.inputs import load_inputs
 from renderer.reference import render_reference
-from renderer.render import load_inputs
 from schemas import parse_scene
 from tests.helpers import gl_frame
 
@@ -235,7 +235,8 @@ def test_strided_reference_is_the_full_reference_subsampled() -> None:
 
 
 def test_job_accuracy_report_small_and_strided(tmp_path: Path) -> None:
-    from renderer.render import accuracy_stride, render_scene
+    from renderer.render import render_scene
+    from renderer.report import accuracy_stride
 
     layer = {"effect": "matrix", "texture": "t", "filter": "nearest", "address": "edge"}
     doc = scene_doc(layer, {"builtin": "uv-grid", "size": N, "linear": True})

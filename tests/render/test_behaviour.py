@@ -14,7 +14,8 @@ from PIL import Image
 from renderer import export
 from renderer.encode import read_image
 from renderer.gl.programs import Signature, assemble
-from renderer.render import load_inputs, render_scene
+from renderer.inputs import load_inputs
+from renderer.render import render_scene
 from schemas import parse_scene
 from tests.helpers import gl_job
 
@@ -283,10 +284,10 @@ def test_scroll_only_program_holds_no_other_effect() -> None:
     vert, frag = assemble(Signature.of(list(scene.layers)))
     for source in (vert, frag):
         for word in (
-            "u_tm0",
+            "u_texture_matrix0",
             "v_stq",
-            "u_ne0",
-            "u_mv0",
+            "u_normal_eye0",
+            "u_modelview0",
             "in_normal",
             "Projective",
             "Sphere",
@@ -294,7 +295,7 @@ def test_scroll_only_program_holds_no_other_effect() -> None:
             "combine_mix",
         ):
             assert word not in source
-    assert "in_uv" in vert and "u_k0" in vert
+    assert "in_uv" in vert and "u_coord_matrix0" in vert
 
 
 def test_no_normal_reading_layer_uploads_no_normals() -> None:

@@ -19,7 +19,8 @@ import pytest
 from renderer import texgen
 from renderer import transforms as tf
 from renderer.constants import EPS_Q
-from renderer.layers import matrix_k, matrix_source, projector_matrices
+from renderer.effects.matrix import matrix_k, matrix_source
+from renderer.effects.projector import projector_matrices
 from tests.conftest import asset_mesh, asset_texture
 from tests.helpers import gl_job
 

@@ -22,8 +22,9 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from renderer import texgen
+from renderer.effects.matrix import matrix_k, matrix_source
+from renderer.effects.projector import projector_matrices
 from renderer.encode import read_image
-from renderer.layers import matrix_k, matrix_source, projector_matrices
 from renderer.render import render_scene
 from schemas import parse_scene
 from tests.helpers import gl_job
@@ -138,9 +139,9 @@ def test_model_matrices_with_condition_up_to_1e12(log_cond: float, yaw: float) -
     frame_is_finite(doc)
     with gl_job(doc) as (job, inputs, scene):
         got = job.capture(0.0)["v_st0"].astype(np.float64)
-        from renderer.layers import sphere_coords
+        from renderer.effects.sphere_map import EFFECT as SPHERE_MAP
 
-        want, _ = sphere_coords(scene.layers[0], inputs.env, 0.0)
+        want, _ = SPHERE_MAP.coords(scene.layers[0], inputs.env, inputs.env.vertices, 0.0)
     assert np.isfinite(got).all()
     n_gpu = (got - 0.5) * 2  # the normal form: (s, t) = 0.5 + 0.5 n_xy
     assert (np.linalg.norm(n_gpu, axis=1) <= 1 + 1e-5).all()

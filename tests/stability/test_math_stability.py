@@ -173,8 +173,8 @@ def test_scroll_times_up_to_1e7_seconds(t: float, speed: float) -> None:
     """The uv matrix's translation is reduced modulo the period in float64, so after 1e7 s
     it is in [0, 1) and a frame step of 1/60 s moves it by speed/60 (mod 1) to within a few
     float64 ulps of speed · t (≈ 5e-9 texture widths at 1e8, far below a texel)."""
-    from renderer.layers import uv_matrix
-    from schemas.scene import MatrixLayer
+    from renderer.effects.matrix import uv_matrix
+    from schemas.layers import MatrixLayer
 
     layer = MatrixLayer(effect="matrix", texture="t", scroll_per_s=(speed, 0.0))
     a, b = uv_matrix(layer, t), uv_matrix(layer, t + 1 / 60)

@@ -10,7 +10,8 @@ from renderer.cache import LRU, spec_key
 from renderer.meshes import MESH_CACHE, load_mesh
 from renderer.textures import TEXTURE_CACHE, load_texture
 from schemas import Limits
-from schemas.scene import AssetMesh, BuiltinMesh, BuiltinTexture
+from schemas.mesh import AssetMesh, BuiltinMesh
+from schemas.texture import BuiltinTexture
 
 
 def test_lru_evicts_least_recently_used_by_bytes() -> None:

@@ -129,7 +129,7 @@ def test_streamed_json_is_the_text_of_the_whole_document(
     import json
 
     from renderer import export
-    from renderer.render import load_inputs
+    from renderer.inputs import load_inputs
 
     scene = parse_scene(SCENE)
     inputs = load_inputs(scene)

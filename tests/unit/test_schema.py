@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from renderer.render import load_inputs
+from renderer.inputs import load_inputs
 from schemas import Limits, SceneError, parse_scene, parse_scene_json
 
 TRI = {

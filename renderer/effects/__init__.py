@@ -1,0 +1,1 @@
+"""One module per effect (``renderer/effects/<name>.py``), found through ``registry``."""

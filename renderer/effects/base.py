@@ -1,0 +1,109 @@
+"""What an effect is: everything one layer kind knows, in one object (DESIGN §10).
+
+An effect declares, with named options (a frozen dataclass, never a positional tuple):
+
+- ``schema``: its layer model (``schemas/layers/<effect>.py``); its name is that model's
+  ``effect`` value;
+- ``components``: the names of the coordinates it exports per vertex;
+- ``options(layer, knobs)``: what changes its shader code (hashable; part of the program's
+  signature), and ``stage(options, texgen_stage)``: where its texgen runs;
+- ``inputs(options)`` and ``outputs(options)``: its varyings. The inputs are computed from
+  the mesh attributes in the vertex stage; the outputs by its texgen function. Where texgen
+  runs per vertex the outputs are the varyings, otherwise the inputs are; the base templates
+  declare them in both shaders and the capture records them, from this one declaration;
+- ``uniforms(layer, env, t)``: float64 uniforms of its texgen, per frame, and
+  ``sample_uniforms(layer)``: those of its fragment sampling;
+- ``coords(layer, env, surface, t)``: float64 coordinates and validity per point, and
+  ``fragment(...)``: what the reference renderer samples with per pixel.
+
+GLSL: ``glsl/effects/<name>.vert.glsl`` (``inputs{i}(out …)``, from the attributes),
+``<name>.fn.glsl`` (``texgen{i}(inputs…, out outputs…)``), ``<name>.frag.glsl``
+(``sample{i}(outputs…, inout uint mask)``); parameters in the order declared here.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar, Generic, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from renderer.env import Env, Surface
+from schemas.layers import LayerBase, effect_name
+from schemas.quality import QualityKnobs
+
+F64 = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+L = TypeVar("L", bound=LayerBase)
+O = TypeVar("O")
+
+FLOATS = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
+
+
+@dataclass(frozen=True)
+class Varying:
+    """A value passed between the stages: ``name`` (the GLSL parameter; the varying of layer
+    i is ``v_{name}{i}``) and its GLSL type."""
+
+    name: str
+    type: str
+
+    @property
+    def floats(self) -> int:
+        return FLOATS[self.type]
+
+
+@dataclass(frozen=True)
+class Fragment:
+    """Per sample: the (s, t) a layer samples, where it applies (elsewhere: its border
+    colour), and a scale of the sampled colour (1, or a lighting term)."""
+
+    st: F64
+    applies: Mask
+    scale: F64
+
+
+class Effect(ABC, Generic[L, O]):
+    schema: ClassVar[type[LayerBase]]
+    components: ClassVar[tuple[str, ...]]
+
+    @property
+    def name(self) -> str:
+        return effect_name(self.schema)
+
+    @abstractmethod
+    def options(self, layer: L, knobs: QualityKnobs) -> O: ...
+
+    def stage(self, options: O, texgen_stage: str) -> str:
+        """Where this layer's texgen runs: the scene's ``texgen_stage`` unless an option
+        forces one."""
+        return texgen_stage
+
+    @abstractmethod
+    def inputs(self, options: O) -> tuple[Varying, ...]: ...
+
+    @abstractmethod
+    def outputs(self, options: O) -> tuple[Varying, ...]: ...
+
+    @abstractmethod
+    def uniforms(self, layer: L, env: Env, t: float) -> dict[str, F64]: ...
+
+    def sample_uniforms(self, layer: L) -> dict[str, Any]:
+        return {}
+
+    @abstractmethod
+    def coords(self, layer: L, env: Env, surface: Surface, t: float) -> tuple[F64, Mask]: ...
+
+    def fragment(self, layer: L, env: Env, surface: Surface, t: float) -> Fragment:
+        """Default: the coordinates themselves, applying everywhere (an invalid texel is
+        still drawn), unscaled."""
+        st, _ = self.coords(layer, env, surface, t)
+        n = len(surface)
+        return Fragment(st, np.ones(n, dtype=bool), np.ones(n))
+
+    def reads(self, layer: L) -> frozenset[str]:
+        """Mesh attributes the layer reads besides positions (the schema knows: it checks an
+        inline mesh has them)."""
+        return layer.reads()

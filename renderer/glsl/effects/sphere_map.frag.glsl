@@ -1,0 +1,6 @@
+{% set i = layer.index %}
+vec4 sample{{ i }}(vec2 st, float valid, inout uint mask) {
+    g_st{{ i }} = st;
+    if (valid > 0.5) mask |= {{ layer.bit }}u;
+    return texture(u_texture{{ i }}, st);
+}

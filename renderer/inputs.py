@@ -1,0 +1,79 @@
+"""A scene's inputs, loaded and checked: the mesh, the textures its layers use, its matrices.
+What is known only once bytes are decoded (a mesh's uvs, an image's size, the export's size)
+is checked here, before any GL work."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from renderer import export
+from renderer.assets import AssetLookup, no_assets
+from renderer.effects.registry import effect_of
+from renderer.env import Env, make_env
+from renderer.meshes import Mesh, load_mesh
+from renderer.textures import Texture, load_texture
+from schemas import DEFAULT_LIMITS, Limits, Scene, SceneError
+from schemas.errors import escape
+from schemas.mesh import BuiltinMesh, InlineMesh
+from schemas.texture import AssetTexture, DataTexture, SphereMapFrom
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """What a scene's layers need, loaded: the mesh and only the textures layers use."""
+
+    mesh: Mesh
+    textures: dict[str, Texture]
+    env: Env
+
+
+def check_uvs(scene: Scene, mesh: Mesh) -> None:
+    """A layer that reads uvs needs a mesh that has them (known once a file is loaded)."""
+    for i, layer in enumerate(scene.layers):
+        if "uv" in effect_of(layer).reads(layer) and mesh.uvs is None:
+            raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
+
+
+def load_inputs(
+    scene: Scene, limits: Limits = DEFAULT_LIMITS, assets: AssetLookup = no_assets
+) -> Inputs:
+    mesh = load_mesh(scene.mesh, limits, assets)
+    check_uvs(scene, mesh)
+    used = {layer.texture for layer in scene.layers}
+    textures = {
+        name: load_texture(spec, f"/textures/{escape(name)}", limits, assets)
+        for name, spec in scene.textures.items()
+        if name in used
+    }
+    return Inputs(mesh, textures, make_env(scene, mesh, textures))
+
+
+def check_inputs(
+    scene: Scene, limits: Limits = DEFAULT_LIMITS, assets: AssetLookup = no_assets
+) -> None:
+    """Decode every byte a scene carries or names — a mesh file, each image, inline or an
+    asset — and check what is known only then (the mesh has uvs a layer reads, an image's
+    size), without rendering: the service does this before it accepts a job, so a request
+    whose bytes are bad is answered 422, not accepted and failed later. Raises
+    ``SceneError`` with the pointer of the bad bytes."""
+    if not isinstance(scene.mesh, BuiltinMesh | InlineMesh):
+        check_uvs(scene, load_mesh(scene.mesh, limits, assets))
+    for name, spec in scene.textures.items():
+        ptr = f"/textures/{escape(name)}"
+        if isinstance(spec, SphereMapFrom):
+            spec, ptr = spec.sphere_map_from, ptr + "/sphere_map_from"
+        if isinstance(spec, DataTexture | AssetTexture):
+            load_texture(spec, ptr, limits, assets)
+
+
+def check_export(scene: Scene, vertices: int, limits: Limits) -> None:
+    if scene.output.texcoords == "none":
+        return
+    size = export.export_bytes(
+        vertices, list(scene.layers), len(scene.times()), scene.knobs().coords_precision
+    )
+    if size > limits.texcoords_bytes:
+        raise SceneError.at(
+            "/output/texcoords",
+            f"the export would hold {size} bytes, over the limit of {limits.texcoords_bytes}",
+        )

@@ -1,0 +1,47 @@
+"""What a job writes: frame size and formats, the coordinate export, the report (DESIGN §4)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from schemas.base import AtMost, Color, IntegerOnly, IntegerSchema, Strict, fail
+
+
+class ReportOptions(Strict):
+    """What report.json holds beyond timings, work and QA. ``accuracy``: each rendered frame's
+    error against the reference renderer (up to 8 frames, evenly spread; on a pixel subgrid
+    when the frame is large: at most 2²⁰ reference samples a frame, 65536 pixels at the
+    default 4 × 4 samples), and the time that took."""
+
+    accuracy: bool = False
+    accuracy_samples: int = Field(4, ge=1, le=8, description="reference samples per pixel side")
+
+
+class Output(Strict):
+    width: Annotated[int, Field(ge=1), AtMost("output_side")] = 256
+    height: Annotated[int, Field(ge=1), AtMost("output_side")] = 256
+    formats: list[Literal["png", "exr"]] = Field(default_factory=lambda: ["png"])  # type: ignore[arg-type]
+    png_bits: Annotated[Literal[8, 16], IntegerOnly, IntegerSchema] = 8
+    exr_type: Literal["half", "float"] = "half"
+    background: Color = (0.0, 0.0, 0.0, 0.0)
+    texcoords: Literal["npz", "json", "none"] = "npz"
+    npz_compression: bool = Field(
+        False,
+        description="zlib-compress texcoords.npz: about half the bytes, several times the"
+        " time (bench/export.py); off by default",
+    )
+
+    @model_validator(mode="after")
+    def _formats(self) -> Output:
+        if len(set(self.formats)) != len(self.formats):
+            raise fail("must not repeat a format", "formats")
+        return self
+
+
+def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
+    """Uncompressed bytes per pixel of one RGBA frame in ``fmt``."""
+    if fmt == "png":
+        return 4 * output.png_bits // 8
+    return 4 * (2 if output.exr_type == "half" else 4)
