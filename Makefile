@@ -35,7 +35,7 @@ test: setup
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy renderer schemas service
+	$(BIN)/mypy renderer schemas service testing
 
 bench: setup
 	$(BIN)/python bench/render.py

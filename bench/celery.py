@@ -17,7 +17,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from service.launch import RedisServer, Server, Worker
+from testing.launch import RedisServer, Server, Worker
 
 CORES = os.cpu_count() or 1
 BENCH = Path(__file__).resolve().parent

@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import httpx
 
-from service.launch import Server
+from testing.launch import Server
 
 LAYERS: list[dict[str, Any]] = [
     {"effect": "matrix", "texture": "t", "scroll_per_s": [0.1, 0]},

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import httpx
 
-from service.launch import Server
+from testing.launch import Server
 
 CORES = os.cpu_count() or 1
 

@@ -6,19 +6,15 @@ import argparse
 import json
 import sys
 from collections.abc import Callable
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from renderer import example_scenes
 from schemas import Scene, SceneError, parse_scene_json, scene_json_schema
 
 __all__ = ["SceneError", "main", "parser"]
 
-EXAMPLES = ("matrix", "projector", "sphere_map", "combined")
-
-
-def example_text(name: str) -> str:
-    return resources.files("renderer").joinpath(f"examples/{name}.json").read_text()
+EXAMPLES = example_scenes.names()
 
 
 def _read_scene(path: str) -> Scene:
@@ -103,7 +99,7 @@ def cmd_texcoords(args: argparse.Namespace) -> int:
 
 
 def cmd_example(args: argparse.Namespace) -> int:
-    sys.stdout.write(example_text(args.name))
+    sys.stdout.write(example_scenes.text(args.name))
     return 0
 
 

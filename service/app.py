@@ -123,8 +123,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         metrics = Metrics()
-        results = ResultStore(settings.result_store or settings.data_dir / "results")
-        assets = AssetStore(settings.asset_dir or settings.data_dir / "assets")
+        results = ResultStore(settings.results_location)
+        assets = AssetStore(settings.assets_path)
         store: Store
         pool: JobQueue
         if settings.broker:
@@ -134,7 +134,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             store = RedisJobStore(settings.broker)
             pool = CeleryQueue(settings, store, metrics, results)
         else:
-            sqlite = JobStore(settings.data_dir / "jobs.sqlite")
+            sqlite = JobStore(settings.jobs_db)
             store = sqlite
             pool = EmbeddedPool(settings, sqlite, metrics, results)
         services = Services(settings, store, assets, pool, metrics, results)

@@ -1,14 +1,69 @@
-"""The two interfaces a back-end implements: the job store (state and events) and the job
+"""What both back-ends share: the job row, its events and the report of a cache hit, and the
+two interfaces a back-end implements: the job store (state and events) and the job
 queue (workers). The embedded back-end is SQLite + a local process pool (``store.JobStore``,
 ``pool.EmbeddedPool``); the distributed one is Redis + Celery (``redis_store.RedisJobStore``,
 ``celery_backend.CeleryQueue``). One conformance suite (tests/queue) runs against both."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 from schemas.jobs import JobStatus, Worker
-from service.store import Event, JobRow
+
+ACTIVE = (JobStatus.queued.value, JobStatus.running.value)
+
+
+def cached_report(source: dict[str, Any] | None, frames_total: int) -> dict[str, Any]:
+    """The report of a job answered from an earlier job's files: that job's QA, accuracy and
+    file digests, and no work done (DESIGN §11: ``frames_rendered = 0``)."""
+    report = dict(source or {})
+    report["timings_ms"] = {}
+    report["work"] = {
+        "frames_rendered": 0,
+        "frames_reused": frames_total,
+        "programs_compiled": 0,
+        "program_cache_hits": 0,
+    }
+    return report
+
+
+@dataclass(frozen=True)
+class JobRow:
+    id: str
+    kind: str
+    idem_key: str | None
+    body_hash: str
+    scene: str
+    fault: str | None
+    status: JobStatus
+    attempts: int
+    frames_done: int
+    frames_total: int
+    formats: list[str]
+    texcoords: str
+    created_at: float
+    started_at: float | None
+    finished_at: float | None
+    worker: int | None
+    cancel_requested: bool
+    report: dict[str, Any] | None
+    error: dict[str, Any] | None
+    result_key: str = ""
+    files: str = ""
+    """The result directory's name: the job's own id, or a cache source's."""
+    cached_from: str | None = None
+
+
+@dataclass(frozen=True)
+class Event:
+    seq: int
+    event: str
+    data: dict[str, Any]
+
+
+class IdempotencyConflictError(Exception):
+    """The Idempotency-Key was used before with a different request body."""
 
 
 class Notifier(Protocol):
@@ -66,3 +121,25 @@ class JobQueue(Protocol):
     def ready(self) -> bool: ...
     def workers(self) -> list[Worker]: ...
     def depth(self) -> int: ...
+
+
+def retry_or_fail(
+    store: Store,
+    job_id: str,
+    attempts: int,
+    max_attempts: int,
+    *,
+    kind: str,
+    reason: str,
+    failed: str | None = None,
+) -> bool:
+    """The policy for an attempt that did not finish (its worker died, it ran over the time
+    limit, the service stopped under it), the same on both back-ends: back to the queue with
+    ``reason`` while attempts remain, else ``failed`` with ``kind`` and "``failed`` (default:
+    ``reason``) on each of N attempts". True when the job failed."""
+    if attempts < max_attempts:
+        store.requeue(job_id, reason)
+        return False
+    message = f"{failed or reason} on each of {attempts} attempts"
+    store.finish(job_id, JobStatus.failed, error={"kind": kind, "message": message})
+    return True

@@ -32,6 +32,7 @@ from celery.exceptions import SoftTimeLimitExceeded
 from schemas.jobs import JobStatus, Worker
 from service import logs
 from service.assets import AssetStore
+from service.backend import JobRow, retry_or_fail
 from service.jobs import expire, settle
 from service.metrics import Metrics
 from service.redis_store import RedisJobStore
@@ -88,7 +89,7 @@ def _results() -> ResultStore:
     results = _state.get("results")
     if results is None:
         s = _settings()
-        results = _state["results"] = ResultStore(s.result_store or s.data_dir / "results")
+        results = _state["results"] = ResultStore(s.results_location)
     return results
 
 
@@ -96,7 +97,7 @@ def _assets() -> AssetStore:
     assets = _state.get("assets")
     if assets is None:
         s = _settings()
-        assets = _state["assets"] = AssetStore(s.asset_dir or s.data_dir / "assets")
+        assets = _state["assets"] = AssetStore(s.assets_path)
     return assets
 
 
@@ -125,9 +126,6 @@ def _heartbeat(store: RedisJobStore, job_id: str, stop: threading.Event) -> None
 
 
 def _render_task(self: Any, job_id: str) -> str:
-    from service.attempt import run_attempt
-    from service.worker import inject
-
     settings = _settings()
     store = _store()
     row = store.get(job_id)
@@ -139,17 +137,13 @@ def _render_task(self: Any, job_id: str) -> str:
     if row.attempts >= settings.max_attempts:  # every attempt died: do not loop
         deadline = float(store.field(job_id, "deadline") or 0)
         timed_out = deadline and time.time() >= deadline - 1.0
-        kind = "timeout" if timed_out else "crashed"
-        why = (
+        reason = (
             f"over the time limit of {settings.time_limit_s:g} s"
             if timed_out
             else "the worker died"
         )
-        store.finish(
-            job_id,
-            JobStatus.failed,
-            error={"kind": kind, "message": f"{why} on each of {row.attempts} attempts"},
-        )
+        kind = "timeout" if timed_out else "crashed"
+        retry_or_fail(store, job_id, row.attempts, settings.max_attempts, kind=kind, reason=reason)
         return "failed"
     hostname = f"{socket.gethostname()}:{os.getpid()}"
     claimed = store.claim(job_id, hostname, deadline=time.time() + settings.time_limit_s + 5.0)
@@ -159,7 +153,18 @@ def _render_task(self: Any, job_id: str) -> str:
     stop = threading.Event()
     beat = threading.Thread(target=_heartbeat, args=(store, job_id, stop), daemon=True)
     beat.start()
-    tmp = Path(tempfile.mkdtemp(prefix=f"texgen-{job_id}-"))
+    try:
+        return _attempt(self, store, settings, claimed)
+    finally:
+        stop.set()
+        logs.job_id.reset(token)
+
+
+def _attempt(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRow) -> str:
+    """Run a claimed job's attempt and settle it; over the soft time limit, retry or fail."""
+    from service.attempt import run_attempt
+
+    job_id = claimed.id
     fault = claimed.fault if settings.fault_injection else None
     checked = {"at": 0.0, "cancel": False}
 
@@ -172,14 +177,17 @@ def _render_task(self: Any, job_id: str) -> str:
 
     def progress(done: int, total: int) -> None:
         store.progress(job_id, done, total)
-        self.update_state(state="PROGRESS", meta={"frames_done": done, "frames_total": total})
-        inject(fault, done)
+        task.update_state(state="PROGRESS", meta={"frames_done": done, "frames_total": total})
+        if fault is not None:
+            from testing.faults import inject
+
+            inject(fault, done)
 
     try:
         outcome = run_attempt(
             job_id,
             claimed.scene,
-            tmp,
+            Path(tempfile.mkdtemp(prefix=f"texgen-{job_id}-")),
             limits=settings.limits,
             png_compression=settings.png_compression,
             results=_results(),
@@ -190,20 +198,14 @@ def _render_task(self: Any, job_id: str) -> str:
             reraise=(SoftTimeLimitExceeded,),
         )
     except SoftTimeLimitExceeded:
-        message = f"over the time limit of {settings.time_limit_s:g} s"
-        if claimed.attempts >= settings.max_attempts:
-            error = {
-                "kind": "timeout",
-                "message": f"{message} on each of {claimed.attempts} attempts",
-            }
-            store.finish(job_id, JobStatus.failed, error=error)
+        reason = f"over the time limit of {settings.time_limit_s:g} s"
+        max_attempts = settings.max_attempts
+        if retry_or_fail(
+            store, job_id, claimed.attempts, max_attempts, kind="timeout", reason=reason
+        ):
             return "failed"
-        store.requeue(job_id, message)
-        send(self.app, store, job_id)
+        send(task.app, store, job_id)
         return "requeued"
-    finally:
-        stop.set()
-        logs.job_id.reset(token)
     settle(store, _results(), job_id, outcome.status, report=outcome.report, error=outcome.error)
     return outcome.status.value
 

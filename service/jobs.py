@@ -15,11 +15,10 @@ from typing import Any
 from schemas import Scene, canonical
 from schemas.jobs import JobStatus
 from service import logs
-from service.backend import Store
+from service.backend import IdempotencyConflictError, JobRow, Store
 from service.deps import Services
 from service.problems import ProblemError
 from service.results import ResultStore
-from service.store import IdempotencyConflictError, JobRow
 
 log = logging.getLogger("texgen.jobs")
 FAULTS = ("crash", "segfault", "hang", "slow")

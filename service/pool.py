@@ -23,11 +23,21 @@ from typing import Any
 
 from schemas.jobs import JobStatus, Worker, WorkerState
 from service import logs, worker
+from service.backend import JobRow, retry_or_fail
 from service.jobs import expire, settle
+from service.messages import (
+    Broken,
+    FromWorker,
+    Progress,
+    Ready,
+    RunJob,
+    Stop,
+    WorkerStart,
+)
 from service.metrics import Metrics
 from service.results import ResultStore
 from service.settings import Settings
-from service.store import JobRow, JobStore
+from service.store import JobStore
 
 log = logging.getLogger("texgen.pool")
 SPAWN = mp.get_context("spawn")
@@ -81,22 +91,14 @@ class EmbeddedPool:
         self.thread: threading.Thread | None = None
         self.last_cleanup = 0.0
         self.wake_r, self.wake_w = SPAWN.Pipe(duplex=False)
-        self.cfg = {
-            "data_dir": str(settings.data_dir),
-            "results": str(settings.result_store or settings.data_dir / "results"),
-            "assets": str(settings.asset_dir or settings.data_dir / "assets"),
-            "limits": settings.limits.model_dump(),
-            "png_compression": settings.png_compression,
-            "encode_threads": settings.encoders_per_worker(),
-            "gl_threads": settings.threads_per_worker(),
-            "parent_pid": os.getpid(),
-            "log_level": logging.getLevelName(logging.getLogger().level),
-        }
+        self.start_info = WorkerStart(
+            parent_pid=os.getpid(), log_level=logging.getLevelName(logging.getLogger().level)
+        )
 
     # ------------------------------------------------------------------ lifecycle
 
     def start(self) -> None:
-        scratch = self.settings.data_dir / "tmp"
+        scratch = self.settings.scratch_dir
         scratch.mkdir(parents=True, exist_ok=True)
         for stale in scratch.glob("*"):  # attempts cut short by a previous process
             shutil.rmtree(stale, ignore_errors=True)
@@ -129,7 +131,7 @@ class EmbeddedPool:
         slot.cancel.clear()
         proc = SPAWN.Process(
             target=worker.main,
-            args=(slot.index, child, slot.cancel, self.cfg),
+            args=(slot.index, child, slot.cancel, self.settings, self.start_info),
             name=f"texgen-worker-{slot.index}",
             daemon=True,
         )
@@ -144,7 +146,7 @@ class EmbeddedPool:
             return
         if slot.conn is not None:
             try:
-                slot.conn.send(("stop",))
+                slot.conn.send(Stop())
             except OSError:
                 pass
         slot.proc.join(timeout=2)
@@ -242,31 +244,28 @@ class EmbeddedPool:
                 return
             self._message(slot, msg)
 
-    def _message(self, slot: Slot, msg: tuple[Any, ...]) -> None:
-        kind = msg[0]
-        if kind == "ready":
-            slot.state, slot.pid, slot.gl_renderer = "idle", msg[1], msg[2]
+    def _message(self, slot: Slot, msg: FromWorker) -> None:
+        if isinstance(msg, Ready):
+            slot.state, slot.pid, slot.gl_renderer = "idle", msg.pid, msg.gl_renderer
             slot.failures, slot.last_error = 0, None
             return
-        if kind == "broken":
-            slot.last_error = msg[1]
-            logs.log(log, logging.ERROR, "worker cannot start", worker=slot.index, error=msg[1])
+        if isinstance(msg, Broken):
+            slot.last_error = msg.error
+            logs.log(log, logging.ERROR, "worker cannot start", worker=slot.index, error=msg.error)
             return
         job = slot.job
-        if job is None or msg[1] != job.id:
+        if job is None or msg.job_id != job.id:
             return
-        if kind == "progress":
-            self.store.progress(job.id, msg[2], msg[3])
+        if isinstance(msg, Progress):
+            self.store.progress(job.id, msg.done, msg.total)
             return
-        if kind == "done":
-            settle(self.store, self.results, job.id, JobStatus.succeeded, report=msg[2])
+        status = JobStatus(msg.status)
+        settle(self.store, self.results, job.id, status, report=msg.report, error=msg.error)
+        if status == JobStatus.succeeded:
             queued = (job.started_at - job.created_at) if job.started_at else None
-            self.metrics.observe_report(msg[2], queued_s=queued)
-        elif kind == "cancelled":
-            settle(self.store, self.results, job.id, JobStatus.cancelled)
-        elif kind == "failed":
-            settle(self.store, self.results, job.id, JobStatus.failed, error=msg[2])
-        detail = {"error": msg[2]} if kind == "failed" else {}
+            self.metrics.observe_report(msg.report or {}, queued_s=queued)
+        kind = {"succeeded": "done"}.get(msg.status, msg.status)
+        detail = {"error": msg.error} if status == JobStatus.failed else {}
         logs.log(log, logging.INFO, "job " + kind, job_id=job.id, worker=slot.index, **detail)
         self.metrics.job_finished(kind)
         slot.job, slot.state, slot.cancel_at = None, "idle", None
@@ -298,18 +297,11 @@ class EmbeddedPool:
             self.store.finish(job.id, JobStatus.cancelled)
             return
         kind = "timeout" if slot.kill_reason and "time limit" in slot.kill_reason else "crashed"
-        if current.attempts >= self.settings.max_attempts:
-            self.store.finish(
-                job.id,
-                JobStatus.failed,
-                error={
-                    "kind": kind,
-                    "message": f"{reason} on each of {current.attempts} attempts",
-                },
-            )
+        max_attempts = self.settings.max_attempts
+        if retry_or_fail(
+            self.store, job.id, current.attempts, max_attempts, kind=kind, reason=reason
+        ):
             self.metrics.job_finished("failed")
-        else:
-            self.store.requeue(job.id, reason)
 
     def _enforce(self, slot: Slot, now: float) -> None:
         if slot.proc is None:
@@ -335,12 +327,7 @@ class EmbeddedPool:
             slot.job, slot.state, slot.job_started = job, "busy", time.monotonic()
             fault = job.fault if self.settings.fault_injection else None
             try:
-                slot.conn.send(
-                    (
-                        "job",
-                        {"id": job.id, "scene": job.scene, "attempt": job.attempts, "fault": fault},
-                    )
-                )
+                slot.conn.send(RunJob(job.id, job.scene, job.attempts, fault))
             except OSError:
                 pass  # the worker is dying; _died re-queues the job
             logs.log(

@@ -19,7 +19,7 @@ from typing import Any
 import redis
 
 from schemas.jobs import JobStatus
-from service.store import ACTIVE, Event, IdempotencyConflictError, JobRow, cached_report
+from service.backend import ACTIVE, Event, IdempotencyConflictError, JobRow, cached_report
 
 P = "texgen"
 

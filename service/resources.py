@@ -5,7 +5,7 @@ from __future__ import annotations
 import datetime as dt
 
 from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
-from service.store import JobRow
+from service.backend import JobRow
 
 
 def iso(ts: float | None) -> str | None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, computed_field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from schemas import Limits
@@ -63,6 +63,30 @@ class Settings(BaseSettings):
         30.0, gt=0, description="a running job without a heartbeat for this long is re-queued"
     )
     limits: Limits = Field(default_factory=Limits)
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def results_location(self) -> str:
+        """Where results go: ``result_store``, or ``data_dir/results``."""
+        return self.result_store or str(self.data_dir / "results")
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def assets_path(self) -> Path:
+        """Where assets go: ``asset_dir``, or ``data_dir/assets``."""
+        return self.asset_dir or self.data_dir / "assets"
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def scratch_dir(self) -> Path:
+        """Attempts render here, then publish to the result store."""
+        return self.data_dir / "tmp"
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def jobs_db(self) -> Path:
+        """The embedded back-end's job table."""
+        return self.data_dir / "jobs.sqlite"
 
     def visibility(self) -> float:
         return self.visibility_timeout_s or self.time_limit_s + 60.0

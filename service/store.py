@@ -13,11 +13,18 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from schemas.jobs import JobStatus
+from service.backend import (
+    ACTIVE,
+    Event,
+    IdempotencyConflictError,
+    JobRow,
+    cached_report,
+    retry_or_fail,
+)
 from service.notify import Notifier
 
 SCHEMA = """
@@ -52,7 +59,6 @@ CREATE TABLE IF NOT EXISTS events (
 );
 """
 
-ACTIVE = (JobStatus.queued.value, JobStatus.running.value)
 INDEXES = """
 CREATE INDEX IF NOT EXISTS jobs_result ON jobs (result_key, status);
 CREATE INDEX IF NOT EXISTS jobs_files ON jobs (files);
@@ -66,83 +72,31 @@ ADDED_COLUMNS = {  # columns newer than the first job table, added to it when mi
 }
 
 
-def cached_report(source: dict[str, Any] | None, frames_total: int) -> dict[str, Any]:
-    """The report of a job answered from an earlier job's files: that job's QA, accuracy and
-    file digests, and no work done (DESIGN §11: ``frames_rendered = 0``)."""
-    report = dict(source or {})
-    report["timings_ms"] = {}
-    report["work"] = {
-        "frames_rendered": 0,
-        "frames_reused": frames_total,
-        "programs_compiled": 0,
-        "program_cache_hits": 0,
-    }
-    return report
-
-
-@dataclass(frozen=True)
-class JobRow:
-    id: str
-    kind: str
-    idem_key: str | None
-    body_hash: str
-    scene: str
-    fault: str | None
-    status: JobStatus
-    attempts: int
-    frames_done: int
-    frames_total: int
-    formats: list[str]
-    texcoords: str
-    created_at: float
-    started_at: float | None
-    finished_at: float | None
-    worker: int | None
-    cancel_requested: bool
-    report: dict[str, Any] | None
-    error: dict[str, Any] | None
-    result_key: str = ""
-    files: str = ""
-    """The result directory's name: the job's own id, or a cache source's."""
-    cached_from: str | None = None
-
-    @staticmethod
-    def of(r: sqlite3.Row) -> JobRow:
-        return JobRow(
-            id=r["id"],
-            kind=r["kind"],
-            idem_key=r["idem_key"],
-            body_hash=r["body_hash"],
-            scene=r["scene"],
-            fault=r["fault"],
-            status=JobStatus(r["status"]),
-            attempts=r["attempts"],
-            frames_done=r["frames_done"],
-            frames_total=r["frames_total"],
-            formats=json.loads(r["formats"]),
-            texcoords=r["texcoords"],
-            created_at=r["created_at"],
-            started_at=r["started_at"],
-            finished_at=r["finished_at"],
-            worker=r["worker"],
-            cancel_requested=bool(r["cancel_requested"]),
-            report=json.loads(r["report"]) if r["report"] else None,
-            error=json.loads(r["error"]) if r["error"] else None,
-            result_key=r["result_key"],
-            files=r["files"] or r["id"],
-            cached_from=r["cached_from"],
-        )
-
-
-@dataclass(frozen=True)
-class Event:
-    seq: int
-    event: str
-    data: dict[str, Any]
-
-
-class IdempotencyConflictError(Exception):
-    """The Idempotency-Key was used before with a different request body."""
+def row_of(r: sqlite3.Row) -> JobRow:
+    return JobRow(
+        id=r["id"],
+        kind=r["kind"],
+        idem_key=r["idem_key"],
+        body_hash=r["body_hash"],
+        scene=r["scene"],
+        fault=r["fault"],
+        status=JobStatus(r["status"]),
+        attempts=r["attempts"],
+        frames_done=r["frames_done"],
+        frames_total=r["frames_total"],
+        formats=json.loads(r["formats"]),
+        texcoords=r["texcoords"],
+        created_at=r["created_at"],
+        started_at=r["started_at"],
+        finished_at=r["finished_at"],
+        worker=r["worker"],
+        cancel_requested=bool(r["cancel_requested"]),
+        report=json.loads(r["report"]) if r["report"] else None,
+        error=json.loads(r["error"]) if r["error"] else None,
+        result_key=r["result_key"],
+        files=r["files"] or r["id"],
+        cached_from=r["cached_from"],
+    )
 
 
 class JobStore:
@@ -227,7 +181,7 @@ class JobStore:
                 if old is not None:
                     if old["body_hash"] != body_hash:
                         raise IdempotencyConflictError(idem_key)
-                    return JobRow.of(old), False
+                    return row_of(old), False
             source = None
             if use_cache and result_key:
                 found = db.execute(
@@ -235,7 +189,7 @@ class JobStore:
                     " ORDER BY finished_at DESC LIMIT 1",
                     (result_key,),
                 ).fetchone()
-                source = JobRow.of(found) if found else None
+                source = row_of(found) if found else None
             job_id = secrets.token_urlsafe(12)
             now = time.time()
             db.execute(
@@ -274,12 +228,12 @@ class JobStore:
                 )
                 self._event(db, job_id, "succeeded", status="succeeded", cached_from=source.id)
             row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
-        return JobRow.of(row), True
+        return row_of(row), True
 
     def get(self, job_id: str) -> JobRow | None:
         with self.lock:
             row = self.db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
-        return JobRow.of(row) if row else None
+        return row_of(row) if row else None
 
     def claim_next(self, worker: int) -> JobRow | None:
         """The oldest queued job, now running on ``worker`` with one more attempt."""
@@ -294,7 +248,7 @@ class JobStore:
                 " started_at = COALESCE(started_at, ?), frames_done = 0 WHERE id = ?",
                 (worker, time.time(), row["id"]),
             )
-            job = JobRow.of(db.execute("SELECT * FROM jobs WHERE id = ?", (row["id"],)).fetchone())
+            job = row_of(db.execute("SELECT * FROM jobs WHERE id = ?", (row["id"],)).fetchone())
             self._event(db, job.id, "running", status="running", attempt=job.attempts)
         return job
 
@@ -369,7 +323,7 @@ class JobStore:
             elif row["status"] == "running":
                 db.execute("UPDATE jobs SET cancel_requested = 1 WHERE id = ?", (job_id,))
             row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
-        return JobRow.of(row)
+        return row_of(row)
 
     def recover(self, max_attempts: int) -> list[str]:
         """At start-up: jobs left running by a previous process go back to the queue (or fail,
@@ -378,17 +332,11 @@ class JobStore:
             rows = self.db.execute("SELECT id, attempts FROM jobs WHERE status = 'running'")
             running = [(r["id"], r["attempts"]) for r in rows.fetchall()]
         for job_id, attempts in running:
-            if attempts >= max_attempts:
-                self.finish(
-                    job_id,
-                    JobStatus.failed,
-                    error={
-                        "kind": "crashed",
-                        "message": f"the service stopped during each of {attempts} attempts",
-                    },
-                )
-            else:
-                self.requeue(job_id, "the service restarted while the job was running")
+            retry_or_fail(
+                self, job_id, attempts, max_attempts, kind="crashed",
+                reason="the service restarted while the job was running",
+                failed="the service stopped during the job",
+            )  # fmt: skip
         return [j for j, _ in running]
 
     def counts(self) -> dict[str, int]:

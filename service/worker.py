@@ -16,10 +16,9 @@ import threading
 import time
 from multiprocessing.connection import Connection
 from multiprocessing.synchronize import Event as MPEvent
-from pathlib import Path
-from typing import Any
 
-from schemas.jobs import JobStatus
+from service.messages import Broken, Finished, Progress, Ready, RunJob, WorkerStart
+from service.settings import Settings
 
 log = logging.getLogger("texgen.worker")
 
@@ -42,82 +41,62 @@ def die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
-def inject(fault: str | None, frame: int) -> None:
-    """Test-only faults (``TEXGEN_FAULT_INJECTION``), triggered after the first frame."""
-    if fault is None:
-        return
-    if fault == "slow":
-        time.sleep(0.25)
-    elif frame >= 1 and fault == "crash":
-        os.kill(os.getpid(), signal.SIGKILL)
-    elif frame >= 1 and fault == "segfault":
-        ctypes.string_at(0)
-    elif frame >= 1 and fault == "hang":
-        while True:
-            time.sleep(3600)
-
-
-def run_job(conn: Connection, cancel: MPEvent, job: dict[str, Any], cfg: dict[str, Any]) -> None:
-    from schemas import Limits
+def run_job(conn: Connection, cancel: MPEvent, job: RunJob, settings: Settings) -> None:
     from service.assets import AssetStore
     from service.attempt import run_attempt
     from service.results import ResultStore
 
-    job_id: str = job["id"]
-    fault = job.get("fault")
-
     def progress(done: int, total: int) -> None:
-        conn.send(("progress", job_id, done, total))
-        inject(fault, done)
+        conn.send(Progress(job.id, done, total))
+        if job.fault is not None:
+            from testing.faults import inject
+
+            inject(job.fault, done)
 
     outcome = run_attempt(
-        job_id,
-        job["scene"],
-        Path(cfg["data_dir"]) / "tmp" / f"{job_id}-{job['attempt']}-{os.getpid()}",
-        limits=Limits.model_validate(cfg["limits"]),
-        png_compression=cfg["png_compression"],
-        results=ResultStore(cfg["results"]),
-        assets=AssetStore(Path(cfg["assets"])),
+        job.id,
+        job.scene,
+        settings.scratch_dir / f"{job.id}-{job.attempt}-{os.getpid()}",
+        limits=settings.limits,
+        png_compression=settings.png_compression,
+        results=ResultStore(settings.results_location),
+        assets=AssetStore(settings.assets_path),
         progress=progress,
         cancelled=cancel.is_set,
-        encode_threads=cfg["encode_threads"],
+        encode_threads=settings.encoders_per_worker(),
     )
-    if outcome.status == JobStatus.succeeded:
-        conn.send(("done", job_id, outcome.report))
-    elif outcome.status == JobStatus.cancelled:
-        conn.send(("cancelled", job_id))
-    else:
-        conn.send(("failed", job_id, outcome.error))
+    conn.send(Finished(job.id, outcome.status.value, outcome.report, outcome.error))
 
 
-def main(index: int, conn: Connection, cancel: MPEvent, cfg: dict[str, Any]) -> None:
+def main(
+    index: int, conn: Connection, cancel: MPEvent, settings: Settings, start: WorkerStart
+) -> None:
     """The worker process: context once, then jobs until told to stop or the pipe closes."""
-    die_with_parent(cfg["parent_pid"])
+    die_with_parent(start.parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the API, which drains us
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    os.environ["LP_NUM_THREADS"] = str(cfg["gl_threads"])
+    os.environ["LP_NUM_THREADS"] = str(settings.threads_per_worker())
     from service import logs
 
-    logs.setup(cfg.get("log_level", "INFO"))
+    logs.setup(start.log_level)
     from renderer.gl.context import get_context, renderer_string
 
     try:
         ctx = get_context()
     except Exception as exc:
-        conn.send(("broken", f"{type(exc).__name__}: {exc}"))
+        conn.send(Broken(f"{type(exc).__name__}: {exc}"))
         return
-    conn.send(("ready", os.getpid(), renderer_string(ctx)))
+    conn.send(Ready(os.getpid(), renderer_string(ctx)))
     logs.log(log, logging.INFO, "worker ready", worker=index, pid=os.getpid())
     while True:
         try:
             msg = conn.recv()
         except (EOFError, OSError):
             return
-        if msg[0] == "stop":
+        if not isinstance(msg, RunJob):
             return
-        job = msg[1]
-        token = logs.job_id.set(job["id"])
+        token = logs.job_id.set(msg.id)
         try:
-            run_job(conn, cancel, job, cfg)
+            run_job(conn, cancel, msg, settings)
         finally:
             logs.job_id.reset(token)

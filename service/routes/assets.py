@@ -13,8 +13,8 @@ from starlette.exceptions import HTTPException
 from schemas.jobs import Asset, ProblemDetail
 from service.assets import ASSET_MEDIA, MESH_FORMATS, MESH_MEDIA, OTHER_MEDIA, sniff_image
 from service.deps import Svc
+from service.http import BINARY, problems
 from service.problems import ProblemError
-from service.routes.common import BINARY, problems
 
 router = APIRouter(prefix="/v1/assets", tags=["assets"])
 AssetId = Annotated[str, PathParam(pattern=r"^[0-9a-f]{64}$", description="sha256, hex")]

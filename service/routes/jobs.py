@@ -14,11 +14,9 @@ from starlette.concurrency import run_in_threadpool
 
 from renderer.pipeline import frame_name
 from schemas.jobs import Job, JobStatus
+from service.backend import JobRow
 from service.deps import Services, Svc
-from service.jobs import remove, submit
-from service.problems import ProblemError
-from service.resources import job_path, to_job
-from service.routes.common import (
+from service.http import (
     CacheQuery,
     binary,
     downloaded,
@@ -28,7 +26,9 @@ from service.routes.common import (
     scene_body,
     use_cache,
 )
-from service.store import JobRow
+from service.jobs import remove, submit
+from service.problems import ProblemError
+from service.resources import job_path, to_job
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]

@@ -18,10 +18,7 @@ from schemas import Scene, SceneError
 from schemas.frames import TimesFrames
 from schemas.jobs import Job, JobStatus, ProblemDetail
 from service.deps import Svc
-from service.jobs import submit
-from service.problems import ProblemError, invalid
-from service.resources import job_path, to_job
-from service.routes.common import (
+from service.http import (
     CacheQuery,
     binary,
     file_response,
@@ -30,6 +27,9 @@ from service.routes.common import (
     scene_body,
     use_cache,
 )
+from service.jobs import submit
+from service.problems import ProblemError, invalid
+from service.resources import job_path, to_job
 
 router = APIRouter(prefix="/v1", tags=["render"])
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import httpx
 
-from service.launch import Server, alive, free_port
+from testing.launch import Server, alive, free_port
 
 __all__ = ["Server", "alive", "free_port", "wait_for", "wait_terminal"]
 

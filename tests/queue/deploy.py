@@ -9,7 +9,7 @@ from typing import Any
 
 import httpx
 
-from service.launch import REDIS, RedisServer, Server, Worker
+from testing.launch import REDIS, RedisServer, Server, Worker
 from tests.api.server import wait_for
 
 __all__ = ["REDIS", "CeleryDeployment", "Deployment", "RedisServer", "Worker"]

@@ -15,9 +15,9 @@ from hypothesis import HealthCheck, given, settings
 
 from schemas import SceneError, canonical, parse_scene, parse_scene_json
 from service.backend import Store
-from service.launch import RedisServer
 from service.redis_store import RedisJobStore
 from service.store import JobStore
+from testing.launch import RedisServer
 from tests.queue.conftest import need_redis
 from tests.scenes import LAYERS, full
 from tests.unit.test_canonical import SMALL, plain, scenes_from_schema

@@ -1,21 +1,22 @@
-"""Shared route helpers: reading a scene from a request, OpenAPI fragments."""
+"""HTTP helpers the routes share: reading a scene from a request, file responses, OpenAPI
+fragments (examples, problems, binary alternatives)."""
 
 from __future__ import annotations
 
 import json
 from collections.abc import Iterator
-from importlib import resources
 from typing import Annotated, Any
 
 from fastapi import Query, Request, Response
 from fastapi.responses import FileResponse, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
+from renderer import example_scenes
 from schemas import Scene, SceneError, parse_scene_json
 from schemas.jobs import ProblemDetail
+from service.backend import JobRow
 from service.deps import Services
 from service.problems import ProblemError, invalid
-from service.store import JobRow
 
 JSON_TYPES = ("application/json", "application/scene+json")
 
@@ -59,8 +60,8 @@ async def read_scene(request: Request, services: Services) -> Scene:
 
 def examples() -> dict[str, Any]:
     out = {}
-    for name in ("matrix", "projector", "sphere_map", "combined"):
-        text = resources.files("renderer").joinpath(f"examples/{name}.json").read_text()
+    for name in example_scenes.names():
+        text = example_scenes.text(name)
         out[name] = {"summary": f"the {name} example", "value": json.loads(text)}
     return out
 
