@@ -1,17 +1,146 @@
-"""Accuracy against its cost: runs ``texgen bench accuracy`` (renderer/accuracy_report.py),
-which writes docs/accuracy-cost.md and docs/accuracy-cost.png.
+"""Accuracy against its cost (DESIGN §7): measure every knob on the real assets and write
+docs/accuracy-cost.md and docs/accuracy-cost.png (``texgen bench accuracy`` runs this file).
 
     .venv/bin/python bench/accuracy.py [--size 256] [--runs 7] [--samples 4]
 """
 
 from __future__ import annotations
 
+import argparse
+import datetime as dt
+import os
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from renderer.accuracy_report import main
+from bench.accuracy_cases import KNOBS, Row, cases, export_precision, measure, pareto, write_plot
+from schemas.quality import PRESETS
+
+DEFAULT_ASSETS = Path(__file__).resolve().parent.parent.parent / "shared" / "assets"
+
+
+def table(rows: list[Row]) -> list[str]:
+    out = [
+        "| knob | samples | ms / frame | texel err max | texel err mean | RMSE | RMSE interior"
+        " | PSNR dB | px off > 1/255 |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    front = set(pareto([(r.ms, r.rmse) for r in rows]))
+    for i, r in enumerate(rows):
+        name = f"**{r.knob}**" if i in front else r.knob
+        interior = "n/a" if r.rmse_interior != r.rmse_interior else f"{r.rmse_interior:.5f}"
+        out.append(
+            f"| {name} | {r.samples} | {r.ms:.2f} | {r.texel_max:.4f} | {r.texel_mean:.4f}"
+            f" | {r.rmse:.5f} | {interior} | {r.psnr:.1f} | {r.off_pct:.1f}% |"
+        )
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="texgen bench accuracy", description=__doc__)
+    ap.add_argument("--assets", type=Path, default=DEFAULT_ASSETS)
+    ap.add_argument("--size", type=int, default=256, help="output side in pixels")
+    ap.add_argument("--runs", type=int, default=7, help="timed frames per knob (median)")
+    ap.add_argument("--samples", type=int, default=4, help="reference samples per pixel side")
+    ap.add_argument("--out", type=Path, default=Path("docs"))
+    ap.add_argument("-q", "--quiet", action="store_true")
+    args = ap.parse_args(argv)
+    if not args.assets.is_dir():
+        print(f"error: no assets at {args.assets} (--assets DIR)", file=sys.stderr)
+        return 2
+    from renderer.gl.context import get_context, renderer_string
+
+    gl = renderer_string(get_context())
+
+    def log(line: str) -> None:
+        if not args.quiet:
+            print(line, file=sys.stderr)
+
+    all_rows: list[Row] = []
+    sections: list[str] = []
+    precision: list[str] = []
+    for case in cases(args.assets, args.size):
+        log(f"{case.effect} — {case.tessellation}")
+        rows, ref_ms = measure(case, args.runs, args.samples, log)
+        all_rows += rows
+        verts = len(case.doc["mesh"]["positions"]) if "positions" in case.doc["mesh"] else None
+        sections += [
+            f"### {case.effect} — {case.tessellation}",
+            "",
+            f"Reference: {args.samples}×{args.samples} samples per pixel, {ref_ms:.0f} ms."
+            + (f" {verts} vertices." if verts else " The asset as loaded."),
+            "",
+            *table(rows),
+            "",
+        ]
+        p = export_precision(case, args.runs)
+        precision.append(
+            f"| {case.effect} — {case.tessellation} | {int(p['vertices'])} | {p['f64_ms']:.2f}"
+            f" | {p['f32_ms']:.2f} | {p['f32_texel_max']:.2e} |"
+        )
+    args.out.mkdir(parents=True, exist_ok=True)
+    plotted = write_plot(all_rows, args.out / "accuracy-cost.png")
+    knobs = ", ".join(f"`{k}`" for k, _ in KNOBS)
+    doc = [
+        "# What accuracy costs",
+        "",
+        f"Measured on {gl}, {os.cpu_count()} cores, {dt.date.today().isoformat()},"
+        f" {args.size}² frames, median of {args.runs} frames per knob. Reproduce:"
+        f" `.venv/bin/texgen bench accuracy --size {args.size} --runs {args.runs}"
+        f" --samples {args.samples}` (or `python bench/accuracy.py`), with `../shared/assets`.",
+        "",
+        "Each row changes one knob from `balanced` (4× MSAA, per-vertex texgen, each layer's"
+        f" own filter: trilinear here), then the presets. Knobs: {knobs}.",
+        "",
+        "- **ms / frame**: draw + finish + read-back of one frame (supersampling's downsample"
+        " included), median.",
+        "- **texel err**: per-pixel (s, t) the GPU sampled (a probe program writes them) against"
+        " the reference's, in texels of the layer's texture, on pixels where both drew the same"
+        " triangle and the layer applies (a projector's q > ε, front-facing).",
+        "- **RMSE / PSNR**: linear RGB against the reference frame; **RMSE interior** leaves out"
+        " pixels that are not inside a 3 × 3 block of one triangle (what is left is texgen and"
+        " filtering, not coverage; n/a where triangles are about a pixel);"
+        " **px off**: pixels with any channel more than 1/255 away.",
+        "- **The reference** (`renderer/reference.py`) takes only visibility from GL; it"
+        " interpolates in float64, computes texgen per sample and samples the float32 texture"
+        " in float64 with the layer's filter (trilinear: level from the derivative over one"
+        " output pixel), averaging the samples. It is isotropic and filters at the output"
+        " pixel's scale, so anisotropy and supersampling (which select finer mip levels)"
+        " read as *further* from it: they are sharper, not closer to this reference.",
+        "- Bold rows are on the Pareto front of their case (nothing is both faster and closer).",
+        "- **samples** is what the driver gave (GL_SAMPLES of the target), not what was asked:"
+        " llvmpipe offers 4 at most and turns a request for 2 into 4, so on this machine"
+        " `msaa=2` and `msaa=8` render exactly as `balanced` does.",
+        "",
+        "Presets (rows `draft` and `exact` below; `balanced` is the baseline row):",
+        "",
+        *[
+            f"- `{name}`: {', '.join(f'{k}={v}' for k, v in k.model_dump().items())}"
+            for name, k in PRESETS.items()
+        ],
+        "",
+        "`draft` buys speed with one sample per pixel and bilinear filtering without mipmaps"
+        " (aliasing on minified textures); `balanced` adds 4× MSAA and each layer's own filter;"
+        " `exact` adds per-pixel texgen, 2× supersampling and 16× anisotropy: the per-pixel"
+        " texgen is what removes the coarse-mesh sphere-map error, the rest sharpens.",
+        "",
+        "![error against time](accuracy-cost.png)" if plotted else "(matplotlib missing: no plot)",
+        "",
+        "## Per case",
+        "",
+        *sections,
+        "## coords_precision (the exported coordinates)",
+        "",
+        "| case | vertices | f64 ms | f32 ms | f32 error, texels (max) |",
+        "|---|---|---|---|---|",
+        *precision,
+        "",
+    ]
+    (args.out / "accuracy-cost.md").write_text("\n".join(doc))
+    log(f"wrote {args.out / 'accuracy-cost.md'}" + (" and the plot" if plotted else ""))
+    return 0
+
 
 if __name__ == "__main__":
     sys.exit(main())

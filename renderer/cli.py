@@ -103,10 +103,23 @@ def cmd_example(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    from renderer.accuracy_report import main as accuracy
+BENCH = Path(__file__).resolve().parent.parent / "bench"
 
-    return accuracy(list(args.rest))
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """A thin entry point: the benchmark lives in ``bench/`` of the source tree."""
+    import runpy
+
+    script = BENCH / f"{args.which}.py"
+    if not script.is_file():
+        print(f"texgen: {script} not found: benchmarks run from a source checkout", file=sys.stderr)
+        return 2
+    sys.argv = [str(script), *args.rest]
+    try:
+        runpy.run_path(str(script), run_name="__main__")
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
 
 
 def cmd_schema(args: argparse.Namespace) -> int:

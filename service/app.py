@@ -116,38 +116,43 @@ def offline_docs(app: FastAPI) -> None:
         )
 
 
+def build_services(settings: Settings) -> Services:
+    """The back-end the settings name (Celery on Redis with a broker, else embedded), its
+    stores and metrics; not started."""
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    metrics = Metrics()
+    results = ResultStore(settings.results_location)
+    assets = AssetStore(settings.assets_path)
+    store: Store
+    pool: JobQueue
+    if settings.broker:
+        from service.celery_backend import CeleryQueue
+        from service.redis_store import RedisJobStore
+
+        store = RedisJobStore(settings.broker)
+        pool = CeleryQueue(settings, store, metrics, results)
+    else:
+        sqlite = JobStore(settings.jobs_db)
+        store = sqlite
+        pool = EmbeddedPool(settings, sqlite, metrics, results)
+
+    def live() -> dict[str, Any]:
+        states: dict[str, int] = {}
+        for w in pool.workers():
+            states[w.state] = states.get(w.state, 0) + 1
+        return {"jobs": store.counts(), "queue_depth": pool.depth(), "workers": states}
+
+    metrics.watch(live)
+    return Services(settings, store, assets, pool, metrics, results)
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        settings.data_dir.mkdir(parents=True, exist_ok=True)
-        metrics = Metrics()
-        results = ResultStore(settings.results_location)
-        assets = AssetStore(settings.assets_path)
-        store: Store
-        pool: JobQueue
-        if settings.broker:
-            from service.celery_backend import CeleryQueue
-            from service.redis_store import RedisJobStore
-
-            store = RedisJobStore(settings.broker)
-            pool = CeleryQueue(settings, store, metrics, results)
-        else:
-            sqlite = JobStore(settings.jobs_db)
-            store = sqlite
-            pool = EmbeddedPool(settings, sqlite, metrics, results)
-        services = Services(settings, store, assets, pool, metrics, results)
-
-        def live() -> dict[str, Any]:
-            states: dict[str, int] = {}
-            for w in pool.workers():
-                states[w.state] = states.get(w.state, 0) + 1
-            return {"jobs": store.counts(), "queue_depth": pool.depth(), "workers": states}
-
-        metrics.watch(live)
-        app.state.services = services
-        pool.start()
+        services = app.state.services = build_services(settings)
+        services.pool.start()
         logs.log(
             log,
             logging.INFO,
@@ -160,8 +165,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             services.closing = True
-            pool.drain()
-            store.close()
+            services.pool.drain()
+            services.store.close()
             logs.log(log, logging.INFO, "service stopped")
 
     app = FastAPI(

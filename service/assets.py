@@ -11,7 +11,6 @@ from pathlib import Path
 from renderer.assets import AssetData
 from schemas.jobs import Asset
 
-MESH_FORMATS = ("obj", "glb", "gltf", "ply", "stl", "off")
 MESH_MEDIA = {
     "obj": "model/obj",
     "glb": "model/gltf-binary",

@@ -106,25 +106,29 @@ def cmd_submit(args: argparse.Namespace) -> int:
             for e in err.get("errors") or []:
                 print(f"error: {e['pointer'] or '/'}: {e['message']}", file=sys.stderr)
             return 2 if err.get("kind") == "invalid" else 1
-        out.mkdir(parents=True, exist_ok=True)
-        links = job["links"]
-        for url in [*links["frames"], links["texcoords"], links["report"]]:
-            if not url:
-                continue
-            name = url.rsplit("/", 1)[-1]
-            if "/frames/" in url:  # named as `texgen render` names them
-                n, fmt = name.split(".")
-                name = frame_name(int(n), fmt)
-            with client.stream("GET", url) as resp, (out / name).open("wb") as f:
-                resp.raise_for_status()
-                for chunk in resp.iter_bytes():
-                    f.write(chunk)
+        _download(client, job["links"], out)
         if not args.quiet:
             console.print(
                 f"job {job['id']} succeeded in {job['attempts']} attempt(s):"
-                f" {len(links['frames'])} frame files → {out}"
+                f" {len(job['links']['frames'])} frame files → {out}"
             )
     return 0
+
+
+def _download(client: Any, links: dict[str, Any], out: Path) -> None:
+    """Every result of a job into ``out``, frames named as ``texgen render`` names them."""
+    out.mkdir(parents=True, exist_ok=True)
+    for url in [*links["frames"], links["texcoords"], links["report"]]:
+        if not url:
+            continue
+        name = url.rsplit("/", 1)[-1]
+        if "/frames/" in url:
+            n, fmt = name.split(".")
+            name = frame_name(int(n), fmt)
+        with client.stream("GET", url) as resp, (out / name).open("wb") as f:
+            resp.raise_for_status()
+            for chunk in resp.iter_bytes():
+                f.write(chunk)
 
 
 def _print_problem(r: Any) -> None:

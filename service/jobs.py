@@ -19,9 +19,9 @@ from service.backend import IdempotencyConflictError, JobRow, Store
 from service.deps import Services
 from service.problems import ProblemError
 from service.results import ResultStore
+from testing.faults import FAULTS
 
 log = logging.getLogger("texgen.jobs")
-FAULTS = ("crash", "segfault", "hang", "slow")
 
 
 @cache

@@ -61,5 +61,4 @@ class Finished:
     error: dict[str, Any] | None = None
 
 
-ToWorker = RunJob | Stop
 FromWorker = Ready | Broken | Progress | Finished

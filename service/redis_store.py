@@ -24,6 +24,14 @@ from service.backend import ACTIVE, Event, IdempotencyConflictError, JobRow, cac
 P = "texgen"
 
 
+FRESH = {  # the hash fields of a job just queued that do not depend on the request
+    "status": "queued",
+    **dict.fromkeys(("attempts", "frames_done", "cancel_requested", "sends"), "0"),
+    **dict.fromkeys(("started_at", "finished_at", "report", "error", "deadline"), ""),
+    **dict.fromkeys(("heartbeat", "cached_from"), ""),
+}
+
+
 def _k(*parts: str) -> str:
     return ":".join((P, *parts))
 
@@ -153,40 +161,23 @@ class RedisJobStore:
         removed files."""
         job_id = secrets.token_urlsafe(12)
         if idem_key is not None:
-            ikey = _k("idem", idem_key)
-            if not self.r.set(ikey, job_id, nx=True):
-                old_id = self.r.get(ikey)
-                old = self.get(old_id) if old_id else None
-                if old is None:
-                    raise IdempotencyConflictError(idem_key)
-                if old.body_hash != body_hash:
-                    raise IdempotencyConflictError(idem_key)
+            old = self._claim_idem_key(idem_key, job_id, body_hash)
+            if old is not None:
                 return old, False
         now = time.time()
         fields = {
+            **FRESH,
             "kind": kind,
             "idem_key": idem_key or "",
             "body_hash": body_hash,
             "scene": scene,
             "fault": fault or "",
-            "status": "queued",
-            "attempts": "0",
-            "frames_done": "0",
             "frames_total": str(frames_total),
             "formats": json.dumps(formats),
             "texcoords": texcoords,
             "created_at": repr(now),
-            "started_at": "",
-            "finished_at": "",
-            "cancel_requested": "0",
-            "report": "",
-            "error": "",
-            "deadline": "",
-            "heartbeat": "",
-            "sends": "0",
             "result_key": result_key,
             "files": job_id,
-            "cached_from": "",
         }
         queued_event = json.dumps(
             {"event": "queued", "data": {"status": "queued", "frames_total": frames_total}}
@@ -206,6 +197,18 @@ class RedisJobStore:
         row = self.get(job_id)
         assert row is not None
         return row, True
+
+    def _claim_idem_key(self, idem_key: str, job_id: str, body_hash: str) -> JobRow | None:
+        """Bind ``idem_key`` to ``job_id``; if it was bound already, the job it names (raises
+        ``IdempotencyConflictError`` when that job's body differs, or is gone)."""
+        ikey = _k("idem", idem_key)
+        if self.r.set(ikey, job_id, nx=True):
+            return None
+        old_id = self.r.get(ikey)
+        old = self.get(old_id) if old_id else None
+        if old is None or old.body_hash != body_hash:
+            raise IdempotencyConflictError(idem_key)
+        return old
 
     def _create_cached(
         self, job_id: str, fields: dict[str, str], queued_event: str, source_id: str, now: float

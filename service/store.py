@@ -182,53 +182,44 @@ class JobStore:
                     if old["body_hash"] != body_hash:
                         raise IdempotencyConflictError(idem_key)
                     return row_of(old), False
-            source = None
-            if use_cache and result_key:
-                found = db.execute(
-                    "SELECT * FROM jobs WHERE result_key = ? AND status = 'succeeded'"
-                    " ORDER BY finished_at DESC LIMIT 1",
-                    (result_key,),
-                ).fetchone()
-                source = row_of(found) if found else None
+            source = self._cache_source(db, result_key) if use_cache and result_key else None
             job_id = secrets.token_urlsafe(12)
             now = time.time()
             db.execute(
                 "INSERT INTO jobs (id, kind, idem_key, body_hash, scene, fault, status,"
                 " frames_total, formats, texcoords, created_at, result_key, files)"
                 " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?)",
-                (
-                    job_id,
-                    kind,
-                    idem_key,
-                    body_hash,
-                    scene,
-                    fault,
-                    frames_total,
-                    json.dumps(formats),
-                    texcoords,
-                    now,
-                    result_key,
-                    job_id,
-                ),
-            )
+                (job_id, kind, idem_key, body_hash, scene, fault, frames_total,
+                 json.dumps(formats), texcoords, now, result_key, job_id),
+            )  # fmt: skip
             self._event(db, job_id, "queued", status="queued", frames_total=frames_total)
             if source is not None:
-                db.execute(
-                    "UPDATE jobs SET status = 'succeeded', started_at = ?, finished_at = ?,"
-                    " frames_done = frames_total, files = ?, cached_from = ?, report = ?"
-                    " WHERE id = ?",
-                    (
-                        now,
-                        now,
-                        source.files,
-                        source.id,
-                        json.dumps(cached_report(source.report, frames_total)),
-                        job_id,
-                    ),
-                )
-                self._event(db, job_id, "succeeded", status="succeeded", cached_from=source.id)
+                self._succeed_from(db, job_id, source, frames_total, now)
             row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
         return row_of(row), True
+
+    @staticmethod
+    def _cache_source(db: sqlite3.Connection, result_key: str) -> JobRow | None:
+        """The latest succeeded job with this result key, if any."""
+        found = db.execute(
+            "SELECT * FROM jobs WHERE result_key = ? AND status = 'succeeded'"
+            " ORDER BY finished_at DESC LIMIT 1",
+            (result_key,),
+        ).fetchone()
+        return row_of(found) if found else None
+
+    def _succeed_from(
+        self, db: sqlite3.Connection, job_id: str, source: JobRow, frames_total: int, now: float
+    ) -> None:
+        """A new job answered from ``source``'s files: succeeded at once, sharing them."""
+        db.execute(
+            "UPDATE jobs SET status = 'succeeded', started_at = ?, finished_at = ?,"
+            " frames_done = frames_total, files = ?, cached_from = ?, report = ?"
+            " WHERE id = ?",
+            (now, now, source.files, source.id,
+             json.dumps(cached_report(source.report, frames_total)), job_id),
+        )  # fmt: skip
+        self._event(db, job_id, "succeeded", status="succeeded", cached_from=source.id)
 
     def get(self, job_id: str) -> JobRow | None:
         with self.lock:

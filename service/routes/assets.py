@@ -11,7 +11,8 @@ from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException
 
 from schemas.jobs import Asset, ProblemDetail
-from service.assets import ASSET_MEDIA, MESH_FORMATS, MESH_MEDIA, OTHER_MEDIA, sniff_image
+from schemas.mesh import MESH_FORMATS
+from service.assets import ASSET_MEDIA, MESH_MEDIA, OTHER_MEDIA, sniff_image
 from service.deps import Svc
 from service.http import BINARY, problems
 from service.problems import ProblemError

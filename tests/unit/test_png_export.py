@@ -129,6 +129,7 @@ def test_streamed_json_is_the_text_of_the_whole_document(
     import json
 
     from renderer import export
+    from renderer.export import json as export_json
     from renderer.inputs import load_inputs
 
     scene = parse_scene(SCENE)
@@ -149,8 +150,8 @@ def test_streamed_json_is_the_text_of_the_whole_document(
         ],
     }
     whole = json.dumps(document, separators=(",", ":"))
-    for rows in (7, export.ROWS_PER_CHUNK):
-        monkeypatch.setattr(export, "ROWS_PER_CHUNK", rows)
+    for rows in (7, export_json.ROWS_PER_CHUNK):
+        monkeypatch.setattr(export_json, "ROWS_PER_CHUNK", rows)
         path = tmp_path / f"c{rows}.json"
         export.write_json(path, inputs.mesh.positions, scene.times(), coords)
         assert path.read_text() == whole

@@ -1,0 +1,34 @@
+"""texcoords.npz (DESIGN §4): positions, times, and per layer its coordinates and validity."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from renderer.export import LayerCoords
+
+F64 = NDArray[np.float64]
+
+
+def write_npz(
+    path: Path,
+    positions: F64,
+    times: list[float],
+    layers: list[LayerCoords],
+    *,
+    compress: bool = False,
+) -> None:
+    arrays: dict[str, NDArray[np.generic]] = {
+        "positions": np.asarray(positions, dtype=np.float64),
+        "times": np.asarray(times, dtype=np.float64),
+    }
+    for lc in layers:
+        arrays[f"layer{lc.index}"] = lc.coords
+        arrays[f"layer{lc.index}_valid"] = lc.valid
+    save = np.savez_compressed if compress else np.savez
+    with open(path, "wb") as f:
+        save(f, **arrays)  # type: ignore[arg-type]
