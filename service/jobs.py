@@ -19,7 +19,6 @@ from service.backend import IdempotencyConflictError, JobRow, Store
 from service.deps import Services
 from service.problems import ProblemError
 from service.results import ResultStore
-from testing.faults import FAULTS
 
 log = logging.getLogger("texgen.jobs")
 
@@ -47,6 +46,12 @@ def retry_after(services: Services) -> str:
     return str(max(1, math.ceil(queued * per_job / services.settings.workers)))
 
 
+def _known_fault(fault: str | None) -> bool:
+    from testing.faults import FAULTS  # only with TEXGEN_FAULT_INJECTION on
+
+    return fault in FAULTS
+
+
 def submit(
     services: Services,
     scene: Scene,
@@ -63,7 +68,7 @@ def submit(
         raise ProblemError(503, "the service is shutting down", headers={"Retry-After": "5"})
     text = canonical(scene)
     key = result_key(text, services.settings.png_compression)
-    fault = fault if fault in FAULTS and services.settings.fault_injection else None
+    fault = fault if services.settings.fault_injection and _known_fault(fault) else None
     use_cache = use_cache and services.settings.result_cache and fault is None
     fields: dict[str, Any] = {
         "kind": kind,
@@ -131,3 +136,19 @@ def expire(store: Store, results: ResultStore, retention_s: float) -> list[str]:
         remove(store, results, job_id)
         logs.log(log, logging.INFO, "job expired", job_id=job_id)
     return gone
+
+
+def get(services: Services, job_id: str) -> JobRow:
+    """The job, or a 404 problem."""
+    row = services.store.get(job_id)
+    if row is None:
+        raise ProblemError(404, f"no job {job_id}")
+    return row
+
+
+def cancel(services: Services, row: JobRow) -> JobRow:
+    """Cancel a queued job at once; ask a running one to stop before its next frame."""
+    current = services.store.request_cancel(row.id) or row
+    if current.status == JobStatus.running:
+        services.pool.cancel(row.id)
+    return current

@@ -14,6 +14,7 @@ from starlette.concurrency import run_in_threadpool
 
 from renderer.pipeline import frame_name
 from schemas.jobs import Job, JobStatus
+from service import jobs
 from service.backend import JobRow
 from service.deps import Services, Svc
 from service.http import (
@@ -51,13 +52,6 @@ def _job_links() -> dict[str, Any]:
 
 JOB_LINKS = _job_links()
 LOCATION = {"Location": {"schema": {"type": "string"}, "description": "the job's path"}}
-
-
-def get_row(services: Services, job_id: str) -> JobRow:
-    row = services.store.get(job_id)
-    if row is None:
-        raise ProblemError(404, f"no job {job_id}")
-    return row
 
 
 @router.post(
@@ -111,15 +105,7 @@ async def create_job(
 
 @router.get("/{job_id}", response_model=Job, operation_id="get_job", responses=problems(404))
 def get_job(job_id: JobId, services: Svc) -> Job:
-    return to_job(get_row(services, job_id))
-
-
-def cancel(services: Services, row: JobRow) -> JobRow:
-    """Cancel a queued job at once; ask a running one to stop before its next frame."""
-    current = services.store.request_cancel(row.id) or row
-    if current.status == JobStatus.running:
-        services.pool.cancel(row.id)
-    return current
+    return to_job(jobs.get(services, job_id))
 
 
 @router.post(
@@ -133,10 +119,10 @@ def cancel(services: Services, row: JobRow) -> JobRow:
     },
 )
 def cancel_job(job_id: JobId, services: Svc, response: Response) -> Job:
-    row = get_row(services, job_id)
+    row = jobs.get(services, job_id)
     if row.status in (JobStatus.succeeded, JobStatus.failed):
         raise ProblemError(409, f"job {job_id} has already {row.status.value}")
-    row = cancel(services, row)
+    row = jobs.cancel(services, row)
     if row.status == JobStatus.running:
         response.status_code = 202
     return to_job(row)
@@ -150,9 +136,9 @@ def cancel_job(job_id: JobId, services: Svc, response: Response) -> Job:
     responses={204: {"description": "deleted: the job and its results are gone"}, **problems(404)},
 )
 def delete_job(job_id: JobId, services: Svc) -> Response:
-    row = get_row(services, job_id)
+    row = jobs.get(services, job_id)
     if not row.status.terminal:
-        cancel(services, row)
+        jobs.cancel(services, row)
     remove(services.store, services.results, job_id)
     return Response(status_code=204)
 
@@ -187,7 +173,7 @@ async def job_events(
     services: Svc,
     last_event_id: Annotated[str | None, Header()] = None,
 ) -> EventSourceResponse:
-    get_row(services, job_id)
+    jobs.get(services, job_id)
     try:
         after = max(0, int(last_event_id)) if last_event_id else 0
     except ValueError:
@@ -219,7 +205,7 @@ async def job_events(
 
 def succeeded_row(services: Services, job_id: str) -> JobRow:
     """The job, if it has succeeded: 404 if there is none, 409 before it has succeeded."""
-    row = get_row(services, job_id)
+    row = jobs.get(services, job_id)
     if row.status != JobStatus.succeeded:
         raise ProblemError(
             409, f"job {job_id} is {row.status.value}: results exist once it has succeeded"

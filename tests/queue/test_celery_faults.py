@@ -27,8 +27,10 @@ def _redis_present() -> None:
 
 
 def test_whole_worker_killed_job_returns_after_visibility_timeout(tmp_path: Path) -> None:
-    # hard limit 2 + 5 s; visibility just above it; no heartbeat reaping in the way
-    d = CeleryDeployment(tmp_path, time_limit_s=2, visibility_timeout_s=8, lease_s=600).start()
+    # hard limit 4 + 5 s; visibility just above it; no heartbeat reaping in the way. The
+    # limit leaves room for a fresh worker's first job (its GL context, compiling) beside the
+    # 1.5 s the slow fault sleeps: at 2 s a loaded 2-core machine ran over it
+    d = CeleryDeployment(tmp_path, time_limit_s=4, visibility_timeout_s=10, lease_s=600).start()
     try:
         with d.client() as c:
             job_id = submit(c, scene(frames={"count": 6, "fps": 8}), SLOW)
@@ -38,7 +40,7 @@ def test_whole_worker_killed_job_returns_after_visibility_timeout(tmp_path: Path
             d.add_worker()
             job = wait_terminal(c, job_id, timeout=90)
             assert job["status"] == "succeeded" and job["attempts"] == 2
-            assert time.monotonic() - t_kill >= 7  # it waited for the visibility timeout
+            assert time.monotonic() - t_kill >= 9  # it waited for the visibility timeout
     finally:
         d.stop()
 
