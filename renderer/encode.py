@@ -155,6 +155,27 @@ def write_png(path: Path, frame: F32, *, bits: int = 8, compression: int = 6) ->
     write_png_oiio(path, to_png_pixels(frame, bits), compression)
 
 
+def mask_pixels(bits: NDArray[np.uint32]) -> NDArray[np.uint8]:
+    """The QA mask (bit i: layer i valid; bit 31: covered) as RGBA8: layers 0-7 in red,
+    8-15 in green, 16-23 in blue, alpha 255 where covered. Data, not colour."""
+    out = np.empty((*bits.shape, 4), dtype=np.uint8)
+    for c in range(3):
+        out[..., c] = (bits >> np.uint32(8 * c)) & np.uint32(0xFF)
+    out[..., 3] = np.where(bits >> np.uint32(31), 255, 0)
+    return out
+
+
+def write_mask_png(path: Path, bits: NDArray[np.uint32]) -> None:
+    """mask.png (``ReportOptions.mask``), the bytes exactly: alpha is 0 or 255, so no writer
+    de-associates anything."""
+    pixels = mask_pixels(bits)
+    fast = _fpng()
+    if fast is not None:
+        path.write_bytes(fast.from_ndarray(np.ascontiguousarray(pixels)))
+    else:
+        write_png_oiio(path, pixels, 6)
+
+
 def write_png_oiio(
     path: Path, pixels: NDArray[np.uint8] | NDArray[np.uint16], compression: int
 ) -> None:

@@ -12,12 +12,15 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from renderer import encode
-from renderer.gl.draw import JobGL
 from schemas.scene import Scene
+
+if TYPE_CHECKING:
+    from renderer.gl.draw import JobGL
 
 Progress = Callable[[int, int], None]
 
@@ -40,6 +43,10 @@ class Timings:
 
     def add(self, name: str, ms: float) -> None:
         self.ms[name] = self.ms.get(name, 0.0) + ms
+
+
+MASK = "mask.png"
+"""The QA mask file (``ReportOptions.mask``)."""
 
 
 def frame_name(i: int, fmt: str) -> str:

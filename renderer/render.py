@@ -11,10 +11,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from renderer import export, report
+from renderer import encode, export, report
 from renderer.assets import AssetLookup, no_assets
 from renderer.inputs import Inputs, check_export, load_inputs
-from renderer.pipeline import FramePipeline, Frames, Progress, RenderCancelledError, Timings
+from renderer.pipeline import MASK, FramePipeline, Frames, Progress, RenderCancelledError, Timings
 from schemas import DEFAULT_LIMITS, Limits, Scene
 
 __all__ = ["RenderCancelledError", "render_scene", "texcoords_only"]
@@ -128,6 +128,9 @@ def _draw(
         frames = pipeline.run(unique, len(scene.times()))
         with timings.phase("qa"):
             qa_mask = job.qa_mask(scene.times()[0])
+            if scene.report.mask:
+                encode.write_mask_png(out_dir / MASK, qa_mask)
+                frames.files.append(MASK)
         accuracy = None
         if frames.kept:
             with timings.phase("accuracy"):

@@ -71,6 +71,7 @@ class JobLinks(BaseModel):
     frames: list[str] = Field(default_factory=list)
     texcoords: str | None = None
     report: str | None = None
+    mask: str | None = Field(None, description="mask.png, when the scene asked for report.mask")
 
     model_config = ConfigDict(populate_by_name=True)
 

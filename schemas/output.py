@@ -8,6 +8,9 @@ from pydantic import Field, model_validator
 
 from schemas.base import AtMost, Color, IntegerOnly, IntegerSchema, Strict, fail
 
+MASK_LAYERS = 24
+"""Layers mask.png can hold: one bit each in its red, green and blue bytes."""
+
 
 class ReportOptions(Strict):
     """What report.json holds beyond timings, work and QA. ``accuracy``: each rendered frame's
@@ -17,6 +20,12 @@ class ReportOptions(Strict):
 
     accuracy: bool = False
     accuracy_samples: int = Field(4, ge=1, le=8, description="reference samples per pixel side")
+    mask: bool = Field(
+        False,
+        description="write mask.png, the validity of each layer at each pixel of frame 0"
+        " (single-sample): bit i of the red, green, blue bytes (layers 0-7, 8-15, 16-23) is set"
+        " where layer i is valid; alpha is 255 where the mesh covers the pixel, 0 elsewhere",
+    )
 
 
 class Output(Strict):

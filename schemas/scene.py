@@ -27,7 +27,7 @@ from schemas.frames import Frames, TimesFrames
 from schemas.layers import Layer
 from schemas.limits import DEFAULT_LIMITS, Limits
 from schemas.mesh import AssetMesh, BuiltinMesh, InlineMesh, Mesh
-from schemas.output import Output, ReportOptions, frame_bytes_per_pixel
+from schemas.output import MASK_LAYERS, Output, ReportOptions, frame_bytes_per_pixel
 from schemas.quality import PRESETS, QualityKnobs
 from schemas.texture import AssetTexture, BuiltinTexture, SphereMapFrom, Texture
 
@@ -69,6 +69,10 @@ class Scene(Strict):
         limits = limits_of(info)
         if len(self.layers) > limits.layers:
             raise fail(f"{len(self.layers)} layers exceed the limit of {limits.layers}", "layers")
+        if self.report.mask and len(self.layers) > MASK_LAYERS:
+            raise fail(
+                f"mask.png holds {MASK_LAYERS} layers, not {len(self.layers)}", "report/mask"
+            )
         times = self.times()
         if len(times) > limits.frames:
             field = "frames/times" if isinstance(self.frames, TimesFrames) else "frames/count"

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is missing of: the Mesa EGL libraries (headless OpenGL on the CPU: llvmpipe),
-# and redis-server (the tests of the Celery back-end start a private instance of it).
+# redis-server (the tests of the Celery back-end start a private instance of it), and
+# Debian's chromium and chromium-driver (the playground's browser tests drive them).
 set -euo pipefail
 missing=()
 ldconfig -p | grep -q 'libEGL.so.1 ' || missing+=(libegl1)
@@ -8,6 +9,9 @@ ldconfig -p | grep -q 'libEGL_mesa.so.0 ' || missing+=(libegl-mesa0)
 ls /usr/lib/*/dri/swrast_dri.so /usr/lib/dri/swrast_dri.so >/dev/null 2>&1 || missing+=(libgl1-mesa-dri)
 # the distributed back-end's tests start their own private redis-server
 command -v redis-server >/dev/null 2>&1 || missing+=(redis-server)
+# the playground's tests drive headless chromium through chromedriver (selenium)
+command -v chromium >/dev/null 2>&1 || missing+=(chromium)
+command -v chromedriver >/dev/null 2>&1 || missing+=(chromium-driver)
 if [ ${#missing[@]} -eq 0 ]; then exit 0; fi
 echo "installing ${missing[*]}" >&2
 sudo=""

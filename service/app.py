@@ -84,6 +84,22 @@ def _openapi(app: FastAPI, limits: Limits) -> dict[str, Any]:
     return doc
 
 
+PLAYGROUND = Path(__file__).with_name("playground")
+
+
+def playground(app: FastAPI) -> None:
+    """``GET /``: the playground (DESIGN §16), static files in the package
+    (``service/playground/``) that talk to the API alone: no CDN, no build step."""
+    from fastapi.responses import FileResponse
+    from fastapi.staticfiles import StaticFiles
+
+    app.mount("/playground", StaticFiles(directory=PLAYGROUND), name="playground")
+
+    @app.get("/", include_in_schema=False)
+    def index() -> FileResponse:
+        return FileResponse(PLAYGROUND / "index.html", media_type="text/html")
+
+
 def offline_docs(app: FastAPI) -> None:
     """/docs (Swagger UI) and /redoc from script and style files shipped in a package
     (fastapi-offline's copies), never from a CDN: they work on a machine that is offline."""
@@ -192,4 +208,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestLog, on_done=count)
     app.openapi = lambda: _openapi(app, settings.limits)  # type: ignore[method-assign]
     offline_docs(app)
+    playground(app)
     return app

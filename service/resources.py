@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as dt
 
+from renderer.pipeline import MASK
 from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
 from service.backend import JobRow
 
@@ -23,6 +24,11 @@ def frame_links(row: JobRow) -> list[str]:
     return [f"{base}/frames/{n}.{fmt}" for n in range(row.frames_total) for fmt in row.formats]
 
 
+def has_mask(row: JobRow) -> bool:
+    """Whether the job's files hold mask.png (the scene asked for ``report.mask``)."""
+    return MASK in ((row.report or {}).get("files") or {})
+
+
 def to_job(row: JobRow) -> Job:
     base = job_path(row.id)
     report = row.report or {}
@@ -36,6 +42,7 @@ def to_job(row: JobRow) -> Job:
         frames=frame_links(row) if done else [],
         texcoords=f"{base}/texcoords.{row.texcoords}" if done and row.texcoords != "none" else None,
         report=f"{base}/report.json" if done else None,
+        mask=f"{base}/mask.png" if done and has_mask(row) else None,
     )
     return Job(
         id=row.id,

@@ -12,7 +12,7 @@ from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
-from renderer.pipeline import frame_name
+from renderer.pipeline import MASK, frame_name
 from schemas.jobs import Job, JobStatus
 from service import jobs
 from service.backend import JobRow
@@ -29,7 +29,7 @@ from service.http import (
 )
 from service.jobs import remove, submit
 from service.problems import ProblemError
-from service.resources import job_path, to_job
+from service.resources import has_mask, job_path, to_job
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]
@@ -291,6 +291,21 @@ def _texcoords(request: Request, services: Services, job_id: str, fmt: str) -> R
         name, media = "texcoords.npz", "application/x-npz"
         return file_response(request, services, row, name, media, name)
     return file_response(request, services, row, "texcoords.json", "application/json")
+
+
+@router.get(
+    "/{job_id}/mask.png",
+    response_class=FileResponse,
+    summary="Each layer's validity at each pixel of frame 0, when the scene asked for it"
+    " (report.mask): bit i of red, green, blue = layer i valid; alpha = covered",
+    operation_id="mask_png",
+    responses=downloaded(binary("image/png")),
+)
+def mask_png(job_id: JobId, services: Svc, request: Request) -> Response:
+    row = succeeded_row(services, job_id)
+    if not has_mask(row):
+        raise ProblemError(409, f"job {job_id} was not asked for a mask (report.mask)")
+    return file_response(request, services, row, MASK, "image/png")
 
 
 @router.get(

@@ -229,3 +229,37 @@ def test_job_asks_for_its_accuracy_report(server: Server) -> None:
         assert job["timings"]["accuracy"] > 0
         plain = wait_terminal(c, post(c, scene()).json()["id"])
         assert plain["accuracy"] is None and "accuracy" not in plain["timings"]
+
+
+def test_mask_when_asked_and_409_when_not(server: Server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """report.mask writes mask.png (linked from the job): alpha = covered, bit 0 of red =
+    layer 0 valid, matching the job's QA coverage; a job that did not ask answers 409."""
+    projector = {
+        "effect": "projector",
+        "texture": "grid",
+        "eye": [0.4, 0.3, 3],
+        "target": [0.4, 0.3, 0],
+    }
+    doc = scene(frames={"times": [0.0]}, layers=[{**projector, "fov_y_deg": 15}])
+    with server.client() as c:
+        plain = wait_terminal(c, post(c, doc).json()["id"])
+        assert plain["links"]["mask"] is None
+        r = c.get(f"/v1/jobs/{plain['id']}/mask.png")
+        assert r.status_code == 409 and "report.mask" in r.json()["detail"]
+        asked = wait_terminal(c, post(c, {**doc, "report": {"mask": True}}).json()["id"])
+        assert asked["status"] == "succeeded", asked
+        png = c.get(asked["links"]["mask"])
+        assert png.status_code == 200 and png.headers["content-type"] == "image/png"
+    path = tmp_path / "mask.png"
+    path.write_bytes(png.content)
+    img = oiio.ImageInput.open(str(path))
+    assert img is not None
+    pixels = img.read_image(format=oiio.UINT8)
+    img.close()
+    covered = pixels[..., 3] == 255
+    assert set(np.unique(pixels[..., 3])) <= {0, 255} and covered.any()
+    valid = (pixels[..., 0] & 1).astype(bool)
+    assert not (valid & ~covered).any()
+    pct = 100.0 * valid.sum() / covered.sum()
+    assert 0 < pct < 100
+    assert pct == pytest.approx(asked["qa"][0]["coverage_pct"], abs=1e-3)

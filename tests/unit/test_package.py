@@ -8,15 +8,22 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
-RUNTIME = ("glsl/**/*.glsl", "examples/*.json")
+
+RUNTIME = {
+    "renderer": ("glsl/**/*.glsl", "examples/*.json"),
+    "service": ("playground/*",),
+}
 
 
-def test_package_data_names_every_runtime_file() -> None:
+@pytest.mark.parametrize("name", sorted(RUNTIME))
+def test_package_data_names_every_runtime_file(name: str) -> None:
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    patterns = config["tool"]["setuptools"]["package-data"]["renderer"]
-    package = ROOT / "renderer"
+    patterns = config["tool"]["setuptools"]["package-data"][name]
+    package = ROOT / name
     shipped = {p for pattern in patterns for p in package.glob(pattern)}
-    needed = {p for pattern in RUNTIME for p in package.glob(pattern)}
-    assert any(p.parent.name == "effects" for p in needed)
+    needed = {p for pattern in RUNTIME[name] for p in package.glob(pattern) if p.is_file()}
+    assert needed
     assert sorted(str(p.relative_to(package)) for p in needed - shipped) == []

@@ -1,0 +1,157 @@
+"""The playground (DESIGN §16) in headless chromium: it loads cleanly, renders the projector
+example, follows a control and a drag, shows the server's pointer next to the control it
+names, overlays a layer's valid mask, and its download links answer with the right types."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
+
+import httpx
+import pytest
+
+from tests.api.server import Server, wait_for
+
+pytestmark = pytest.mark.gl
+
+FRAME_PIXELS = """
+const img = document.getElementById('frame');
+if (!img.complete || !img.naturalWidth) return null;
+const c = document.createElement('canvas');
+c.width = img.naturalWidth; c.height = img.naturalHeight;
+const ctx = c.getContext('2d');
+ctx.drawImage(img, 0, 0);
+return Array.from(ctx.getImageData(0, 0, c.width, c.height).data);
+"""
+
+
+SET_VALUE = """
+const el = [...document.querySelectorAll('[name]')].find((e) => e.name === arguments[0]);
+el.value = arguments[1];
+el.dispatchEvent(new Event('input', {bubbles: true}));
+"""
+
+
+def generation(page: Any) -> int:
+    value = page.execute_script("return document.getElementById('frame').dataset.generation")
+    return int(value or 0)
+
+
+def frame_after(page: Any, seen: int, timeout: float = 60) -> tuple[int, list[int]]:
+    """Wait for a frame newer than generation ``seen``; its generation and RGBA bytes."""
+
+    def ready() -> tuple[int, list[int]] | None:
+        g = generation(page)
+        pixels = page.execute_script(FRAME_PIXELS) if g > seen else None
+        return (g, pixels) if pixels else None
+
+    got: tuple[int, list[int]] = wait_for(ready, timeout, every=0.1)
+    return got
+
+
+def set_value(page: Any, name: str, value: object) -> None:
+    """Type a value into the control named by a JSON pointer, as a user does."""
+    page.execute_script(SET_VALUE, name, str(value))
+
+
+def scene_json(page: Any) -> dict[str, Any]:
+    text = page.execute_script("return document.getElementById('scene-json').textContent")
+    doc: dict[str, Any] = json.loads(text)
+    return doc
+
+
+def severe(page: Any) -> list[str]:
+    return [e["message"] for e in page.get_log("browser") if e["level"] == "SEVERE"]
+
+
+def test_loads_without_console_errors_and_renders_the_projector_example(page: Any) -> None:
+    _, pixels = frame_after(page, 0)
+    assert page.find_element("id", "example").get_attribute("value") == "projector"
+    scene = scene_json(page)
+    assert scene["layers"][0]["effect"] == "projector"
+    width = scene["output"]["width"]
+    assert page.execute_script("return document.getElementById('frame').naturalWidth") == width
+    assert len(set(pixels)) > 16  # a picture, not a blank
+    assert severe(page) == []
+    report = json.loads(page.find_element("id", "report").text)
+    assert report["timings_ms"]["render"] >= 0 and report["qa"][0]["effect"] == "projector"
+
+
+def test_moving_the_fov_control_yields_a_different_frame(page: Any) -> None:
+    first, before = frame_after(page, 0)
+    set_value(page, "/layers/0/fov_y_deg", 12)
+    _, after = frame_after(page, first)
+    assert scene_json(page)["layers"][0]["fov_y_deg"] == 12
+    assert hashlib.sha256(bytes(before)).digest() != hashlib.sha256(bytes(after)).digest()
+
+
+def test_an_out_of_range_value_shows_its_pointer_next_to_the_control(page: Any) -> None:
+    frame_after(page, 0)
+    set_value(page, "/layers/0/fov_y_deg", 500)
+    selector = '.control[data-pointer="/layers/0/fov_y_deg"] .error'
+
+    def message() -> str | None:
+        found = page.find_elements("css selector", selector)
+        return found[0].text if found else None
+
+    text = wait_for(message, 30, every=0.1)
+    assert text.startswith("/layers/0/fov_y_deg:") and "180" in text
+
+
+def test_dragging_orbits_the_camera_and_the_frame_follows(page: Any) -> None:
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    first, before = frame_after(page, 0)
+    eye = scene_json(page)["camera"]["eye"]
+    box = page.find_element("id", "frame-box")
+    drag = ActionChains(page).move_to_element(box).click_and_hold().move_by_offset(60, 20)
+    drag.release().perform()
+    _, after = frame_after(page, first)
+    moved = scene_json(page)["camera"]["eye"]
+    assert moved != eye
+    radius = sum(x * x for x in eye) ** 0.5  # the example looks at the origin
+    assert sum(x * x for x in moved) ** 0.5 == pytest.approx(radius, rel=1e-3)
+    assert before != after
+
+
+def test_the_valid_mask_overlay_marks_where_the_projector_is_invalid(page: Any) -> None:
+    first, _ = frame_after(page, 0)
+    page.find_element("id", "show-mask").click()
+    frame_after(page, first)
+
+    def overlay() -> list[int] | None:
+        data = page.execute_script(
+            "const c = document.getElementById('overlay');"
+            "if (!c.width) return null;"
+            "return Array.from(c.getContext('2d').getImageData(0, 0, c.width, c.height).data);"
+        )
+        return data if data and any(data[3::4]) else None
+
+    px = wait_for(overlay, 30, every=0.1)
+    red = sum(1 for k in range(0, len(px), 4) if px[k] == 255 and px[k + 3])
+    green = sum(1 for k in range(0, len(px), 4) if px[k + 1] == 200 and px[k + 3])
+    assert red > 0 and green > 0  # the projector lights part of the mesh, not all of it
+
+
+def test_download_links_answer_with_their_media_types(page: Any, playground_server: Server) -> None:
+    frame_after(page, 0)
+    page.find_element("id", "make-files").click()
+
+    def links() -> dict[str, str] | None:
+        found = page.find_elements("css selector", "#downloads a")
+        return {a.get_attribute("data-kind"): a.get_attribute("href") for a in found} or None
+
+    hrefs = wait_for(links, 60, every=0.2)
+    want = {
+        "png": "image/png",
+        "exr": "image/x-exr",
+        "npz": "application/x-npz",
+        "report": "application/json",
+    }
+    assert set(hrefs) == set(want)
+    with httpx.Client(timeout=30) as client:
+        for kind, href in hrefs.items():
+            r = client.get(href)
+            assert r.status_code == 200 and r.headers["content-type"].startswith(want[kind])
+            assert r.content
