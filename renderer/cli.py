@@ -122,6 +122,26 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from renderer.sweep import parse_vary, run_sweep
+    from schemas.sweeps import parse_sweep
+
+    try:
+        vary = [parse_vary(v) for v in args.vary]
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    text = sys.stdin.read() if args.scene == "-" else Path(args.scene).read_text()
+    try:
+        scene = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SceneError.at("", f"not valid JSON: {exc}") from None
+    summary = run_sweep(parse_sweep({"scene": scene, "vary": vary}), Path(args.out))
+    if not args.quiet:
+        print(f"{len(summary['cells'])} cells → {Path(args.out) / 'sheet.png'}", file=sys.stderr)
+    return 0
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scene_json_schema(), indent=2))
     return 0
@@ -151,6 +171,18 @@ def parser() -> argparse.ArgumentParser:
     e = sub.add_parser("example", help="print a ready scene")
     e.add_argument("name", choices=EXAMPLES)
     e.set_defaults(func=cmd_example)
+    w = sub.add_parser("sweep", help="render a scene once per combination of values")
+    w.add_argument("scene", help="scene JSON file, or - for standard input")
+    w.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="POINTER=V1,V2",
+        help="a JSON pointer into the scene and its values (JSON where they parse); repeatable",
+    )
+    w.add_argument("-o", "--out", required=True, help="output directory")
+    w.add_argument("-q", "--quiet", action="store_true")
+    w.set_defaults(func=cmd_sweep)
     s = sub.add_parser("schema", help="print the scene's JSON Schema")
     s.set_defaults(func=cmd_schema)
     b = sub.add_parser("bench", help="benchmarks that write reports")

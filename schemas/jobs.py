@@ -154,3 +154,36 @@ class Texcoords(BaseModel):
     positions: list[list[float]]
     times: list[float]
     layers: list[TexcoordsLayer]
+
+
+class SweepValue(BaseModel):
+    pointer: str
+    value: Any
+
+
+class SweepCell(BaseModel):
+    index: int = Field(ge=0)
+    values: list[SweepValue]
+    label: str = Field(description="the cell's values, as the contact sheet labels it")
+    job: Job | None = Field(None, description="null once the job has expired or been deleted")
+
+
+class SweepLinks(BaseModel):
+    self_: str = Field(alias="self")
+    sheet: str | None = Field(None, description="the contact sheet, once every cell succeeded")
+
+    model_config = ConfigDict(populate_by_name=True)
+
+
+class Sweep(BaseModel):
+    """A sweep (DESIGN §16): one job per combination of the varied values."""
+
+    id: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$")
+    status: Literal["queued", "running", "succeeded", "failed", "expired"] = Field(
+        description="succeeded: every cell did; failed: every cell is done and one did not;"
+        " expired: a cell's job is gone; running: a cell is running; else queued"
+    )
+    created_at: str
+    columns: int = Field(ge=1, description="cells per row of the sheet: the last pointer's values")
+    cells: list[SweepCell]
+    links: SweepLinks

@@ -21,7 +21,7 @@ from service.metrics import Metrics
 from service.middleware import BodyLimit, RequestLog
 from service.pool import EmbeddedPool
 from service.results import ResultStore
-from service.routes import assets, health, jobs, render
+from service.routes import assets, health, jobs, render, sweeps
 from service.settings import Settings
 from service.store import JobStore
 
@@ -196,7 +196,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
     )
     problems.install(app)
-    for r in (jobs.router, render.router, assets.router, health.router):
+    for r in (jobs.router, render.router, sweeps.router, assets.router, health.router):
         app.include_router(r)
 
     def count(method: str, route: str, status: int) -> None:

@@ -12,7 +12,7 @@ from fastapi.responses import FileResponse, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
 from renderer import example_scenes
-from schemas import Scene, SceneError, parse_scene_json
+from schemas import FieldError, Scene, SceneError, parse_scene_json
 from schemas.jobs import ProblemDetail
 from service.backend import JobRow
 from service.deps import Services
@@ -30,25 +30,36 @@ def check_json(request: Request) -> None:
 def _parse(body: bytes, services: Services) -> Scene:
     """Validate the body exactly as a worker will (strict JSON, this service's limits), check
     that the assets it names exist, and decode every byte it carries or names."""
-    from renderer.inputs import check_inputs
-
-    limits = services.settings.limits
     try:
-        scene = parse_scene_json(body, limits)
+        scene = parse_scene_json(body, services.settings.limits)
     except SceneError as exc:
         raise invalid(exc) from None
+    check_scene(scene, services)
+    return scene
+
+
+def check_scene(scene: Scene, services: Services, *, prefix: str = "", cell: str = "") -> None:
+    """The assets a valid scene names exist, and every byte it carries or names decodes: else
+    a 422 whose pointers are ``prefix`` + the scene's (a sweep's cells: ``/scene``)."""
+    from renderer.inputs import check_inputs
+
+    where = f"in the cell {cell}: " if cell else ""
     missing = [
-        ProblemDetail(pointer=ptr, message=f"no asset {asset_id}: upload it to /v1/assets first")
+        ProblemDetail(
+            pointer=prefix + ptr,
+            message=f"{where}no asset {asset_id}: upload it to /v1/assets first",
+        )
         for ptr, asset_id in scene.asset_refs()
         if services.assets.info(asset_id) is None
     ]
     if missing:
         raise ProblemError(422, "the scene names assets that do not exist", errors=missing)
     try:
-        check_inputs(scene, limits, services.assets.lookup)
+        check_inputs(scene, services.settings.limits, services.assets.lookup)
     except SceneError as exc:
-        raise invalid(exc) from None
-    return scene
+        raise invalid(
+            SceneError([FieldError(prefix + e.pointer, where + e.message) for e in exc.errors])
+        ) from None
 
 
 async def read_scene(request: Request, services: Services) -> Scene:

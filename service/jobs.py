@@ -130,11 +130,16 @@ def settle(
 
 def expire(store: Store, results: ResultStore, retention_s: float) -> list[str]:
     """Delete the jobs finished longer ago than the retention period, with the files no
-    remaining job shares. Returns their ids."""
-    gone = store.expired(time.time() - retention_s)
+    remaining job shares, and the sweeps made before then. Returns the jobs' ids."""
+    from service import sweeps
+
+    before = time.time() - retention_s
+    gone = store.expired(before)
     for job_id in gone:
         remove(store, results, job_id)
         logs.log(log, logging.INFO, "job expired", job_id=job_id)
+    for sweep_id in sweeps.expire(results, before):
+        logs.log(log, logging.INFO, "sweep expired", sweep_id=sweep_id)
     return gone
 
 

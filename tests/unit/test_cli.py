@@ -77,3 +77,48 @@ def test_texcoords_command_matches_render_export(tmp_path: Path) -> None:
     data = np.load(tmp_path / "c.npz")
     assert data["layer0"].shape[2] == 4 and data["layer0_valid"].dtype == bool
     assert data["positions"].dtype == np.float64
+
+
+@pytest.mark.gl
+def test_sweep_renders_each_combination_and_a_sheet(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from renderer import sheet
+    from renderer.sweep import split_values
+
+    assert split_values('normal,[1,2],"a,b",{"x":[3,4]}') == [
+        "normal",
+        "[1,2]",
+        '"a,b"',
+        '{"x":[3,4]}',
+    ]
+    doc = {
+        "mesh": {"builtin": "plane", "subdivisions": 2},
+        "textures": {"t": {"builtin": "uv-grid", "size": 16}},
+        "layers": [{"effect": "matrix", "texture": "t"}],
+        "output": {"width": 24, "height": 16, "formats": ["exr"], "texcoords": "none"},
+    }
+    out = tmp_path / "sweep"
+    run = texgen(
+        "sweep", "-", "--vary", "/layers/0/rotate_deg=0,90,180",
+        "--vary", "/layers/0/filter=nearest,linear", "-o", str(out), stdin=json.dumps(doc),
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    summary = json.loads((out / "sweep.json").read_text())
+    assert summary["columns"] == 2 and len(summary["cells"]) == 6
+    assert summary["cells"][3]["label"] == 'rotate_deg=90, filter="linear"'
+    for cell in summary["cells"]:
+        assert {"frame_0000.png", "frame_0000.exr"} <= {
+            p.name for p in (out / cell["folder"]).iterdir()
+        }
+    with Image.open(out / "sheet.png") as img:
+        size = img.size
+    assert size == (
+        sheet.PAD + 2 * (24 + sheet.PAD),
+        sheet.PAD + 3 * (16 + sheet.LABEL_H + sheet.PAD),
+    )
+    bad = texgen(
+        "sweep", "-", "--vary", "/layers/5/strength=1", "-o", str(out), stdin=json.dumps(doc)
+    )
+    assert bad.returncode == 2 and "/vary/0/pointer" in bad.stderr
+    assert texgen("sweep", "-", "--vary", "nothing", "-o", str(out), stdin="{}").returncode == 2
