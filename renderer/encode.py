@@ -190,6 +190,22 @@ def write_png_oiio(
     )
 
 
+def write_animation(path: Path, stills: list[NDArray[np.uint8]], fps: float, fmt: str) -> None:
+    """Every frame in one animated file: ``webp`` lossless (the PNG frames' pixels exactly),
+    or ``gif`` (256 colours a frame, fully transparent where alpha is 0); looping, at
+    ``fps`` (GIF counts in 10 ms steps)."""
+    from PIL import Image
+
+    images = [Image.fromarray(np.ascontiguousarray(s), "RGBA") for s in stills]
+    duration = max(1, round(1000.0 / fps))
+    options: dict[str, object] = {"save_all": True, "append_images": images[1:], "loop": 0}
+    if fmt == "webp":
+        options.update(lossless=True, quality=100, method=0, duration=duration)
+    else:
+        options.update(duration=max(10, round(duration / 10) * 10), disposal=2)
+    images[0].save(path, format=fmt.upper(), **options)
+
+
 def write_exr(path: Path, frame: F32, *, pixel_type: str = "half") -> None:
     import OpenImageIO as oiio
 

@@ -7,7 +7,7 @@ or interpolated samples for the reference renderer. Conventions: ``renderer.tran
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -78,17 +78,36 @@ class Env:
     def mvp(self) -> F64:
         return self.proj @ self.view @ self.model_c
 
+    def seen_from(self, view: F64) -> Env:
+        """The same scene under another view matrix (a turntable's frame), sharing what does
+        not depend on the view (the centred vertices)."""
+        if view is self.view:
+            return self
+        env = replace(self, view=view)
+        for name in ("centred", "vertices"):
+            if name in self.__dict__:
+                env.__dict__[name] = self.__dict__[name]
+        return env
+
+
+def view_matrix(scene: Scene, frame: int = 0) -> F64:
+    """The camera's view matrix at ``frame`` (a turntable moves the eye)."""
+    cam = scene.camera
+    if isinstance(cam, LookAtCamera):
+        return tf.look_at(cam.eye_at(frame), cam.target, cam.up)
+    return np.array(cam.view)
+
 
 def make_env(scene: Scene, mesh: Mesh, textures: dict[str, Texture]) -> Env:
     m = scene.model
     model = tf.trs(m.translate, m.rotate_deg, m.scale) if isinstance(m, TRS) else np.array(m)
     cam = scene.camera
     out = scene.output
+    view = view_matrix(scene)
     if isinstance(cam, LookAtCamera):
-        view = tf.look_at(cam.eye, cam.target, cam.up)
         aspect = cam.aspect or out.width / out.height
         proj = tf.perspective(cam.fov_y_deg, aspect, cam.near, cam.far)
     else:
-        view, proj = np.array(cam.view), np.array(cam.projection)
+        proj = np.array(cam.projection)
     model_c = model @ tf.translate(mesh.center)
     return Env(mesh, model, model_c, view, proj, textures)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from renderer import export
 from renderer.assets import AssetLookup, no_assets
 from renderer.effects.registry import effect_of
-from renderer.env import Env, make_env
+from renderer.env import Env, make_env, view_matrix
 from renderer.meshes import Mesh, load_mesh
 from renderer.textures import Texture, load_texture
 from schemas import DEFAULT_LIMITS, Limits, Scene, SceneError
@@ -25,6 +25,13 @@ class Inputs:
     mesh: Mesh
     textures: dict[str, Texture]
     env: Env
+    scene: Scene
+
+    def env_at(self, frame: int) -> Env:
+        """The matrices of frame ``frame``: ``env`` unless the camera orbits."""
+        if frame == 0 or self.scene.orbit() is None:
+            return self.env
+        return self.env.seen_from(view_matrix(self.scene, frame))
 
 
 def check_uvs(scene: Scene, mesh: Mesh) -> None:
@@ -45,7 +52,7 @@ def load_inputs(
         for name, spec in scene.textures.items()
         if name in used
     }
-    return Inputs(mesh, textures, make_env(scene, mesh, textures))
+    return Inputs(mesh, textures, make_env(scene, mesh, textures), scene)
 
 
 def check_inputs(
@@ -70,7 +77,11 @@ def check_export(scene: Scene, vertices: int, limits: Limits) -> None:
     if scene.output.texcoords == "none":
         return
     size = export.export_bytes(
-        vertices, list(scene.layers), len(scene.times()), scene.knobs().coords_precision
+        vertices,
+        list(scene.layers),
+        len(scene.times()),
+        scene.knobs().coords_precision,
+        orbit=scene.orbit() is not None,
     )
     if size > limits.texcoords_bytes:
         raise SceneError.at(

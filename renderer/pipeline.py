@@ -17,12 +17,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from renderer import encode
+from schemas.output import ANIMATIONS
 from schemas.scene import Scene
 
 if TYPE_CHECKING:
+    from renderer.env import Env
     from renderer.gl.draw import JobGL
 
 Progress = Callable[[int, int], None]
+Encoded = tuple[int, list[str], int, float, "np.ndarray | None"]
 
 
 class RenderCancelledError(Exception):
@@ -49,6 +52,10 @@ MASK = "mask.png"
 """The QA mask file (``ReportOptions.mask``)."""
 
 
+def animation_name(fmt: str) -> str:
+    return f"frames.{fmt}"
+
+
 def frame_name(i: int, fmt: str) -> str:
     return f"frame_{i:04d}.{fmt}"
 
@@ -62,6 +69,7 @@ class Frames:
     nonfinite: int = 0
     done: int = 0  # frames encoded
     kept: dict[int, np.ndarray] = field(default_factory=dict)
+    stills: dict[int, np.ndarray] = field(default_factory=dict)  # 8-bit, for an animation
 
 
 @dataclass
@@ -76,16 +84,19 @@ class FramePipeline:
     cancelled: Callable[[], bool] | None = None
     keep: set[int] = field(default_factory=set)
     stride: int = 1
+    env_at: Callable[[int], Env] | None = None  # each frame's matrices (a turntable's)
 
     def run(self, times: list[float], total: int) -> Frames:
         """Render ``times`` (the distinct ones) as frames 0…; then copy frame 0 up to
         ``total`` frames when the scene is static (fewer times than frames)."""
         result = Frames()
         with ThreadPoolExecutor(self.threads, thread_name_prefix="encode") as pool:
-            pending: deque[Future[tuple[list[str], int, float]]] = deque()
+            pending: deque[Future[Encoded]] = deque()
             try:
                 for k, t in enumerate(times):
                     self._check(f"cancelled before frame {k}")
+                    if self.env_at is not None:
+                        self.job.use_env(self.env_at(k))
                     frame = self._render(t)
                     if k in self.keep:
                         stride = self.stride
@@ -98,7 +109,21 @@ class FramePipeline:
                     f.cancel()
         if len(times) < total:
             self._copy_static(result, total)
+        self._animate(result, total)
         return result
+
+    def _animate(self, result: Frames, total: int) -> None:
+        """The animated files (webp, gif): every frame, in order, as the PNG frames' pixels."""
+        wanted = [f for f in self.scene.output.formats if f in ANIMATIONS]
+        if not wanted:
+            return
+        with self.timings.phase("encode"):
+            stills = [result.stills[k] for k in range(total)]
+            for fmt in wanted:
+                encode.write_animation(
+                    self.out_dir / animation_name(fmt), stills, self.scene.fps(), fmt
+                )
+                result.files.append(animation_name(fmt))
 
     def _check(self, message: str) -> None:
         if self.cancelled is not None and self.cancelled():
@@ -113,7 +138,7 @@ class FramePipeline:
 
     def _collect(
         self,
-        pending: deque[Future[tuple[list[str], int, float]]],
+        pending: deque[Future[Encoded]],
         result: Frames,
         total: int,
         *,
@@ -121,8 +146,10 @@ class FramePipeline:
     ) -> None:
         while pending and (block or pending[0].done()):
             self._check(f"cancelled after {result.done} frames")
-            written, bad, ms = pending.popleft().result()
+            k, written, bad, ms, still = pending.popleft().result()
             result.files.extend(written)
+            if still is not None:
+                result.stills[k] = still
             result.nonfinite += bad
             result.done += 1
             self.timings.add("encode", ms)
@@ -132,24 +159,33 @@ class FramePipeline:
     def _copy_static(self, result: Frames, total: int) -> None:
         with self.timings.phase("encode"):
             for k in range(1, total):
-                for fmt in self.scene.output.formats:
+                if 0 in result.stills:
+                    result.stills[k] = result.stills[0]
+                for fmt in self.per_frame_formats():
                     dst = frame_name(k, fmt)
                     shutil.copyfile(self.out_dir / frame_name(0, fmt), self.out_dir / dst)
                     result.files.append(dst)
         if self.progress:
             self.progress(total, total)
 
-    def _encode(self, k: int, frame: np.ndarray) -> tuple[list[str], int, float]:
-        """Sanitize and write one frame: (files, non-finite pixels replaced, ms spent)."""
+    def per_frame_formats(self) -> list[str]:
+        return [f for f in self.scene.output.formats if f not in ANIMATIONS]
+
+    def _encode(self, k: int, frame: np.ndarray) -> Encoded:
+        """Sanitize and write one frame: (k, files, non-finite pixels replaced, ms spent, its
+        8-bit pixels when an animation is asked for)."""
         start = time.perf_counter()
         frame, bad = encode.sanitize(frame)
         out = self.scene.output
         names = []
-        for fmt in out.formats:
+        for fmt in self.per_frame_formats():
             path = self.out_dir / frame_name(k, fmt)
             if fmt == "png":
                 encode.write_png(path, frame, bits=out.png_bits, compression=self.png_compression)
             else:
                 encode.write_exr(path, frame, pixel_type=out.exr_type)
             names.append(path.name)
-        return names, bad, (time.perf_counter() - start) * 1e3
+        still = None
+        if any(f in ANIMATIONS for f in out.formats):
+            still = encode.deassociate_like_oiio(encode.to_png8_pixels(frame))
+        return k, names, bad, (time.perf_counter() - start) * 1e3, still

@@ -22,7 +22,9 @@ __all__ = ["RenderCancelledError", "render_scene", "texcoords_only"]
 
 def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.LayerCoords]:
     times = scene.times()
-    coords = export.compute(list(scene.layers), inputs.env, times, scene.knobs().coords_precision)
+    env_at = inputs.env_at if scene.orbit() is not None else None
+    precision = scene.knobs().coords_precision
+    coords = export.compute(list(scene.layers), inputs.env, times, precision, env_at=env_at)
     if path.suffix == ".json":
         export.write_json(path, inputs.mesh.positions, times, coords)
     else:
@@ -123,9 +125,10 @@ def _draw(
             threads=encode_threads or encoder_threads(ctx),
             png_compression=png_compression, progress=progress, cancelled=cancelled,
             keep=report.accuracy_frames(len(unique)) if scene.report.accuracy else set(),
-            stride=stride,
+            stride=stride, env_at=inputs.env_at,
         )  # fmt: skip
         frames = pipeline.run(unique, len(scene.times()))
+        job.use_env(inputs.env)  # the QA mask is frame 0's
         with timings.phase("qa"):
             qa_mask = job.qa_mask(scene.times()[0])
             if scene.report.mask:
@@ -135,7 +138,7 @@ def _draw(
         if frames.kept:
             with timings.phase("accuracy"):
                 accuracy = report.frame_accuracy(
-                    scene, inputs.env, unique, frames.kept, stride, ctx
+                    scene, inputs.env_at, unique, frames.kept, stride, ctx
                 )
         gl = report.GLFacts(
             renderer=renderer_string(ctx),

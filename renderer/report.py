@@ -4,6 +4,7 @@ frame's error against the reference renderer (DESIGN §4b)."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -109,7 +110,7 @@ def accuracy_stride(width: int, height: int, samples: int = 4) -> int:
 
 def frame_accuracy(
     scene: Scene,
-    env: Env,
+    env_at: Callable[[int], Env],
     times: list[float],
     frames: dict[int, np.ndarray],
     stride: int,
@@ -122,6 +123,7 @@ def frame_accuracy(
     samples = scene.report.accuracy_samples
     rows = []
     for k in sorted(frames):
+        env = env_at(k)
         ref = render_reference(scene, env, times[k], ctx=ctx, samples=samples, stride=stride)
         diff = frames[k][..., :3] - ref.image[..., :3]
         rmse = float(np.sqrt((diff**2).mean()))

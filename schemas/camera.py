@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
-from pydantic import Discriminator, Field, Tag, model_validator
+import numpy as np
+from pydantic import Discriminator, Field, FiniteFloat, Tag, model_validator
+from pydantic_core import PydanticCustomError
 
 from schemas.base import (
+    AtMost,
     Depth,
     Extent,
     FovDeg,
@@ -30,6 +34,36 @@ class TRS(Strict):
 ModelMatrix = Annotated[Mat4, Field(description="4×4, rows, translation in the last column")]
 
 
+class Orbit(Strict):
+    """A turntable (DESIGN §16): frame k puts the eye at azimuth ``start_deg`` + 360° · k /
+    ``frames`` around the target's vertical (+Y) axis, at ``elevation_deg`` above the target's
+    horizontal plane and ``distance`` from it; each defaults to the ``eye``'s own."""
+
+    frames: Annotated[
+        int,
+        Field(ge=1, description="frames in one turn (the job renders this many)"),
+        AtMost("frames"),
+    ]
+    elevation_deg: Annotated[float, Field(gt=-90, lt=90, allow_inf_nan=False)] | None = None
+    distance: Depth | None = None
+    start_deg: FiniteFloat | None = Field(None, description="default: the eye's azimuth")
+
+    def eye(self, k: int, eye: Vec3, target: Vec3) -> Vec3:
+        """The eye of frame ``k``."""
+        v = np.asarray(eye, dtype=np.float64) - np.asarray(target, dtype=np.float64)
+        horizontal = math.hypot(v[0], v[2])
+        r = self.distance if self.distance is not None else float(np.linalg.norm(v))
+        el = (
+            math.radians(self.elevation_deg)
+            if self.elevation_deg is not None
+            else math.atan2(v[1], horizontal)
+        )
+        az0 = math.radians(self.start_deg) if self.start_deg is not None else math.atan2(v[0], v[2])
+        az = az0 + 2 * math.pi * k / self.frames
+        x, y, z = r * math.cos(el) * math.sin(az), r * math.sin(el), r * math.cos(el) * math.cos(az)
+        return (target[0] + x, target[1] + y, target[2] + z)
+
+
 class LookAtCamera(Strict):
     eye: Vec3 = (0.0, 0.0, 3.0)
     target: Vec3 = (0.0, 0.0, 0.0)
@@ -38,13 +72,24 @@ class LookAtCamera(Strict):
     near: Depth = 0.1
     far: Depth = 100.0
     aspect: Extent | None = Field(None, description="default: output width / height")
+    orbit: Orbit | None = Field(None, description="a turntable around the target")
 
     @model_validator(mode="after")
     def _frame(self) -> LookAtCamera:
         check_pose(self.eye, self.target, self.up)
         if not self.far > self.near:
             raise fail("must be greater than near", "far")
+        if self.orbit is not None:
+            for k in range(self.orbit.frames):
+                try:
+                    check_pose(self.eye_at(k), self.target, self.up)
+                except PydanticCustomError as exc:
+                    raise fail(f"frame {k}: {exc.message()}", "orbit") from None
         return self
+
+    def eye_at(self, k: int) -> Vec3:
+        """The eye of frame ``k``: ``eye``, or the orbit's."""
+        return self.eye if self.orbit is None else self.orbit.eye(k, self.eye, self.target)
 
 
 def _camera_kind(value: Any) -> str:

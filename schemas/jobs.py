@@ -69,6 +69,9 @@ class JobLinks(BaseModel):
     self_: str = Field(alias="self")
     events: str
     frames: list[str] = Field(default_factory=list)
+    animations: list[str] = Field(
+        default_factory=list, description="frames.webp / frames.gif, when output.formats asks"
+    )
     texcoords: str | None = None
     report: str | None = None
     mask: str | None = Field(None, description="mask.png, when the scene asked for report.mask")

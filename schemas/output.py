@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from schemas.base import AtMost, Color, IntegerOnly, IntegerSchema, Strict, fail
+from schemas.base import AtMost, Color, IntegerOnly, IntegerSchema, Positive, Strict, fail
 
 MASK_LAYERS = 24
 """Layers mask.png can hold: one bit each in its red, green and blue bytes."""
@@ -31,7 +31,14 @@ class ReportOptions(Strict):
 class Output(Strict):
     width: Annotated[int, Field(ge=1), AtMost("output_side")] = 256
     height: Annotated[int, Field(ge=1), AtMost("output_side")] = 256
-    formats: list[Literal["png", "exr"]] = Field(default_factory=lambda: ["png"])  # type: ignore[arg-type]
+    formats: list[Literal["png", "exr", "webp", "gif"]] = Field(
+        default_factory=lambda: ["png"],  # type: ignore[arg-type]
+        description="png, exr: a file per frame; webp (lossless), gif (256 colours): every"
+        " frame in one animated file, frames.webp / frames.gif, at ``fps``",
+    )
+    fps: Positive | None = Field(
+        None, description="an animation's frame rate; default: frames.fps, else 24"
+    )
     png_bits: Annotated[Literal[8, 16], IntegerOnly, IntegerSchema] = 8
     exr_type: Literal["half", "float"] = "half"
     background: Color = (0.0, 0.0, 0.0, 0.0)
@@ -49,8 +56,14 @@ class Output(Strict):
         return self
 
 
+ANIMATIONS = ("webp", "gif")
+"""Formats that hold every frame in one file (``frames.<format>``)."""
+
+
 def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
     """Uncompressed bytes per pixel of one RGBA frame in ``fmt``."""
+    if fmt in ANIMATIONS:
+        return 4
     if fmt == "png":
         return 4 * output.png_bits // 8
     return 4 * (2 if output.exr_type == "half" else 4)

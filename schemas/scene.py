@@ -21,9 +21,9 @@ from pydantic import (
 )
 
 from schemas.base import Color, Mat4, Strict, affine4, bounded_fields, fail, limits_of
-from schemas.camera import TRS, Camera, LookAtCamera, ModelMatrix
+from schemas.camera import TRS, Camera, LookAtCamera, ModelMatrix, Orbit
 from schemas.errors import SceneError, escape, from_validation_error
-from schemas.frames import Frames, TimesFrames
+from schemas.frames import CountFrames, Frames, TimesFrames
 from schemas.layers import Layer
 from schemas.limits import DEFAULT_LIMITS, Limits
 from schemas.mesh import AssetMesh, BuiltinMesh, InlineMesh, Mesh
@@ -72,6 +72,14 @@ class Scene(Strict):
         if self.report.mask and len(self.layers) > MASK_LAYERS:
             raise fail(
                 f"mask.png holds {MASK_LAYERS} layers, not {len(self.layers)}", "report/mask"
+            )
+        orbit = self.orbit()
+        named = len(self.frame_times())
+        if orbit is not None and named not in (1, orbit.frames):
+            raise fail(
+                f"frames names {named} times: a turntable of {orbit.frames} frames takes one"
+                f" time, or {orbit.frames}",
+                "camera/orbit/frames",
             )
         times = self.times()
         if len(times) > limits.frames:
@@ -141,14 +149,34 @@ class Scene(Strict):
     def knobs(self) -> QualityKnobs:
         return PRESETS[self.quality] if isinstance(self.quality, str) else self.quality
 
-    def times(self) -> list[float]:
+    def frame_times(self) -> list[float]:
+        """The times ``frames`` names."""
         f = self.frames
         if isinstance(f, TimesFrames):
             return list(f.times)
         return [f.start + i / f.fps for i in range(f.count)]
 
+    def fps(self) -> float:
+        """An animation's frame rate: ``output.fps``, else ``frames.fps``, else 24."""
+        if self.output.fps is not None:
+            return self.output.fps
+        return self.frames.fps if isinstance(self.frames, CountFrames) else 24.0
+
+    def orbit(self) -> Orbit | None:
+        return self.camera.orbit if isinstance(self.camera, LookAtCamera) else None
+
+    def times(self) -> list[float]:
+        """The time of each frame the job renders. A turntable renders ``orbit.frames``
+        frames: all at the one time ``frames`` names, or at its times, one per frame."""
+        times = self.frame_times()
+        orbit = self.orbit()
+        if orbit is not None and len(times) == 1:
+            return times * orbit.frames
+        return times
+
     def animated(self) -> bool:
-        return any(layer.animated() for layer in self.layers)
+        """Whether frames differ: a layer animates, or the camera orbits."""
+        return self.orbit() is not None or any(layer.animated() for layer in self.layers)
 
     def asset_refs(self) -> list[tuple[str, str]]:
         """Every asset the scene names, as (JSON pointer of the ``asset`` field, id)."""

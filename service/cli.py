@@ -118,7 +118,12 @@ def cmd_submit(args: argparse.Namespace) -> int:
 def _download(client: Any, links: dict[str, Any], out: Path) -> None:
     """Every result of a job into ``out``, frames named as ``texgen render`` names them."""
     out.mkdir(parents=True, exist_ok=True)
-    for url in [*links["frames"], links["texcoords"], links["report"]]:
+    for url in [
+        *links["frames"],
+        *links.get("animations", []),
+        links["texcoords"],
+        links["report"],
+    ]:
         if not url:
             continue
         name = url.rsplit("/", 1)[-1]

@@ -6,6 +6,7 @@ import datetime as dt
 
 from renderer.pipeline import MASK
 from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
+from schemas.output import ANIMATIONS
 from service.backend import JobRow
 
 
@@ -21,7 +22,12 @@ def job_path(job_id: str) -> str:
 
 def frame_links(row: JobRow) -> list[str]:
     base = job_path(row.id)
-    return [f"{base}/frames/{n}.{fmt}" for n in range(row.frames_total) for fmt in row.formats]
+    formats = [f for f in row.formats if f not in ANIMATIONS]
+    return [f"{base}/frames/{n}.{fmt}" for n in range(row.frames_total) for fmt in formats]
+
+
+def animation_links(row: JobRow) -> list[str]:
+    return [f"{job_path(row.id)}/frames.{fmt}" for fmt in row.formats if fmt in ANIMATIONS]
 
 
 def has_mask(row: JobRow) -> bool:
@@ -40,6 +46,7 @@ def to_job(row: JobRow) -> Job:
         self_=base,
         events=f"{base}/events",
         frames=frame_links(row) if done else [],
+        animations=animation_links(row) if done else [],
         texcoords=f"{base}/texcoords.{row.texcoords}" if done and row.texcoords != "none" else None,
         report=f"{base}/report.json" if done else None,
         mask=f"{base}/mask.png" if done and has_mask(row) else None,

@@ -103,6 +103,11 @@ class Effect(ABC, Generic[L, O]):
         n = len(surface)
         return Fragment(st, np.ones(n, dtype=bool), np.ones(n))
 
+    def view_dependent(self, layer: L) -> bool:
+        """Whether the coordinates depend on the camera's view (a turntable changes them
+        each frame). Default: they do."""
+        return True
+
     def reads(self, layer: L) -> frozenset[str]:
         """Mesh attributes the layer reads besides positions (the schema knows: it checks an
         inline mesh has them)."""

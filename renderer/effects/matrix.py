@@ -90,6 +90,9 @@ class MatrixEffect(Effect[MatrixLayer, MatrixOptions]):
     def outputs(self, options: MatrixOptions) -> tuple[Varying, ...]:
         return (Varying("st", "vec2"),)
 
+    def view_dependent(self, layer: MatrixLayer) -> bool:
+        return layer.source in ("position_eye", "normal_eye")
+
     def uniforms(self, layer: MatrixLayer, env: Env, t: float) -> dict[str, F64]:
         k4 = np.zeros((4, 4))
         k4[:2] = matrix_k(layer, env, t)

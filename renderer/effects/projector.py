@@ -74,6 +74,9 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
             out = (Varying("st", "vec2"), Varying("ok", "float"), Varying("rq", "float"))
         return (*out, Varying("face", "float")) if options.face else out
 
+    def view_dependent(self, layer: ProjectorLayer) -> bool:
+        return False  # the projector's own pose and the model: the camera does not enter
+
     def uniforms(self, layer: ProjectorLayer, env: Env, t: float) -> dict[str, F64]:
         texmat, projview, projnormal = projector_matrices(layer, env)
         u = {"texture_matrix": texmat}

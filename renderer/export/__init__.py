@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,12 +25,20 @@ class LayerCoords:
     valid: NDArray[np.bool_]  # (F_i, V)
 
 
-def export_bytes(vertices: int, layers: Sequence[LayerBase], frames: int, precision: str) -> int:
+def per_frame(layer: LayerBase, orbit: bool) -> bool:
+    """Whether a layer's coordinates change from frame to frame: it animates, or the camera
+    orbits and the layer reads the view."""
+    return layer.animated() or (orbit and effect_of(layer).view_dependent(layer))
+
+
+def export_bytes(
+    vertices: int, layers: Sequence[LayerBase], frames: int, precision: str, orbit: bool = False
+) -> int:
     """The size of the coordinate arrays an export would hold, known before computing them."""
     item = 8 if precision == "f64" else 4
     total = vertices * 3 * 8 + frames * 8
     for layer in layers:
-        f = frames if layer.animated() else 1
+        f = frames if per_frame(layer, orbit) else 1
         total += f * vertices * (len(effect_of(layer).components) * item + 1)
     return total
 
@@ -41,17 +49,22 @@ def compute(
     times: list[float],
     precision: str,
     only: list[int] | None = None,
+    env_at: Callable[[int], Env] | None = None,
 ) -> list[LayerCoords]:
-    """Coordinates of the chosen layers (all by default): one slice per frame time for an
-    animated layer, one slice for a static one."""
+    """Coordinates of the chosen layers (all by default): one slice per frame for a layer
+    whose coordinates change (``per_frame``), one slice for a static one. ``env_at`` gives a
+    turntable's matrices at each frame (None: the camera does not move)."""
     dtype = np.float64 if precision == "f64" else np.float32
     out = []
     for i, layer in enumerate(layers):
         if only is not None and i not in only:
             continue
         effect = effect_of(layer)
-        ts = times if layer.animated() else times[:1]
-        slices = [effect.coords(layer, env, env.vertices, t) for t in ts]
+        frames = range(len(times)) if per_frame(layer, env_at is not None) else range(1)
+        slices = []
+        for k in frames:
+            at = env_at(k) if env_at is not None else env
+            slices.append(effect.coords(layer, at, at.vertices, times[k]))
         if len(slices) == 1:  # a view, not a copy, of the one slice
             coords = slices[0][0][None].astype(dtype, copy=False)
             valid = slices[0][1][None]

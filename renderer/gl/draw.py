@@ -181,6 +181,13 @@ class JobGL:
             write_uniform(program, f"u_strength{i}", layer.strength)
             write_uniforms(program, effect_of(layer).sample_uniforms(layer), str(i))
 
+    def use_env(self, env: Env) -> None:
+        """Draw with these matrices from now on (a turntable's next frame: the same mesh,
+        another view)."""
+        if env is not self.env:
+            self.env = env
+            write_uniform(self.program, "u_mvp", env.mvp)
+
     def write_texgen(self, program: moderngl.Program, t: float) -> None:
         """Each layer's texgen uniforms at time ``t``."""
         for i, layer in enumerate(self.layers):

@@ -12,7 +12,7 @@ from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
-from renderer.pipeline import MASK, frame_name
+from renderer.pipeline import MASK, animation_name, frame_name
 from schemas.jobs import Job, JobStatus
 from service import jobs
 from service.backend import JobRow
@@ -260,6 +260,35 @@ def frame_png(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Res
 )
 def frame_exr(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Response:
     return _frame(request, services, job_id, n, "exr")
+
+
+def _animation(request: Request, services: Services, job_id: str, fmt: str) -> Response:
+    row = succeeded_row(services, job_id)
+    if fmt not in row.formats:
+        raise ProblemError(409, f"job {job_id} was not asked for {fmt} (output.formats)")
+    return file_response(request, services, row, animation_name(fmt), f"image/{fmt}")
+
+
+@router.get(
+    "/{job_id}/frames.webp",
+    response_class=FileResponse,
+    operation_id="animation_webp",
+    summary="Every frame in one animated WebP (lossless), when output.formats asks for webp",
+    responses=downloaded(binary("image/webp")),
+)
+def animation_webp(job_id: JobId, services: Svc, request: Request) -> Response:
+    return _animation(request, services, job_id, "webp")
+
+
+@router.get(
+    "/{job_id}/frames.gif",
+    response_class=FileResponse,
+    operation_id="animation_gif",
+    summary="Every frame in one animated GIF, when output.formats asks for gif",
+    responses=downloaded(binary("image/gif")),
+)
+def animation_gif(job_id: JobId, services: Svc, request: Request) -> Response:
+    return _animation(request, services, job_id, "gif")
 
 
 @router.get(

@@ -263,3 +263,19 @@ def test_mask_when_asked_and_409_when_not(server: Server, tmp_path) -> None:  # 
     pct = 100.0 * valid.sum() / covered.sum()
     assert 0 < pct < 100
     assert pct == pytest.approx(asked["qa"][0]["coverage_pct"], abs=1e-3)
+
+
+def test_turntable_animation_is_linked_and_served(server: Server) -> None:
+    doc = scene(frames={"times": [0.0]}, camera={"eye": [0, 1, 3], "orbit": {"frames": 3}})
+    doc["output"] = {"width": 32, "height": 32, "formats": ["png", "webp"], "texcoords": "none"}
+    with server.client() as c:
+        job = wait_terminal(c, post(c, doc).json()["id"])
+        assert job["status"] == "succeeded", job
+        assert job["progress"]["frames_total"] == 3 and job["work"]["frames_rendered"] == 3
+        assert len(job["links"]["frames"]) == 3  # the PNG frames; the animation apart
+        (webp,) = job["links"]["animations"]
+        r = c.get(webp)
+        assert r.status_code == 200 and r.headers["content-type"] == "image/webp"
+        assert r.content[:4] == b"RIFF" and r.content[8:12] == b"WEBP"
+        r = c.get(f"/v1/jobs/{job['id']}/frames.gif")
+        assert r.status_code == 409 and "output.formats" in r.json()["detail"]
