@@ -92,6 +92,16 @@ def render_scene(
     return doc
 
 
+def _qa(job: Any, scene: Scene, inputs: Inputs, out_dir: Path, frames: Frames) -> Any:
+    """Frame 0's QA mask (and mask.png when the scene asks for it)."""
+    job.use_env(inputs.env)
+    qa_mask = job.qa_mask(scene.times()[0])
+    if scene.report.mask:
+        encode.write_mask_png(out_dir / MASK, qa_mask)
+        frames.files.append(MASK)
+    return qa_mask
+
+
 def _draw(
     scene: Scene,
     inputs: Inputs,
@@ -128,12 +138,8 @@ def _draw(
             stride=stride, env_at=inputs.env_at,
         )  # fmt: skip
         frames = pipeline.run(unique, len(scene.times()))
-        job.use_env(inputs.env)  # the QA mask is frame 0's
         with timings.phase("qa"):
-            qa_mask = job.qa_mask(scene.times()[0])
-            if scene.report.mask:
-                encode.write_mask_png(out_dir / MASK, qa_mask)
-                frames.files.append(MASK)
+            qa_mask = _qa(job, scene, inputs, out_dir, frames)
         accuracy = None
         if frames.kept:
             with timings.phase("accuracy"):
