@@ -155,3 +155,29 @@ def test_download_links_answer_with_their_media_types(page: Any, playground_serv
             r = client.get(href)
             assert r.status_code == 200 and r.headers["content-type"].startswith(want[kind])
             assert r.content
+
+
+QUAD = """v -1 -1 0
+v 1 -1 0
+v 1 1 0
+v -1 1 0
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vn 0 0 1
+f 1/1/1 2/2/1 3/3/1
+f 1/1/1 3/3/1 4/4/1
+"""
+
+
+def test_an_uploaded_mesh_goes_through_the_assets_api(page: Any, tmp_path: Any) -> None:
+    first, before = frame_after(page, 0)
+    path = tmp_path / "quad.obj"
+    path.write_text(QUAD)
+    page.find_element("id", "mesh-file").send_keys(str(path))
+    _, after = frame_after(page, first)
+    mesh = scene_json(page)["mesh"]
+    assert set(mesh) == {"asset"} and len(mesh["asset"]) == 64
+    assert after != before and any(after[3::4])  # the quad, drawn
+    assert severe(page) == []
