@@ -226,6 +226,7 @@ function buildControls() {
     maskLayer.add(new Option(`${i}: ${layer.effect}`, String(i)));
   });
   if (keep && Number(keep) < (scene.layers || []).length) maskLayer.value = keep;
+  dragTargets();
 }
 
 function previewScene() {
@@ -427,12 +428,30 @@ async function upload(file, params) {
 
 // ---------------------------------------------------------------------------- orbit
 
+// What a drag turns: the camera, or any layer posed by an eye and a target (a projector).
+function dragged() {
+  const value = $("drag-target").value;
+  if (value === "camera" || value === "") return state.scene.camera;
+  return (state.scene.layers || [])[Number(value)];
+}
+
+function dragTargets() {
+  const select = $("drag-target");
+  const keep = select.value;
+  select.replaceChildren(new Option("camera", "camera"));
+  (state.scene.layers || []).forEach((layer, i) => {
+    const props = resolve(state.effects[layer.effect] || {}).properties || {};
+    if (props.eye && props.target) select.add(new Option(`layer ${i}: ${layer.effect}`, String(i)));
+  });
+  select.value = [...select.options].some((o) => o.value === keep) ? keep : "camera";
+}
+
 function orbit() {
   const box = $("frame-box");
   let last = null;
   box.addEventListener("pointerdown", (e) => {
-    const cam = state.scene.camera || {};
-    if (!cam.eye && "view" in cam) return; // a matrix camera does not orbit
+    const posed = dragged() || {};
+    if (!posed.eye && "view" in posed) return; // a matrix camera does not orbit
     last = [e.clientX, e.clientY];
     box.setPointerCapture(e.pointerId);
     box.classList.add("dragging");
@@ -446,7 +465,7 @@ function orbit() {
     const dx = e.clientX - last[0];
     const dy = e.clientY - last[1];
     last = [e.clientX, e.clientY];
-    const cam = state.scene.camera;
+    const cam = dragged();
     const target = cam.target || [0, 0, 0];
     const eye = cam.eye || [0, 0, 3];
     const v = eye.map((x, k) => x - target[k]);

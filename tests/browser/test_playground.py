@@ -181,3 +181,22 @@ def test_an_uploaded_mesh_goes_through_the_assets_api(page: Any, tmp_path: Any) 
     assert set(mesh) == {"asset"} and len(mesh["asset"]) == 64
     assert after != before and any(after[3::4])  # the quad, drawn
     assert severe(page) == []
+
+
+def test_dragging_can_move_the_projector_instead(page: Any) -> None:
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.support.select import Select
+
+    first, before = frame_after(page, 0)
+    Select(page.find_element("id", "drag-target")).select_by_value("0")
+    start = scene_json(page)
+    box = page.find_element("id", "frame-box")
+    ActionChains(page).move_to_element(box).click_and_hold().move_by_offset(
+        -80, 0
+    ).release().perform()
+    _, after = frame_after(page, first)
+    moved = scene_json(page)
+    assert moved["camera"] == start["camera"]
+    assert moved["layers"][0]["eye"] != start["layers"][0]["eye"]
+    assert moved["layers"][0]["target"] == start["layers"][0]["target"]
+    assert after != before  # the projected image follows
