@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Request, Response
@@ -9,6 +10,7 @@ from fastapi import Path as PathParam
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
+from renderer import example_scenes
 from schemas.errors import from_validation_error
 from schemas.jobs import Sweep
 from schemas.sweeps import SweepRequest
@@ -33,13 +35,11 @@ def body_schema() -> dict[str, Any]:
                 "application/json": {
                     "schema": {"$ref": "#/components/schemas/SweepRequest"},
                     "example": {
-                        "scene": {
-                            "mesh": {"builtin": "plane"},
-                            "textures": {"t": {"builtin": "uv-grid", "size": 64}},
-                            "layers": [{"effect": "matrix", "texture": "t"}],
-                            "output": {"width": 64, "height": 64},
-                        },
-                        "vary": [{"pointer": "/layers/0/rotate_deg", "values": [0, 30, 60]}],
+                        "scene": json.loads(example_scenes.text(example_scenes.names()[0])),
+                        "vary": [
+                            {"pointer": "/base_color", "values": [[1, 1, 1, 1], [1, 0.6, 0.3, 1]]},
+                            {"pointer": "/quality", "values": ["draft", "exact"]},
+                        ],
                     },
                 }
             },
