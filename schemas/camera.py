@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any
 
-import numpy as np
 from pydantic import Discriminator, Field, FiniteFloat, Tag, model_validator
 from pydantic_core import PydanticCustomError
 
@@ -49,18 +48,21 @@ class Orbit(Strict):
     start_deg: FiniteFloat | None = Field(None, description="default: the eye's azimuth")
 
     def eye(self, k: int, eye: Vec3, target: Vec3) -> Vec3:
-        """The eye of frame ``k``."""
-        v = np.asarray(eye, dtype=np.float64) - np.asarray(target, dtype=np.float64)
-        horizontal = math.hypot(v[0], v[2])
-        r = self.distance if self.distance is not None else float(np.linalg.norm(v))
-        el = (
-            math.radians(self.elevation_deg)
-            if self.elevation_deg is not None
-            else math.atan2(v[1], horizontal)
-        )
+        """The eye of frame ``k`` (in Python floats, the offset taken in units of the largest
+        coordinate so that no finite input overflows on the way; the result can be inf,
+        which validation refuses)."""
+        s = max(1.0, *map(abs, eye), *map(abs, target))
+        v = [e / s - t / s for e, t in zip(eye, target, strict=True)]
+        r = self.distance if self.distance is not None else math.hypot(*v) * s
+        if self.elevation_deg is not None:
+            el = math.radians(self.elevation_deg)
+        else:
+            el = math.atan2(v[1], math.hypot(v[0], v[2]))
         az0 = math.radians(self.start_deg) if self.start_deg is not None else math.atan2(v[0], v[2])
-        az = az0 + 2 * math.pi * k / self.frames
-        x, y, z = r * math.cos(el) * math.sin(az), r * math.sin(el), r * math.cos(el) * math.cos(az)
+        az = az0 + 2 * math.pi * (k / self.frames)
+        x = r * math.cos(el) * math.sin(az)
+        y = r * math.sin(el)
+        z = r * math.cos(el) * math.cos(az)
         return (target[0] + x, target[1] + y, target[2] + z)
 
 
@@ -81,8 +83,11 @@ class LookAtCamera(Strict):
             raise fail("must be greater than near", "far")
         if self.orbit is not None:
             for k in range(self.orbit.frames):
+                eye = self.eye_at(k)
+                if not all(math.isfinite(c) for c in eye):
+                    raise fail(f"frame {k}: the eye would be beyond float range", "orbit")
                 try:
-                    check_pose(self.eye_at(k), self.target, self.up)
+                    check_pose(eye, self.target, self.up)
                 except PydanticCustomError as exc:
                     raise fail(f"frame {k}: {exc.message()}", "orbit") from None
         return self

@@ -113,6 +113,11 @@ def test_a_static_scene_animates_its_one_frame(tmp_path: Path) -> None:
         ({"orbit": {"frames": 9}}, None, "/camera/orbit/frames"),
         ({"orbit": {"frames": 4, "elevation_deg": 90}}, None, "/camera/orbit/elevation_deg"),
         (
+            {"eye": [1.7e308, 0, 0], "target": [-1.7e308, 0, 0], "orbit": {"frames": 4}},
+            None,
+            "/camera/orbit",
+        ),
+        (
             {"eye": [0, 0, 3], "target": [0, 0, 0], "up": [1, 0, 0], "orbit": {"frames": 4}},
             None,
             "/camera/orbit",

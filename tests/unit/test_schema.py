@@ -88,7 +88,7 @@ CASES: list[tuple[str, dict[str, Any], str]] = [
     ("camera far", with_("/camera", {"near": 1, "far": 1}), "/camera/far"),
     ("zero output", with_("/output", {"width": 0}), "/output/width"),
     ("oversize output", with_("/output", {"height": 5000}), "/output/height"),
-    ("bad format", with_("/output", {"formats": ["gif"]}), "/output/formats/0"),
+    ("bad format", with_("/output", {"formats": ["bmp"]}), "/output/formats/0"),
     (
         "non-affine matrix",
         with_("/layers/0/matrix", [[1, 0, 0], [0, 1, 0], [1, 0, 1]]),
