@@ -104,6 +104,8 @@ function control(name, schema, value, pointer, set) {
     on.addEventListener("change", () => set(on.checked ? defaultOf(inner) : null, true));
     return sub;
   }
+  const choice = presetOrObject(s);
+  if (choice) return presetControl(name, choice, value ?? s.default, pointer, set);
   if (s.const !== undefined) {
     const span = document.createElement("span");
     span.textContent = s.const;
@@ -143,6 +145,14 @@ function control(name, schema, value, pointer, set) {
     });
     return wrap(name, pointer, div);
   }
+  if (s.properties) {
+    const obj = value && typeof value === "object" ? value : defaultOf(s);
+    const box = document.createElement("fieldset");
+    objectControls(box, s, obj, pointer);
+    const div = wrap(name, pointer, box);
+    if (obj !== value) set(obj); // the object the controls edit is the scene's
+    return div;
+  }
   if (s.type === "string" && name === "texture") {
     const select = document.createElement("select");
     select.name = pointer;
@@ -172,8 +182,40 @@ function control(name, schema, value, pointer, set) {
   return wrap(name, pointer, text);
 }
 
+// A union of named presets and an object (the quality: a preset or its knobs).
+function presetOrObject(s) {
+  const alts = (s.oneOf || s.anyOf || []).map(resolve);
+  const presets = alts.find((a) => a.enum);
+  const object = alts.find((a) => a.properties);
+  return alts.length === 2 && presets && object ? { presets, object } : null;
+}
+
+function presetControl(name, choice, value, pointer, set) {
+  const select = document.createElement("select");
+  select.name = pointer;
+  for (const v of choice.presets.enum) select.add(new Option(String(v), JSON.stringify(v)));
+  select.add(new Option("custom…", "custom"));
+  const custom = value !== null && typeof value === "object";
+  select.value = custom ? "custom" : JSON.stringify(value);
+  select.addEventListener("change", () => {
+    set(select.value === "custom" ? {} : JSON.parse(select.value), true);
+  });
+  const div = wrap(name, pointer, select);
+  if (custom) {
+    const box = document.createElement("fieldset");
+    objectControls(box, choice.object, value, pointer);
+    div.append(box);
+  }
+  return div;
+}
+
 function defaultOf(s) {
   if (s.default !== undefined) return s.default;
+  if (s.properties) {
+    const obj = {}; // the required fields, each at its own default
+    for (const name of s.required || []) obj[name] = defaultOf(resolve(s.properties[name]));
+    return obj;
+  }
   if (s.type === "number" || s.type === "integer") return s.minimum ?? 1;
   if (s.prefixItems) return s.prefixItems.map(() => 0);
   return null;
@@ -201,6 +243,16 @@ function buildControls() {
   scene.camera = scene.camera || {};
   const camSchema = "eye" in scene.camera || !("view" in scene.camera) ? "LookAtCamera" : "MatrixCamera";
   objectControls(cam, { $ref: `#/components/schemas/${camSchema}` }, scene.camera, "/camera");
+  const settings = $("settings");
+  settings.replaceChildren(Object.assign(document.createElement("legend"), { textContent: "output and quality" }));
+  scene.output = scene.output || {};
+  objectControls(settings, state.schemas.Scene.properties.output, scene.output, "/output");
+  settings.append(
+    control("quality", state.schemas.Scene.properties.quality, scene.quality, "/quality", (v) => {
+      scene.quality = v;
+      changed(true);
+    }),
+  );
   const layers = $("layers");
   layers.replaceChildren();
   const maskLayer = $("mask-layer");

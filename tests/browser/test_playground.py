@@ -74,7 +74,7 @@ def test_loads_without_console_errors_and_renders_the_projector_example(page: An
     assert page.execute_script("return document.getElementById('frame').naturalWidth") == width
     assert len(set(pixels)) > 16  # a picture, not a blank
     assert severe(page) == []
-    report = json.loads(page.find_element("id", "report").text)
+    report = json.loads(wait_for(lambda: page.find_element("id", "report").text, 30))
     assert report["timings_ms"]["render"] >= 0 and report["qa"][0]["effect"] == "projector"
 
 
@@ -200,3 +200,37 @@ def test_dragging_can_move_the_projector_instead(page: Any) -> None:
     assert moved["layers"][0]["eye"] != start["layers"][0]["eye"]
     assert moved["layers"][0]["target"] == start["layers"][0]["target"]
     assert after != before  # the projected image follows
+
+
+def test_output_and_quality_controls_come_from_their_schemas(page: Any) -> None:
+    from selenium.webdriver.support.select import Select
+
+    first, _ = frame_after(page, 0)
+    set_value(page, "/output/width", 96)
+    g, _ = frame_after(page, first)
+    assert page.execute_script("return document.getElementById('frame').naturalWidth") == 96
+    quality = Select(page.find_element("css selector", 'select[name="/quality"]'))
+    quality.select_by_visible_text("custom…")  # the knobs, from QualityKnobs' schema
+    wait_for(lambda: page.find_elements("css selector", 'select[name="/quality/msaa"]'), 10)
+    Select(page.find_element("css selector", 'select[name="/quality/msaa"]')).select_by_value("0")
+    frame_after(page, g)
+    assert scene_json(page)["quality"] == {"msaa": 0}
+
+    def work() -> dict[str, Any] | None:
+        text = page.find_element("id", "report").text
+        doc = json.loads(text)["work"] if text else {}
+        return doc if doc.get("quality", {}).get("msaa") == 0 else None
+
+    assert wait_for(work, 30, every=0.1)["msaa_samples"] == 0
+
+
+def test_a_nested_object_such_as_the_orbit_gets_its_own_controls(page: Any) -> None:
+    first, _ = frame_after(page, 0)
+    box = page.find_element("css selector", '.control[data-pointer="/camera/orbit"] input')
+    box.click()  # set the orbit: its required frames at their minimum
+    wait_for(lambda: page.find_elements("css selector", '[name="/camera/orbit/frames"]'), 10)
+    assert scene_json(page)["camera"]["orbit"] == {"frames": 1}
+    set_value(page, "/camera/orbit/frames", 12)
+    frame_after(page, first)
+    assert scene_json(page)["camera"]["orbit"]["frames"] == 12
+    assert severe(page) == []
