@@ -53,9 +53,6 @@ def run_sweep(request: SweepRequest, out: Path, png_compression: int = 1) -> dic
     out.mkdir(parents=True, exist_ok=True)
     cells = []
     for k, (scene, cell) in enumerate(zip(scenes, combinations(request), strict=True)):
-        if "png" not in scene.output.formats:
-            output = scene.output.model_copy(update={"formats": ["png", *scene.output.formats]})
-            scene = scene.model_copy(update={"output": output})
         folder = out / f"cell_{k:02d}"
         report = render_scene(scene, folder, png_compression=png_compression)
         cells.append(

@@ -87,9 +87,18 @@ def label(cell: list[tuple[str, Any]]) -> str:
     return ", ".join(f"{tokens(p)[-1]}={json.dumps(v)}" for p, v in cell)
 
 
+def with_png(scene: Scene) -> Scene:
+    """The scene with PNG frames, which the contact sheet is made of."""
+    if "png" in scene.output.formats:
+        return scene
+    out = scene.output.model_copy(update={"formats": ["png", *scene.output.formats]})
+    return scene.model_copy(update={"output": out})
+
+
 def cell_scenes(request: SweepRequest, limits: Limits | None = None) -> list[Scene]:
-    """Each cell's scene, validated. A pointer names a value of the scene as given or, when
-    the scene is valid as given, of its canonical form (defaults included). ``SceneError``
+    """Each cell's scene, validated, with PNG frames (``with_png``). A pointer names a value
+    of the scene as given or, when the scene is valid as given, of its canonical form
+    (defaults included). ``SceneError``
     with pointers into the request: a pointer that names nothing is ``/vary/k/pointer``; an
     error at the varied value is ``/vary/k/values/j``; any other in the scene is
     ``/scene/…``, saying which cell."""
@@ -106,7 +115,7 @@ def cell_scenes(request: SweepRequest, limits: Limits | None = None) -> list[Sce
             except KeyError as exc:
                 raise SceneError.at(f"/vary/{k}/pointer", str(exc.args[0])) from None
         try:
-            scenes.append(parse_scene(doc, limits))
+            scenes.append(with_png(parse_scene(doc, limits)))
         except SceneError as exc:
             raise SceneError([_in_request(e, request, cell) for e in exc.errors]) from None
     return scenes
@@ -121,7 +130,13 @@ def _in_request(e: FieldError, request: SweepRequest, cell: list[tuple[str, Any]
 
 
 def parse_sweep(data: Any) -> SweepRequest:
+    """Validate a decoded JSON document (as ``parse_sweep_json`` validates its text)."""
+    return parse_sweep_json(json.dumps(data))
+
+
+def parse_sweep_json(text: str | bytes) -> SweepRequest:
+    """Validate a sweep request's JSON text; ``SceneError`` naming every bad field."""
     try:
-        return SweepRequest.model_validate_json(json.dumps(data))
+        return SweepRequest.model_validate_json(text)
     except ValidationError as exc:
         raise from_validation_error(exc) from None

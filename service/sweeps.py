@@ -10,7 +10,7 @@ import time
 from typing import Any
 
 from renderer.pipeline import frame_name
-from schemas import Scene, SceneError
+from schemas import SceneError
 from schemas.jobs import JobStatus, Sweep, SweepCell, SweepLinks, SweepValue
 from schemas.sweeps import SweepRequest, cell_scenes, combinations, label
 from service import jobs
@@ -26,21 +26,13 @@ def sweep_path(sweep_id: str) -> str:
     return f"/v1/sweeps/{sweep_id}"
 
 
-def with_png(scene: Scene) -> Scene:
-    """The cell's scene with PNG frames, which the contact sheet is made of."""
-    if "png" in scene.output.formats:
-        return scene
-    out = scene.output.model_copy(update={"formats": ["png", *scene.output.formats]})
-    return scene.model_copy(update={"output": out})
-
-
 def create(services: Services, request: SweepRequest, *, use_cache: bool = True) -> dict[str, Any]:
     """Validate every cell, then submit one job per cell: all or none (422 naming the
     request's field, 429 when the queue has no room for all of them)."""
     from service.http import check_scene
 
     try:
-        scenes = [with_png(s) for s in cell_scenes(request, services.settings.limits)]
+        scenes = cell_scenes(request, services.settings.limits)
     except SceneError as exc:
         raise invalid(exc) from None
     for scene, cell in zip(scenes, combinations(request), strict=True):
@@ -146,16 +138,15 @@ def sheet_png(services: Services, record: dict[str, Any]) -> bytes:
 
     from renderer.sheet import contact_sheet
 
-    sweep = resource(services, record)
-    if sweep.status != "succeeded":
-        raise ProblemError(
-            409, f"sweep {record['id']} is {sweep.status}: the sheet needs every cell"
-        )
-    frames = []
-    for cell in record["cells"]:
-        row = services.store.get(cell["job"])
-        assert row is not None
-        frames.append(io.BytesIO(services.results.open(row.files, frame_name(0, "png")).read()))
+    rows = [services.store.get(cell["job"]) for cell in record["cells"]]
+    status = aggregate([row.status if row is not None else None for row in rows])
+    if status != "succeeded":
+        raise ProblemError(409, f"sweep {record['id']} is {status}: the sheet needs every cell")
+    frames = [
+        io.BytesIO(services.results.open(row.files, frame_name(0, "png")).read())
+        for row in rows
+        if row is not None
+    ]
     labels = [label(cell["values"]) for cell in record["cells"]]
     out = io.BytesIO()
     contact_sheet(frames, labels, record["columns"]).save(out, format="PNG")

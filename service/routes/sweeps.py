@@ -7,13 +7,12 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Request, Response
 from fastapi import Path as PathParam
-from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from renderer import example_scenes
-from schemas.errors import from_validation_error
+from schemas import SceneError
 from schemas.jobs import Sweep
-from schemas.sweeps import SweepRequest
+from schemas.sweeps import parse_sweep_json
 from service import sweeps
 from service.deps import Svc
 from service.http import CacheQuery, binary, check_json, problems, use_cache
@@ -65,9 +64,9 @@ async def create_sweep(
     check_json(request)
     body = await request.body()
     try:
-        sweep = SweepRequest.model_validate_json(body)
-    except ValidationError as exc:
-        raise invalid(from_validation_error(exc)) from None
+        sweep = parse_sweep_json(body)
+    except SceneError as exc:
+        raise invalid(exc) from None
     record = await run_in_threadpool(
         sweeps.create, services, sweep, use_cache=use_cache(cache, request)
     )
