@@ -133,6 +133,21 @@ class AtMost:
         return value
 
 
+@dataclass(frozen=True)
+class Base64Text:
+    """A field's annotation: base64 text that decodes, to at most the body limit
+    (``Limits.body_bytes``) of bytes."""
+
+    def __get_pydantic_core_schema__(
+        self, source: Any, handler: GetCoreSchemaHandler
+    ) -> core_schema.CoreSchema:
+        return core_schema.with_info_after_validator_function(self.check, handler(source))
+
+    def check(self, value: str, info: ValidationInfo) -> str:
+        decode_base64(value, limits_of(info).body_bytes)
+        return value
+
+
 def bounded_fields(root: type[BaseModel]) -> Iterator[tuple[str, str, AtMost]]:
     """(model name, field name, bound) of every ``AtMost`` field of ``root`` and the models
     its fields refer to, each model once."""

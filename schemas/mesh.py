@@ -6,10 +6,10 @@ import base64
 from typing import Annotated, Literal, get_args
 
 import numpy as np
-from pydantic import Discriminator, Field, Tag, ValidationInfo, field_validator, model_validator
+from pydantic import Discriminator, Field, Tag, ValidationInfo, model_validator
 
 from schemas.arrays import Rows2, Rows3, Triangles
-from schemas.base import AssetId, AtMost, Strict, by_keys, decode_base64, fail, limits_of
+from schemas.base import AssetId, AtMost, Base64Text, Strict, by_keys, fail, limits_of
 
 
 class BuiltinMesh(Strict):
@@ -75,14 +75,8 @@ MESH_FORMATS: tuple[str, ...] = get_args(MeshFormat)
 class FileMesh(Strict):
     """A mesh file (base64), loaded with trimesh without merging or reordering vertices."""
 
-    data: str = Field(description="base64 of the file's bytes")
+    data: Annotated[str, Field(description="base64 of the file's bytes"), Base64Text()]
     format: MeshFormat
-
-    @field_validator("data")
-    @classmethod
-    def _base64(cls, v: str, info: ValidationInfo) -> str:
-        decode_base64(v, limits_of(info).body_bytes)
-        return v
 
     def payload(self) -> bytes:
         return base64.b64decode(self.data)

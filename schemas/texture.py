@@ -6,9 +6,9 @@ from __future__ import annotations
 import base64
 from typing import Annotated, Literal
 
-from pydantic import Discriminator, Field, Tag, ValidationInfo, field_validator
+from pydantic import Discriminator, Field, Tag
 
-from schemas.base import AssetId, AtMost, Strict, by_keys, decode_base64, limits_of
+from schemas.base import AssetId, AtMost, Base64Text, Strict, by_keys
 
 
 class BuiltinTexture(Strict):
@@ -23,14 +23,8 @@ class BuiltinTexture(Strict):
 class DataTexture(Strict):
     """A PNG, JPEG or EXR file (base64). 8-bit data is sRGB unless ``linear``."""
 
-    data: str
+    data: Annotated[str, Base64Text()]
     linear: bool = False
-
-    @field_validator("data")
-    @classmethod
-    def _base64(cls, v: str, info: ValidationInfo) -> str:
-        decode_base64(v, limits_of(info).body_bytes)
-        return v
 
     def payload(self) -> bytes:
         return base64.b64decode(self.data)
