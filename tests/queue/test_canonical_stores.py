@@ -75,7 +75,7 @@ def test_drawn_scenes_through_the_store(store: Store, tmp_path: Path) -> None:
     valid: list[bool] = []
 
     @settings(
-        max_examples=40,
+        max_examples=80,
         deadline=None,
         database=None,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],

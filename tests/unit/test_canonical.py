@@ -85,7 +85,7 @@ def test_the_round_trip_sees_valid_scenes() -> None:
     valid: list[bool] = []
 
     @settings(
-        max_examples=120, deadline=None, database=None, suppress_health_check=list(HealthCheck)
+        max_examples=240, deadline=None, database=None, suppress_health_check=list(HealthCheck)
     )
     @given(scenes_from_schema())
     def draw(doc: Any) -> None:
