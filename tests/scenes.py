@@ -16,6 +16,7 @@ BASE: dict[str, Any] = {
         "near": 0.1,
         "far": 100,
         "aspect": 1,
+        "orbit": {"frames": 2, "elevation_deg": 10, "distance": 3, "start_deg": 0},
     },
     "textures": {"grid": {"builtin": "uv-grid", "size": 32, "linear": False}},
     "base_color": [1, 1, 1, 1],
@@ -23,13 +24,14 @@ BASE: dict[str, Any] = {
     "output": {
         "width": 32,
         "height": 32,
-        "formats": ["png", "exr"],
+        "formats": ["png", "exr", "webp", "gif"],
+        "fps": 12,
         "png_bits": 8,
         "exr_type": "half",
         "background": [0, 0, 0, 0],
         "texcoords": "npz",
     },
-    "report": {"accuracy": False, "accuracy_samples": 4},
+    "report": {"accuracy": False, "accuracy_samples": 4, "mask": True},
     "quality": "balanced",
 }
 SAMPLER = {
