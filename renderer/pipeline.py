@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from renderer import encode
-from schemas.output import ANIMATIONS
+from schemas.output import ANIMATIONS, FRAME_FORMATS
 from schemas.scene import Scene
 
 if TYPE_CHECKING:
@@ -169,7 +169,7 @@ class FramePipeline:
             self.progress(total, total)
 
     def per_frame_formats(self) -> list[str]:
-        return [f for f in self.scene.output.formats if f not in ANIMATIONS]
+        return [f for f in self.scene.output.formats if f in FRAME_FORMATS]
 
     def _encode(self, k: int, frame: np.ndarray) -> Encoded:
         """Sanitize and write one frame: (k, files, non-finite pixels replaced, ms spent, its

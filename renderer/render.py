@@ -16,6 +16,7 @@ from renderer.assets import AssetLookup, no_assets
 from renderer.inputs import Inputs, check_export, load_inputs
 from renderer.pipeline import MASK, FramePipeline, Frames, Progress, RenderCancelledError, Timings
 from schemas import DEFAULT_LIMITS, Limits, Scene
+from schemas.output import GLB
 
 __all__ = ["RenderCancelledError", "render_scene", "texcoords_only"]
 
@@ -85,6 +86,10 @@ def render_scene(
             frames.files.append(name)
     if coords is None:
         coords = export.compute(list(scene.layers), inputs.env, times[:1], "f64")
+    if GLB in scene.output.formats:
+        with timings.phase("glb"):
+            export.write_glb(out_dir / export.GLB_FILE, scene, inputs, coords)
+            frames.files.append(export.GLB_FILE)
     timings.ms["total"] = (time.perf_counter() - t_start) * 1e3
     layers = report.layer_qa(coords, qa_mask)
     doc = report.build(scene, inputs, gl, frames, len(unique), timings, layers, accuracy)

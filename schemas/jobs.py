@@ -75,6 +75,7 @@ class JobLinks(BaseModel):
     texcoords: str | None = None
     report: str | None = None
     mask: str | None = Field(None, description="mask.png, when the scene asked for report.mask")
+    scene: str | None = Field(None, description="scene.glb, when output.formats asks for glb")
 
     model_config = ConfigDict(populate_by_name=True)
 

@@ -31,10 +31,12 @@ class ReportOptions(Strict):
 class Output(Strict):
     width: Annotated[int, Field(ge=1), AtMost("output_side")] = 256
     height: Annotated[int, Field(ge=1), AtMost("output_side")] = 256
-    formats: list[Literal["png", "exr", "webp", "gif"]] = Field(
+    formats: list[Literal["png", "exr", "webp", "gif", "glb"]] = Field(
         default_factory=lambda: ["png"],  # type: ignore[arg-type]
         description="png, exr: a file per frame; webp (lossless), gif (256 colours): every"
-        " frame in one animated file, frames.webp / frames.gif, at ``fps``",
+        " frame in one animated file, frames.webp / frames.gif, at ``fps``; glb: scene.glb,"
+        " the mesh with its layers as glTF carries them, the camera and the projectors"
+        " (DESIGN §15)",
     )
     fps: Positive | None = Field(
         None, description="an animation's frame rate; default: frames.fps, else 24"
@@ -59,9 +61,17 @@ class Output(Strict):
 ANIMATIONS = ("webp", "gif")
 """Formats that hold every frame in one file (``frames.<format>``)."""
 
+FRAME_FORMATS = ("png", "exr")
+"""Formats that write a file per frame (``frames/<n>.<format>``)."""
+
+GLB = "glb"
+"""The format of scene.glb: not pixels but the scene (``renderer/export/glb.py``)."""
+
 
 def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
-    """Uncompressed bytes per pixel of one RGBA frame in ``fmt``."""
+    """Uncompressed bytes per pixel of one RGBA frame in ``fmt`` (0: not a frame format)."""
+    if fmt == GLB:
+        return 0
     if fmt in ANIMATIONS:
         return 4
     if fmt == "png":

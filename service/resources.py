@@ -6,7 +6,7 @@ import datetime as dt
 
 from renderer.pipeline import MASK
 from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
-from schemas.output import ANIMATIONS
+from schemas.output import ANIMATIONS, FRAME_FORMATS, GLB
 from service.backend import JobRow
 
 
@@ -22,7 +22,7 @@ def job_path(job_id: str) -> str:
 
 def frame_links(row: JobRow) -> list[str]:
     base = job_path(row.id)
-    formats = [f for f in row.formats if f not in ANIMATIONS]
+    formats = [f for f in row.formats if f in FRAME_FORMATS]
     return [f"{base}/frames/{n}.{fmt}" for n in range(row.frames_total) for fmt in formats]
 
 
@@ -50,6 +50,7 @@ def to_job(row: JobRow) -> Job:
         texcoords=f"{base}/texcoords.{row.texcoords}" if done and row.texcoords != "none" else None,
         report=f"{base}/report.json" if done else None,
         mask=f"{base}/mask.png" if done and has_mask(row) else None,
+        scene=f"{base}/scene.glb" if done and GLB in row.formats else None,
     )
     return Job(
         id=row.id,

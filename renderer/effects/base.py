@@ -14,7 +14,9 @@ An effect declares, with named options (a frozen dataclass, never a positional t
 - ``uniforms(layer, env, t)``: float64 uniforms of its texgen, per frame, and
   ``sample_uniforms(layer)``: those of its fragment sampling;
 - ``coords(layer, env, surface, t)``: float64 coordinates and validity per point, and
-  ``fragment(...)``: what the reference renderer samples with per pixel.
+  ``fragment(...)``: what the reference renderer samples with per pixel;
+- ``gltf(layer, env, coords, times)``: how the layer travels in a glb (DESIGN §15): a uv set
+  glTF samples (with its texture transform at each key time), or a raw attribute.
 
 GLSL: ``glsl/effects/<name>.vert.glsl`` (``inputs{i}(out …)``, from the attributes),
 ``<name>.fn.glsl`` (``texgen{i}(inputs…, out outputs…)``), ``<name>.frag.glsl``
@@ -65,6 +67,27 @@ class Fragment:
     scale: F64
 
 
+@dataclass(frozen=True)
+class GltfCarrier:
+    """How one layer travels in a glb (``renderer/export/glb.py``, DESIGN §15).
+
+    ``kind`` ``"uv"``: a 2-component set that glTF samples the layer's texture with — the
+    mesh's own uvs (``uv`` None: TEXCOORD_0) or ``uv`` (n, 2), baked per vertex, GL
+    orientation (t up; the writer flips it) — and ``transforms``, the 3×3 GL-convention uv
+    matrix applied to that set at each key time (empty: none; one: static; else one per frame
+    time, translations unwrapped so interpolating between keys follows the motion), written
+    as KHR_texture_transform (+ KHR_animation_pointer). ``kind`` ``"attribute"``: coordinates
+    glTF cannot sample, ``uv`` (n, C) written as the application-specific attribute
+    ``_TEXGEN_<attribute>_<i>``. ``note``: why, where the layer travels otherwise than its
+    effect's natural way."""
+
+    kind: str  # "uv" | "attribute"
+    uv: F64 | None = None
+    transforms: tuple[F64, ...] = ()
+    attribute: str = ""
+    note: str | None = None
+
+
 class Effect(ABC, Generic[L, O]):
     schema: ClassVar[type[LayerBase]]
     components: ClassVar[tuple[str, ...]]
@@ -102,6 +125,12 @@ class Effect(ABC, Generic[L, O]):
         st, _ = self.coords(layer, env, surface, t)
         n = len(surface)
         return Fragment(st, np.ones(n, dtype=bool), np.ones(n))
+
+    def gltf(self, layer: L, env: Env, coords: F64, times: list[float]) -> GltfCarrier:
+        """How the layer travels in a glb, given its frame-0 coordinates at the vertices
+        (V, C) and the frame times. Default: the coordinates as a raw attribute named for the
+        effect."""
+        return GltfCarrier("attribute", uv=coords, attribute=self.name.upper())
 
     def view_dependent(self, layer: L) -> bool:
         """Whether the coordinates depend on the camera's view (a turntable changes them

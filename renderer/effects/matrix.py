@@ -9,7 +9,7 @@ import numpy as np
 
 from renderer import texgen
 from renderer import transforms as tf
-from renderer.effects.base import F64, Effect, Mask, Varying
+from renderer.effects.base import F64, Effect, GltfCarrier, Mask, Varying
 from renderer.env import Env, Surface
 from schemas.layers import MatrixLayer
 from schemas.quality import QualityKnobs
@@ -26,8 +26,10 @@ class MatrixOptions:
         return self.source.startswith("normal")
 
 
-def uv_matrix(layer: MatrixLayer, t: float) -> F64:
-    """A(t), its translation reduced in float64 under repeat/mirror addressing."""
+def uv_parts(layer: MatrixLayer, t: float) -> tuple[F64, F64]:
+    """A(t) = anim · base, unreduced: ``base`` the static matrix (``matrix``, or the one of
+    ``offset``, ``rotate_deg``, ``scale`` about ``center``; always T·R·S then) and ``anim``
+    the motion at ``t`` (the scroll, and the rotation about ``center``)."""
     if layer.matrix is not None:
         base = np.array(layer.matrix, dtype=np.float64)
         anim = tf.uv_transform(
@@ -35,15 +37,35 @@ def uv_matrix(layer: MatrixLayer, t: float) -> F64:
             rotate_deg=layer.rotate_deg_per_s * t,
             center=layer.center,
         )
-        a = anim @ base
-    else:
-        offset = [o + s * t for o, s in zip(layer.offset, layer.scroll_per_s, strict=True)]
-        angle = layer.rotate_deg + layer.rotate_deg_per_s * t
-        a = tf.uv_transform(
-            offset=offset, rotate_deg=angle, scaling=layer.scale, center=layer.center
-        )
+        return anim, base
+    offset = [o + s * t for o, s in zip(layer.offset, layer.scroll_per_s, strict=True)]
+    angle = layer.rotate_deg + layer.rotate_deg_per_s * t
+    a = tf.uv_transform(offset=offset, rotate_deg=angle, scaling=layer.scale, center=layer.center)
+    return a, np.eye(3)
+
+
+def uv_matrix(layer: MatrixLayer, t: float) -> F64:
+    """A(t), its translation reduced in float64 under repeat/mirror addressing."""
+    anim, base = uv_parts(layer, t)
+    a = anim @ base if layer.matrix is not None else anim
     period = PERIOD.get(layer.address)
     return tf.reduce_translation(a, period) if period else a
+
+
+def unwrapped(layer: MatrixLayer, matrices: list[F64]) -> tuple[F64, ...]:
+    """Key matrices whose translations are shifted, all by one whole number of periods (which
+    samples the same texels under repeat/mirror), so that the first is reduced like
+    ``uv_matrix``'s and interpolating between keys follows the scroll."""
+    period = PERIOD.get(layer.address)
+    if not period or not matrices:
+        return tuple(matrices)
+    shift = np.floor(matrices[0][:2, 2] / period) * period
+    out = []
+    for m in matrices:
+        m = m.copy()
+        m[:2, 2] -= shift
+        out.append(m)
+    return tuple(out)
 
 
 def matrix_k(layer: MatrixLayer, env: Env, t: float) -> F64:
@@ -103,6 +125,49 @@ class MatrixEffect(Effect[MatrixLayer, MatrixOptions]):
 
     def coords(self, layer: MatrixLayer, env: Env, surface: Surface, t: float) -> tuple[F64, Mask]:
         return texgen.matrix_coords(matrix_source(layer, env, surface), matrix_k(layer, env, t))
+
+    def gltf(self, layer: MatrixLayer, env: Env, coords: F64, times: list[float]) -> GltfCarrier:
+        """The source (s, t) as a uv set — the mesh's uvs themselves for ``source: uv``, else
+        the selected position or normal components for frame 0's view, baked — and A(t) as
+        its texture transform. A ``matrix`` with shear (which T·R·S cannot hold) is baked
+        into the set; its motion stays a transform."""
+        keys = times if layer.animated() and len(times) > 1 else times[:1]
+        parts = [uv_parts(layer, t) for t in keys]
+        sel = np.eye(4)
+        if layer.source == "position_object":
+            sel = tf.translate(env.mesh.center)
+        elif layer.source == "position_eye":
+            sel = env.modelview
+        src = matrix_source(layer, env)
+        uv = None if layer.source == "uv" else src @ sel[:2, :].T
+        note = None
+        if layer.matrix is None or trs_of(np.array(layer.matrix)) is not None:
+            matrices = [anim @ base for anim, base in parts]
+        else:
+            base = parts[0][1]
+            s = src[:, :2] if uv is None else uv
+            uv = s @ base[:2, :2].T + base[:2, 2]
+            matrices = [anim for anim, _ in parts] if layer.animated() else []
+            note = "its matrix has shear, which KHR_texture_transform cannot hold: baked"
+        if layer.source != "uv" and note is None:
+            note = "the source components baked per vertex" + (
+                " for frame 0's camera" if self.view_dependent(layer) else ""
+            )
+        return GltfCarrier("uv", uv=uv, transforms=unwrapped(layer, matrices), note=note)
+
+
+def trs_of(a: F64) -> tuple[F64, float, F64] | None:
+    """(offset, rotation θ, scale) with the 3×3 affine ``a`` = T(offset) · R(θ) · S(scale),
+    R(θ) counter-clockwise, or None where its 2×2 part has shear (columns not orthogonal)."""
+    m = a[:2, :2]
+    sx = float(np.hypot(m[0, 0], m[1, 0]))
+    theta = float(np.arctan2(m[1, 0], m[0, 0])) if sx > 0 else float(np.arctan2(-m[0, 1], m[1, 1]))
+    c, s = np.cos(theta), np.sin(theta)
+    sy = float(-s * m[0, 1] + c * m[1, 1])
+    rebuilt = np.array([[c * sx, -s * sy], [s * sx, c * sy]])
+    if np.abs(rebuilt - m).max() > 1e-9 * max(1.0, float(np.abs(m).max())):
+        return None
+    return a[:2, 2].copy(), theta, np.array([sx, sy])
 
 
 EFFECT = MatrixEffect()

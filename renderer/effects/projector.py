@@ -10,7 +10,7 @@ import numpy as np
 
 from renderer import texgen
 from renderer import transforms as tf
-from renderer.effects.base import F64, Effect, Fragment, Mask, Varying
+from renderer.effects.base import F64, Effect, Fragment, GltfCarrier, Mask, Varying
 from renderer.env import Env, Surface
 from schemas.layers import ProjectorLayer
 from schemas.quality import QualityKnobs
@@ -115,6 +115,10 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
         else:
             scale = np.ones(len(surface))
         return Fragment(st, ok, scale)
+
+    def gltf(self, layer: ProjectorLayer, env: Env, coords: F64, times: list[float]) -> GltfCarrier:
+        """The raw (s, t, r, q) per vertex: glTF cannot divide by q per fragment."""
+        return GltfCarrier("attribute", uv=coords, attribute="STRQ")
 
 
 EFFECT = ProjectorEffect()

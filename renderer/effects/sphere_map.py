@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from renderer import texgen
-from renderer.effects.base import F64, Effect, Mask, Varying
+from renderer.effects.base import F64, Effect, GltfCarrier, Mask, Varying
 from renderer.env import Env, Surface
 from schemas.layers import SphereMapLayer
 from schemas.quality import QualityKnobs
@@ -47,6 +47,12 @@ class SphereMapEffect(Effect[SphereMapLayer, SphereMapOptions]):
         return texgen.sphere_map_coords(
             surface.position_h, surface.normal, env.modelview, env.normal_eye, mode=layer.mode
         )
+
+    def gltf(self, layer: SphereMapLayer, env: Env, coords: F64, times: list[float]) -> GltfCarrier:
+        """A baked uv set: the sphere map's (s, t) per vertex for frame 0's camera (a viewer
+        that moves the camera keeps them; they are right only from that view)."""
+        note = "baked per vertex for frame 0's camera (sphere maps depend on the view)"
+        return GltfCarrier("uv", uv=coords, note=note)
 
 
 EFFECT = SphereMapEffect()

@@ -1,5 +1,6 @@
 """Texture coordinates per layer and per vertex (numpy only), and their files (DESIGN §4):
-``texcoords.npz`` (``npz``) and ``texcoords.json`` (``json``)."""
+``texcoords.npz`` (``npz``) and ``texcoords.json`` (``json``); and the scene with them as
+glTF carries them, ``scene.glb`` (DESIGN §15, ``glb``)."""
 
 from __future__ import annotations
 
@@ -75,7 +76,17 @@ def compute(
     return out
 
 
+from renderer.export.glb import GLB as GLB_FILE  # noqa: E402
+from renderer.export.glb import write_glb  # noqa: E402
 from renderer.export.json import write_json  # noqa: E402
 from renderer.export.npz import write_npz  # noqa: E402
 
-__all__ = ["LayerCoords", "compute", "export_bytes", "write_json", "write_npz"]
+__all__ = [
+    "GLB_FILE",
+    "LayerCoords",
+    "compute",
+    "export_bytes",
+    "write_glb",
+    "write_json",
+    "write_npz",
+]

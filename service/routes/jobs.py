@@ -12,8 +12,10 @@ from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
+from renderer.export.glb import GLB as GLB_FILE
 from renderer.pipeline import MASK, animation_name, frame_name
 from schemas.jobs import Job, JobStatus
+from schemas.output import GLB
 from service import jobs
 from service.backend import JobRow
 from service.deps import Services, Svc
@@ -34,6 +36,7 @@ from service.resources import has_mask, job_path, to_job
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]
 TERMINAL_EVENTS = ("succeeded", "failed", "cancelled")
+GLB_MEDIA = "model/gltf-binary"
 
 
 def _job_links() -> dict[str, Any]:
@@ -335,6 +338,22 @@ def mask_png(job_id: JobId, services: Svc, request: Request) -> Response:
     if not has_mask(row):
         raise ProblemError(409, f"job {job_id} was not asked for a mask (report.mask)")
     return file_response(request, services, row, MASK, "image/png")
+
+
+@router.get(
+    "/{job_id}/scene.glb",
+    response_class=FileResponse,
+    summary="The scene as glTF (binary), when output.formats asks for glb: the mesh in the"
+    " export's vertex order, each layer as glTF carries it (KHR_texture_transform,"
+    " KHR_animation_pointer, baked uv sets, _TEXGEN_* attributes), the camera, the projectors",
+    operation_id="scene_glb",
+    responses=downloaded(binary(GLB_MEDIA)),
+)
+def scene_glb(job_id: JobId, services: Svc, request: Request) -> Response:
+    row = succeeded_row(services, job_id)
+    if GLB not in row.formats:
+        raise ProblemError(409, f"job {job_id} was not asked for glb (output.formats)")
+    return file_response(request, services, row, GLB_FILE, GLB_MEDIA, GLB_FILE)
 
 
 @router.get(

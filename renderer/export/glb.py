@@ -1,0 +1,597 @@
+"""scene.glb (DESIGN §15): the mesh as loaded, each layer as glTF can carry it, the camera.
+
+- One primitive in the coordinate export's vertex order: POSITION, NORMAL, TEXCOORD_0 = the
+  mesh uvs (glTF orientation, v = 1 − t), indices.
+- Each layer as its effect says (``Effect.gltf``): a uv set glTF samples — the mesh's own, or
+  a baked TEXCOORD_k — with its texture matrix as ``KHR_texture_transform`` (from F · A · F,
+  F = [[1, 0, 0], [0, −1, 1], [0, 0, 1]]) and, when it moves, ``KHR_animation_pointer``
+  channels over the frame times; or a raw application-specific attribute
+  (``_TEXGEN_STRQ_i`` for a projector's (s, t, r, q)).
+- One ``KHR_materials_unlit`` material (Texgen shades unlit): ``base_color`` and the first
+  layer glTF can sample as baseColorTexture (core glTF has one base colour texture); every
+  layer's texture is in the file, and every layer is described in ``extras.texgen.layers``.
+- The camera as a camera node (a turntable as its node's animation); each projector as a
+  node with a camera of its frustum, described in ``extras.texgen``.
+
+Written with pygltflib. Every glb the tests write passes the Khronos glTF-Validator with no
+error and no warning (``tests/gltf``)."""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pygltflib as gl
+from numpy.typing import NDArray
+from trimesh import transformations as tt
+
+from renderer import texgen
+from renderer import transforms as tf
+from renderer.effects.base import GltfCarrier
+from renderer.effects.matrix import trs_of
+from renderer.effects.registry import effect_of
+from renderer.env import view_matrix
+from renderer.textures import Texture, linear_to_srgb
+from schemas.layers import LayerBase, ProjectorLayer
+
+if TYPE_CHECKING:
+    from renderer.export import LayerCoords
+    from renderer.inputs import Inputs
+    from schemas.scene import Scene
+
+F64 = NDArray[np.float64]
+
+GLB = "scene.glb"
+FLIP = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
+"""F: GL texture space (t up) ↔ glTF's (v down); its own inverse."""
+
+WRAP = {"repeat": gl.REPEAT, "mirror": gl.MIRRORED_REPEAT, "edge": gl.CLAMP_TO_EDGE}
+MIN_FILTER = {"nearest": gl.NEAREST, "linear": gl.LINEAR, "trilinear": gl.LINEAR_MIPMAP_LINEAR}
+UNLIT, TRANSFORM, POINTER = "KHR_materials_unlit", "KHR_texture_transform", "KHR_animation_pointer"
+PNG = "image/png"
+BASE_TEXTURE = "/materials/0/pbrMetallicRoughness/baseColorTexture/extensions/" + TRANSFORM
+
+
+class _Buffer:
+    """The binary chunk: buffer views (4-byte aligned) and accessors over them."""
+
+    def __init__(self, doc: gl.GLTF2) -> None:
+        self.doc = doc
+        self.data = bytearray()
+
+    def view(self, raw: bytes, target: int | None = None) -> int:
+        self.data.extend(b"\0" * (-len(self.data) % 4))
+        self.doc.bufferViews.append(
+            gl.BufferView(buffer=0, byteOffset=len(self.data), byteLength=len(raw), target=target)
+        )
+        self.data.extend(raw)
+        return len(self.doc.bufferViews) - 1
+
+    def accessor(
+        self, array: NDArray[Any], kind: str, target: int | None = None, bounds: bool = False
+    ) -> int:
+        """An accessor of ``array`` (float32, uint16 or uint32; (n,) or (n, C))."""
+        component = {
+            np.dtype(np.float32): gl.FLOAT,
+            np.dtype(np.uint16): gl.UNSIGNED_SHORT,
+            np.dtype(np.uint32): gl.UNSIGNED_INT,
+        }[array.dtype]
+        array = np.ascontiguousarray(array)
+        flat = array.reshape(len(array), -1)
+        lo = hi = None
+        if bounds:
+            lo = [float(v) for v in flat.min(axis=0)]
+            hi = [float(v) for v in flat.max(axis=0)]
+        self.doc.accessors.append(
+            gl.Accessor(
+                bufferView=self.view(array.tobytes(), target),
+                componentType=component,
+                count=len(array),
+                type=kind,
+                min=lo,
+                max=hi,
+            )
+        )
+        return len(self.doc.accessors) - 1
+
+
+def _f32(a: NDArray[Any]) -> NDArray[np.float32]:
+    return np.ascontiguousarray(a, dtype=np.float32)
+
+
+def _gltf_uv(st: F64) -> NDArray[np.float32]:
+    """GL (s, t) → glTF (u, v) = (s, 1 − t)."""
+    return _f32(np.column_stack([st[:, 0], 1.0 - st[:, 1]]))
+
+
+def texture_transform(a: F64) -> dict[str, Any]:
+    """KHR_texture_transform of the GL-convention 3×3 ``a`` (T · R(θ) · S): glTF's matrix is
+    F · A · F, whose offset is its translation; rotation θ and scale are A's. Defaults are left
+    out (a viewer that sees ``rotation`` may switch to another code path: three.js does)."""
+    parts = trs_of(a)
+    if parts is None:
+        raise ValueError("a texture matrix with shear has no KHR_texture_transform")
+    _, theta, scale = parts
+    g = FLIP @ a @ FLIP
+    out: dict[str, Any] = {}
+    if np.any(g[:2, 2] != 0):
+        out["offset"] = [float(v) for v in g[:2, 2]]
+    if theta != 0:
+        out["rotation"] = theta
+    if np.any(scale != 1):
+        out["scale"] = [float(v) for v in scale]
+    return out
+
+
+def _keys(transforms: tuple[F64, ...]) -> dict[str, NDArray[np.float32]]:
+    """Per key, the transform's offset (VEC2), rotation (unwrapped, SCALAR) and scale (VEC2),
+    for the properties that change between keys."""
+    parts = [trs_of(a) for a in transforms]
+    if any(p is None for p in parts):
+        raise ValueError("a texture matrix with shear has no KHR_texture_transform")
+    offsets = np.array([(FLIP @ a @ FLIP)[:2, 2] for a in transforms])
+    rotation = np.unwrap(np.array([p[1] for p in parts if p is not None]))
+    scales = np.array([p[2] for p in parts if p is not None])
+    out = {}
+    for name, values in (("offset", offsets), ("rotation", rotation), ("scale", scales)):
+        if np.ptp(values, axis=0).max() > 0:
+            out[name] = _f32(values)
+    return out
+
+
+def decompose(m: F64) -> tuple[F64, F64, F64] | None:
+    """(translation, rotation quaternion x y z w, scale) of an affine 4×4 = T · R · S, or None
+    where it has shear or a projective row (a glTF node cannot hold it)."""
+    if np.any(m[3] != (0.0, 0.0, 0.0, 1.0)):
+        return None
+    lin = m[:3, :3]
+    scale = np.linalg.norm(lin, axis=0)
+    if not np.all(scale > 0):
+        return None
+    if np.linalg.det(lin) < 0:
+        scale[0] = -scale[0]
+    rot = lin / scale
+    if np.abs(rot.T @ rot - np.eye(3)).max() > 1e-6:
+        return None
+    r4 = np.eye(4)
+    r4[:3, :3] = rot
+    w, x, y, z = tt.quaternion_from_matrix(r4)
+    q = np.array([x, y, z, w]) / math.sqrt(w * w + x * x + y * y + z * z)
+    return m[:3, 3].copy(), q, scale
+
+
+def _node_trs(node: gl.Node, m: F64) -> bool:
+    parts = decompose(m)
+    if parts is None:
+        return False
+    t, q, s = parts
+    if np.any(t != 0):
+        node.translation = [float(v) for v in t]
+    if np.any(q[:3] != 0):
+        node.rotation = [float(v) for v in q]
+    if np.any(s != 1):
+        node.scale = [float(v) for v in s]
+    return True
+
+
+def _projection(proj: F64, width: int, height: int) -> gl.Camera | None:
+    """A glTF camera of a GL projection matrix (symmetric perspective or orthographic, as
+    ``renderer.transforms`` builds them), or None where glTF cannot hold it."""
+    p = proj
+    off = [p[0, 1], p[0, 2], p[1, 0], p[1, 2], p[2, 0], p[2, 1], p[0, 3], p[1, 3]]
+    if np.any(np.abs(off) > 1e-12) or p[0, 0] <= 0 or p[1, 1] <= 0:
+        return None
+    if tuple(p[3]) == (0.0, 0.0, -1.0, 0.0):
+        a, b = p[2, 2], p[2, 3]  # (n + f)/(n − f), 2nf/(n − f)
+        near, far = b / (a - 1.0), b / (a + 1.0)
+        if not (0 < near < far and math.isfinite(far)):
+            return None
+        return gl.Camera(
+            type="perspective",
+            perspective=gl.Perspective(
+                yfov=2.0 * math.atan(1.0 / p[1, 1]),
+                aspectRatio=float(p[1, 1] / p[0, 0]),
+                znear=float(near),
+                zfar=float(far),
+            ),
+        )
+    if tuple(p[3]) == (0.0, 0.0, 0.0, 1.0) and p[2, 2] < 0:
+        # glOrtho: p22 = −2/(f − n), p23 = −(f + n)/(f − n)
+        near, far = (p[2, 3] + 1.0) / p[2, 2], (p[2, 3] - 1.0) / p[2, 2]
+        if not 0 <= near < far:
+            return None
+        return gl.Camera(
+            type="orthographic",
+            orthographic=gl.Orthographic(
+                xmag=float(1.0 / p[0, 0]), ymag=float(1.0 / p[1, 1]), znear=near, zfar=far
+            ),
+        )
+    return None
+
+
+def _png(tex: Texture) -> tuple[bytes, bool]:
+    """The texture as an sRGB 8-bit PNG, top row first (glTF's image orientation), and
+    whether any texel is not opaque."""
+    from renderer.encode import write_png_oiio
+
+    px = tex.pixels[::-1]
+    rgb = np.rint(linear_to_srgb(px[..., :3]) * 255.0)
+    alpha = np.rint(np.clip(px[..., 3:], 0.0, 1.0) * 255.0)
+    pixels = np.ascontiguousarray(np.concatenate([rgb, alpha], axis=-1), dtype=np.uint8)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "texture.png"
+        write_png_oiio(path, pixels, 6)
+        return path.read_bytes(), bool(pixels[..., 3].min() < 255)
+
+
+class _Writer:
+    def __init__(self, scene: Scene, inputs: Inputs, coords: list[LayerCoords]) -> None:
+        self.scene, self.inputs = scene, inputs
+        self.frame0 = {lc.index: np.asarray(lc.coords[0], dtype=np.float64) for lc in coords}
+        self.doc = gl.GLTF2(
+            asset=gl.Asset(version="2.0", generator="Texgen"),
+            scene=0,
+            scenes=[gl.Scene(nodes=[])],
+            buffers=[gl.Buffer(byteLength=0)],
+        )
+        self.buf = _Buffer(self.doc)
+        self.used: list[str] = []
+        self.notes: list[str] = []
+        self.images: dict[str, tuple[int, bool]] = {}  # texture name → (image, alpha)
+        self.textures: dict[tuple[str, str, str], tuple[int, bool]] = {}  # + its sampler
+
+    def extension(self, name: str) -> None:
+        if name not in self.used:
+            self.used.append(name)
+
+    def node(self, node: gl.Node) -> int:
+        self.doc.nodes.append(node)
+        self.doc.scenes[0].nodes.append(len(self.doc.nodes) - 1)
+        return len(self.doc.nodes) - 1
+
+    # ---- the mesh -------------------------------------------------------------------------
+
+    def primitive(self) -> gl.Primitive:
+        mesh, buf = self.inputs.mesh, self.buf
+        positions = mesh.positions
+        normals = mesh.normals
+        model = self.inputs.env.model
+        node = gl.Node(name="mesh", mesh=0)
+        if not _node_trs(node, model):  # shear or projective: bake it into the vertices
+            positions = (texgen.homogeneous(positions) @ model.T)[:, :3]
+            n = normals @ tf.normal_matrix(model)[:3, :3].T
+            length = np.linalg.norm(n, axis=1, keepdims=True)
+            normals = np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+            self.notes.append("the model matrix has shear: baked into POSITION and NORMAL")
+        self.node(node)
+        normals32 = _f32(normals)
+        length = np.linalg.norm(normals32, axis=1)
+        zero = ~(length > 0.5)
+        if zero.any():  # glTF normals are unit length; Texgen's may be zero (none defined)
+            normals32[zero] = (0.0, 0.0, 1.0)
+            self.notes.append(
+                f"{int(zero.sum())} vertices have no normal (zero in Texgen): NORMAL (0, 0, 1)"
+            )
+        normals32 /= np.linalg.norm(normals32, axis=1, keepdims=True)
+        attrs = gl.Attributes(
+            POSITION=buf.accessor(_f32(positions), gl.VEC3, gl.ARRAY_BUFFER, bounds=True),
+            NORMAL=buf.accessor(normals32, gl.VEC3, gl.ARRAY_BUFFER),
+        )
+        self.sets = 0
+        if mesh.uvs is not None:
+            attrs.TEXCOORD_0 = buf.accessor(_gltf_uv(mesh.uvs), gl.VEC2, gl.ARRAY_BUFFER)
+            self.sets = 1
+        index = np.uint16 if len(positions) < 0xFFFF else np.uint32
+        indices = buf.accessor(
+            mesh.indices.reshape(-1).astype(index), gl.SCALAR, gl.ELEMENT_ARRAY_BUFFER
+        )
+        self.attrs = attrs
+        return gl.Primitive(attributes=attrs, indices=indices, mode=gl.TRIANGLES, material=0)
+
+    def uv_set(self, uv: F64) -> int:
+        k = self.sets
+        setattr(
+            self.attrs, f"TEXCOORD_{k}", self.buf.accessor(_gltf_uv(uv), gl.VEC2, gl.ARRAY_BUFFER)
+        )
+        self.sets += 1
+        return k
+
+    # ---- textures -------------------------------------------------------------------------
+
+    def texture(self, layer: LayerBase) -> tuple[int, bool]:
+        """The glTF texture of a layer's texture and sampler (one image per texture name),
+        and whether its image has any texel that is not opaque."""
+        key = (layer.texture, layer.address, layer.filter)
+        if key in self.textures:
+            return self.textures[key]
+        if layer.texture not in self.images:
+            data, alpha = _png(self.inputs.textures[layer.texture])
+            view = self.buf.view(data)
+            self.doc.images.append(gl.Image(name=layer.texture, bufferView=view, mimeType=PNG))
+            self.images[layer.texture] = (len(self.doc.images) - 1, alpha)
+        image, alpha = self.images[layer.texture]
+        wrap = WRAP.get(layer.address, gl.CLAMP_TO_EDGE)
+        self.doc.samplers.append(
+            gl.Sampler(
+                magFilter=gl.NEAREST if layer.filter == "nearest" else gl.LINEAR,
+                minFilter=MIN_FILTER[layer.filter],
+                wrapS=wrap,
+                wrapT=wrap,
+            )
+        )
+        sampler = len(self.doc.samplers) - 1
+        self.doc.textures.append(gl.Texture(name=layer.texture, source=image, sampler=sampler))
+        self.textures[key] = (len(self.doc.textures) - 1, alpha)
+        return self.textures[key]
+
+    # ---- layers ---------------------------------------------------------------------------
+
+    def layers(self) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
+        """Each layer's carrier written; its description for extras; the baseColorTexture."""
+        times = self.scene.times()
+        described, base = [], None
+        for i, layer in enumerate(self.scene.layers):
+            effect = effect_of(layer)
+            carrier: GltfCarrier = effect.gltf(layer, self.inputs.env, self.frame0[i], times)
+            texture, alpha = self.texture(layer)
+            gltf: dict[str, Any] = {"texture": texture}
+            if carrier.kind == "uv":
+                k = 0 if carrier.uv is None else self.uv_set(carrier.uv)
+                gltf["texCoord"] = k
+                if carrier.transforms:
+                    gltf[TRANSFORM] = texture_transform(carrier.transforms[0])
+                if len(carrier.transforms) > 1:
+                    gltf["keys"] = len(carrier.transforms)
+                if base is None:
+                    base = {"index": i, "layer": layer, "texture": texture, "texCoord": k,
+                            "carrier": carrier, "alpha": alpha}  # fmt: skip
+                    gltf["as"] = "baseColorTexture"
+                else:
+                    gltf["as"] = f"TEXCOORD_{k}"
+            else:
+                name = f"_TEXGEN_{carrier.attribute}_{i}"
+                assert carrier.uv is not None
+                setattr(
+                    self.attrs,
+                    name,
+                    self.buf.accessor(_f32(carrier.uv), _vec(carrier.uv), gl.ARRAY_BUFFER),
+                )
+                gltf["as"] = name
+            if carrier.note:
+                gltf["note"] = carrier.note
+            described.append({"index": i, **layer.model_dump(mode="json"), "gltf": gltf})
+        return described, base
+
+    def material(self, base: dict[str, Any] | None) -> tuple[bool, str | None]:
+        """The unlit material; whether its colour is Texgen's exactly (for a single layer),
+        and why not."""
+        self.extension(UNLIT)
+        colour = list(self.scene.base_color)
+        pbr = gl.PbrMetallicRoughness(metallicFactor=0.0, roughnessFactor=1.0)
+        exact, why = True, None
+        blend = colour[3] < 1.0
+        if base is not None:
+            layer: LayerBase = base["layer"]
+            info = gl.TextureInfo(index=base["texture"], texCoord=base["texCoord"] or None)
+            transforms = base["carrier"].transforms
+            if transforms:
+                self.extension(TRANSFORM)
+                info.extensions = {TRANSFORM: texture_transform(transforms[0])}
+            pbr.baseColorTexture = info
+            if layer.combine == "replace" and layer.strength >= 1.0:
+                colour = [1.0, 1.0, 1.0, 1.0]
+                blend = False
+            elif not (layer.combine == "modulate" and layer.strength == 1.0):
+                exact = False
+                why = (
+                    f"layer {base['index']} combines by {layer.combine}"
+                    f" at strength {layer.strength}"
+                )
+            if layer.address == "border":
+                exact = False
+                why = f"layer {base['index']} uses a border colour (glTF clamps to the edge)"
+            blend = blend or base["alpha"]
+        if colour != [1.0, 1.0, 1.0, 1.0]:
+            pbr.baseColorFactor = colour
+        self.doc.materials.append(
+            gl.Material(
+                name="texgen",
+                pbrMetallicRoughness=pbr,
+                doubleSided=True,  # Texgen draws both faces
+                alphaMode=gl.BLEND if blend else gl.OPAQUE,
+                extensions={UNLIT: {}},
+            )
+        )
+        return exact, why
+
+    # ---- cameras --------------------------------------------------------------------------
+
+    def camera(self) -> None:
+        scene, env = self.scene, self.inputs.env
+        out = scene.output
+        cam = _projection(env.proj, out.width, out.height)
+        world = np.linalg.inv(env.view)
+        node = gl.Node(name="camera")
+        if cam is None or not _node_trs(node, world):
+            self.notes.append("the camera's matrices are not a glTF camera: no camera node")
+            return
+        cam.name = "camera"
+        self.doc.cameras.append(cam)
+        node.camera = len(self.doc.cameras) - 1
+        index = self.node(node)
+        orbit = scene.orbit()
+        if orbit is not None and orbit.frames > 1:
+            self.orbit(index)
+
+    def orbit(self, node: int) -> None:
+        """A turntable: the camera node's translation and rotation at each frame's time."""
+        times = self.key_times(self.scene.times())
+        if times is None:
+            times = np.arange(len(self.scene.times()), dtype=np.float64) / self.scene.fps()
+            self.notes.append("the turntable is keyed at frame / fps (its frame times repeat)")
+        parts = [decompose(np.linalg.inv(view_matrix(self.scene, k))) for k in range(len(times))]
+        assert all(p is not None for p in parts)
+        t = _f32([p[0] for p in parts if p is not None])
+        q = np.array([p[1] for p in parts if p is not None])
+        for k in range(1, len(q)):  # the shorter way round between keys
+            if np.dot(q[k - 1], q[k]) < 0:
+                q[k] = -q[k]
+        inp = self.time_accessor(times)
+        channels, samplers = [], []
+        for path, values, kind in (("translation", t, gl.VEC3), ("rotation", _f32(q), gl.VEC4)):
+            samplers.append(
+                gl.AnimationSampler(
+                    input=inp, output=self.buf.accessor(values, kind), interpolation="LINEAR"
+                )
+            )
+            channels.append(
+                gl.AnimationChannel(
+                    sampler=len(samplers) - 1,
+                    target=gl.AnimationChannelTarget(node=node, path=path),
+                )
+            )
+        self.doc.animations.append(
+            gl.Animation(name="turntable", channels=channels, samplers=samplers)
+        )
+
+    def projectors(self) -> list[dict[str, Any]]:
+        out = []
+        for i, layer in enumerate(self.scene.layers):
+            if not isinstance(layer, ProjectorLayer):
+                continue
+            tex = self.inputs.textures[layer.texture]
+            aspect = layer.aspect or tex.width / tex.height
+            if layer.projection == "perspective":
+                cam = gl.Camera(
+                    type="perspective",
+                    perspective=gl.Perspective(
+                        yfov=math.radians(layer.fov_y_deg), aspectRatio=aspect,
+                        znear=layer.near, zfar=layer.far,
+                    ),
+                )  # fmt: skip
+            else:
+                h = layer.height / 2
+                cam = gl.Camera(
+                    type="orthographic",
+                    orthographic=gl.Orthographic(
+                        xmag=h * aspect, ymag=h, znear=layer.near, zfar=layer.far
+                    ),
+                )
+            cam.name = f"projector{i}"
+            node = gl.Node(name=f"projector{i}")
+            _node_trs(node, np.linalg.inv(tf.look_at(layer.eye, layer.target, layer.up)))
+            self.doc.cameras.append(cam)
+            node.camera = len(self.doc.cameras) - 1
+            frustum = {
+                "layer": i, "projection": layer.projection, "fov_y_deg": layer.fov_y_deg,
+                "height": layer.height, "aspect": aspect, "near": layer.near, "far": layer.far,
+            }  # fmt: skip
+            node.extras = {"texgen": frustum}
+            out.append({"node": self.node(node), **frustum})
+        return out
+
+    # ---- animation of the base texture ----------------------------------------------------
+
+    def key_times(self, times: list[float]) -> F64 | None:
+        """The frame times as glTF key times (from 0: a negative start is shifted, and said
+        so in extras), or None where they do not increase strictly."""
+        t = np.asarray(times, dtype=np.float64)
+        if len(t) < 2 or not np.all(np.diff(t) > 0):
+            return None
+        return t - min(t[0], 0.0)
+
+    def time_accessor(self, times: F64) -> int:
+        return self.buf.accessor(_f32(times), gl.SCALAR, bounds=True)
+
+    def animate(self, base: dict[str, Any] | None) -> None:
+        if base is None or len(base["carrier"].transforms) < 2:
+            return
+        times = self.key_times(self.scene.times())
+        if times is None:
+            self.notes.append(
+                f"layer {base['index']} moves but the frame times do not increase: not animated"
+            )
+            return
+        keys = _keys(base["carrier"].transforms)
+        info = self.doc.materials[0].pbrMetallicRoughness.baseColorTexture
+        transform = info.extensions[TRANSFORM]
+        inp = self.time_accessor(times)
+        channels, samplers = [], []
+        for name, values in keys.items():
+            transform.setdefault(name, values[0].tolist() if values.ndim > 1 else float(values[0]))
+            kind = gl.SCALAR if values.ndim == 1 else gl.VEC2
+            samplers.append(
+                gl.AnimationSampler(
+                    input=inp, output=self.buf.accessor(values, kind), interpolation="LINEAR"
+                )
+            )
+            target = gl.AnimationChannelTarget(
+                path="pointer", extensions={POINTER: {"pointer": f"{BASE_TEXTURE}/{name}"}}
+            )
+            channels.append(gl.AnimationChannel(sampler=len(samplers) - 1, target=target))
+        self.extension(POINTER)
+        self.doc.animations.append(
+            gl.Animation(name=f"layer{base['index']}", channels=channels, samplers=samplers)
+        )
+
+    # ---- the whole file -------------------------------------------------------------------
+
+    def build(self) -> gl.GLTF2:
+        scene = self.scene
+        primitive = self.primitive()
+        described, base = self.layers()
+        exact, why = self.material(base)
+        self.doc.meshes.append(gl.Mesh(name="mesh", primitives=[primitive]))
+        self.camera()
+        projectors = self.projectors()
+        self.animate(base)
+        times = scene.times()
+        t0 = min(times[0], 0.0) if self.key_times(times) is not None else 0.0
+        if t0 < 0:
+            self.notes.append(f"key times are the frame times minus {t0}")
+        self.doc.extras = {
+            "texgen": {
+                "frames": len(times),
+                "times": times,
+                "output": {"width": scene.output.width, "height": scene.output.height},
+                "base_color": list(scene.base_color),
+                "layers": described,
+                "base_color_texture": None if base is None else base["index"],
+                "exact_colour": exact and len(scene.layers) <= 1,
+                "why_not_exact": why
+                if why
+                else (
+                    "core glTF has one base colour texture: only the first layer glTF can"
+                    " sample is in the material"
+                    if len(scene.layers) > 1
+                    else None
+                ),
+                "projectors": projectors,
+                "notes": self.notes,
+            }
+        }
+        if self.used:
+            self.doc.extensionsUsed = list(self.used)
+        self.buf.data.extend(b"\0" * (-len(self.buf.data) % 4))
+        self.doc.buffers[0].byteLength = len(self.buf.data)
+        self.doc.set_binary_blob(bytes(self.buf.data))
+        return self.doc
+
+
+def _vec(a: NDArray[Any]) -> str:
+    return {1: gl.SCALAR, 2: gl.VEC2, 3: gl.VEC3, 4: gl.VEC4}[a.shape[1]]
+
+
+def write_glb(path: Path, scene: Scene, inputs: Inputs, coords: list[LayerCoords]) -> list[str]:
+    """scene.glb from the scene, its loaded inputs and every layer's coordinates (frame 0 is
+    read); returns the notes it wrote to ``extras.texgen.notes``."""
+    writer = _Writer(scene, inputs, coords)
+    doc = writer.build()
+    doc.save_binary(str(path))
+    return writer.notes
+
+
+__all__ = ["GLB", "decompose", "texture_transform", "write_glb"]

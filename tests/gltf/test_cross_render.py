@@ -1,0 +1,112 @@
+"""three.js renders Texgen's glb as Texgen renders the scene (DESIGN §15): for single-layer
+``replace`` scenes, PSNR ≥ 30 dB between three.js' frame from the glb's camera and Texgen's own
+frame, over the pixels both cover less a one-pixel silhouette band. Breaking the rotation
+direction, the v flip or the offset, once each, drops it below (the test can fail)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import renderer.export.glb as glb
+from renderer.render import render_scene
+from schemas.scene import parse_scene
+from tests.gltf.conftest import Render, Validate, assert_valid
+from tests.gltf.scenes import MATRIX, SCROLL, SIZE, SPHERE, psnr, spot_scene
+
+TARGET_DB = 30.0
+
+
+def texgen_frame(path: Path, k: int = 0) -> np.ndarray:
+    import OpenImageIO as oiio
+
+    return np.asarray(oiio.ImageBuf(str(path / f"frame_{k:04d}.png")).get_pixels(oiio.UINT8))
+
+
+def render_both(
+    scene: dict[str, Any], tmp: Path, three: Render, frame: int = 0
+) -> tuple[float, int, Path]:
+    s = parse_scene(scene)
+    render_scene(s, tmp)
+    theirs = three(tmp / "scene.glb", SIZE, SIZE, s.times()[frame] - min(s.times()[0], 0.0))
+    db, n = psnr(texgen_frame(tmp, frame), theirs)
+    print(f"{tmp.name}: {db:.1f} dB over {n} pixels")
+    return db, n, tmp / "scene.glb"
+
+
+def test_rotated_scaled_offset_matrix(
+    assets: Path, tmp_path: Path, three: Render, validate: Validate
+) -> None:
+    db, n, path = render_both(spot_scene(assets, MATRIX), tmp_path, three)
+    assert_valid(validate(path))
+    assert n > SIZE * SIZE // 8, "the mesh should cover a good part of the frame"
+    assert db >= TARGET_DB, f"{db:.1f} dB over {n} pixels"
+
+
+def test_animated_matrix_at_a_later_frame(
+    assets: Path, tmp_path: Path, three: Render, validate: Validate
+) -> None:
+    scene = spot_scene(assets, SCROLL, frames={"count": 4, "fps": 2})
+    db, n, path = render_both(scene, tmp_path, three, frame=3)
+    assert_valid(validate(path))
+    assert db >= TARGET_DB, f"frame 3: {db:.1f} dB over {n} pixels"
+    # and the motion is really there: three.js at time 0 is not Texgen's frame 3
+    still = three(path, SIZE, SIZE, 0.0)
+    assert psnr(texgen_frame(tmp_path, 3), still)[0] < TARGET_DB
+
+
+def test_baked_sphere_map(assets: Path, tmp_path: Path, three: Render, validate: Validate) -> None:
+    db, n, path = render_both(spot_scene(assets, SPHERE), tmp_path, three)
+    assert_valid(validate(path))
+    assert db >= TARGET_DB, f"{db:.1f} dB over {n} pixels"
+
+
+def _negated_rotation(a: np.ndarray) -> dict[str, Any]:
+    out = REAL_TRANSFORM(a)
+    out["rotation"] = -out["rotation"]
+    return out
+
+
+def _no_flip(a: np.ndarray) -> dict[str, Any]:
+    """The GL matrix's own offset, not F · A · F's."""
+    out = REAL_TRANSFORM(a)
+    out["offset"] = [float(a[0, 2]), float(a[1, 2])]
+    return out
+
+
+def _no_offset(a: np.ndarray) -> dict[str, Any]:
+    out = REAL_TRANSFORM(a)
+    out.pop("offset")
+    return out
+
+
+def _unflipped_uv(st: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(st, dtype=np.float32)
+
+
+REAL_TRANSFORM = glb.texture_transform
+
+
+@pytest.mark.parametrize(
+    "break_it",
+    [
+        pytest.param(("texture_transform", _negated_rotation), id="rotation-direction"),
+        pytest.param(("texture_transform", _no_flip), id="offset-not-flipped"),
+        pytest.param(("texture_transform", _no_offset), id="offset-dropped"),
+        pytest.param(("_gltf_uv", _unflipped_uv), id="v-not-flipped"),
+    ],
+)
+def test_a_wrong_conversion_is_caught(
+    assets: Path,
+    tmp_path: Path,
+    three: Render,
+    monkeypatch: pytest.MonkeyPatch,
+    break_it: tuple[str, Any],
+) -> None:
+    name, wrong = break_it
+    monkeypatch.setattr(glb, name, wrong)
+    db, n, _ = render_both(spot_scene(assets, MATRIX), tmp_path, three)
+    assert db < TARGET_DB, f"broken {name} still gives {db:.1f} dB: the test cannot catch it"
