@@ -12,7 +12,7 @@ DATA ?= texgen-data
 
 .PHONY: setup run example test lint bench clean
 
-$(BIN)/.installed: pyproject.toml
+$(BIN)/.installed: pyproject.toml tools/gltf/package-lock.json
 	scripts/system-deps.sh
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip

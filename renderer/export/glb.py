@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygltflib as gl
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from trimesh import transformations as tt
 
 from renderer import texgen
@@ -35,6 +35,7 @@ from renderer.effects.matrix import trs_of
 from renderer.effects.registry import effect_of
 from renderer.env import view_matrix
 from renderer.textures import Texture, linear_to_srgb
+from schemas.camera import LookAtCamera
 from schemas.layers import LayerBase, ProjectorLayer
 
 if TYPE_CHECKING:
@@ -98,7 +99,11 @@ class _Buffer:
         return len(self.doc.accessors) - 1
 
 
-def _f32(a: NDArray[Any]) -> NDArray[np.float32]:
+def _inverse(m: F64) -> F64:
+    return np.asarray(np.linalg.inv(m), dtype=np.float64)
+
+
+def _f32(a: ArrayLike) -> NDArray[np.float32]:
     return np.ascontiguousarray(a, dtype=np.float32)
 
 
@@ -158,7 +163,7 @@ def decompose(m: F64) -> tuple[F64, F64, F64] | None:
         return None
     r4 = np.eye(4)
     r4[:3, :3] = rot
-    w, x, y, z = tt.quaternion_from_matrix(r4)
+    w, x, y, z = tt.quaternion_from_matrix(r4)  # type: ignore[no-untyped-call]
     q = np.array([x, y, z, w]) / math.sqrt(w * w + x * x + y * y + z * z)
     return m[:3, 3].copy(), q, scale
 
@@ -172,12 +177,12 @@ def _node_trs(node: gl.Node, m: F64) -> bool:
         node.translation = [float(v) for v in t]
     if np.any(q[:3] != 0):
         node.rotation = [float(v) for v in q]
-    if np.any(s != 1):
+    if np.abs(s - 1.0).max() > 1e-12:  # a rigid pose stays without scale (not 0.9999…)
         node.scale = [float(v) for v in s]
     return True
 
 
-def _projection(proj: F64, width: int, height: int) -> gl.Camera | None:
+def _projection(proj: F64) -> gl.Camera | None:
     """A glTF camera of a GL projection matrix (symmetric perspective or orthographic, as
     ``renderer.transforms`` builds them), or None where glTF cannot hold it."""
     p = proj
@@ -412,8 +417,20 @@ class _Writer:
     def camera(self) -> None:
         scene, env = self.scene, self.inputs.env
         out = scene.output
-        cam = _projection(env.proj, out.width, out.height)
-        world = np.linalg.inv(env.view)
+        if isinstance(scene.camera, LookAtCamera):  # the scene's own numbers, not re-derived
+            c = scene.camera
+            cam: gl.Camera | None = gl.Camera(
+                type="perspective",
+                perspective=gl.Perspective(
+                    yfov=math.radians(c.fov_y_deg),
+                    aspectRatio=c.aspect or out.width / out.height,
+                    znear=c.near,
+                    zfar=c.far,
+                ),
+            )
+        else:
+            cam = _projection(env.proj)
+        world = _inverse(env.view)
         node = gl.Node(name="camera")
         if cam is None or not _node_trs(node, world):
             self.notes.append("the camera's matrices are not a glTF camera: no camera node")
@@ -432,7 +449,7 @@ class _Writer:
         if times is None:
             times = np.arange(len(self.scene.times()), dtype=np.float64) / self.scene.fps()
             self.notes.append("the turntable is keyed at frame / fps (its frame times repeat)")
-        parts = [decompose(np.linalg.inv(view_matrix(self.scene, k))) for k in range(len(times))]
+        parts = [decompose(_inverse(view_matrix(self.scene, k))) for k in range(len(times))]
         assert all(p is not None for p in parts)
         t = _f32([p[0] for p in parts if p is not None])
         q = np.array([p[1] for p in parts if p is not None])
@@ -482,7 +499,7 @@ class _Writer:
                 )
             cam.name = f"projector{i}"
             node = gl.Node(name=f"projector{i}")
-            _node_trs(node, np.linalg.inv(tf.look_at(layer.eye, layer.target, layer.up)))
+            _node_trs(node, _inverse(tf.look_at(layer.eye, layer.target, layer.up)))
             self.doc.cameras.append(cam)
             node.camera = len(self.doc.cameras) - 1
             frustum = {
@@ -501,7 +518,7 @@ class _Writer:
         t = np.asarray(times, dtype=np.float64)
         if len(t) < 2 or not np.all(np.diff(t) > 0):
             return None
-        return t - min(t[0], 0.0)
+        return np.asarray(t - min(t[0], 0.0), dtype=np.float64)
 
     def time_accessor(self, times: F64) -> int:
         return self.buf.accessor(_f32(times), gl.SCALAR, bounds=True)
@@ -582,7 +599,8 @@ class _Writer:
 
 
 def _vec(a: NDArray[Any]) -> str:
-    return {1: gl.SCALAR, 2: gl.VEC2, 3: gl.VEC3, 4: gl.VEC4}[a.shape[1]]
+    kinds: dict[int, str] = {1: gl.SCALAR, 2: gl.VEC2, 3: gl.VEC3, 4: gl.VEC4}
+    return kinds[int(a.shape[1])]
 
 
 def write_glb(path: Path, scene: Scene, inputs: Inputs, coords: list[LayerCoords]) -> list[str]:

@@ -279,3 +279,22 @@ def test_turntable_animation_is_linked_and_served(server: Server) -> None:
         assert r.content[:4] == b"RIFF" and r.content[8:12] == b"WEBP"
         r = c.get(f"/v1/jobs/{job['id']}/frames.gif")
         assert r.status_code == 409 and "output.formats" in r.json()["detail"]
+
+
+def test_scene_glb_is_linked_and_served(server: Server) -> None:
+    """output.formats glb: scene.glb linked from the job and served as model/gltf-binary (a
+    GLB container: magic, version 2, its length); a job that did not ask answers 409."""
+    doc = scene(frames={"times": [0.0]})
+    doc["output"] = {"width": 32, "height": 32, "formats": ["glb"], "texcoords": "none"}
+    with server.client() as c:
+        job = wait_terminal(c, post(c, doc).json()["id"])
+        assert job["status"] == "succeeded", job
+        assert job["links"]["frames"] == [] and job["links"]["animations"] == []
+        r = c.get(job["links"]["scene"])
+        assert r.status_code == 200 and r.headers["content-type"] == "model/gltf-binary"
+        magic, version, length = np.frombuffer(r.content[:12], dtype="<u4")
+        assert magic == 0x46546C67 and version == 2 and length == len(r.content)
+        plain = wait_terminal(c, post(c, scene(frames={"times": [0.0]})).json()["id"])
+        assert plain["links"]["scene"] is None
+        r = c.get(f"/v1/jobs/{plain['id']}/scene.glb")
+        assert r.status_code == 409 and "output.formats" in r.json()["detail"]

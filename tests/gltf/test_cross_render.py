@@ -33,7 +33,6 @@ def render_both(
     render_scene(s, tmp)
     theirs = three(tmp / "scene.glb", SIZE, SIZE, s.times()[frame] - min(s.times()[0], 0.0))
     db, n = psnr(texgen_frame(tmp, frame), theirs)
-    print(f"{tmp.name}: {db:.1f} dB over {n} pixels")
     return db, n, tmp / "scene.glb"
 
 
@@ -108,5 +107,5 @@ def test_a_wrong_conversion_is_caught(
 ) -> None:
     name, wrong = break_it
     monkeypatch.setattr(glb, name, wrong)
-    db, n, _ = render_both(spot_scene(assets, MATRIX), tmp_path, three)
+    db, _n, _ = render_both(spot_scene(assets, MATRIX), tmp_path, three)
     assert db < TARGET_DB, f"broken {name} still gives {db:.1f} dB: the test cannot catch it"

@@ -1,0 +1,279 @@
+"""scene.glb read back (pygltflib): the exported coordinates exactly (in glTF orientation),
+the texture transform's parameters, the fall-backs (shear, a model matrix glTF cannot hold, a
+mesh without uvs, zero normals), the animations; every file passes the Khronos validator with
+no error and no warning (DESIGN §15)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from renderer import example_scenes, export
+from renderer import transforms as tf
+from renderer.effects.matrix import trs_of, uv_matrix
+from renderer.inputs import load_inputs
+from schemas.layers import MatrixLayer
+from schemas.scene import parse_scene
+from tests.gltf.conftest import Validate, assert_valid
+from tests.gltf.read import Glb, gltf_matrix, to_gltf
+from tests.gltf.scenes import MATRIX, SPHERE, spot_scene
+
+F32 = np.float32
+
+
+def write(doc: dict[str, Any], tmp: Path, validate: Validate) -> tuple[Glb, Any, list[Any]]:
+    """The glb of a scene (numpy only: no GL), validated; with the inputs and the export's
+    float64 coordinates of every frame."""
+    scene = parse_scene(doc)
+    inputs = load_inputs(scene)
+    env_at = inputs.env_at if scene.orbit() is not None else None
+    coords = export.compute(list(scene.layers), inputs.env, scene.times(), "f64", env_at=env_at)
+    path = tmp / "scene.glb"
+    export.write_glb(path, scene, inputs, coords)
+    assert_valid(validate(path))
+    return Glb(path), inputs, coords
+
+
+def test_every_layer_holds_the_exported_coordinates(
+    assets: Path, tmp_path: Path, validate: Validate
+) -> None:
+    layers = [
+        MATRIX,
+        {"effect": "projector", "texture": "spot", "eye": [1, 2, 2], "target": [0, 0, 0]},
+        SPHERE,
+        {"effect": "matrix", "texture": "pisa", "source": "position_object", "scale": [2, 3]},
+    ]
+    g, inputs, coords = write({**spot_scene(assets, MATRIX), "layers": layers}, tmp_path, validate)
+    mesh = inputs.mesh
+    # the mesh as loaded, in the export's vertex order
+    assert np.array_equal(g.attribute("POSITION"), mesh.positions.astype(F32))
+    assert np.array_equal(g.attribute("TEXCOORD_0"), to_gltf(mesh.uvs).astype(F32))
+    normals = g.attribute("NORMAL")
+    assert np.allclose(normals, mesh.normals, atol=1e-6)
+    assert np.array_equal(g.accessor(g.json["meshes"][0]["primitives"][0]["indices"]),
+                          mesh.indices.reshape(-1))  # fmt: skip
+    # the projector's raw (s, t, r, q); the sphere map baked; the position source baked
+    assert np.array_equal(g.attribute("_TEXGEN_STRQ_1"), coords[1].coords[0].astype(F32))
+    assert np.array_equal(g.attribute("TEXCOORD_1"), to_gltf(coords[2].coords[0]).astype(F32))
+    described = g.texgen["layers"]
+    assert [d["gltf"]["as"] for d in described] == [
+        "baseColorTexture", "_TEXGEN_STRQ_1", "TEXCOORD_1", "TEXCOORD_2",
+    ]  # fmt: skip
+    # a layer outside the material: its transform applied to its set gives its coordinates
+    k3 = described[3]["gltf"]
+    uv3 = g.attribute(f"TEXCOORD_{k3['texCoord']}").astype(np.float64)
+    got = np.column_stack([uv3, np.ones(len(uv3))]) @ gltf_matrix(k3["KHR_texture_transform"]).T
+    assert np.abs(got[:, :2] - to_gltf(coords[3].coords[0])).max() < 1e-5
+    # every layer described, with its texture in the file
+    assert [d["effect"] for d in described] == ["matrix", "projector", "sphere_map", "matrix"]
+    assert {g.json["images"][t["source"]]["name"] for t in g.json["textures"]} == {"spot", "pisa"}
+
+
+def test_texture_transform_parameters(assets: Path, tmp_path: Path, validate: Validate) -> None:
+    """KHR_texture_transform from F · A · F: for A = T(o) · R(θ) · S(s), offset
+    (o_x − s_y sin θ, 1 − o_y − s_y cos θ), rotation θ, scale s (as Blender's exporter writes
+    it); a viewer's T · R · S of them on TEXCOORD_0 gives the exported coordinates."""
+    g, _inputs, coords = write(spot_scene(assets, MATRIX), tmp_path, validate)
+    a = uv_matrix(MatrixLayer.model_validate_json(_json(MATRIX)), 0.0)
+    o, theta, s = trs_of(a)  # type: ignore[misc]
+    transform = g.base_texture["extensions"]["KHR_texture_transform"]
+    assert transform["rotation"] == pytest.approx(theta) and theta == pytest.approx(
+        math.radians(25)
+    )
+    assert transform["scale"] == pytest.approx([1.6, 0.7])
+    expected = [o[0] - s[1] * math.sin(theta), 1 - o[1] - s[1] * math.cos(theta)]
+    assert transform["offset"] == pytest.approx(expected, abs=1e-12)
+    uv = g.attribute("TEXCOORD_0").astype(np.float64)
+    got = np.column_stack([uv, np.ones(len(uv))]) @ gltf_matrix(transform).T
+    assert np.abs(got[:, :2] - to_gltf(coords[0].coords[0])).max() < 1e-5
+    assert "KHR_texture_transform" in g.json["extensionsUsed"]
+    assert "KHR_materials_unlit" in g.json["materials"][0]["extensions"]
+    assert g.texgen["exact_colour"] is True
+
+
+def _json(layer: dict[str, Any]) -> str:
+    return json.dumps(layer)
+
+
+def test_shear_falls_back_to_a_bake(assets: Path, tmp_path: Path, validate: Validate) -> None:
+    """A matrix with shear (which T · R · S cannot hold) is baked into a uv set; its motion
+    (a scroll) stays a transform on that set."""
+    shear = {"effect": "matrix", "texture": "spot", "matrix": [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]}
+    g, _, coords = write(spot_scene(assets, shear), tmp_path, validate)
+    info = g.base_texture
+    assert info["texCoord"] == 1 and "extensions" not in info
+    assert np.array_equal(g.attribute("TEXCOORD_1"), to_gltf(coords[0].coords[0]).astype(F32))
+    assert "shear" in g.texgen["layers"][0]["gltf"]["note"]
+    moving = {**shear, "scroll_per_s": [0.25, 0.0]}
+    doc = spot_scene(assets, moving, frames={"times": [0.0, 0.5]})
+    g, _, coords = write(doc, tmp_path, validate)
+    transform = g.base_texture["extensions"]["KHR_texture_transform"]
+    uv = g.attribute("TEXCOORD_1").astype(np.float64)
+    got = np.column_stack([uv, np.ones(len(uv))]) @ gltf_matrix(transform).T
+    assert np.abs(got[:, :2] - to_gltf(coords[0].coords[0])).max() < 1e-5
+    (channel,) = g.json["animations"][0]["channels"]
+    pointer = channel["target"]["extensions"]["KHR_animation_pointer"]["pointer"]
+    assert pointer.endswith("/baseColorTexture/extensions/KHR_texture_transform/offset")
+
+
+def test_animation_offsets_are_unwrapped(assets: Path, tmp_path: Path, validate: Validate) -> None:
+    """Keys at the frame times; offsets that follow the scroll between keys (not wrapped back
+    into [0, 1)), the first reduced; huge times stay small and exact."""
+    scroll = {"effect": "matrix", "texture": "spot", "scroll_per_s": [0.75, 0.4]}
+    times = [1e6, 1e6 + 0.5, 1e6 + 1.0, 1e6 + 1.5]
+    g, _, _ = write(spot_scene(assets, scroll, frames={"times": times}), tmp_path, validate)
+    (anim,) = g.json["animations"]
+    (sampler,) = anim["samplers"]
+    keys = g.accessor(sampler["input"])
+    assert keys.tolist() == pytest.approx(times)
+    offsets = g.accessor(sampler["output"]).astype(np.float64)
+    assert np.allclose(np.diff(offsets, axis=0), [[0.375, -0.2]] * 3, atol=1e-5)
+    first = g.base_texture["extensions"]["KHR_texture_transform"]["offset"]
+    assert np.allclose(offsets[0], first, atol=1e-7)
+    # GL's translation (here (o_x, −o_y): no rotation, unit scale), reduced like Texgen's
+    assert 0 <= first[0] < 1 and 0 <= -first[1] < 1
+    assert g.json["extensionsUsed"][-1] == "KHR_animation_pointer"
+
+
+def test_negative_and_non_increasing_times(
+    assets: Path, tmp_path: Path, validate: Validate
+) -> None:
+    scroll = {"effect": "matrix", "texture": "spot", "scroll_per_s": [0.5, 0.0]}
+    g, _, _ = write(spot_scene(assets, scroll, frames={"times": [-1.0, 0.0]}), tmp_path, validate)
+    keys = g.accessor(g.json["animations"][0]["samplers"][0]["input"])
+    assert keys.tolist() == [0.0, 1.0]
+    assert any("minus -1.0" in n for n in g.texgen["notes"])
+    doc = spot_scene(assets, scroll, frames={"times": [1.0, 0.0]})
+    g, _, _ = write(doc, tmp_path, validate)
+    assert "animations" not in g.json or not g.json["animations"]
+    assert any("do not increase" in n for n in g.texgen["notes"])
+
+
+def test_camera_node_and_projector_nodes(assets: Path, tmp_path: Path, validate: Validate) -> None:
+    ortho = {
+        "effect": "projector", "texture": "pisa", "eye": [0, 3, 0.5], "target": [0, 0, 0],
+        "projection": "orthographic", "height": 1.5,
+    }  # fmt: skip
+    g, inputs, _ = write(spot_scene(assets, ortho), tmp_path, validate)
+    nodes = {n["name"]: n for n in g.json["nodes"]}
+    cam = g.json["cameras"][nodes["camera"]["camera"]]
+    assert cam["perspective"]["yfov"] == pytest.approx(math.radians(40))
+    assert cam["perspective"]["aspectRatio"] == 1.0
+    assert nodes["camera"]["translation"] == pytest.approx([1.6, 0.6, 1.9])
+    world = _node_matrix(nodes["camera"])
+    assert np.allclose(world, np.linalg.inv(inputs.env.view), atol=1e-9)
+    proj = g.json["cameras"][nodes["projector0"]["camera"]]
+    pisa = inputs.textures["pisa"]
+    assert proj["orthographic"]["ymag"] == 0.75
+    assert proj["orthographic"]["xmag"] == pytest.approx(0.75 * pisa.width / pisa.height)
+    assert np.allclose(
+        _node_matrix(nodes["projector0"]),
+        np.linalg.inv(tf.look_at([0, 3, 0.5], [0, 0, 0], [0, 1, 0])),
+    )
+    mesh = nodes["mesh"]
+    assert mesh["rotation"] == pytest.approx(
+        [0, math.sin(math.radians(-10)), 0, math.cos(math.radians(10))]
+    )
+    assert g.texgen["projectors"][0]["projection"] == "orthographic"
+
+
+def _node_matrix(node: dict[str, Any]) -> np.ndarray:
+    from trimesh import transformations as tt
+
+    x, y, z, w = node.get("rotation", [0, 0, 0, 1])
+    m = tt.quaternion_matrix([w, x, y, z])
+    m[:3, :3] *= np.asarray(node.get("scale", [1, 1, 1]))
+    m[:3, 3] = node.get("translation", [0, 0, 0])
+    return m
+
+
+def test_matrix_camera(tmp_path: Path, validate: Validate) -> None:
+    view = tf.look_at([0, 1, 3], [0, 0, 0], [0, 1, 0])
+    proj = tf.perspective(50, 2.0, 0.5, 20)
+    doc = {
+        "mesh": {"builtin": "cube"},
+        "camera": {"view": view.tolist(), "projection": proj.tolist()},
+        "output": {"width": 64, "height": 32, "formats": ["glb"]},
+    }
+    g, _, _ = write(doc, tmp_path, validate)
+    (cam,) = g.json["cameras"]
+    p = cam["perspective"]
+    assert p["yfov"] == pytest.approx(math.radians(50)) and p["aspectRatio"] == pytest.approx(2)
+    assert p["znear"] == pytest.approx(0.5) and p["zfar"] == pytest.approx(20)
+    off_centre = tf.frustum(-0.1, 0.3, -0.1, 0.1, 0.5, 20)
+    doc["camera"] = {"view": view.tolist(), "projection": off_centre.tolist()}
+    g, _, _ = write(doc, tmp_path, validate)
+    assert not g.json.get("cameras")
+    assert any("not a glTF camera" in n for n in g.texgen["notes"])
+
+
+def test_turntable_is_the_camera_node_animation(tmp_path: Path, validate: Validate) -> None:
+    doc = {
+        "mesh": {"builtin": "cube"},
+        "camera": {"eye": [0, 1, 3], "orbit": {"frames": 4}},
+        "output": {"width": 32, "height": 32, "formats": ["glb"]},
+    }
+    g, _, _ = write(doc, tmp_path, validate)
+    (anim,) = g.json["animations"]
+    assert anim["name"] == "turntable"
+    paths = {c["target"]["path"]: c for c in anim["channels"]}
+    translation = anim["samplers"][paths["translation"]["sampler"]]
+    eyes = g.accessor(translation["output"])
+    assert np.allclose(eyes, [[0, 1, 3], [3, 1, 0], [0, 1, -3], [-3, 1, 0]], atol=1e-5)
+    keys = g.accessor(translation["input"])
+    assert np.allclose(keys, np.arange(4) / 24.0)
+
+
+def test_mesh_without_uvs_and_zero_normals(tmp_path: Path, validate: Validate) -> None:
+    """A baked set is TEXCOORD_0 when the mesh has no uvs (sets stay contiguous); a vertex
+    without a normal gets a unit one in the file, and the note says how many."""
+    doc = {
+        "mesh": {
+            "positions": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 2]],
+            "indices": [[0, 1, 2], [3, 3, 3]],
+        },
+        "textures": {"c": {"builtin": "checker", "size": 16}},
+        "layers": [{"effect": "sphere_map", "texture": "c", "combine": "replace"}],
+        "output": {"width": 32, "height": 32, "formats": ["glb"]},
+    }
+    g, _, coords = write(doc, tmp_path, validate)
+    assert "TEXCOORD_1" not in g.attributes
+    assert np.array_equal(g.attribute("TEXCOORD_0"), to_gltf(coords[0].coords[0]).astype(F32))
+    assert g.base_texture.get("texCoord", 0) == 0
+    normals = g.attribute("NORMAL")
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-6)
+    assert any("1 vertices have no normal" in n for n in g.texgen["notes"])
+
+
+def test_model_matrix_glTF_cannot_hold_is_baked(tmp_path: Path, validate: Validate) -> None:
+    shear = [[1, 0.4, 0, 0.5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    doc = {
+        "mesh": {"builtin": "cube"},
+        "model": shear,
+        "output": {"width": 32, "height": 32, "formats": ["glb"]},
+    }
+    g, inputs, _ = write(doc, tmp_path, validate)
+    nodes = {n["name"]: n for n in g.json["nodes"]}
+    assert not {"matrix", "translation", "rotation", "scale"} & set(nodes["mesh"])
+    p = inputs.mesh.positions
+    expected = p @ np.array(shear)[:3, :3].T + [0.5, 0, 0]
+    assert np.allclose(g.attribute("POSITION"), expected, atol=1e-6)
+    assert any("shear" in n for n in g.texgen["notes"])
+    mirrored = {**doc, "model": {"scale": [-1, 2, 1]}}
+    g, _, _ = write(mirrored, tmp_path, validate)
+    mesh = {n["name"]: n for n in g.json["nodes"]}["mesh"]
+    assert np.allclose(_node_matrix(mesh)[:3, :3], np.diag([-1, 2, 1]))
+
+
+@pytest.mark.parametrize("name", example_scenes.names())
+def test_examples_with_glb(name: str, tmp_path: Path, validate: Validate) -> None:
+    """Each built-in example (``texgen example NAME``) with glb among its formats."""
+    doc = json.loads(example_scenes.text(name))
+    doc["output"] = {**doc.get("output", {}), "formats": ["png", "glb"]}
+    g, _, _ = write(doc, tmp_path, validate)
+    assert len(g.texgen["layers"]) == len(doc["layers"])
