@@ -68,6 +68,17 @@ class Fragment:
 
 
 @dataclass(frozen=True)
+class GltfNode:
+    """A node a layer adds to a glb: its world ``pose`` (4×4, looking down its −Z), a glTF
+    ``camera`` object (``{"type": …, "perspective" | "orthographic": {…}}``: a projector's
+    frustum) and what ``extras.texgen`` says of it."""
+
+    pose: F64
+    camera: dict[str, Any]
+    extras: dict[str, Any]
+
+
+@dataclass(frozen=True)
 class GltfCarrier:
     """How one layer travels in a glb (``renderer/export/glb.py``, DESIGN §15).
 
@@ -79,13 +90,14 @@ class GltfCarrier:
     as KHR_texture_transform (+ KHR_animation_pointer). ``kind`` ``"attribute"``: coordinates
     glTF cannot sample, ``uv`` (n, C) written as the application-specific attribute
     ``_TEXGEN_<attribute>_<i>``. ``note``: why, where the layer travels otherwise than its
-    effect's natural way."""
+    effect's natural way. ``node``: a node of its own (a projector's pose and frustum)."""
 
     kind: str  # "uv" | "attribute"
     uv: F64 | None = None
     transforms: tuple[F64, ...] = ()
     attribute: str = ""
     note: str | None = None
+    node: GltfNode | None = None
 
 
 class Effect(ABC, Generic[L, O]):

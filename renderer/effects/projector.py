@@ -3,6 +3,7 @@ by q per fragment (or per vertex: the affine artifact), masked by the shine-thro
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -10,7 +11,7 @@ import numpy as np
 
 from renderer import texgen
 from renderer import transforms as tf
-from renderer.effects.base import F64, Effect, Fragment, GltfCarrier, Mask, Varying
+from renderer.effects.base import F64, Effect, Fragment, GltfCarrier, GltfNode, Mask, Varying
 from renderer.env import Env, Surface
 from schemas.layers import ProjectorLayer
 from schemas.quality import QualityKnobs
@@ -117,8 +118,27 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
         return Fragment(st, ok, scale)
 
     def gltf(self, layer: ProjectorLayer, env: Env, coords: F64, times: list[float]) -> GltfCarrier:
-        """The raw (s, t, r, q) per vertex: glTF cannot divide by q per fragment."""
-        return GltfCarrier("attribute", uv=coords, attribute="STRQ")
+        """The raw (s, t, r, q) per vertex (glTF cannot divide by q per fragment), and a node
+        at the projector's pose with a camera of its frustum."""
+        tex = env.textures[layer.texture]
+        aspect = layer.aspect or tex.width / tex.height
+        near, far = layer.near, layer.far
+        camera: dict[str, Any]
+        if layer.projection == "perspective":
+            yfov = math.radians(layer.fov_y_deg)
+            lens = {"yfov": yfov, "aspectRatio": aspect, "znear": near, "zfar": far}
+            camera = {"type": layer.projection, layer.projection: lens}
+        else:
+            h = layer.height / 2
+            lens = {"xmag": h * aspect, "ymag": h, "znear": near, "zfar": far}
+            camera = {"type": layer.projection, layer.projection: lens}
+        pose = np.linalg.inv(tf.look_at(layer.eye, layer.target, layer.up))
+        frustum = {
+            "projection": layer.projection, "fov_y_deg": layer.fov_y_deg,
+            "height": layer.height, "aspect": aspect, "near": near, "far": far,
+        }  # fmt: skip
+        node = GltfNode(np.asarray(pose, dtype=np.float64), camera, frustum)
+        return GltfCarrier("attribute", uv=coords, attribute="STRQ", node=node)
 
 
 EFFECT = ProjectorEffect()

@@ -10,8 +10,9 @@
 - One ``KHR_materials_unlit`` material (Texgen shades unlit): ``base_color`` and the first
   layer glTF can sample as baseColorTexture (core glTF has one base colour texture); every
   layer's texture is in the file, and every layer is described in ``extras.texgen.layers``.
-- The camera as a camera node (a turntable as its node's animation); each projector as a
-  node with a camera of its frustum, described in ``extras.texgen``.
+- The camera as a camera node (a turntable as its node's animation); a layer's own node where
+  its effect has one (a projector: its pose, a camera of its frustum; ``layer<i>``), described
+  in ``extras.texgen.nodes``.
 
 Written with pygltflib. Every glb the tests write passes the Khronos glTF-Validator with no
 error and no warning (``tests/gltf``)."""
@@ -30,13 +31,13 @@ from trimesh import transformations as tt
 
 from renderer import texgen
 from renderer import transforms as tf
-from renderer.effects.base import GltfCarrier
+from renderer.effects.base import GltfCarrier, GltfNode
 from renderer.effects.matrix import trs_of
 from renderer.effects.registry import effect_of
 from renderer.env import view_matrix
 from renderer.textures import Texture, linear_to_srgb
 from schemas.camera import LookAtCamera
-from schemas.layers import LayerBase, ProjectorLayer
+from schemas.layers import LayerBase
 
 if TYPE_CHECKING:
     from renderer.export import LayerCoords
@@ -338,6 +339,7 @@ class _Writer:
         """Each layer's carrier written; its description for extras; the baseColorTexture."""
         times = self.scene.times()
         described, base = [], None
+        self.pending_nodes: list[tuple[int, GltfNode]] = []
         for i, layer in enumerate(self.scene.layers):
             effect = effect_of(layer)
             carrier: GltfCarrier = effect.gltf(layer, self.inputs.env, self.frame0[i], times)
@@ -367,6 +369,8 @@ class _Writer:
                 gltf["as"] = name
             if carrier.note:
                 gltf["note"] = carrier.note
+            if carrier.node is not None:
+                self.pending_nodes.append((i, carrier.node))
             described.append({"index": i, **layer.model_dump(mode="json"), "gltf": gltf})
         return described, base
 
@@ -474,41 +478,15 @@ class _Writer:
             gl.Animation(name="turntable", channels=channels, samplers=samplers)
         )
 
-    def projectors(self) -> list[dict[str, Any]]:
-        out = []
-        for i, layer in enumerate(self.scene.layers):
-            if not isinstance(layer, ProjectorLayer):
-                continue
-            tex = self.inputs.textures[layer.texture]
-            aspect = layer.aspect or tex.width / tex.height
-            if layer.projection == "perspective":
-                cam = gl.Camera(
-                    type="perspective",
-                    perspective=gl.Perspective(
-                        yfov=math.radians(layer.fov_y_deg), aspectRatio=aspect,
-                        znear=layer.near, zfar=layer.far,
-                    ),
-                )  # fmt: skip
-            else:
-                h = layer.height / 2
-                cam = gl.Camera(
-                    type="orthographic",
-                    orthographic=gl.Orthographic(
-                        xmag=h * aspect, ymag=h, znear=layer.near, zfar=layer.far
-                    ),
-                )
-            cam.name = f"projector{i}"
-            node = gl.Node(name=f"projector{i}")
-            _node_trs(node, _inverse(tf.look_at(layer.eye, layer.target, layer.up)))
-            self.doc.cameras.append(cam)
-            node.camera = len(self.doc.cameras) - 1
-            frustum = {
-                "layer": i, "projection": layer.projection, "fov_y_deg": layer.fov_y_deg,
-                "height": layer.height, "aspect": aspect, "near": layer.near, "far": layer.far,
-            }  # fmt: skip
-            node.extras = {"texgen": frustum}
-            out.append({"node": self.node(node), **frustum})
-        return out
+    def layer_node(self, i: int, node: GltfNode) -> dict[str, Any]:
+        """A layer's own node (a projector: its pose, a camera of its frustum)."""
+        name = f"layer{i}"
+        camera = gl.Camera.from_dict({**node.camera, "name": name})
+        self.doc.cameras.append(camera)
+        out = gl.Node(name=name, camera=len(self.doc.cameras) - 1)
+        _node_trs(out, node.pose)
+        out.extras = {"texgen": {"layer": i, **node.extras}}
+        return {"node": self.node(out), "layer": i, **node.extras}
 
     # ---- animation of the base texture ----------------------------------------------------
 
@@ -563,7 +541,7 @@ class _Writer:
         exact, why = self.material(base)
         self.doc.meshes.append(gl.Mesh(name="mesh", primitives=[primitive]))
         self.camera()
-        projectors = self.projectors()
+        nodes = [self.layer_node(i, n) for i, n in self.pending_nodes]
         self.animate(base)
         times = scene.times()
         t0 = min(times[0], 0.0) if self.key_times(times) is not None else 0.0
@@ -586,7 +564,7 @@ class _Writer:
                     if len(scene.layers) > 1
                     else None
                 ),
-                "projectors": projectors,
+                "nodes": nodes,
                 "notes": self.notes,
             }
         }

@@ -167,19 +167,19 @@ def test_camera_node_and_projector_nodes(assets: Path, tmp_path: Path, validate:
     assert nodes["camera"]["translation"] == pytest.approx([1.6, 0.6, 1.9])
     world = _node_matrix(nodes["camera"])
     assert np.allclose(world, np.linalg.inv(inputs.env.view), atol=1e-9)
-    proj = g.json["cameras"][nodes["projector0"]["camera"]]
+    proj = g.json["cameras"][nodes["layer0"]["camera"]]
     pisa = inputs.textures["pisa"]
     assert proj["orthographic"]["ymag"] == 0.75
     assert proj["orthographic"]["xmag"] == pytest.approx(0.75 * pisa.width / pisa.height)
     assert np.allclose(
-        _node_matrix(nodes["projector0"]),
+        _node_matrix(nodes["layer0"]),
         np.linalg.inv(tf.look_at([0, 3, 0.5], [0, 0, 0], [0, 1, 0])),
     )
     mesh = nodes["mesh"]
     assert mesh["rotation"] == pytest.approx(
         [0, math.sin(math.radians(-10)), 0, math.cos(math.radians(10))]
     )
-    assert g.texgen["projectors"][0]["projection"] == "orthographic"
+    assert g.texgen["nodes"][0]["projection"] == "orthographic"
 
 
 def _node_matrix(node: dict[str, Any]) -> np.ndarray:
