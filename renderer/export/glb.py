@@ -20,6 +20,7 @@ error and no warning (``tests/gltf``)."""
 from __future__ import annotations
 
 import math
+import struct
 import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -511,12 +512,12 @@ class _Writer:
             )
             return
         keys = _keys(base["carrier"].transforms)
-        info = self.doc.materials[0].pbrMetallicRoughness.baseColorTexture
-        transform = info.extensions[TRANSFORM]
+        # the textureInfo carries the frame-0 transform (``{}`` when it is the identity);
+        # an animated property left at its default there is not written (three.js would
+        # take a written ``rotation`` for a static one)
         inp = self.time_accessor(times)
         channels, samplers = [], []
         for name, values in keys.items():
-            transform.setdefault(name, values[0].tolist() if values.ndim > 1 else float(values[0]))
             kind = gl.SCALAR if values.ndim == 1 else gl.VEC2
             samplers.append(
                 gl.AnimationSampler(
@@ -572,7 +573,6 @@ class _Writer:
             self.doc.extensionsUsed = list(self.used)
         self.buf.data.extend(b"\0" * (-len(self.buf.data) % 4))
         self.doc.buffers[0].byteLength = len(self.buf.data)
-        self.doc.set_binary_blob(bytes(self.buf.data))
         return self.doc
 
 
@@ -585,9 +585,22 @@ def write_glb(path: Path, scene: Scene, inputs: Inputs, coords: list[LayerCoords
     """scene.glb from the scene, its loaded inputs and every layer's coordinates (frame 0 is
     read); returns the notes it wrote to ``extras.texgen.notes``."""
     writer = _Writer(scene, inputs, coords)
-    doc = writer.build()
-    doc.save_binary(str(path))
+    save(path, writer.build(), writer.buf.data)
     return writer.notes
+
+
+def save(path: Path, doc: gl.GLTF2, blob: bytearray) -> None:
+    """The GLB container (glTF 2.0 §4.4): a 12-byte header, the JSON chunk padded with
+    spaces, the binary chunk (already 4-byte aligned), written without copying the blob."""
+    text = doc.gltf_to_json(separators=(",", ":"), indent=None).encode()
+    text += b" " * (-len(text) % 4)
+    total = 12 + 8 + len(text) + 8 + len(blob)
+    with open(path, "wb") as f:
+        f.write(struct.pack("<4sII", b"glTF", 2, total))
+        f.write(struct.pack("<I4s", len(text), b"JSON"))
+        f.write(text)
+        f.write(struct.pack("<I4s", len(blob), b"BIN\0"))
+        f.write(blob)
 
 
 __all__ = ["GLB", "decompose", "texture_transform", "write_glb"]

@@ -5,6 +5,7 @@ direction, the v flip or the offset, once each, drops it below (the test can fai
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 
 import renderer.export.glb as glb
+from renderer import example_scenes
 from renderer.render import render_scene
 from schemas.scene import parse_scene
 from tests.gltf.conftest import Render, Validate, assert_valid
@@ -109,3 +111,13 @@ def test_a_wrong_conversion_is_caught(
     monkeypatch.setattr(glb, name, wrong)
     db, _n, _ = render_both(spot_scene(assets, MATRIX), tmp_path, three)
     assert db < TARGET_DB, f"broken {name} still gives {db:.1f} dB: the test cannot catch it"
+
+
+def test_the_matrix_example_plays_in_a_viewer(tmp_path: Path, three: Render) -> None:
+    """``texgen example matrix`` with glb: its scroll and rotation, through
+    KHR_animation_pointer, at a later frame (DESIGN §15's "done when")."""
+    doc = json.loads(example_scenes.text("matrix"))
+    doc["output"] = {**doc["output"], "width": SIZE, "height": SIZE, "formats": ["png", "glb"]}
+    doc["quality"] = {"msaa": 0}
+    db, n, _ = render_both(doc, tmp_path, three, frame=5)
+    assert db >= TARGET_DB, f"frame 5: {db:.1f} dB over {n} pixels"

@@ -3,13 +3,28 @@
 // KHR_animation_pointer, through @needle-tools/three-animation-pointer) at `time` seconds.
 // Colour as three.js does by default: sRGB base colour textures decoded, sRGB output; no
 // antialiasing; cleared to transparent black.
+//
+// Two gaps of three.js 0.187 + the plugin 1.0.7 are filled here, as a conforming viewer does:
+// the plugin has no path for KHR_texture_transform's `rotation` (added below: map.rotation),
+// and three.js composes a texture matrix as T·S·R where glTF says T·R·S — GLTFLoader fixes
+// that once at load (three.js #34032) and freezes the matrix, so an animated transform would
+// not move; after each update the matrix is recomputed here with GLTFLoader's own formula.
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { GLTFAnimationPointerExtension } from "@needle-tools/three-animation-pointer";
 
 window.renderGlb = async (url, width, height, time) => {
   const loader = new GLTFLoader();
-  loader.register((parser) => new GLTFAnimationPointerExtension(parser));
+  loader.register((parser) => {
+    const pointer = new GLTFAnimationPointerExtension(parser);
+    pointer.setAnimationPointerResolver({
+      resolvePath: (path) => path.replace(
+        /^(\/materials\/\d+\/)pbrMetallicRoughness\/baseColorTexture\/extensions\/KHR_texture_transform\/rotation$/,
+        "$1map/rotation",
+      ),
+    });
+    return pointer;
+  });
   const gltf = await loader.loadAsync(url);
   const camera = gltf.cameras[0];
   if (!camera) throw new Error("the glb has no camera");
@@ -26,10 +41,23 @@ window.renderGlb = async (url, width, height, time) => {
     action.play();
   }
   mixer.setTime(time);
+  gltf.scene.traverse((object) => {
+    const map = object.material && object.material.map;
+    if (map && gltf.animations.length) gltfTextureMatrix(map);
+  });
   gltf.scene.updateMatrixWorld(true);
   renderer.render(gltf.scene, camera);
   const png = renderer.domElement.toDataURL("image/png");
   renderer.dispose();
   return png;
 };
+// glTF's T · R · S of a texture's offset, rotation and repeat (GLTFLoader's KHR_texture_transform)
+function gltfTextureMatrix(texture) {
+  const c = Math.cos(texture.rotation);
+  const s = Math.sin(texture.rotation);
+  const { x: sx, y: sy } = texture.repeat;
+  texture.matrix.set(sx * c, sy * s, texture.offset.x, -sx * s, sy * c, texture.offset.y, 0, 0, 1);
+  texture.matrixAutoUpdate = false;
+}
+
 window.harnessReady = true;
