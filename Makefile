@@ -44,6 +44,7 @@ bench: setup
 	$(BIN)/python bench/celery.py
 	$(BIN)/python bench/accuracy.py
 	$(BIN)/python bench/stability.py
+	$(BIN)/python bench/glb.py
 
 clean:
 	rm -rf $(VENV) $(OUT) $(DATA) *.egg-info

@@ -59,12 +59,17 @@ def trs(translation: ArrayLike, rotate_deg: Sequence[float], scaling: ArrayLike)
 def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> F64:
     """View matrix: ``eye`` to the origin, looking down −Z with ``up`` towards +Y."""
     e = np.asarray(eye, dtype=np.float64)
-    f = np.asarray(target, dtype=np.float64) - e
+    t = np.asarray(target, dtype=np.float64)
+    # in units of the largest coordinate, as the schema's pose check: no finite input
+    # overflows on the way to the direction (1e308 − (−1e308), or a norm's squares)
+    scale = max(1.0, float(np.abs(e).max()), float(np.abs(t).max()))
+    f = t / scale - e / scale
     nf = np.linalg.norm(f)
     if not nf > 0:
         raise ValueError("look_at: eye and target coincide")
     f = f / nf
-    s = np.cross(f, np.asarray(up, dtype=np.float64))
+    u0 = np.asarray(up, dtype=np.float64)
+    s = np.cross(f, u0 / max(float(np.abs(u0).max()), np.finfo(np.float64).tiny))
     ns = np.linalg.norm(s)
     if not ns > 0:
         raise ValueError("look_at: up is parallel to the view direction")

@@ -132,12 +132,14 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
             h = layer.height / 2
             lens = {"xmag": h * aspect, "ymag": h, "znear": near, "zfar": far}
             camera = {"type": layer.projection, layer.projection: lens}
-        pose = np.linalg.inv(tf.look_at(layer.eye, layer.target, layer.up))
+        pose = np.eye(4)  # the inverse of the projector's rigid view: R^T, and the eye
+        pose[:3, :3] = tf.look_at(layer.eye, layer.target, layer.up)[:3, :3].T
+        pose[:3, 3] = layer.eye
         frustum = {
             "projection": layer.projection, "fov_y_deg": layer.fov_y_deg,
             "height": layer.height, "aspect": aspect, "near": near, "far": far,
         }  # fmt: skip
-        node = GltfNode(np.asarray(pose, dtype=np.float64), camera, frustum)
+        node = GltfNode(pose, camera, frustum)
         return GltfCarrier("attribute", uv=coords, attribute="STRQ", node=node)
 
 

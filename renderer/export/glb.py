@@ -37,6 +37,7 @@ from renderer.effects.matrix import trs_of
 from renderer.effects.registry import effect_of
 from renderer.env import view_matrix
 from renderer.textures import Texture, linear_to_srgb
+from schemas import SceneError
 from schemas.camera import LookAtCamera
 from schemas.layers import LayerBase
 
@@ -48,6 +49,7 @@ if TYPE_CHECKING:
 F64 = NDArray[np.float64]
 
 GLB = "scene.glb"
+F32_MAX = float(np.finfo(np.float32).max)
 FLIP = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
 """F: GL texture space (t up) ↔ glTF's (v down); its own inverse."""
 
@@ -102,19 +104,41 @@ class _Buffer:
 
 
 def _inverse(m: F64) -> F64:
-    return np.asarray(np.linalg.inv(m), dtype=np.float64)
+    """The inverse of an affine 4×4: exact for a rigid one (R^T, −R^T t), general otherwise
+    (beyond float64: inf, refused by the range checks)."""
+    r = m[:3, :3]
+    if np.abs(r.T @ r - np.eye(3)).max() < 1e-12 and np.all(m[3] == (0.0, 0.0, 0.0, 1.0)):
+        out = np.eye(4)
+        out[:3, :3] = r.T
+        with np.errstate(over="ignore", invalid="ignore"):
+            out[:3, 3] = -(r.T @ m[:3, 3])
+        return out
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.asarray(np.linalg.inv(m), dtype=np.float64)
 
 
-def _f32(a: ArrayLike) -> NDArray[np.float32]:
-    return np.ascontiguousarray(a, dtype=np.float32)
+def fits(a: ArrayLike) -> bool:
+    """Whether every value is finite and within float32's range (what glTF stores)."""
+    v = np.asarray(a, dtype=np.float64)
+    return bool(v.size == 0 or (np.all(np.isfinite(v)) and np.abs(v).max() <= F32_MAX))
 
 
-def _gltf_uv(st: F64) -> NDArray[np.float32]:
+def _f32(a: ArrayLike, pointer: str, what: str) -> NDArray[np.float32]:
+    """``a`` as float32, or a SceneError at ``pointer`` where glTF's float32 cannot hold it."""
+    v = np.asarray(a, dtype=np.float64)
+    if not fits(v):
+        raise SceneError.at(
+            pointer, f"{what} is beyond float32 (|x| ≤ 3.4e38), which scene.glb stores"
+        )
+    return np.ascontiguousarray(v, dtype=np.float32)
+
+
+def _gltf_uv(st: F64, pointer: str, what: str) -> NDArray[np.float32]:
     """GL (s, t) → glTF (u, v) = (s, 1 − t)."""
-    return _f32(np.column_stack([st[:, 0], 1.0 - st[:, 1]]))
+    return _f32(np.column_stack([st[:, 0], 1.0 - st[:, 1]]), pointer, what)
 
 
-def texture_transform(a: F64) -> dict[str, Any]:
+def texture_transform(a: F64, pointer: str = "") -> dict[str, Any]:
     """KHR_texture_transform of the GL-convention 3×3 ``a`` (T · R(θ) · S): glTF's matrix is
     F · A · F, whose offset is its translation; rotation θ and scale are A's. Defaults are left
     out (a viewer that sees ``rotation`` may switch to another code path: three.js does)."""
@@ -123,6 +147,7 @@ def texture_transform(a: F64) -> dict[str, Any]:
         raise ValueError("a texture matrix with shear has no KHR_texture_transform")
     _, theta, scale = parts
     g = FLIP @ a @ FLIP
+    _f32(np.concatenate([g[:2, 2], scale, [theta]]), pointer, "the texture transform")
     out: dict[str, Any] = {}
     if np.any(g[:2, 2] != 0):
         out["offset"] = [float(v) for v in g[:2, 2]]
@@ -133,7 +158,7 @@ def texture_transform(a: F64) -> dict[str, Any]:
     return out
 
 
-def _keys(transforms: tuple[F64, ...]) -> dict[str, NDArray[np.float32]]:
+def _keys(transforms: tuple[F64, ...]) -> dict[str, F64]:
     """Per key, the transform's offset (VEC2), rotation (unwrapped, SCALAR) and scale (VEC2),
     for the properties that change between keys."""
     parts = [trs_of(a) for a in transforms]
@@ -145,7 +170,7 @@ def _keys(transforms: tuple[F64, ...]) -> dict[str, NDArray[np.float32]]:
     out = {}
     for name, values in (("offset", offsets), ("rotation", rotation), ("scale", scales)):
         if np.ptp(values, axis=0).max() > 0:
-            out[name] = _f32(values)
+            out[name] = np.asarray(values, dtype=np.float64)
     return out
 
 
@@ -155,8 +180,12 @@ def decompose(m: F64) -> tuple[F64, F64, F64] | None:
     if np.any(m[3] != (0.0, 0.0, 0.0, 1.0)):
         return None
     lin = m[:3, :3]
-    scale = np.linalg.norm(lin, axis=0)
-    if not np.all(scale > 0):
+    top = float(np.abs(lin).max())
+    if not top > 0:
+        return None
+    with np.errstate(over="ignore"):  # beyond float64: inf, refused by the caller's range check
+        scale = np.linalg.norm(lin / top, axis=0) * top
+    if not np.all(scale > 0) or not np.all(np.isfinite(scale)):
         return None
     if np.linalg.det(lin) < 0:
         scale[0] = -scale[0]
@@ -170,11 +199,14 @@ def decompose(m: F64) -> tuple[F64, F64, F64] | None:
     return m[:3, 3].copy(), q, scale
 
 
-def _node_trs(node: gl.Node, m: F64) -> bool:
+def _node_trs(node: gl.Node, m: F64, pointer: str, what: str) -> bool:
+    """``node``'s translation, rotation and scale from ``m``; False where a node cannot hold
+    it (shear); a SceneError at ``pointer`` where float32 cannot."""
     parts = decompose(m)
     if parts is None:
         return False
     t, q, s = parts
+    _f32(np.concatenate([t, s]), pointer, what)
     if np.any(t != 0):
         node.translation = [float(v) for v in t]
     if np.any(q[:3] != 0):
@@ -217,6 +249,16 @@ def _projection(proj: F64) -> gl.Camera | None:
             ),
         )
     return None
+
+
+def _lens(camera: gl.Camera) -> list[float]:
+    """A camera's numbers (field, aspect or magnification, near, far)."""
+    if camera.perspective is not None:
+        p = camera.perspective
+        return [p.yfov, p.aspectRatio or 1.0, p.znear, p.zfar or 0.0]
+    o = camera.orthographic
+    assert o is not None
+    return [o.xmag, o.ymag, o.znear, o.zfar]
 
 
 def _png(tex: Texture) -> tuple[bytes, bool]:
@@ -267,14 +309,16 @@ class _Writer:
         normals = mesh.normals
         model = self.inputs.env.model
         node = gl.Node(name="mesh", mesh=0)
-        if not _node_trs(node, model):  # shear or projective: bake it into the vertices
+        baked = False
+        if not _node_trs(node, model, "/model", "the model matrix"):  # shear: bake it
             positions = (texgen.homogeneous(positions) @ model.T)[:, :3]
             n = normals @ tf.normal_matrix(model)[:3, :3].T
             length = np.linalg.norm(n, axis=1, keepdims=True)
             normals = np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
             self.notes.append("the model matrix has shear: baked into POSITION and NORMAL")
+            baked = True
         self.node(node)
-        normals32 = _f32(normals)
+        normals32 = np.ascontiguousarray(normals, dtype=np.float32)  # unit or zero
         length = np.linalg.norm(normals32, axis=1)
         zero = ~(length > 0.5)
         if zero.any():  # glTF normals are unit length; Texgen's may be zero (none defined)
@@ -284,12 +328,20 @@ class _Writer:
             )
         normals32 /= np.linalg.norm(normals32, axis=1, keepdims=True)
         attrs = gl.Attributes(
-            POSITION=buf.accessor(_f32(positions), gl.VEC3, gl.ARRAY_BUFFER, bounds=True),
+            POSITION=buf.accessor(
+                _f32(
+                    positions, "/mesh", "a vertex position" + (" after the model" if baked else "")
+                ),
+                gl.VEC3,
+                gl.ARRAY_BUFFER,
+                bounds=True,
+            ),
             NORMAL=buf.accessor(normals32, gl.VEC3, gl.ARRAY_BUFFER),
         )
         self.sets = 0
         if mesh.uvs is not None:
-            attrs.TEXCOORD_0 = buf.accessor(_gltf_uv(mesh.uvs), gl.VEC2, gl.ARRAY_BUFFER)
+            uv0 = _gltf_uv(mesh.uvs, "/mesh", "a uv")
+            attrs.TEXCOORD_0 = buf.accessor(uv0, gl.VEC2, gl.ARRAY_BUFFER)
             self.sets = 1
         index = np.uint16 if len(positions) < 0xFFFF else np.uint32
         indices = buf.accessor(
@@ -298,11 +350,10 @@ class _Writer:
         self.attrs = attrs
         return gl.Primitive(attributes=attrs, indices=indices, mode=gl.TRIANGLES, material=0)
 
-    def uv_set(self, uv: F64) -> int:
+    def uv_set(self, uv: F64, pointer: str) -> int:
         k = self.sets
-        setattr(
-            self.attrs, f"TEXCOORD_{k}", self.buf.accessor(_gltf_uv(uv), gl.VEC2, gl.ARRAY_BUFFER)
-        )
+        data = _gltf_uv(uv, pointer, "a baked coordinate")
+        setattr(self.attrs, f"TEXCOORD_{k}", self.buf.accessor(data, gl.VEC2, gl.ARRAY_BUFFER))
         self.sets += 1
         return k
 
@@ -346,11 +397,12 @@ class _Writer:
             carrier: GltfCarrier = effect.gltf(layer, self.inputs.env, self.frame0[i], times)
             texture, alpha = self.texture(layer)
             gltf: dict[str, Any] = {"texture": texture}
+            pointer = f"/layers/{i}"
             if carrier.kind == "uv":
-                k = 0 if carrier.uv is None else self.uv_set(carrier.uv)
+                k = 0 if carrier.uv is None else self.uv_set(carrier.uv, pointer)
                 gltf["texCoord"] = k
                 if carrier.transforms:
-                    gltf[TRANSFORM] = texture_transform(carrier.transforms[0])
+                    gltf[TRANSFORM] = texture_transform(carrier.transforms[0], pointer)
                 if len(carrier.transforms) > 1:
                     gltf["keys"] = len(carrier.transforms)
                 if base is None:
@@ -365,7 +417,9 @@ class _Writer:
                 setattr(
                     self.attrs,
                     name,
-                    self.buf.accessor(_f32(carrier.uv), _vec(carrier.uv), gl.ARRAY_BUFFER),
+                    self.buf.accessor(
+                        _f32(carrier.uv, pointer, "a coordinate"), _vec(carrier.uv), gl.ARRAY_BUFFER
+                    ),
                 )
                 gltf["as"] = name
             if carrier.note:
@@ -389,7 +443,8 @@ class _Writer:
             transforms = base["carrier"].transforms
             if transforms:
                 self.extension(TRANSFORM)
-                info.extensions = {TRANSFORM: texture_transform(transforms[0])}
+                transform = texture_transform(transforms[0], f"/layers/{base['index']}")
+                info.extensions = {TRANSFORM: transform}
             pbr.baseColorTexture = info
             if layer.combine == "replace" and layer.strength >= 1.0:
                 colour = [1.0, 1.0, 1.0, 1.0]
@@ -404,8 +459,12 @@ class _Writer:
                 exact = False
                 why = f"layer {base['index']} uses a border colour (glTF clamps to the edge)"
             blend = blend or base["alpha"]
-        if colour != [1.0, 1.0, 1.0, 1.0]:
-            pbr.baseColorFactor = colour
+        clamped = [min(max(c, 0.0), 1.0) for c in colour]  # glTF's factor is in [0, 1]
+        if clamped != colour:
+            exact, why = False, "base_color is outside [0, 1], which glTF's factor cannot hold"
+            self.notes.append(f"base_color {colour} clamped to {clamped}")
+        if clamped != [1.0, 1.0, 1.0, 1.0]:
+            pbr.baseColorFactor = clamped
         self.doc.materials.append(
             gl.Material(
                 name="texgen",
@@ -437,7 +496,12 @@ class _Writer:
             cam = _projection(env.proj)
         world = _inverse(env.view)
         node = gl.Node(name="camera")
-        if cam is None or not _node_trs(node, world):
+        if cam is not None:
+            if isinstance(scene.camera, LookAtCamera):
+                _f32(_lens(cam), "/camera", "the camera's lens")
+            elif not fits(_lens(cam)):
+                cam = None  # derived from the matrix: no camera rather than none of the rest
+        if cam is None or not _node_trs(node, world, "/camera", "the camera's pose"):
             self.notes.append("the camera's matrices are not a glTF camera: no camera node")
             return
         cam.name = "camera"
@@ -453,17 +517,20 @@ class _Writer:
         times = self.key_times(self.scene.times())
         if times is None:
             times = np.arange(len(self.scene.times()), dtype=np.float64) / self.scene.fps()
-            self.notes.append("the turntable is keyed at frame / fps (its frame times repeat)")
+            self.notes.append(
+                "the turntable is keyed at frame / fps (its frame times do not increase)"
+            )
         parts = [decompose(_inverse(view_matrix(self.scene, k))) for k in range(len(times))]
         assert all(p is not None for p in parts)
-        t = _f32([p[0] for p in parts if p is not None])
+        t = _f32([p[0] for p in parts if p is not None], "/camera/orbit", "the turntable's eye")
         q = np.array([p[1] for p in parts if p is not None])
         for k in range(1, len(q)):  # the shorter way round between keys
             if np.dot(q[k - 1], q[k]) < 0:
                 q[k] = -q[k]
         inp = self.time_accessor(times)
         channels, samplers = [], []
-        for path, values, kind in (("translation", t, gl.VEC3), ("rotation", _f32(q), gl.VEC4)):
+        q32 = np.ascontiguousarray(q, dtype=np.float32)  # unit quaternions
+        for path, values, kind in (("translation", t, gl.VEC3), ("rotation", q32, gl.VEC4)):
             samplers.append(
                 gl.AnimationSampler(
                     input=inp, output=self.buf.accessor(values, kind), interpolation="LINEAR"
@@ -485,7 +552,8 @@ class _Writer:
         camera = gl.Camera.from_dict({**node.camera, "name": name})
         self.doc.cameras.append(camera)
         out = gl.Node(name=name, camera=len(self.doc.cameras) - 1)
-        _node_trs(out, node.pose)
+        _node_trs(out, node.pose, f"/layers/{i}", "its node's pose")
+        _f32(_lens(camera), f"/layers/{i}", "its frustum")
         out.extras = {"texgen": {"layer": i, **node.extras}}
         return {"node": self.node(out), "layer": i, **node.extras}
 
@@ -493,14 +561,17 @@ class _Writer:
 
     def key_times(self, times: list[float]) -> F64 | None:
         """The frame times as glTF key times (from 0: a negative start is shifted, and said
-        so in extras), or None where they do not increase strictly."""
+        so in extras), or None where they do not increase strictly as float32."""
         t = np.asarray(times, dtype=np.float64)
         if len(t) < 2 or not np.all(np.diff(t) > 0):
             return None
-        return np.asarray(t - min(t[0], 0.0), dtype=np.float64)
+        t = t - min(t[0], 0.0)
+        if not fits(t) or not np.all(np.diff(t.astype(np.float32)) > 0):
+            return None
+        return np.asarray(t, dtype=np.float64)
 
     def time_accessor(self, times: F64) -> int:
-        return self.buf.accessor(_f32(times), gl.SCALAR, bounds=True)
+        return self.buf.accessor(_f32(times, "/frames", "a frame time"), gl.SCALAR, bounds=True)
 
     def animate(self, base: dict[str, Any] | None) -> None:
         if base is None or len(base["carrier"].transforms) < 2:
@@ -508,10 +579,17 @@ class _Writer:
         times = self.key_times(self.scene.times())
         if times is None:
             self.notes.append(
-                f"layer {base['index']} moves but the frame times do not increase: not animated"
+                f"layer {base['index']} moves but its frame times do not increase as float32"
+                " keys: not animated"
             )
             return
         keys = _keys(base["carrier"].transforms)
+        if not all(fits(v) for v in keys.values()):
+            self.notes.append(
+                f"layer {base['index']}'s texture transform leaves float32 between keys:"
+                " not animated"
+            )
+            return
         # the textureInfo carries the frame-0 transform (``{}`` when it is the identity);
         # an animated property left at its default there is not written (three.js would
         # take a written ``rotation`` for a static one)
@@ -519,6 +597,7 @@ class _Writer:
         channels, samplers = [], []
         for name, values in keys.items():
             kind = gl.SCALAR if values.ndim == 1 else gl.VEC2
+            values = np.ascontiguousarray(values, dtype=np.float32)
             samplers.append(
                 gl.AnimationSampler(
                     input=inp, output=self.buf.accessor(values, kind), interpolation="LINEAR"

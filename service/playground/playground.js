@@ -427,7 +427,7 @@ async function showReport(location, generation) {
 
 async function makeFiles() {
   const scene = structuredClone(state.scene);
-  scene.output = { ...(scene.output || {}), formats: ["png", "exr"], texcoords: "npz" };
+  scene.output = { ...(scene.output || {}), formats: ["png", "exr", "glb"], texcoords: "npz" };
   status("making files…");
   const r = await fetch("/v1/jobs", {
     method: "POST",
@@ -452,6 +452,7 @@ async function makeFiles() {
     ["PNG", job.links.frames.find((u) => u.endsWith(".png"))],
     ["EXR", job.links.frames.find((u) => u.endsWith(".exr"))],
     ["npz", job.links.texcoords],
+    ["glb", job.links.scene],
     ["report", job.links.report],
   ];
   const box = $("downloads");

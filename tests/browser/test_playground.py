@@ -147,6 +147,7 @@ def test_download_links_answer_with_their_media_types(page: Any, playground_serv
         "png": "image/png",
         "exr": "image/x-exr",
         "npz": "application/x-npz",
+        "glb": "model/gltf-binary",
         "report": "application/json",
     }
     assert set(hrefs) == set(want)

@@ -38,20 +38,22 @@ def _need_tools() -> str:
     return node
 
 
+def validate_many(paths: list[Path]) -> list[dict[str, Any]]:
+    """The validator's report of each glb (one node process for all): errors, warnings,
+    infos and their messages."""
+    node = _need_tools()
+    out = subprocess.run(
+        [node, str(TOOLS / "validate.mjs"), *map(str, paths)],
+        check=True, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    return [json.loads(line) for line in out.stdout.splitlines()]
+
+
 @pytest.fixture(scope="session")
 def validate() -> Validate:
-    """The validator's report of a glb: errors, warnings, infos and their messages."""
-    node = _need_tools()
-
-    def run(path: Path) -> dict[str, Any]:
-        out = subprocess.run(
-            [node, str(TOOLS / "validate.mjs"), str(path)],
-            check=True, capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
-        report: dict[str, Any] = json.loads(out.stdout)
-        return report
-
-    return run
+    """The validator's report of one glb."""
+    _need_tools()
+    return lambda path: validate_many([path])[0]
 
 
 def assert_valid(report: dict[str, Any]) -> None:

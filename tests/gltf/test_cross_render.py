@@ -84,7 +84,7 @@ def _no_offset(a: np.ndarray) -> dict[str, Any]:
     return out
 
 
-def _unflipped_uv(st: np.ndarray) -> np.ndarray:
+def _unflipped_uv(st: np.ndarray, *where: str) -> np.ndarray:
     return np.ascontiguousarray(st, dtype=np.float32)
 
 

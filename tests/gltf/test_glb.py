@@ -12,16 +12,20 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
 
 from renderer import example_scenes, export
 from renderer import transforms as tf
 from renderer.effects.matrix import trs_of, uv_matrix
 from renderer.inputs import load_inputs
+from schemas import SceneError
 from schemas.layers import MatrixLayer
 from schemas.scene import parse_scene
-from tests.gltf.conftest import Validate, assert_valid
+from tests.gltf.conftest import Validate, assert_valid, validate_many
 from tests.gltf.read import Glb, gltf_matrix, to_gltf
 from tests.gltf.scenes import MATRIX, SPHERE, spot_scene
+from tests.scenes import LAYERS, full
+from tests.unit.test_canonical import SMALL, scenes_from_schema
 
 F32 = np.float32
 
@@ -277,3 +281,68 @@ def test_examples_with_glb(name: str, tmp_path: Path, validate: Validate) -> Non
     doc["output"] = {**doc.get("output", {}), "formats": ["png", "glb"]}
     g, _, _ = write(doc, tmp_path, validate)
     assert len(g.texgen["layers"]) == len(doc["layers"])
+
+
+@pytest.mark.parametrize("effect", sorted(LAYERS))
+def test_full_option_scenes(effect: str, tmp_path: Path, validate: Validate) -> None:
+    """Every optional field given (tests/scenes.py, as the back-ends' every-option runs)."""
+    g, _, _ = write(full(effect), tmp_path, validate)
+    assert g.texgen["layers"][0]["effect"] == full(effect)["layers"][0]["effect"]
+
+
+def test_scenes_drawn_from_the_schema(tmp_path: Path, validate: Validate) -> None:
+    """Any valid scene gives a valid glb: scenes drawn from the JSON Schema (odd matrices,
+    cameras, projectors, times; numbers within ±1e30, so that the float64 export itself
+    stays finite), each glb written (numpy only), then all validated at once; a number glTF's
+    float32 cannot hold is a clear error naming its field."""
+    paths: list[Path] = []
+    refused: list[str] = []
+
+    @settings(
+        max_examples=500, deadline=None, database=None, suppress_health_check=list(HealthCheck)
+    )
+    @given(scenes_from_schema(bound=1e30))
+    def draw(doc: Any) -> None:
+        try:
+            scene = parse_scene(doc, SMALL)
+            inputs = load_inputs(scene, SMALL)
+        except SceneError:
+            return  # not a valid scene, or bytes that do not decode: not this property
+        env_at = inputs.env_at if scene.orbit() is not None else None
+        times = scene.times()
+        coords = export.compute(list(scene.layers), inputs.env, times, "f64", env_at=env_at)
+        path = tmp_path / f"{len(paths)}.glb"
+        try:
+            export.write_glb(path, scene, inputs, coords)
+        except SceneError as exc:  # glTF holds float32: a clear error naming the field
+            assert all(e.pointer and "float32" in e.message for e in exc.errors), exc
+            refused.append(exc.errors[0].pointer)
+            return
+        paths.append(path)
+
+    draw()
+    assert len(paths) >= 15, f"only {len(paths)} valid scenes written ({len(refused)} refused)"
+    for report in validate_many(paths):
+        assert_valid(report)
+
+
+@pytest.mark.parametrize(
+    ("change", "pointer"),
+    [
+        ({"model": {"translate": [4e38, 0, 0]}}, "/model"),
+        ({"camera": {"eye": [0, 0, 1e39], "target": [0, 0, 0]}}, "/camera"),
+    ],
+)
+def test_beyond_float32_is_an_error_naming_the_field(
+    change: dict[str, Any], pointer: str, tmp_path: Path
+) -> None:
+    """glTF stores float32: a pose beyond it is refused by its JSON pointer, never a NaN in the
+    file or an exception without one."""
+    doc = {"mesh": {"builtin": "cube"}, "output": {"formats": ["glb"]}, **change}
+    scene = parse_scene(doc)
+    inputs = load_inputs(scene)
+    coords = export.compute(list(scene.layers), inputs.env, scene.times(), "f64")
+    with pytest.raises(SceneError) as caught:
+        export.write_glb(tmp_path / "scene.glb", scene, inputs, coords)
+    assert caught.value.errors[0].pointer == pointer
+    assert "float32" in caught.value.errors[0].message

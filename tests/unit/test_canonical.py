@@ -49,10 +49,26 @@ def round_trips(doc: Any, limits: Limits = SMALL) -> bool:
     return True
 
 
-def scenes_from_schema() -> st.SearchStrategy[Any]:
+def _bounded(schema: Any, bound: float) -> None:
+    """Every number without a bound of its own gets ±``bound``."""
+    if isinstance(schema, dict):
+        if schema.get("type") == "number":
+            schema.setdefault("maximum", bound) if "exclusiveMaximum" not in schema else None
+            schema.setdefault("minimum", -bound) if "exclusiveMinimum" not in schema else None
+        for value in schema.values():
+            _bounded(value, bound)
+    elif isinstance(schema, list):
+        for value in schema:
+            _bounded(value, bound)
+
+
+def scenes_from_schema(bound: float | None = None) -> st.SearchStrategy[Any]:
     """Scenes drawn from the JSON Schema, with textures the layers can name (a cross
-    reference the schema cannot state), so most draws are valid."""
+    reference the schema cannot state), so most draws are valid; numbers within ±``bound``
+    where it is given."""
     schema = scene_json_schema(SMALL)
+    if bound is not None:
+        _bounded(schema, bound)
     schema["properties"]["textures"] = {
         "type": "object",
         "properties": {"t": schema["properties"]["textures"]["additionalProperties"]},
