@@ -169,7 +169,9 @@ def _keys(transforms: tuple[F64, ...]) -> dict[str, F64]:
     scales = np.array([p[2] for p in parts if p is not None])
     out = {}
     for name, values in (("offset", offsets), ("rotation", rotation), ("scale", scales)):
-        if np.ptp(values, axis=0).max() > 0:
+        # one that changes by more than rounding between keys (a decomposed constant scale
+        # differs in its last bits)
+        if np.ptp(values, axis=0).max() > 1e-12 * max(1.0, float(np.abs(values).max())):
             out[name] = np.asarray(values, dtype=np.float64)
     return out
 

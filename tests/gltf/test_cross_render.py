@@ -65,20 +65,20 @@ def test_baked_sphere_map(assets: Path, tmp_path: Path, three: Render, validate:
     assert db >= TARGET_DB, f"{db:.1f} dB over {n} pixels"
 
 
-def _negated_rotation(a: np.ndarray) -> dict[str, Any]:
+def _negated_rotation(a: np.ndarray, pointer: str = "") -> dict[str, Any]:
     out = REAL_TRANSFORM(a)
     out["rotation"] = -out["rotation"]
     return out
 
 
-def _no_flip(a: np.ndarray) -> dict[str, Any]:
+def _no_flip(a: np.ndarray, pointer: str = "") -> dict[str, Any]:
     """The GL matrix's own offset, not F · A · F's."""
     out = REAL_TRANSFORM(a)
     out["offset"] = [float(a[0, 2]), float(a[1, 2])]
     return out
 
 
-def _no_offset(a: np.ndarray) -> dict[str, Any]:
+def _no_offset(a: np.ndarray, pointer: str = "") -> dict[str, Any]:
     out = REAL_TRANSFORM(a)
     out.pop("offset")
     return out

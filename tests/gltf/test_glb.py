@@ -137,7 +137,7 @@ def test_animation_offsets_are_unwrapped(assets: Path, tmp_path: Path, validate:
     assert keys.tolist() == pytest.approx(times)
     offsets = g.accessor(sampler["output"]).astype(np.float64)
     assert np.allclose(np.diff(offsets, axis=0), [[0.375, -0.2]] * 3, atol=1e-5)
-    first = g.base_texture["extensions"]["KHR_texture_transform"]["offset"]
+    first = g.base_texture["extensions"]["KHR_texture_transform"].get("offset", [0.0, 0.0])
     assert np.allclose(offsets[0], first, atol=1e-7)
     # GL's translation (here (o_x, −o_y): no rotation, unit scale), reduced like Texgen's
     assert 0 <= first[0] < 1 and 0 <= -first[1] < 1
@@ -346,3 +346,29 @@ def test_beyond_float32_is_an_error_naming_the_field(
         export.write_glb(tmp_path / "scene.glb", scene, inputs, coords)
     assert caught.value.errors[0].pointer == pointer
     assert "float32" in caught.value.errors[0].message
+
+
+def test_texgen_render_of_the_matrix_example_with_glb(tmp_path: Path, validate: Validate) -> None:
+    """DESIGN §15's "done when", as a user types it: ``texgen example matrix`` with
+    ``"formats": ["png", "glb"]`` through ``texgen render`` gives a valid glb whose scroll is a
+    KHR_animation_pointer animation over the frame times."""
+    from tests.unit.test_cli import texgen
+
+    doc = json.loads(texgen("example", "matrix").stdout)
+    doc["output"] = {**doc["output"], "width": 32, "height": 32, "formats": ["png", "glb"]}
+    (tmp_path / "scene.json").write_text(json.dumps(doc))
+    out = texgen("render", str(tmp_path / "scene.json"), "-o", str(tmp_path / "out"))
+    assert out.returncode == 0, out.stderr
+    path = tmp_path / "out" / "scene.glb"
+    assert_valid(validate(path))
+    g = Glb(path)
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert "scene.glb" in report["files"] and report["timings_ms"]["glb"] > 0
+    (anim,) = g.json["animations"]
+    pointers = {
+        c["target"]["extensions"]["KHR_animation_pointer"]["pointer"].rsplit("/", 1)[1]
+        for c in anim["channels"]
+    }
+    assert pointers == {"offset", "rotation"}  # the scroll, and the spin about the centre
+    keys = g.accessor(anim["samplers"][0]["input"])
+    assert np.allclose(keys, np.arange(8) / 8)
