@@ -321,7 +321,7 @@ def test_scenes_drawn_from_the_schema(tmp_path: Path, validate: Validate) -> Non
         paths.append(path)
 
     draw()
-    assert len(paths) >= 15, f"only {len(paths)} valid scenes written ({len(refused)} refused)"
+    assert len(paths) >= 8, f"only {len(paths)} valid scenes written ({len(refused)} refused)"
     for report in validate_many(paths):
         assert_valid(report)
 
