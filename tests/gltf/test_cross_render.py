@@ -121,3 +121,16 @@ def test_the_matrix_example_plays_in_a_viewer(tmp_path: Path, three: Render) -> 
     doc["quality"] = {"msaa": 0}
     db, n, _ = render_both(doc, tmp_path, three, frame=5)
     assert db >= TARGET_DB, f"frame 5: {db:.1f} dB over {n} pixels"
+
+
+def test_turntable_camera_at_a_later_frame(assets: Path, tmp_path: Path, three: Render) -> None:
+    """A turntable is the camera node's animation: three.js at the key time of frame 2 (frame
+    / fps: the frames share one time) sees what Texgen's frame 2 shows."""
+    doc = spot_scene(assets, MATRIX)
+    doc["camera"] = {**doc["camera"], "orbit": {"frames": 4}}
+    s = parse_scene(doc)
+    render_scene(s, tmp_path)
+    theirs = three(tmp_path / "scene.glb", SIZE, SIZE, 2 / s.fps())
+    db, n = psnr(texgen_frame(tmp_path, 2), theirs)
+    assert n > SIZE * SIZE // 8 and db >= TARGET_DB, f"frame 2: {db:.1f} dB over {n} pixels"
+    assert psnr(texgen_frame(tmp_path, 0), theirs)[0] < TARGET_DB  # the camera did move
