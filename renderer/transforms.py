@@ -60,16 +60,22 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> F64:
     """View matrix: ``eye`` to the origin, looking down −Z with ``up`` towards +Y."""
     e = np.asarray(eye, dtype=np.float64)
     t = np.asarray(target, dtype=np.float64)
-    # in units of the largest coordinate, as the schema's pose check: no finite input
-    # overflows on the way to the direction (1e308 − (−1e308), or a norm's squares)
+    u0 = np.asarray(up, dtype=np.float64)
+    # Where a difference or a norm's squares could overflow (or underflow), in units of the
+    # largest coordinate, as the schema's pose check; ordinary inputs take the plain path (the
+    # same bits as before: tests/unit/test_png_export.py)
     scale = max(1.0, float(np.abs(e).max()), float(np.abs(t).max()))
-    f = t / scale - e / scale
+    top = float(np.abs(u0).max())
+    if scale > 1e150 or not 1e-150 < top < 1e150:
+        f = t / scale - e / scale
+        u0 = u0 / max(top, np.finfo(np.float64).tiny)
+    else:
+        f = t - e
     nf = np.linalg.norm(f)
     if not nf > 0:
         raise ValueError("look_at: eye and target coincide")
     f = f / nf
-    u0 = np.asarray(up, dtype=np.float64)
-    s = np.cross(f, u0 / max(float(np.abs(u0).max()), np.finfo(np.float64).tiny))
+    s = np.cross(f, u0)
     ns = np.linalg.norm(s)
     if not ns > 0:
         raise ValueError("look_at: up is parallel to the view direction")
