@@ -13,6 +13,8 @@ import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { GLTFAnimationPointerExtension } from "@needle-tools/three-animation-pointer";
 
+let renderer = null;
+
 window.renderGlb = async (url, width, height, time) => {
   const loader = new GLTFLoader();
   loader.register((parser) => {
@@ -28,11 +30,12 @@ window.renderGlb = async (url, width, height, time) => {
   const gltf = await loader.loadAsync(url);
   const camera = gltf.cameras[0];
   if (!camera) throw new Error("the glb has no camera");
-  const renderer = new THREE.WebGLRenderer({ antialias: false, alpha: true, preserveDrawingBuffer: true });
+  // one renderer for every call: a page may hold only so many WebGL contexts
+  renderer ??= new THREE.WebGLRenderer({ antialias: false, alpha: true, preserveDrawingBuffer: true });
   renderer.setPixelRatio(1);
   renderer.setSize(width, height, false);
   renderer.setClearColor(0x000000, 0);
-  document.body.replaceChildren(renderer.domElement);
+  if (renderer.domElement.parentNode !== document.body) document.body.replaceChildren(renderer.domElement);
   const mixer = new THREE.AnimationMixer(gltf.scene);
   for (const clip of gltf.animations) {
     const action = mixer.clipAction(clip);
@@ -48,7 +51,13 @@ window.renderGlb = async (url, width, height, time) => {
   gltf.scene.updateMatrixWorld(true);
   renderer.render(gltf.scene, camera);
   const png = renderer.domElement.toDataURL("image/png");
-  renderer.dispose();
+  gltf.scene.traverse((object) => {  // free this glb's GPU objects; the renderer stays
+    if (object.geometry) object.geometry.dispose();
+    if (object.material) {
+      if (object.material.map) object.material.map.dispose();
+      object.material.dispose();
+    }
+  });
   return png;
 };
 // glTF's T · R · S of a texture's offset, rotation and repeat (GLTFLoader's KHR_texture_transform)
