@@ -22,13 +22,13 @@ from __future__ import annotations
 import math
 import struct
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygltflib as gl
 from numpy.typing import ArrayLike, NDArray
-from trimesh import transformations as tt
 
 from renderer import texgen
 from renderer import transforms as tf
@@ -36,6 +36,15 @@ from renderer.effects.base import GltfCarrier, GltfNode
 from renderer.effects.matrix import trs_of
 from renderer.effects.registry import effect_of
 from renderer.env import view_matrix
+from renderer.export.gltf_math import (
+    FLIP,
+    camera_of_projection,
+    decompose,
+    fits,
+    inverse_affine,
+    lens_values,
+    transform_keys,
+)
 from renderer.textures import Texture, linear_to_srgb
 from schemas import SceneError
 from schemas.camera import LookAtCamera
@@ -49,9 +58,6 @@ if TYPE_CHECKING:
 F64 = NDArray[np.float64]
 
 GLB = "scene.glb"
-F32_MAX = float(np.finfo(np.float32).max)
-FLIP = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
-"""F: GL texture space (t up) ↔ glTF's (v down); its own inverse."""
 
 WRAP = {"repeat": gl.REPEAT, "mirror": gl.MIRRORED_REPEAT, "edge": gl.CLAMP_TO_EDGE}
 MIN_FILTER = {"nearest": gl.NEAREST, "linear": gl.LINEAR, "trilinear": gl.LINEAR_MIPMAP_LINEAR}
@@ -103,26 +109,6 @@ class _Buffer:
         return len(self.doc.accessors) - 1
 
 
-def _inverse(m: F64) -> F64:
-    """The inverse of an affine 4×4: exact for a rigid one (R^T, −R^T t), general otherwise
-    (beyond float64: inf, refused by the range checks)."""
-    r = m[:3, :3]
-    if np.abs(r.T @ r - np.eye(3)).max() < 1e-12 and np.all(m[3] == (0.0, 0.0, 0.0, 1.0)):
-        out = np.eye(4)
-        out[:3, :3] = r.T
-        with np.errstate(over="ignore", invalid="ignore"):
-            out[:3, 3] = -(r.T @ m[:3, 3])
-        return out
-    with np.errstate(over="ignore", invalid="ignore"):
-        return np.asarray(np.linalg.inv(m), dtype=np.float64)
-
-
-def fits(a: ArrayLike) -> bool:
-    """Whether every value is finite and within float32's range (what glTF stores)."""
-    v = np.asarray(a, dtype=np.float64)
-    return bool(v.size == 0 or (np.all(np.isfinite(v)) and np.abs(v).max() <= F32_MAX))
-
-
 def _f32(a: ArrayLike, pointer: str, what: str) -> NDArray[np.float32]:
     """``a`` as float32, or a SceneError at ``pointer`` where glTF's float32 cannot hold it."""
     v = np.asarray(a, dtype=np.float64)
@@ -158,49 +144,6 @@ def texture_transform(a: F64, pointer: str = "") -> dict[str, Any]:
     return out
 
 
-def _keys(transforms: tuple[F64, ...]) -> dict[str, F64]:
-    """Per key, the transform's offset (VEC2), rotation (unwrapped, SCALAR) and scale (VEC2),
-    for the properties that change between keys."""
-    parts = [trs_of(a) for a in transforms]
-    if any(p is None for p in parts):
-        raise ValueError("a texture matrix with shear has no KHR_texture_transform")
-    offsets = np.array([(FLIP @ a @ FLIP)[:2, 2] for a in transforms])
-    rotation = np.unwrap(np.array([p[1] for p in parts if p is not None]))
-    scales = np.array([p[2] for p in parts if p is not None])
-    out = {}
-    for name, values in (("offset", offsets), ("rotation", rotation), ("scale", scales)):
-        # one that changes by more than rounding between keys (a decomposed constant scale
-        # differs in its last bits)
-        if np.ptp(values, axis=0).max() > 1e-12 * max(1.0, float(np.abs(values).max())):
-            out[name] = np.asarray(values, dtype=np.float64)
-    return out
-
-
-def decompose(m: F64) -> tuple[F64, F64, F64] | None:
-    """(translation, rotation quaternion x y z w, scale) of an affine 4×4 = T · R · S, or None
-    where it has shear or a projective row (a glTF node cannot hold it)."""
-    if np.any(m[3] != (0.0, 0.0, 0.0, 1.0)):
-        return None
-    lin = m[:3, :3]
-    top = float(np.abs(lin).max())
-    if not top > 0:
-        return None
-    with np.errstate(over="ignore"):  # beyond float64: inf, refused by the caller's range check
-        scale = np.linalg.norm(lin / top, axis=0) * top
-    if not np.all(scale > 0) or not np.all(np.isfinite(scale)):
-        return None
-    if np.linalg.det(lin) < 0:
-        scale[0] = -scale[0]
-    rot = lin / scale
-    if np.abs(rot.T @ rot - np.eye(3)).max() > 1e-6:
-        return None
-    r4 = np.eye(4)
-    r4[:3, :3] = rot
-    w, x, y, z = tt.quaternion_from_matrix(r4)  # type: ignore[no-untyped-call]
-    q = np.array([x, y, z, w]) / math.sqrt(w * w + x * x + y * y + z * z)
-    return m[:3, 3].copy(), q, scale
-
-
 def _node_trs(node: gl.Node, m: F64, pointer: str, what: str) -> bool:
     """``node``'s translation, rotation and scale from ``m``; False where a node cannot hold
     it (shear); a SceneError at ``pointer`` where float32 cannot."""
@@ -218,51 +161,6 @@ def _node_trs(node: gl.Node, m: F64, pointer: str, what: str) -> bool:
     return True
 
 
-def _projection(proj: F64) -> gl.Camera | None:
-    """A glTF camera of a GL projection matrix (symmetric perspective or orthographic, as
-    ``renderer.transforms`` builds them), or None where glTF cannot hold it."""
-    p = proj
-    off = [p[0, 1], p[0, 2], p[1, 0], p[1, 2], p[2, 0], p[2, 1], p[0, 3], p[1, 3]]
-    if np.any(np.abs(off) > 1e-12) or p[0, 0] <= 0 or p[1, 1] <= 0:
-        return None
-    if tuple(p[3]) == (0.0, 0.0, -1.0, 0.0):
-        a, b = p[2, 2], p[2, 3]  # (n + f)/(n − f), 2nf/(n − f)
-        near, far = b / (a - 1.0), b / (a + 1.0)
-        if not (0 < near < far and math.isfinite(far)):
-            return None
-        return gl.Camera(
-            type="perspective",
-            perspective=gl.Perspective(
-                yfov=2.0 * math.atan(1.0 / p[1, 1]),
-                aspectRatio=float(p[1, 1] / p[0, 0]),
-                znear=float(near),
-                zfar=float(far),
-            ),
-        )
-    if tuple(p[3]) == (0.0, 0.0, 0.0, 1.0) and p[2, 2] < 0:
-        # glOrtho: p22 = −2/(f − n), p23 = −(f + n)/(f − n)
-        near, far = (p[2, 3] + 1.0) / p[2, 2], (p[2, 3] - 1.0) / p[2, 2]
-        if not 0 <= near < far:
-            return None
-        return gl.Camera(
-            type="orthographic",
-            orthographic=gl.Orthographic(
-                xmag=float(1.0 / p[0, 0]), ymag=float(1.0 / p[1, 1]), znear=near, zfar=far
-            ),
-        )
-    return None
-
-
-def _lens(camera: gl.Camera) -> list[float]:
-    """A camera's numbers (field, aspect or magnification, near, far)."""
-    if camera.perspective is not None:
-        p = camera.perspective
-        return [p.yfov, p.aspectRatio or 1.0, p.znear, p.zfar or 0.0]
-    o = camera.orthographic
-    assert o is not None
-    return [o.xmag, o.ymag, o.znear, o.zfar]
-
-
 def _png(tex: Texture) -> tuple[bytes, bool]:
     """The texture as an sRGB 8-bit PNG, top row first (glTF's image orientation), and
     whether any texel is not opaque."""
@@ -276,6 +174,19 @@ def _png(tex: Texture) -> tuple[bytes, bool]:
         path = Path(tmp) / "texture.png"
         write_png_oiio(path, pixels, 6)
         return path.read_bytes(), bool(pixels[..., 3].min() < 255)
+
+
+@dataclass(frozen=True)
+class _Base:
+    """The layer in the material's baseColorTexture: its index, its glTF texture and uv set,
+    how it travels, and whether its image has texels that are not opaque."""
+
+    index: int
+    layer: LayerBase
+    texture: int
+    tex_coord: int
+    carrier: GltfCarrier
+    alpha: bool
 
 
 class _Writer:
@@ -389,7 +300,7 @@ class _Writer:
 
     # ---- layers ---------------------------------------------------------------------------
 
-    def layers(self) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
+    def layers(self) -> tuple[list[dict[str, Any]], _Base | None]:
         """Each layer's carrier written; its description for extras; the baseColorTexture."""
         times = self.scene.times()
         described, base = [], None
@@ -408,8 +319,7 @@ class _Writer:
                 if len(carrier.transforms) > 1:
                     gltf["keys"] = len(carrier.transforms)
                 if base is None:
-                    base = {"index": i, "layer": layer, "texture": texture, "texCoord": k,
-                            "carrier": carrier, "alpha": alpha}  # fmt: skip
+                    base = _Base(i, layer, texture, k, carrier, alpha)
                     gltf["as"] = "baseColorTexture"
                 else:
                     gltf["as"] = f"TEXCOORD_{k}"
@@ -431,7 +341,7 @@ class _Writer:
             described.append({"index": i, **layer.model_dump(mode="json"), "gltf": gltf})
         return described, base
 
-    def material(self, base: dict[str, Any] | None) -> tuple[bool, str | None]:
+    def material(self, base: _Base | None) -> tuple[bool, str | None]:
         """The unlit material; whether its colour is Texgen's exactly (for a single layer),
         and why not."""
         self.extension(UNLIT)
@@ -440,12 +350,12 @@ class _Writer:
         exact, why = True, None
         blend = colour[3] < 1.0
         if base is not None:
-            layer: LayerBase = base["layer"]
-            info = gl.TextureInfo(index=base["texture"], texCoord=base["texCoord"] or None)
-            transforms = base["carrier"].transforms
+            layer = base.layer
+            info = gl.TextureInfo(index=base.texture, texCoord=base.tex_coord or None)
+            transforms = base.carrier.transforms
             if transforms:
                 self.extension(TRANSFORM)
-                transform = texture_transform(transforms[0], f"/layers/{base['index']}")
+                transform = texture_transform(transforms[0], f"/layers/{base.index}")
                 info.extensions = {TRANSFORM: transform}
             pbr.baseColorTexture = info
             if layer.combine == "replace" and layer.strength >= 1.0:
@@ -453,14 +363,11 @@ class _Writer:
                 blend = False
             elif not (layer.combine == "modulate" and layer.strength == 1.0):
                 exact = False
-                why = (
-                    f"layer {base['index']} combines by {layer.combine}"
-                    f" at strength {layer.strength}"
-                )
+                why = f"layer {base.index} combines by {layer.combine} at strength {layer.strength}"
             if layer.address == "border":
                 exact = False
-                why = f"layer {base['index']} uses a border colour (glTF clamps to the edge)"
-            blend = blend or base["alpha"]
+                why = f"layer {base.index} uses a border colour (glTF clamps to the edge)"
+            blend = blend or base.alpha
         clamped = [min(max(c, 0.0), 1.0) for c in colour]  # glTF's factor is in [0, 1]
         if clamped != colour:
             exact, why = False, "base_color is outside [0, 1], which glTF's factor cannot hold"
@@ -483,31 +390,24 @@ class _Writer:
     def camera(self) -> None:
         scene, env = self.scene, self.inputs.env
         out = scene.output
+        cam: dict[str, Any] | None
         if isinstance(scene.camera, LookAtCamera):  # the scene's own numbers, not re-derived
             c = scene.camera
-            cam: gl.Camera | None = gl.Camera(
-                type="perspective",
-                perspective=gl.Perspective(
-                    yfov=math.radians(c.fov_y_deg),
-                    aspectRatio=c.aspect or out.width / out.height,
-                    znear=c.near,
-                    zfar=c.far,
-                ),
-            )
+            aspect = c.aspect or out.width / out.height
+            lens = {"yfov": math.radians(c.fov_y_deg), "aspectRatio": aspect,
+                    "znear": c.near, "zfar": c.far}  # fmt: skip
+            cam = {"type": "perspective", "perspective": lens}
+            _f32(lens_values(cam), "/camera", "the camera's lens")
         else:
-            cam = _projection(env.proj)
-        world = _inverse(env.view)
-        node = gl.Node(name="camera")
-        if cam is not None:
-            if isinstance(scene.camera, LookAtCamera):
-                _f32(_lens(cam), "/camera", "the camera's lens")
-            elif not fits(_lens(cam)):
+            cam = camera_of_projection(env.proj)
+            if cam is not None and not fits(lens_values(cam)):
                 cam = None  # derived from the matrix: no camera rather than none of the rest
+        node = gl.Node(name="camera")
+        world = inverse_affine(env.view)
         if cam is None or not _node_trs(node, world, "/camera", "the camera's pose"):
             self.notes.append("the camera's matrices are not a glTF camera: no camera node")
             return
-        cam.name = "camera"
-        self.doc.cameras.append(cam)
+        self.doc.cameras.append(gl.Camera.from_dict({**cam, "name": "camera"}))
         node.camera = len(self.doc.cameras) - 1
         index = self.node(node)
         orbit = scene.orbit()
@@ -522,7 +422,7 @@ class _Writer:
             self.notes.append(
                 "the turntable is keyed at frame / fps (its frame times do not increase)"
             )
-        parts = [decompose(_inverse(view_matrix(self.scene, k))) for k in range(len(times))]
+        parts = [decompose(inverse_affine(view_matrix(self.scene, k))) for k in range(len(times))]
         assert all(p is not None for p in parts)
         t = _f32([p[0] for p in parts if p is not None], "/camera/orbit", "the turntable's eye")
         q = np.array([p[1] for p in parts if p is not None])
@@ -551,11 +451,10 @@ class _Writer:
     def layer_node(self, i: int, node: GltfNode) -> dict[str, Any]:
         """A layer's own node (a projector: its pose, a camera of its frustum)."""
         name = f"layer{i}"
-        camera = gl.Camera.from_dict({**node.camera, "name": name})
-        self.doc.cameras.append(camera)
+        _f32(lens_values(node.camera), f"/layers/{i}", "its frustum")
+        self.doc.cameras.append(gl.Camera.from_dict({**node.camera, "name": name}))
         out = gl.Node(name=name, camera=len(self.doc.cameras) - 1)
         _node_trs(out, node.pose, f"/layers/{i}", "its node's pose")
-        _f32(_lens(camera), f"/layers/{i}", "its frustum")
         out.extras = {"texgen": {"layer": i, **node.extras}}
         return {"node": self.node(out), "layer": i, **node.extras}
 
@@ -575,21 +474,20 @@ class _Writer:
     def time_accessor(self, times: F64) -> int:
         return self.buf.accessor(_f32(times, "/frames", "a frame time"), gl.SCALAR, bounds=True)
 
-    def animate(self, base: dict[str, Any] | None) -> None:
-        if base is None or len(base["carrier"].transforms) < 2:
+    def animate(self, base: _Base | None) -> None:
+        if base is None or len(base.carrier.transforms) < 2:
             return
         times = self.key_times(self.scene.times())
         if times is None:
             self.notes.append(
-                f"layer {base['index']} moves but its frame times do not increase as float32"
+                f"layer {base.index} moves but its frame times do not increase as float32"
                 " keys: not animated"
             )
             return
-        keys = _keys(base["carrier"].transforms)
+        keys = transform_keys(base.carrier.transforms)
         if not all(fits(v) for v in keys.values()):
             self.notes.append(
-                f"layer {base['index']}'s texture transform leaves float32 between keys:"
-                " not animated"
+                f"layer {base.index}'s texture transform leaves float32 between keys: not animated"
             )
             return
         # the textureInfo carries the frame-0 transform (``{}`` when it is the identity);
@@ -611,7 +509,7 @@ class _Writer:
             channels.append(gl.AnimationChannel(sampler=len(samplers) - 1, target=target))
         self.extension(POINTER)
         self.doc.animations.append(
-            gl.Animation(name=f"layer{base['index']}", channels=channels, samplers=samplers)
+            gl.Animation(name=f"layer{base.index}", channels=channels, samplers=samplers)
         )
 
     # ---- the whole file -------------------------------------------------------------------
@@ -636,7 +534,7 @@ class _Writer:
                 "output": {"width": scene.output.width, "height": scene.output.height},
                 "base_color": list(scene.base_color),
                 "layers": described,
-                "base_color_texture": None if base is None else base["index"],
+                "base_color_texture": None if base is None else base.index,
                 "exact_colour": exact and len(scene.layers) <= 1,
                 "why_not_exact": why
                 if why
