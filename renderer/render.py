@@ -21,6 +21,13 @@ from schemas.output import GLB
 __all__ = ["RenderCancelledError", "render_scene", "texcoords_only"]
 
 
+def draws_frames(scene: Scene) -> bool:
+    """Whether a job draws its frames: some output holds pixels (a frame or an animation
+    format), or the accuracy report compares them. A scene that asks only for scene.glb and
+    the coordinates draws none (frame 0's QA mask is still drawn for the report)."""
+    return any(f != GLB for f in scene.output.formats) or scene.report.accuracy
+
+
 def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.LayerCoords]:
     times = scene.times()
     env_at = inputs.env_at if scene.orbit() is not None else None
@@ -74,6 +81,8 @@ def render_scene(
     check_export(scene, len(inputs.mesh.positions), limits)
     times = scene.times()
     unique = times if scene.animated() else times[:1]
+    if not draws_frames(scene):  # only scene.glb (and the coordinates): no frame is drawn
+        unique = []
     frames, gl, qa_mask, accuracy = _draw(
         scene, inputs, unique, out_dir, timings, progress, cancelled, png_compression,
         encode_threads,

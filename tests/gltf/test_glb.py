@@ -372,3 +372,23 @@ def test_texgen_render_of_the_matrix_example_with_glb(tmp_path: Path, validate: 
     assert pointers == {"offset", "rotation"}  # the scroll, and the spin about the centre
     keys = g.accessor(anim["samplers"][0]["input"])
     assert np.allclose(keys, np.arange(8) / 8)
+
+
+def test_a_glb_only_job_draws_no_frames(assets: Path, tmp_path: Path, validate: Validate) -> None:
+    """Only what the scene calls for: formats ["glb"] writes scene.glb and the report — its QA
+    from frame 0's mask — and draws none of its frames."""
+    from renderer.render import render_scene
+
+    doc = spot_scene(assets, SCROLL_LAYER, frames={"count": 6, "fps": 6})
+    doc["output"] = {**doc["output"], "formats": ["glb"]}
+    report = render_scene(parse_scene(doc), tmp_path)
+    files = {p.name for p in tmp_path.iterdir()}
+    assert files == {"scene.glb", "report.json"}
+    assert report["frames"] == {"requested": 6, "rendered": 0, "reused": 6}
+    assert report["timings_ms"].get("render", 0) == 0
+    assert report["layers"][0]["coverage_pct"] > 0  # the QA mask was drawn
+    assert_valid(validate(tmp_path / "scene.glb"))
+    assert len(Glb(tmp_path / "scene.glb").json["animations"]) == 1
+
+
+SCROLL_LAYER = {"effect": "matrix", "texture": "spot", "scroll_per_s": [0.5, 0.0]}
