@@ -68,16 +68,21 @@ def unwrapped(layer: MatrixLayer, matrices: list[F64]) -> tuple[F64, ...]:
     return tuple(out)
 
 
+def source_selection(layer: MatrixLayer, env: Env) -> F64:
+    """The 4×4 whose first two rows take the homogeneous source vector to the (s, t) that
+    A(t) transforms: the uncentred object position, the eye position, or the vector as is."""
+    if layer.source == "position_object":
+        return tf.translate(env.mesh.center)
+    if layer.source == "position_eye":
+        return env.modelview
+    return np.eye(4)
+
+
 def matrix_k(layer: MatrixLayer, env: Env, t: float) -> F64:
     """K (2, 4): (s', t') = K · src4, with src4 the homogeneous source vector the shader reads
     (uv as (s, t, 0, 1); centred position; unit object or eye normal)."""
     a = uv_matrix(layer, t)
-    if layer.source == "position_object":
-        sel = tf.translate(env.mesh.center)
-    elif layer.source == "position_eye":
-        sel = env.modelview
-    else:
-        sel = np.eye(4)
+    sel = source_selection(layer, env)
     k = a[:2, :2] @ sel[:2, :]
     k[:, 3] += a[:2, 2]
     return k
@@ -133,13 +138,8 @@ class MatrixEffect(Effect[MatrixLayer, MatrixOptions]):
         into the set; its motion stays a transform."""
         keys = times if layer.animated() and len(times) > 1 else times[:1]
         parts = [uv_parts(layer, t) for t in keys]
-        sel = np.eye(4)
-        if layer.source == "position_object":
-            sel = tf.translate(env.mesh.center)
-        elif layer.source == "position_eye":
-            sel = env.modelview
         src = matrix_source(layer, env)
-        uv = None if layer.source == "uv" else src @ sel[:2, :].T
+        uv = None if layer.source == "uv" else src @ source_selection(layer, env)[:2, :].T
         note = None
         if layer.matrix is None or trs_of(np.array(layer.matrix)) is not None:
             matrices = [anim @ base for anim, base in parts]

@@ -35,10 +35,15 @@ class ProjectorOptions:
         return self.backface == "normal" and self.projection == "perspective"
 
 
+def projector_aspect(layer: ProjectorLayer, env: Env) -> float:
+    """The frustum's width / height: ``aspect``, else the texture's."""
+    tex = env.textures[layer.texture]
+    return layer.aspect or tex.width / tex.height
+
+
 def projector_matrices(layer: ProjectorLayer, env: Env) -> tuple[F64, F64, F64]:
     """(texmat = B·P·L·M_c, projview = L·M_c, projnormal = N(L·M))."""
-    tex = env.textures[layer.texture]
-    aspect = layer.aspect or tex.width / tex.height
+    aspect = projector_aspect(layer, env)
     view = tf.look_at(layer.eye, layer.target, layer.up)
     if layer.projection == "perspective":
         proj = tf.perspective(layer.fov_y_deg, aspect, layer.near, layer.far)
@@ -120,18 +125,15 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
     def gltf(self, layer: ProjectorLayer, env: Env, coords: F64, times: list[float]) -> GltfCarrier:
         """The raw (s, t, r, q) per vertex (glTF cannot divide by q per fragment), and a node
         at the projector's pose with a camera of its frustum."""
-        tex = env.textures[layer.texture]
-        aspect = layer.aspect or tex.width / tex.height
+        aspect = projector_aspect(layer, env)
         near, far = layer.near, layer.far
-        camera: dict[str, Any]
         if layer.projection == "perspective":
             yfov = math.radians(layer.fov_y_deg)
             lens = {"yfov": yfov, "aspectRatio": aspect, "znear": near, "zfar": far}
-            camera = {"type": layer.projection, layer.projection: lens}
         else:
             h = layer.height / 2
             lens = {"xmag": h * aspect, "ymag": h, "znear": near, "zfar": far}
-            camera = {"type": layer.projection, layer.projection: lens}
+        camera = {"type": layer.projection, layer.projection: lens}
         pose = np.eye(4)  # the inverse of the projector's rigid view: R^T, and the eye
         pose[:3, :3] = tf.look_at(layer.eye, layer.target, layer.up)[:3, :3].T
         pose[:3, 3] = layer.eye
