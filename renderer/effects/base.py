@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar, Generic, TypeVar
+from typing import Any, ClassVar, Generic, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -92,7 +92,7 @@ class GltfCarrier:
     ``_TEXGEN_<attribute>_<i>``. ``note``: why, where the layer travels otherwise than its
     effect's natural way. ``node``: a node of its own (a projector's pose and frustum)."""
 
-    kind: str  # "uv" | "attribute"
+    kind: Literal["uv", "attribute"]
     uv: F64 | None = None
     transforms: tuple[F64, ...] = ()
     attribute: str = ""

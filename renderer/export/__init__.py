@@ -76,8 +76,7 @@ def compute(
     return out
 
 
-from renderer.export.glb import GLB as GLB_FILE  # noqa: E402
-from renderer.export.glb import write_glb  # noqa: E402
+from renderer.export.glb import GLB_FILE, write_glb  # noqa: E402
 from renderer.export.json import write_json  # noqa: E402
 from renderer.export.npz import write_npz  # noqa: E402
 

@@ -45,6 +45,7 @@ from renderer.export.gltf_math import (
     lens_values,
     transform_keys,
 )
+from renderer.meshes import unit_normals
 from renderer.textures import Texture, linear_to_srgb
 from schemas import SceneError
 from schemas.camera import LookAtCamera
@@ -57,7 +58,7 @@ if TYPE_CHECKING:
 
 F64 = NDArray[np.float64]
 
-GLB = "scene.glb"
+GLB_FILE = "scene.glb"
 
 WRAP = {"repeat": gl.REPEAT, "mirror": gl.MIRRORED_REPEAT, "edge": gl.CLAMP_TO_EDGE}
 MIN_FILTER = {"nearest": gl.NEAREST, "linear": gl.LINEAR, "trilinear": gl.LINEAR_MIPMAP_LINEAR}
@@ -161,6 +162,18 @@ def _node_trs(node: gl.Node, m: F64, pointer: str, what: str) -> bool:
     return True
 
 
+def key_times(times: list[float]) -> F64 | None:
+    """The frame times as glTF key times (from 0: a negative start is shifted, and said so in
+    extras), or None where they do not increase strictly as float32."""
+    t = np.asarray(times, dtype=np.float64)
+    if len(t) < 2 or not np.all(np.diff(t) > 0):
+        return None
+    t = t - min(t[0], 0.0)
+    if not fits(t) or not np.all(np.diff(t.astype(np.float32)) > 0):
+        return None
+    return np.asarray(t, dtype=np.float64)
+
+
 def _png(tex: Texture) -> tuple[bytes, bool]:
     """The texture as an sRGB 8-bit PNG, top row first (glTF's image orientation), and
     whether any texel is not opaque."""
@@ -186,6 +199,7 @@ class _Base:
     texture: int
     tex_coord: int
     carrier: GltfCarrier
+    transform: dict[str, Any] | None  # KHR_texture_transform at frame 0, None: none
     alpha: bool
 
 
@@ -204,6 +218,9 @@ class _Writer:
         self.notes: list[str] = []
         self.images: dict[str, tuple[int, bool]] = {}  # texture name → (image, alpha)
         self.textures: dict[tuple[str, str, str], tuple[int, bool]] = {}  # + its sampler
+        self.pending_nodes: list[tuple[int, GltfNode]] = []  # added after the scene's camera
+        self.keys = key_times(scene.times())
+        self.time_inputs: dict[bytes, int] = {}  # key times → their accessor
 
     def extension(self, name: str) -> None:
         if name not in self.used:
@@ -225,9 +242,7 @@ class _Writer:
         baked = False
         if not _node_trs(node, model, "/model", "the model matrix"):  # shear: bake it
             positions = (texgen.homogeneous(positions) @ model.T)[:, :3]
-            n = normals @ tf.normal_matrix(model)[:3, :3].T
-            length = np.linalg.norm(n, axis=1, keepdims=True)
-            normals = np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+            normals = unit_normals(normals @ tf.normal_matrix(model)[:3, :3].T)
             self.notes.append("the model matrix has shear: baked into POSITION and NORMAL")
             baked = True
         self.node(node)
@@ -304,7 +319,6 @@ class _Writer:
         """Each layer's carrier written; its description for extras; the baseColorTexture."""
         times = self.scene.times()
         described, base = [], None
-        self.pending_nodes: list[tuple[int, GltfNode]] = []
         for i, layer in enumerate(self.scene.layers):
             effect = effect_of(layer)
             carrier: GltfCarrier = effect.gltf(layer, self.inputs.env, self.frame0[i], times)
@@ -314,12 +328,14 @@ class _Writer:
             if carrier.kind == "uv":
                 k = 0 if carrier.uv is None else self.uv_set(carrier.uv, pointer)
                 gltf["texCoord"] = k
+                transform = None
                 if carrier.transforms:
-                    gltf[TRANSFORM] = texture_transform(carrier.transforms[0], pointer)
+                    transform = texture_transform(carrier.transforms[0], pointer)
+                    gltf[TRANSFORM] = transform
                 if len(carrier.transforms) > 1:
                     gltf["keys"] = len(carrier.transforms)
                 if base is None:
-                    base = _Base(i, layer, texture, k, carrier, alpha)
+                    base = _Base(i, layer, texture, k, carrier, transform, alpha)
                     gltf["as"] = "baseColorTexture"
                 else:
                     gltf["as"] = f"TEXCOORD_{k}"
@@ -352,11 +368,9 @@ class _Writer:
         if base is not None:
             layer = base.layer
             info = gl.TextureInfo(index=base.texture, texCoord=base.tex_coord or None)
-            transforms = base.carrier.transforms
-            if transforms:
+            if base.transform is not None:
                 self.extension(TRANSFORM)
-                transform = texture_transform(transforms[0], f"/layers/{base.index}")
-                info.extensions = {TRANSFORM: transform}
+                info.extensions = {TRANSFORM: base.transform}
             pbr.baseColorTexture = info
             if layer.combine == "replace" and layer.strength >= 1.0:
                 colour = [1.0, 1.0, 1.0, 1.0]
@@ -416,7 +430,7 @@ class _Writer:
 
     def orbit(self, node: int) -> None:
         """A turntable: the camera node's translation and rotation at each frame's time."""
-        times = self.key_times(self.scene.times())
+        times = self.keys
         if times is None:
             times = np.arange(len(self.scene.times()), dtype=np.float64) / self.scene.fps()
             self.notes.append(
@@ -460,24 +474,18 @@ class _Writer:
 
     # ---- animation of the base texture ----------------------------------------------------
 
-    def key_times(self, times: list[float]) -> F64 | None:
-        """The frame times as glTF key times (from 0: a negative start is shifted, and said
-        so in extras), or None where they do not increase strictly as float32."""
-        t = np.asarray(times, dtype=np.float64)
-        if len(t) < 2 or not np.all(np.diff(t) > 0):
-            return None
-        t = t - min(t[0], 0.0)
-        if not fits(t) or not np.all(np.diff(t.astype(np.float32)) > 0):
-            return None
-        return np.asarray(t, dtype=np.float64)
-
     def time_accessor(self, times: F64) -> int:
-        return self.buf.accessor(_f32(times, "/frames", "a frame time"), gl.SCALAR, bounds=True)
+        """The accessor of these key times, written once for every animation that uses them."""
+        key = times.tobytes()
+        if key not in self.time_inputs:
+            data = _f32(times, "/frames", "a frame time")
+            self.time_inputs[key] = self.buf.accessor(data, gl.SCALAR, bounds=True)
+        return self.time_inputs[key]
 
     def animate(self, base: _Base | None) -> None:
         if base is None or len(base.carrier.transforms) < 2:
             return
-        times = self.key_times(self.scene.times())
+        times = self.keys
         if times is None:
             self.notes.append(
                 f"layer {base.index} moves but its frame times do not increase as float32"
@@ -524,9 +532,8 @@ class _Writer:
         nodes = [self.layer_node(i, n) for i, n in self.pending_nodes]
         self.animate(base)
         times = scene.times()
-        t0 = min(times[0], 0.0) if self.key_times(times) is not None else 0.0
-        if t0 < 0:
-            self.notes.append(f"key times are the frame times minus {t0}")
+        if self.doc.animations and self.keys is not None and times[0] < 0:
+            self.notes.append(f"key times are the frame times minus {times[0]}")
         self.doc.extras = {
             "texgen": {
                 "frames": len(times),
@@ -582,4 +589,4 @@ def save(path: Path, doc: gl.GLTF2, blob: bytearray) -> None:
         f.write(blob)
 
 
-__all__ = ["GLB", "decompose", "texture_transform", "write_glb"]
+__all__ = ["GLB_FILE", "decompose", "texture_transform", "write_glb"]
