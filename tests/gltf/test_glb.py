@@ -83,7 +83,7 @@ def test_texture_transform_parameters(assets: Path, tmp_path: Path, validate: Va
     (o_x − s_y sin θ, 1 − o_y − s_y cos θ), rotation θ, scale s (as Blender's exporter writes
     it); a viewer's T · R · S of them on TEXCOORD_0 gives the exported coordinates."""
     g, _inputs, coords = write(spot_scene(assets, MATRIX), tmp_path, validate)
-    a = uv_matrix(MatrixLayer.model_validate_json(_json(MATRIX)), 0.0)
+    a = uv_matrix(MatrixLayer.model_validate_json(json.dumps(MATRIX)), 0.0)
     o, theta, s = trs_of(a)  # type: ignore[misc]
     transform = g.base_texture["extensions"]["KHR_texture_transform"]
     assert transform["rotation"] == pytest.approx(theta) and theta == pytest.approx(
@@ -98,10 +98,6 @@ def test_texture_transform_parameters(assets: Path, tmp_path: Path, validate: Va
     assert "KHR_texture_transform" in g.json["extensionsUsed"]
     assert "KHR_materials_unlit" in g.json["materials"][0]["extensions"]
     assert g.texgen["exact_colour"] is True
-
-
-def _json(layer: dict[str, Any]) -> str:
-    return json.dumps(layer)
 
 
 def test_shear_falls_back_to_a_bake(assets: Path, tmp_path: Path, validate: Validate) -> None:
@@ -231,6 +227,17 @@ def test_turntable_is_the_camera_node_animation(tmp_path: Path, validate: Valida
     assert np.allclose(eyes, [[0, 1, 3], [3, 1, 0], [0, 1, -3], [-3, 1, 0]], atol=1e-5)
     keys = g.accessor(translation["input"])
     assert np.allclose(keys, np.arange(4) / 24.0)
+
+
+def test_animations_share_their_key_times(assets: Path, tmp_path: Path, validate: Validate) -> None:
+    """A turntable and a moving layer over the same frame times read one input accessor."""
+    scroll = {"effect": "matrix", "texture": "spot", "scroll_per_s": [0.5, 0.0]}
+    doc = spot_scene(assets, scroll, frames={"times": [0.0, 0.25, 0.5]})
+    doc["camera"] = {**doc["camera"], "orbit": {"frames": 3}}
+    g, _, _ = write(doc, tmp_path, validate)
+    inputs = {s["input"] for a in g.json["animations"] for s in a["samplers"]}
+    assert len(g.json["animations"]) == 2 and len(inputs) == 1
+    assert g.accessor(inputs.pop()).tolist() == [0.0, 0.25, 0.5]
 
 
 def test_mesh_without_uvs_and_zero_normals(tmp_path: Path, validate: Validate) -> None:
