@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from tests.browser.driver import require, start_chrome
+from tests.gltf.scenes import read_rgba8
 
 TOOLS = Path(__file__).resolve().parents[2] / "tools" / "gltf"
 
@@ -110,14 +111,11 @@ def three(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Render]:
             f"/files/{name}", width, height, time,
         )  # fmt: skip
         assert url.startswith("data:image/png;base64,"), url
-        import OpenImageIO as oiio
-
         png = files / f"{name}.png"
         png.write_bytes(base64.b64decode(url.split(",", 1)[1]))
-        img = oiio.ImageBuf(str(png))
-        pixels = img.get_pixels(oiio.UINT8)
+        pixels = read_rgba8(png)
         assert pixels.shape == (height, width, 4), pixels.shape
-        return np.asarray(pixels)
+        return pixels
 
     yield render
     driver.quit()

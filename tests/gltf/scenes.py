@@ -3,11 +3,13 @@ wrong rotation direction, v flip or offset shows; and how to compare two frames.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from renderer import reference
 from tests.conftest import asset_mesh, asset_texture
 
 SIZE = 128
@@ -59,6 +61,14 @@ def psnr(a: np.ndarray, b: np.ndarray) -> tuple[float, int]:
     pixels that is."""
     both = erode((a[..., 3] == 255) & (b[..., 3] == 255), 1)
     n = int(both.sum())
-    diff = a[..., :3][both].astype(np.float64) - b[..., :3][both]
-    mse = float(np.mean(diff**2)) if n else float("inf")
-    return (float("inf") if mse == 0 else 10 * np.log10(255.0**2 / mse)), n
+    if n == 0:
+        return -math.inf, 0  # nothing in common: as far apart as frames get
+    diff = (a[..., :3][both].astype(np.float64) - b[..., :3][both]) / 255.0
+    return reference.psnr(math.sqrt(float(np.mean(diff**2)))), n
+
+
+def read_rgba8(path: Path) -> np.ndarray:
+    """A PNG's pixels, RGBA8 (h, w, 4), top row first."""
+    import OpenImageIO as oiio
+
+    return np.asarray(oiio.ImageBuf(str(path)).get_pixels(oiio.UINT8))

@@ -17,15 +17,13 @@ from renderer import example_scenes
 from renderer.render import render_scene
 from schemas.scene import parse_scene
 from tests.gltf.conftest import Render, Validate, assert_valid
-from tests.gltf.scenes import MATRIX, SCROLL, SIZE, SPHERE, psnr, spot_scene
+from tests.gltf.scenes import MATRIX, SCROLL, SIZE, SPHERE, psnr, read_rgba8, spot_scene
 
 TARGET_DB = 30.0
 
 
 def texgen_frame(path: Path, k: int = 0) -> np.ndarray:
-    import OpenImageIO as oiio
-
-    return np.asarray(oiio.ImageBuf(str(path / f"frame_{k:04d}.png")).get_pixels(oiio.UINT8))
+    return read_rgba8(path / f"frame_{k:04d}.png")
 
 
 def render_both(
