@@ -149,6 +149,21 @@ def uv_transform(
     return np.asarray(t1 @ r @ sc @ t0, dtype=np.float64)
 
 
+def trs_of(a: F64) -> tuple[F64, float, F64] | None:
+    """(offset, rotation θ, scale) with the 3×3 affine uv matrix ``a`` = T(offset) · R(θ) ·
+    S(scale), R(θ) counter-clockwise — ``uv_transform``'s form with the centre folded into the
+    offset — or None where its 2×2 part has shear (columns not orthogonal)."""
+    m = a[:2, :2]
+    sx = float(np.hypot(m[0, 0], m[1, 0]))
+    theta = float(np.arctan2(m[1, 0], m[0, 0])) if sx > 0 else float(np.arctan2(-m[0, 1], m[1, 1]))
+    c, s = np.cos(theta), np.sin(theta)
+    sy = float(-s * m[0, 1] + c * m[1, 1])
+    rebuilt = np.array([[c * sx, -s * sy], [s * sx, c * sy]])
+    if np.abs(rebuilt - m).max() > 1e-9 * max(1.0, float(np.abs(m).max())):
+        return None
+    return a[:2, 2].copy(), theta, np.array([sx, sy])
+
+
 def reduce_translation(a: F64, period: float) -> F64:
     """A 3×3 affine uv matrix with its translation reduced modulo ``period`` (in float64).
 

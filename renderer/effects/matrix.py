@@ -141,7 +141,7 @@ class MatrixEffect(Effect[MatrixLayer, MatrixOptions]):
         src = matrix_source(layer, env)
         uv = None if layer.source == "uv" else src @ source_selection(layer, env)[:2, :].T
         note = None
-        if layer.matrix is None or trs_of(np.array(layer.matrix)) is not None:
+        if layer.matrix is None or tf.trs_of(np.array(layer.matrix)) is not None:
             matrices = [anim @ base for anim, base in parts]
         else:
             base = parts[0][1]
@@ -154,20 +154,6 @@ class MatrixEffect(Effect[MatrixLayer, MatrixOptions]):
                 " for frame 0's camera" if self.view_dependent(layer) else ""
             )
         return GltfCarrier("uv", uv=uv, transforms=unwrapped(layer, matrices), note=note)
-
-
-def trs_of(a: F64) -> tuple[F64, float, F64] | None:
-    """(offset, rotation θ, scale) with the 3×3 affine ``a`` = T(offset) · R(θ) · S(scale),
-    R(θ) counter-clockwise, or None where its 2×2 part has shear (columns not orthogonal)."""
-    m = a[:2, :2]
-    sx = float(np.hypot(m[0, 0], m[1, 0]))
-    theta = float(np.arctan2(m[1, 0], m[0, 0])) if sx > 0 else float(np.arctan2(-m[0, 1], m[1, 1]))
-    c, s = np.cos(theta), np.sin(theta)
-    sy = float(-s * m[0, 1] + c * m[1, 1])
-    rebuilt = np.array([[c * sx, -s * sy], [s * sx, c * sy]])
-    if np.abs(rebuilt - m).max() > 1e-9 * max(1.0, float(np.abs(m).max())):
-        return None
-    return a[:2, 2].copy(), theta, np.array([sx, sy])
 
 
 EFFECT = MatrixEffect()

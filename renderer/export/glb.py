@@ -33,7 +33,6 @@ from numpy.typing import ArrayLike, NDArray
 from renderer import texgen
 from renderer import transforms as tf
 from renderer.effects.base import GltfCarrier, GltfNode
-from renderer.effects.matrix import trs_of
 from renderer.effects.registry import effect_of
 from renderer.env import view_matrix
 from renderer.export.gltf_math import (
@@ -47,6 +46,7 @@ from renderer.export.gltf_math import (
 )
 from renderer.meshes import unit_normals
 from renderer.textures import Texture, linear_to_srgb
+from renderer.transforms import trs_of
 from schemas import SceneError
 from schemas.camera import LookAtCamera
 from schemas.layers import LayerBase

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from trimesh import transformations as tt
 
-from renderer.effects.matrix import trs_of
+from renderer.transforms import trs_of
 
 F64 = NDArray[np.float64]
 

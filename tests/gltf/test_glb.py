@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 
 from renderer import example_scenes, export
 from renderer import transforms as tf
-from renderer.effects.matrix import trs_of, uv_matrix
+from renderer.effects.matrix import uv_matrix
 from renderer.inputs import load_inputs
 from schemas import SceneError
 from schemas.layers import MatrixLayer
@@ -84,7 +84,7 @@ def test_texture_transform_parameters(assets: Path, tmp_path: Path, validate: Va
     it); a viewer's T · R · S of them on TEXCOORD_0 gives the exported coordinates."""
     g, _inputs, coords = write(spot_scene(assets, MATRIX), tmp_path, validate)
     a = uv_matrix(MatrixLayer.model_validate_json(json.dumps(MATRIX)), 0.0)
-    o, theta, s = trs_of(a)  # type: ignore[misc]
+    o, theta, s = tf.trs_of(a)  # type: ignore[misc]
     transform = g.base_texture["extensions"]["KHR_texture_transform"]
     assert transform["rotation"] == pytest.approx(theta) and theta == pytest.approx(
         math.radians(25)

@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 from trimesh import transformations as tt
 
 from renderer import transforms as tf
-from renderer.effects.matrix import trs_of
 from renderer.export.gltf_math import (
     FLIP,
     camera_of_projection,
@@ -106,7 +105,7 @@ def test_transform_keys_unwrap_rotation_and_skip_constants() -> None:
     keys = transform_keys(tuple(mats))
     assert set(keys) == {"offset", "rotation"}  # scale 2 is constant: not keyed
     assert np.allclose(np.diff(keys["rotation"]), math.radians(170))  # no jump at ±π
-    assert trs_of(mats[0]) is not None
+    assert tf.trs_of(mats[0]) is not None
 
 
 def test_fits_is_float32s_range() -> None:
