@@ -13,6 +13,7 @@ from fastapi.openapi.utils import get_openapi
 
 from schemas import Limits, scene_json_schema
 from schemas.jobs import Problem, Texcoords
+from schemas.sweeps import SweepRequest
 from service import logs, problems
 from service.assets import AssetStore
 from service.backend import JobQueue, Store
@@ -44,7 +45,12 @@ def _openapi(app: FastAPI, limits: Limits) -> dict[str, Any]:
     scene = scene_json_schema(limits, ref_template=ref)
     comps.update(scene.pop("$defs", {}))
     comps["Scene"] = scene
-    for name, model in (("Problem", Problem), ("Texcoords", Texcoords)):
+    # models a route reads by hand (its openapi_extra names them by $ref)
+    for name, model in (
+        ("Problem", Problem),
+        ("Texcoords", Texcoords),
+        ("SweepRequest", SweepRequest),
+    ):
         schema = model.model_json_schema(ref_template=ref)
         comps.update(schema.pop("$defs", {}))
         comps[name] = schema

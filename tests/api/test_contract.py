@@ -118,3 +118,27 @@ print("ok", job.id)
     assert run.returncode == 0 and run.stdout.startswith("ok"), run.stdout + run.stderr
     typed = httpx.get(f"{server.url}/v1/jobs/{run.stdout.split()[1]}/texcoords.npz").content
     assert np.load(io.BytesIO(typed))["layer0"].shape[0] == 2
+
+
+def test_every_reference_in_the_document_resolves(server: Server) -> None:
+    """Every ``$ref`` of /openapi.json names a schema the document holds (a route whose body
+    schema is written by hand names its model: it must be registered, or clients and
+    schemathesis skip the body)."""
+    doc = httpx.get(f"{server.url}/openapi.json").json()
+    refs: set[str] = set()
+
+    def walk(node: object) -> None:
+        if isinstance(node, dict):
+            if isinstance(node.get("$ref"), str):
+                refs.add(node["$ref"])
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(doc)
+    schemas = doc["components"]["schemas"]
+    missing = sorted(r for r in refs if r.removeprefix("#/components/schemas/") not in schemas)
+    assert refs and missing == []
+    assert "#/components/schemas/SweepRequest" in refs
