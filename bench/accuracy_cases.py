@@ -142,6 +142,25 @@ def cases(assets: Path, size: int) -> list[Case]:
             {"scale": [0.45, 0.45, 0.45], "translate": [0, -0.6, 0]},
             0.0,
         ),
+        (
+            "teapot, environment (cube)",
+            {"data": b64(m / "teapot.obj"), "format": "obj"},
+            {
+                "pano": {"data": b64(t / "pisa.jpg")},
+                "env": {"convert": "pano", "from": "equirect", "to": "cube", "size": 128},
+            },
+            {"effect": "environment", "texture": "env", "mapping": "cube"},
+            {"scale": [0.45, 0.45, 0.45], "translate": [0, -0.6, 0]},
+            0.0,
+        ),
+        (
+            "teapot, environment (equirect)",
+            {"data": b64(m / "teapot.obj"), "format": "obj"},
+            {"pano": {"data": b64(t / "pisa.jpg")}},
+            {"effect": "environment", "texture": "pano", "mapping": "equirect"},
+            {"scale": [0.45, 0.45, 0.45], "translate": [0, -0.6, 0]},
+            0.0,
+        ),
     ]
     out = []
     for name, mesh, textures, layer, model, at in specs:

@@ -43,6 +43,7 @@ LAYERS: dict[str, dict[str, Any]] = {
         "backface": "none",
     },
     "sphere_map": {"effect": "sphere_map", "texture": "t", "mode": "reflection"},
+    "environment": {"effect": "environment", "texture": "t", "mapping": "equirect"},
 }
 
 

@@ -1,4 +1,6 @@
-"""``texgen``: render, texcoords, example, schema. Exit codes: 0 ok, 1 failure, 2 bad input."""
+"""``texgen``: render, texcoords, example, sweep, convert, schema.
+
+Exit codes: 0 ok, 1 failure, 2 bad input."""
 
 from __future__ import annotations
 
@@ -142,6 +144,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_convert(args: argparse.Namespace) -> int:
+    from renderer.envfiles import convert_file
+
+    written = convert_file(
+        args.input,
+        args.out,
+        args.from_,
+        args.to,
+        size=args.size,
+        linear=args.linear,
+        float32=args.float,
+    )
+    if not args.quiet:
+        print(f"wrote {', '.join(str(p) for p in written)}", file=sys.stderr)
+    return 0
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scene_json_schema(), indent=2))
     return 0
@@ -183,6 +202,24 @@ def parser() -> argparse.ArgumentParser:
     w.add_argument("-o", "--out", required=True, help="output directory")
     w.add_argument("-q", "--quiet", action="store_true")
     w.set_defaults(func=cmd_sweep)
+    c = sub.add_parser(
+        "convert", help="resample an environment map between layouts (float64, area-averaged)"
+    )
+    layouts = ["equirect", "cube", "dual_paraboloid", "sphere"]
+    c.add_argument("input", help="image file; a cube map: a path with {face} (px, nx, …)")
+    c.add_argument("-o", "--out", required=True, help=".png or .exr; a cube map: with {face}")
+    c.add_argument("--from", dest="from_", required=True, choices=layouts)
+    c.add_argument("--to", required=True, choices=layouts)
+    c.add_argument(
+        "--size",
+        type=int,
+        help="face side (cube), side (sphere) or height (2:1 maps);"
+        " default: about the input's texel count",
+    )
+    c.add_argument("--linear", action="store_true", help="8/16-bit input is linear, not sRGB")
+    c.add_argument("--float", action="store_true", help="EXR output as 32-bit float, not half")
+    c.add_argument("-q", "--quiet", action="store_true")
+    c.set_defaults(func=cmd_convert)
     s = sub.add_parser("schema", help="print the scene's JSON Schema")
     s.set_defaults(func=cmd_schema)
     b = sub.add_parser("bench", help="benchmarks that write reports")

@@ -11,11 +11,11 @@ from renderer.assets import AssetLookup, no_assets
 from renderer.effects.registry import effect_of
 from renderer.env import Env, make_env, view_matrix
 from renderer.meshes import Mesh, load_mesh
-from renderer.textures import Texture, load_texture
+from renderer.textures import Texture, load_texture, load_textures
 from schemas import DEFAULT_LIMITS, Limits, Scene, SceneError
 from schemas.errors import escape
 from schemas.mesh import BuiltinMesh, InlineMesh
-from schemas.texture import AssetTexture, DataTexture, SphereMapFrom
+from schemas.texture import AssetTexture, CubeFaces, DataTexture, SphereMapFrom
 
 
 @dataclass(frozen=True)
@@ -47,11 +47,7 @@ def load_inputs(
     mesh = load_mesh(scene.mesh, limits, assets)
     check_uvs(scene, mesh)
     used = {layer.texture for layer in scene.layers}
-    textures = {
-        name: load_texture(spec, f"/textures/{escape(name)}", limits, assets)
-        for name, spec in scene.textures.items()
-        if name in used
-    }
+    textures = load_textures(dict(scene.textures), used, limits, assets)
     return Inputs(mesh, textures, make_env(scene, mesh, textures), scene)
 
 
@@ -71,6 +67,8 @@ def check_inputs(
             spec, ptr = spec.sphere_map_from, ptr + "/sphere_map_from"
         if isinstance(spec, DataTexture | AssetTexture):
             load_texture(spec, ptr, limits, assets)
+        elif isinstance(spec, CubeFaces):  # the faces' sizes (a conversion's work waits)
+            load_textures(dict(scene.textures), {name}, limits, assets)
 
 
 def check_export(scene: Scene, vertices: int, limits: Limits) -> None:

@@ -11,7 +11,8 @@ Everything after is float64 numpy on the float64 scene:
    sphere-map formula on the interpolated, renormalised normal);
 4. float64 texture sampling with the layer's filter and address semantics (nearest; bilinear;
    trilinear with the mip level from the derivative of (s, t) over one output pixel, taken by
-   re-solving the barycentrics one pixel to the side and above on the triangle's plane);
+   re-solving the barycentrics one pixel to the side and above on the triangle's plane), by
+   each layer's effect (``Effect.texels``; ``renderer.sampling``);
 5. the layers combined as the shader combines them, background where nothing is drawn;
 6. coverage: ``samples`` × ``samples`` sample points per pixel, averaged (box filter).
 
@@ -34,7 +35,7 @@ from renderer import texgen
 from renderer.effects.base import Fragment
 from renderer.effects.registry import effect_of
 from renderer.env import Env, Surface
-from renderer.textures import Texture
+from renderer.sampling import Chains
 from schemas.layers import LayerBase
 from schemas.scene import Scene
 
@@ -82,84 +83,6 @@ def layer_fragment(layer: LayerBase, env: Env, s: Surface, t: float) -> Fragment
     """Per sample: the (s, t) the layer samples, where it applies, and its colour scale —
     the layer's effect computes them (``renderer.effects``)."""
     return effect_of(layer).fragment(layer, env, s, t)
-
-
-# --------------------------------------------------------------------------- sampling
-
-
-def mip_chain(pixels: F64) -> list[F64]:
-    levels = [pixels]
-    while max(levels[-1].shape[:2]) > 1:
-        a = levels[-1]
-        if a.shape[0] % 2:
-            a = np.concatenate([a, a[-1:]], axis=0)
-        if a.shape[1] % 2:
-            a = np.concatenate([a, a[:, -1:]], axis=1)
-        h, w = a.shape[0] // 2, a.shape[1] // 2
-        levels.append(a.reshape(h, 2, w, 2, 4).mean(axis=(1, 3)))
-    return levels
-
-
-def _address(
-    i: NDArray[np.int64], n: int, mode: str
-) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-    """Texel index under an address mode, and whether it is inside (False: border colour)."""
-    if mode == "repeat":
-        return np.mod(i, n), np.ones(i.shape, dtype=bool)
-    if mode == "mirror":
-        m = np.mod(i, 2 * n)
-        return np.where(m < n, m, 2 * n - 1 - m), np.ones(i.shape, dtype=bool)
-    inside = (i >= 0) & (i < n)
-    return np.clip(i, 0, n - 1), inside if mode == "border" else np.ones(i.shape, dtype=bool)
-
-
-def _fetch(img: F64, x: NDArray[np.int64], y: NDArray[np.int64], mode: str, border: F64) -> F64:
-    h, w = img.shape[:2]
-    xi, okx = _address(x, w, mode)
-    yi, oky = _address(y, h, mode)
-    texel = img[yi, xi]
-    return np.where((okx & oky)[:, None], texel, border)
-
-
-def sample_level(img: F64, st: F64, linear: bool, mode: str, border: F64) -> F64:
-    h, w = img.shape[:2]
-    u = st[:, 0] * w
-    v = st[:, 1] * h
-    if not linear:
-        return _fetch(img, np.floor(u).astype(np.int64), np.floor(v).astype(np.int64), mode, border)
-    x, y = u - 0.5, v - 0.5
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    x0i, y0i = x0.astype(np.int64), y0.astype(np.int64)
-    c00 = _fetch(img, x0i, y0i, mode, border)
-    c10 = _fetch(img, x0i + 1, y0i, mode, border)
-    c01 = _fetch(img, x0i, y0i + 1, mode, border)
-    c11 = _fetch(img, x0i + 1, y0i + 1, mode, border)
-    return np.asarray((c00 * (1 - fx) + c10 * fx) * (1 - fy) + (c01 * (1 - fx) + c11 * fx) * fy)
-
-
-def sample(
-    chain: list[F64],
-    st: F64,
-    filt: str,
-    mode: str,
-    border: F64,
-    rho: F64 | None,
-) -> F64:
-    """Filtered texture value per sample; ``rho`` = texels per output pixel (trilinear)."""
-    if filt != "trilinear" or rho is None:
-        return sample_level(chain[0], st, filt != "nearest", mode, border)
-    lod = np.clip(np.log2(np.maximum(rho, 1e-30)), 0.0, len(chain) - 1)
-    lo = np.floor(lod).astype(np.int64)
-    frac = (lod - lo)[:, None]
-    out = np.zeros((len(st), 4))
-    for level in np.unique(lo):
-        sel = lo == level
-        a = sample_level(chain[level], st[sel], True, mode, border)
-        upper = min(level + 1, len(chain) - 1)
-        b = sample_level(chain[upper], st[sel], True, mode, border)
-        out[sel] = a * (1 - frac[sel]) + b * frac[sel]
-    return out
 
 
 # --------------------------------------------------------------------------- frame
@@ -217,9 +140,7 @@ def render_reference(
         h, w = len(rows), len(cols)
     clip = texgen.apply(env.mvp, env.centred)
     layers = list(scene.layers)
-    chains = {
-        name: mip_chain(tex.pixels.astype(np.float64)) for name, tex in _used(layers, env).items()
-    }
+    chains: Chains = {}  # mip chains, made by the effects that sample them
     base = np.array(scene.base_color, dtype=np.float64)
     out = np.tile(np.array(scene.output.background, dtype=np.float64), (ids.size, 1))
     flat_ids, fx, fy = ids.ravel(), x.ravel(), y.ravel()
@@ -245,7 +166,7 @@ def render_reference(
 def shade(
     layers: Sequence[LayerBase],
     env: Env,
-    chains: dict[str, list[F64]],
+    chains: Chains,
     surf: Surface,
     beside: tuple[Surface, Surface] | None,
     t: float,
@@ -253,23 +174,21 @@ def shade(
 ) -> F64:
     """The colour of each sample: the layers combined over ``base`` as the shader combines
     them. ``beside``: the surface one output pixel to the side and above, for the trilinear
-    mip level."""
+    mip level. Each layer's effect samples its texture (``Effect.texels``)."""
     c = np.tile(base, (len(surf), 1))
     for layer in layers:
-        frag = layer_fragment(layer, env, surf, t)
-        rho = None
+        effect = effect_of(layer)
+        frag = effect.fragment(layer, env, surf, t)
+        near = None
         if layer.filter == "trilinear":
             assert beside is not None
-            tex = env.textures[layer.texture]
-            st_x = layer_fragment(layer, env, beside[0], t).st
-            st_y = layer_fragment(layer, env, beside[1], t).st
-            size = np.array([tex.width, tex.height], dtype=np.float64)
-            rho = np.maximum(
-                np.linalg.norm((st_x - frag.st) * size, axis=1),
-                np.linalg.norm((st_y - frag.st) * size, axis=1),
+            near = (
+                effect.fragment(layer, env, beside[0], t),
+                effect.fragment(layer, env, beside[1], t),
             )
+        tex = env.textures[layer.texture]
+        texel = effect.texels(layer, tex, frag, near, chains)
         border = np.array(layer.border_color, dtype=np.float64)
-        texel = sample(chains[layer.texture], frag.st, layer.filter, layer.address, border, rho)
         texel[:, :3] *= np.clip(frag.scale, 0.0, 1.0)[:, None]
         texel = np.where(frag.applies[:, None], texel, border)
         c = combine(layer.combine, c, texel, layer.strength)
@@ -307,10 +226,6 @@ def reference_coords(
 def _surface(env: Env, clip: F64, tri: NDArray[np.int64], x: F64, y: F64) -> Surface:
     b = barycentrics(clip, env.mesh.indices[tri], x, y)
     return interpolate(env, tri, b)
-
-
-def _used(layers: Sequence[LayerBase], env: Env) -> dict[str, Texture]:
-    return {layer.texture: env.textures[layer.texture] for layer in layers}
 
 
 def psnr(rmse: float) -> float:

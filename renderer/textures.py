@@ -8,7 +8,6 @@ checked against the limits before its pixels are decoded.
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -18,8 +17,19 @@ from numpy.typing import NDArray
 
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
+from renderer.envmaps import convert
 from schemas import Limits, SceneError
-from schemas.texture import AssetTexture, BuiltinTexture, DataTexture, SphereMapFrom
+from schemas.errors import escape
+from schemas.texture import (
+    FACES,
+    AssetTexture,
+    BuiltinTexture,
+    Convert,
+    CubeFaces,
+    DataTexture,
+    SphereMapFrom,
+)
+from schemas.texture import Texture as TextureSpec
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -29,18 +39,23 @@ MAGIC = {b"\x89PNG": "png", b"\xff\xd8\xff": "jpg", b"\x76\x2f\x31\x01": "exr"}
 
 @dataclass(frozen=True)
 class Texture:
-    """Linear RGBA, (h, w, 4) float32, row 0 = t = 0 (the bottom of the image)."""
+    """Linear RGBA, (h, w, 4) float32, row 0 = t = 0 (the bottom of the image); a cube map
+    (6, n, n, 4), faces +X, −X, +Y, −Y, +Z, −Z, row 0 = t = 0 (each face image's top row)."""
 
     pixels: F32
     digest: str = field(default="")
 
     @property
     def width(self) -> int:
-        return int(self.pixels.shape[1])
+        return int(self.pixels.shape[-2])
 
     @property
     def height(self) -> int:
-        return int(self.pixels.shape[0])
+        return int(self.pixels.shape[-3])
+
+    @property
+    def cube(self) -> bool:
+        return self.pixels.ndim == 4
 
     @staticmethod
     def of(pixels: NDArray[np.floating]) -> Texture:
@@ -147,59 +162,6 @@ def decode_image(data: bytes, pointer: str, limits: Limits, *, linear: bool) -> 
     return Texture.of(rgba[::-1])
 
 
-def sample_bilinear(img: F64, u: F64, v: F64, *, wrap_u: bool) -> F64:
-    """Bilinear lookup at texture coordinates (u, v) in [0, 1] (texel centres at
-    (i + 0.5) / n), wrapping u or clamping it, clamping v."""
-    h, w = img.shape[:2]
-    x = u * w - 0.5
-    y = np.clip(v * h - 0.5, 0, h - 1)
-    x0 = np.floor(x)
-    y0 = np.floor(y)
-    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
-    x0i, y0i = x0.astype(np.int64), y0.astype(np.int64)
-    x1i, y1i = x0i + 1, np.minimum(y0i + 1, h - 1)
-    if wrap_u:
-        x0i, x1i = x0i % w, x1i % w
-    else:
-        x0i, x1i = np.clip(x0i, 0, w - 1), np.clip(x1i, 0, w - 1)
-    top = img[y1i, x0i] * (1 - fx) + img[y1i, x1i] * fx
-    bottom = img[y0i, x0i] * (1 - fx) + img[y0i, x1i] * fx
-    return np.asarray(bottom * (1 - fy) + top * fy)
-
-
-def direction_to_equirect(d: F64) -> tuple[F64, F64]:
-    """Equirectangular (u, v) of unit directions: u = 0.5 + atan2(x, −z) / 2π (−Z at the
-    centre), v = 0.5 + asin(y) / π (up is v = 1)."""
-    u = 0.5 + np.arctan2(d[..., 0], -d[..., 2]) / (2 * math.pi)
-    v = 0.5 + np.arcsin(np.clip(d[..., 1], -1.0, 1.0)) / math.pi
-    return u, v
-
-
-def sphere_map_directions(size: int) -> tuple[F64, NDArray[np.bool_]]:
-    """For each texel of a sphere map, the reflected direction it stands for (GL_SPHERE_MAP
-    inverted, viewer looking down −Z): with (x, y) = 2(s, t) − 1 and the sphere normal
-    n = (x, y, sqrt(1 − x² − y²)), r = (0, 0, −1) − 2n(n · (0, 0, −1)) = (2xn_z, 2yn_z,
-    2n_z² − 1). Texels outside the disc take the rim's direction, (0, 0, −1) excluded."""
-    c = (np.arange(size) + 0.5) / size * 2 - 1
-    x, y = np.meshgrid(c, c)
-    rr = x * x + y * y
-    inside = rr <= 1.0
-    scale = np.where(inside, 1.0, 1.0 / np.sqrt(np.maximum(rr, 1e-300)))
-    x, y = x * scale, y * scale
-    nz = np.sqrt(np.clip(1.0 - x * x - y * y, 0.0, 1.0))
-    r = np.stack([2 * x * nz, 2 * y * nz, 2 * nz * nz - 1], axis=-1)
-    return r, inside
-
-
-def sphere_map_from_panorama(pano: Texture, size: int) -> Texture:
-    """Blythe's sphere-map generation: each texel looks up its reflected direction in the
-    equirectangular panorama, with bilinear filtering (u wraps)."""
-    r, _ = sphere_map_directions(size)
-    u, v = direction_to_equirect(r)
-    img = sample_bilinear(pano.pixels.astype(np.float64), u, v, wrap_u=True)
-    return Texture.of(img)
-
-
 TEXTURE_CACHE: LRU[Texture] = LRU(512 * 1024 * 1024, lambda t: t.pixels.nbytes)
 
 
@@ -223,14 +185,67 @@ def load_texture(
                 raise SceneError.at(pointer + "/asset", f"no asset {spec.asset}") from None
             return decode_image(found.data, pointer + "/asset", limits, linear=spec.linear)
         pano = load_texture(spec.sphere_map_from, pointer + "/sphere_map_from", limits, assets)
-        return sphere_map_from_panorama(pano, spec.size)
+        return Texture.of(convert(pano.pixels.astype(np.float64), "equirect", "sphere", spec.size))
 
-    def frozen() -> Texture:
-        tex = make()
-        tex.pixels.flags.writeable = False
-        return tex
-
-    tex = TEXTURE_CACHE.get_or_make(spec_key(spec), frozen)
+    tex = TEXTURE_CACHE.get_or_make(spec_key(spec), lambda: _frozen(make()))
     if tex.width > limits.texture_side or tex.height > limits.texture_side:
         raise SceneError.at(pointer, "the texture exceeds the size limit")
+    return tex
+
+
+def cube_from_faces(faces: list[Texture], pointer: str) -> Texture:
+    """A cube map from six square face images of one size (each image's top row first)."""
+    n = faces[0].width
+    for name, face in zip(FACES, faces, strict=True):
+        if face.width != face.height or face.width != n:
+            raise SceneError.at(
+                f"{pointer}/cube_faces/{name}",
+                f"is {face.width}×{face.height}; cube faces are square and of one size"
+                f" ({n}×{n}, the first face's)",
+            )
+    # images are stored bottom row first; a cube face's t = 0 is its image's top row
+    return Texture.of(np.stack([f.pixels[::-1] for f in faces]))
+
+
+def _layout_pixels(tex: Texture) -> F64:
+    return np.asarray(tex.pixels, dtype=np.float64)
+
+
+def load_textures(
+    specs: dict[str, TextureSpec],
+    names: set[str],
+    limits: Limits,
+    assets: AssetLookup = no_assets,
+) -> dict[str, Texture]:
+    """The textures ``names`` of a scene's ``specs``, with the images a cube map or a
+    conversion names loaded for it (each once)."""
+    done: dict[str, Texture] = {}
+
+    def get(name: str) -> Texture:
+        if name in done:
+            return done[name]
+        spec, ptr = specs[name], f"/textures/{escape(name)}"
+        if isinstance(spec, CubeFaces):
+            faces = [get(ref) for ref in spec.cube_faces.names()]
+            key = "|".join(("cube_faces", *(f.digest for f in faces)))
+            tex = TEXTURE_CACHE.get_or_make(key, lambda: _frozen(cube_from_faces(faces, ptr)))
+        elif isinstance(spec, Convert):
+            src = get(spec.convert)
+            key = f"convert|{src.digest}|{spec.from_}|{spec.to}|{spec.size}"
+
+            def make() -> Texture:
+                out = convert(_layout_pixels(src), spec.from_, spec.to, spec.size)
+                return _frozen(Texture.of(out))
+
+            tex = TEXTURE_CACHE.get_or_make(key, make)
+        else:
+            tex = load_texture(spec, ptr, limits, assets)
+        done[name] = tex
+        return tex
+
+    return {name: get(name) for name in sorted(names)}
+
+
+def _frozen(tex: Texture) -> Texture:
+    tex.pixels.flags.writeable = False
     return tex

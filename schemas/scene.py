@@ -29,7 +29,17 @@ from schemas.limits import DEFAULT_LIMITS, Limits
 from schemas.mesh import AssetMesh, BuiltinMesh, InlineMesh, Mesh
 from schemas.output import MASK_LAYERS, Output, ReportOptions, frame_bytes_per_pixel
 from schemas.quality import PRESETS, QualityKnobs
-from schemas.texture import AssetTexture, BuiltinTexture, SphereMapFrom, Texture
+from schemas.texture import (
+    FACES,
+    AssetTexture,
+    BuiltinTexture,
+    Convert,
+    CubeFaces,
+    DataTexture,
+    SphereMapFrom,
+    Texture,
+    is_cube,
+)
 
 
 def _list_or_object(list_tag: str, object_tag: str) -> Callable[[Any], str]:
@@ -87,10 +97,20 @@ class Scene(Strict):
             raise fail(f"{len(times)} frames exceed the limit of {limits.frames}", field)
         pixels = 0
         for name, tex in self.textures.items():
-            side = tex.size if isinstance(tex, BuiltinTexture | SphereMapFrom) else 0
-            pixels += side * side
             if not name:
                 raise fail("texture names must not be empty", "textures")
+            side = tex.size if isinstance(tex, BuiltinTexture | SphereMapFrom) else 0
+            pixels += side * side
+            if isinstance(tex, Convert):
+                faces, h, w = tex.shape()
+                pixels += faces * h * w
+                if w > limits.texture_side:
+                    raise fail(
+                        f"a {tex.to} map of size {tex.size} is {w} texels wide, over the limit"
+                        f" of {limits.texture_side}",
+                        f"textures/{escape(name)}/size",
+                    )
+            self._texture_refs(name, tex)
         if pixels > limits.texture_pixels:
             raise fail(
                 f"{pixels} texture pixels exceed the limit of {limits.texture_pixels}", "textures"
@@ -114,6 +134,18 @@ class Scene(Strict):
                     f"texture {layer.texture!r} is not defined (defined: {known})",
                     f"layers/{i}/texture",
                 )
+            cube = is_cube(self.textures[layer.texture])
+            if cube != layer.samples_cube():
+                raise fail(
+                    f"texture {layer.texture!r} is "
+                    + ("a cube map" if cube else "not a cube map")
+                    + (
+                        "; this layer samples a cube map"
+                        if not cube
+                        else "; this layer samples a 2D image"
+                    ),
+                    f"layers/{i}/texture",
+                )
             if (
                 isinstance(self.mesh, InlineMesh)
                 and self.mesh.uvs is None
@@ -121,6 +153,24 @@ class Scene(Strict):
             ):
                 raise fail(f"layer {i} reads uvs but the mesh has none", "mesh/uvs")
         return self
+
+    def _texture_refs(self, name: str, tex: Texture) -> None:
+        """The textures a cube map or a conversion names exist and are of the right kind."""
+        ptr = f"textures/{escape(name)}"
+        if isinstance(tex, CubeFaces):
+            for face, ref in zip(FACES, tex.cube_faces.names(), strict=True):
+                src = self.textures.get(ref)
+                if not isinstance(src, BuiltinTexture | DataTexture | AssetTexture):
+                    why = "is not defined" if src is None else "is not an image texture"
+                    raise fail(f"texture {ref!r} {why}", f"{ptr}/cube_faces/{face}")
+        elif isinstance(tex, Convert):
+            src = self.textures.get(tex.convert)
+            if src is None or isinstance(src, Convert):
+                why = "is not defined" if src is None else "is itself a conversion"
+                raise fail(f"texture {tex.convert!r} {why}", f"{ptr}/convert")
+            if is_cube(src) != (tex.from_ == "cube"):
+                what = "a cube map" if is_cube(src) else "a 2D image"
+                raise fail(f"is {tex.from_!r} but {tex.convert!r} is {what}", f"{ptr}/from")
 
     def _work_budget(self, limits: Limits, frames: int, ss: int) -> None:
         """Each limit holds alone; this bounds their product (DESIGN §9): the pixels rendered
@@ -198,7 +248,7 @@ def canonical(scene: Scene) -> str:
     store keeps it, workers parse it, the result key hashes it; ``parse_scene_json`` of it
     gives the same scene back."""
     return json.dumps(
-        scene.model_dump(mode="json"),
+        scene.model_dump(mode="json", by_alias=True),
         sort_keys=True,
         separators=(",", ":"),
         ensure_ascii=False,

@@ -1,5 +1,6 @@
-"""Textures a scene names: builtin, inline image data, an uploaded asset, or a sphere map made
-from a panorama (DESIGN §4)."""
+"""Textures a scene names: builtin, inline image data, an uploaded asset, a sphere map made
+from a panorama (DESIGN §4); a cube map from six of them, or another texture converted between
+environment layouts (DESIGN §12)."""
 
 from __future__ import annotations
 
@@ -57,11 +58,62 @@ class SphereMapFrom(Strict):
     size: Annotated[int, Field(ge=2), AtMost("texture_side")] = 512
 
 
+Layout = Literal["equirect", "cube", "dual_paraboloid", "sphere"]
+FACES = ("px", "nx", "py", "ny", "pz", "nz")  # GL's face order: +X, −X, +Y, −Y, +Z, −Z
+
+
+class Faces(Strict):
+    """The six faces of a cube map, each the name of a square image texture in ``textures``
+    (equal sizes). A face image's top row is its first row in GL (t = 0), as cube-map tools
+    write them."""
+
+    px: str
+    nx: str
+    py: str
+    ny: str
+    pz: str
+    nz: str
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(getattr(self, f) for f in FACES)
+
+
+class CubeFaces(Strict):
+    """A cube map (DESIGN §12) from six image textures."""
+
+    cube_faces: Faces
+
+
+class Convert(Strict):
+    """Another texture of the scene resampled from one environment layout to another in
+    float64 (area-averaged where it shrinks; DESIGN §12). ``size``: the cube's face side, the
+    sphere map's side, or the height of an equirect or dual-paraboloid map (2·size wide)."""
+
+    convert: str = Field(description="a name in `textures`: an image, or a cube map")
+    from_: Layout = Field(alias="from")
+    to: Layout
+    size: Annotated[int, Field(ge=2), AtMost("texture_side")] = 512
+
+    def shape(self) -> tuple[int, int, int]:
+        """(faces, height, width) of the result."""
+        n = self.size
+        return {"equirect": (1, n, 2 * n), "cube": (6, n, n), "dual_paraboloid": (1, n, 2 * n)}.get(
+            self.to, (1, n, n)
+        )
+
+
+def is_cube(spec: object) -> bool:
+    """Whether a texture spec makes a cube map (six faces) rather than a 2D image."""
+    return isinstance(spec, CubeFaces) or (isinstance(spec, Convert) and spec.to == "cube")
+
+
 Texture = Annotated[
     Annotated[BuiltinTexture, Tag("~builtin")]
     | Annotated[DataTexture, Tag("~data")]
     | Annotated[AssetTexture, Tag("~asset")]
-    | Annotated[SphereMapFrom, Tag("~sphere_map_from")],
+    | Annotated[SphereMapFrom, Tag("~sphere_map_from")]
+    | Annotated[CubeFaces, Tag("~cube_faces")]
+    | Annotated[Convert, Tag("~convert")],
     Discriminator(
         by_keys(
             {
@@ -69,10 +121,13 @@ Texture = Annotated[
                 "data": "~data",
                 "asset": "~asset",
                 "sphere_map_from": "~sphere_map_from",
+                "cube_faces": "~cube_faces",
+                "convert": "~convert",
             },
             "texture_kind",
         ),
         custom_error_type="texture_kind",
-        custom_error_message="must have one of 'builtin', 'data', 'asset' or 'sphere_map_from'",
+        custom_error_message="must have one of 'builtin', 'data', 'asset', 'sphere_map_from',"
+        " 'cube_faces' or 'convert'",
     ),
 ]

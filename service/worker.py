@@ -86,6 +86,10 @@ def main(
     except Exception as exc:
         conn.send(Broken(f"{type(exc).__name__}: {exc}"))
         return
+    # ready means able to run a job: the renderer's modules are imported now (a second on a
+    # small machine), not inside the first job's time limit
+    import renderer.render  # noqa: F401
+
     conn.send(Ready(os.getpid(), renderer_string(ctx)))
     logs.log(log, logging.INFO, "worker ready", worker=index, pid=os.getpid())
     while True:

@@ -83,6 +83,14 @@ LAYERS: dict[str, dict[str, Any]] = {
         "depth_clip": True,
     },
     "sphere_map": {**SAMPLER, "effect": "sphere_map", "address": "edge", "mode": "normal"},
+    "environment": {
+        **SAMPLER,
+        "effect": "environment",
+        "address": "edge",
+        "mapping": "equirect",
+        "vector": "reflection",
+        "rotate_y_deg": 40,
+    },
 }
 
 

@@ -15,6 +15,12 @@ An effect declares, with named options (a frozen dataclass, never a positional t
   ``sample_uniforms(layer)``: those of its fragment sampling;
 - ``coords(layer, env, surface, t)``: float64 coordinates and validity per point, and
   ``fragment(...)``: what the reference renderer samples with per pixel;
+- ``texels(layer, texture, fragment, beside, chains)``: the reference renderer's float64
+  filtered texels (default: a 2D texture at ``fragment.st`` with the layer's filter and
+  address), ``sampler(options)`` the GLSL sampler type and ``address(layer)`` the GL address
+  mode per axis (s, t);
+- ``export_parts``: how its components split into the npz's arrays (default: one,
+  ``layer{i}``);
 - ``gltf(layer, env, coords, times)``: how the layer travels in a glb (DESIGN §15): a uv set
   glTF samples (with its texture transform at each key time), or a raw attribute.
 
@@ -33,6 +39,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from renderer.env import Env, Surface
+from renderer.sampling import Chains, footprint, mip_chain, sample
+from renderer.textures import Texture
 from schemas.layers import LayerBase, effect_name
 from schemas.quality import QualityKnobs
 
@@ -103,6 +111,8 @@ class GltfCarrier:
 class Effect(ABC, Generic[L, O]):
     schema: ClassVar[type[LayerBase]]
     components: ClassVar[tuple[str, ...]]
+    # (suffix, component count) of each npz array: ``layer{i}{suffix}``
+    export_parts: ClassVar[tuple[tuple[str, int], ...]] = ()
 
     @property
     def name(self) -> str:
@@ -137,6 +147,36 @@ class Effect(ABC, Generic[L, O]):
         st, _ = self.coords(layer, env, surface, t)
         n = len(surface)
         return Fragment(st, np.ones(n, dtype=bool), np.ones(n))
+
+    def sampler(self, options: O) -> str:
+        """The GLSL sampler type of the layer's texture."""
+        return "sampler2D"
+
+    def address(self, layer: L) -> tuple[str, str]:
+        """The address mode along s and along t (``schemas.layers.Address``)."""
+        return (layer.address, layer.address)
+
+    def texels(
+        self,
+        layer: L,
+        texture: Texture,
+        fragment: Fragment,
+        beside: tuple[Fragment, Fragment] | None,
+        chains: Chains,
+    ) -> F64:
+        """The reference renderer's filtered texel per sample (float64, (n, 4)): the layer's
+        2D texture at ``fragment.st`` with its filter and address; trilinear takes its mip
+        level from ``beside``, the fragments one output pixel to the side and above.
+        ``chains`` keeps mip chains across calls (key: what the effect chooses)."""
+        chain = chains.get(layer.texture)
+        if chain is None:
+            chain = chains[layer.texture] = mip_chain(texture.pixels.astype(np.float64))
+        rho = None
+        if beside is not None:
+            size = (texture.width, texture.height)
+            rho = footprint(fragment.st, (beside[0].st, beside[1].st), size)
+        border = np.array(layer.border_color, dtype=np.float64)
+        return sample(chain, fragment.st, layer.filter, self.address(layer), border, rho)
 
     def gltf(self, layer: L, env: Env, coords: F64, times: list[float]) -> GltfCarrier:
         """How the layer travels in a glb, given its frame-0 coordinates at the vertices

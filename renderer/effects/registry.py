@@ -7,12 +7,12 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from renderer.effects import matrix, projector, sphere_map
+from renderer.effects import environment, matrix, projector, sphere_map
 from renderer.effects.base import Effect
 from schemas.layers import LAYER_MODELS, LayerBase
 
 EFFECTS: dict[str, Effect[Any, Any]] = {
-    module.EFFECT.name: module.EFFECT for module in (matrix, projector, sphere_map)
+    module.EFFECT.name: module.EFFECT for module in (matrix, projector, sphere_map, environment)
 }
 
 _models = {effect.schema for effect in EFFECTS.values()}

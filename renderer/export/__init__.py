@@ -24,6 +24,11 @@ class LayerCoords:
     components: tuple[str, ...]
     coords: NDArray[np.generic]  # (F_i, V, C), float64 or float32
     valid: NDArray[np.bool_]  # (F_i, V)
+    parts: tuple[tuple[str, int], ...] = ()  # npz arrays (suffix, count); () = one, all C
+
+    def __post_init__(self) -> None:
+        if not self.parts:
+            object.__setattr__(self, "parts", (("", len(self.components)),))
 
 
 def per_frame(layer: LayerBase, orbit: bool) -> bool:
@@ -72,7 +77,9 @@ def compute(
         else:
             coords = np.stack([c for c, _ in slices]).astype(dtype, copy=False)
             valid = np.stack([v for _, v in slices])
-        out.append(LayerCoords(i, effect.name, effect.components, coords, valid))
+        out.append(
+            LayerCoords(i, effect.name, effect.components, coords, valid, effect.export_parts)
+        )
     return out
 
 

@@ -176,10 +176,11 @@ def key_times(times: list[float]) -> F64 | None:
 
 def _png(tex: Texture) -> tuple[bytes, bool]:
     """The texture as an sRGB 8-bit PNG, top row first (glTF's image orientation), and
-    whether any texel is not opaque."""
+    whether any texel is not opaque. A cube map is one 6n × n strip of its faces in GL's
+    order (+X, −X, +Y, −Y, +Z, −Z), each face's first row at the top."""
     from renderer.encode import write_png_oiio
 
-    px = tex.pixels[::-1]
+    px = np.concatenate(list(tex.pixels), axis=1) if tex.cube else tex.pixels[::-1]
     rgb = np.rint(linear_to_srgb(px[..., :3]) * 255.0)
     alpha = np.rint(np.clip(px[..., 3:], 0.0, 1.0) * 255.0)
     pixels = np.ascontiguousarray(np.concatenate([rgb, alpha], axis=-1), dtype=np.uint8)
@@ -217,7 +218,7 @@ class _Writer:
         self.used: list[str] = []
         self.notes: list[str] = []
         self.images: dict[str, tuple[int, bool]] = {}  # texture name → (image, alpha)
-        self.textures: dict[tuple[str, str, str], tuple[int, bool]] = {}  # + its sampler
+        self.textures: dict[tuple[str, tuple[str, str], str], tuple[int, bool]] = {}  # + sampler
         self.pending_nodes: list[tuple[int, GltfNode]] = []  # added after the scene's camera
         self.keys = key_times(scene.times())
         self.time_inputs: dict[bytes, int] = {}  # key times → their accessor
@@ -290,7 +291,8 @@ class _Writer:
     def texture(self, layer: LayerBase) -> tuple[int, bool]:
         """The glTF texture of a layer's texture and sampler (one image per texture name),
         and whether its image has any texel that is not opaque."""
-        key = (layer.texture, layer.address, layer.filter)
+        along = effect_of(layer).address(layer)
+        key = (layer.texture, along, layer.filter)
         if key in self.textures:
             return self.textures[key]
         if layer.texture not in self.images:
@@ -299,13 +301,13 @@ class _Writer:
             self.doc.images.append(gl.Image(name=layer.texture, bufferView=view, mimeType=PNG))
             self.images[layer.texture] = (len(self.doc.images) - 1, alpha)
         image, alpha = self.images[layer.texture]
-        wrap = WRAP.get(layer.address, gl.CLAMP_TO_EDGE)
+        wrap_s, wrap_t = (WRAP.get(a, gl.CLAMP_TO_EDGE) for a in along)
         self.doc.samplers.append(
             gl.Sampler(
                 magFilter=gl.NEAREST if layer.filter == "nearest" else gl.LINEAR,
                 minFilter=MIN_FILTER[layer.filter],
-                wrapS=wrap,
-                wrapT=wrap,
+                wrapS=wrap_s,
+                wrapT=wrap_t,
             )
         )
         sampler = len(self.doc.samplers) - 1

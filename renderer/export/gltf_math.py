@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from trimesh import transformations as tt
 
 from renderer.transforms import trs_of
 
@@ -79,6 +78,8 @@ def decompose(m: F64) -> tuple[F64, F64, F64] | None:
         return None
     r4 = np.eye(4)
     r4[:3, :3] = rot
+    from trimesh import transformations as tt  # imported here: trimesh takes ~1.4 s to import
+
     w, x, y, z = tt.quaternion_from_matrix(r4)  # type: ignore[no-untyped-call]
     q = np.array([x, y, z, w]) / math.sqrt(w * w + x * x + y * y + z * z)
     return m[:3, 3].copy(), q, scale

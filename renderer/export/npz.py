@@ -27,7 +27,10 @@ def write_npz(
         "times": np.asarray(times, dtype=np.float64),
     }
     for lc in layers:
-        arrays[f"layer{lc.index}"] = lc.coords
+        start = 0
+        for suffix, count in lc.parts:  # e.g. an environment layer's directions and map
+            arrays[f"layer{lc.index}{suffix}"] = lc.coords[..., start : start + count]
+            start += count
         arrays[f"layer{lc.index}_valid"] = lc.valid
     save = np.savez_compressed if compress else np.savez
     with open(path, "wb") as f:

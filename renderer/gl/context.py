@@ -9,6 +9,7 @@ from typing import Any
 import moderngl
 
 MESA_PACKAGES = "libegl1 libgl1-mesa-dri libegl-mesa0"
+GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 
 _lock = threading.Lock()
 _context: moderngl.Context | None = None
@@ -34,6 +35,8 @@ def get_context(device_index: int | None = None) -> moderngl.Context:
             try:
                 options: dict[str, Any] = {"backend": "egl", "device_index": index}
                 _context = moderngl.create_context(standalone=True, require=330, **options)
+                # cube maps filter across their faces' edges (DESIGN §12)
+                _context.enable_direct(GL_TEXTURE_CUBE_MAP_SEAMLESS)
             except Exception as exc:  # glcontext raises bare Exceptions
                 raise GLUnavailableError(
                     f"could not create a headless EGL OpenGL 3.3 context (device {index}): {exc}."

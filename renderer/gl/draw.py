@@ -71,7 +71,7 @@ class JobGL:
         self.objects: list[Any] = []
         self.uploaded: list[str] = []
         self.upload_bytes = 0
-        self.textures: dict[str, moderngl.Texture] = {}
+        self.textures: dict[str, Any] = {}  # moderngl.Texture or TextureCube
         self.qa_fbo: moderngl.Framebuffer | None = None
         self.sig = Signature.of(layers, knobs)
         start = time.perf_counter()
@@ -148,20 +148,30 @@ class JobGL:
             sampler.filter = FILTERS[filt]
             aniso = knobs.anisotropy or layer.anisotropy
             sampler.anisotropy = float(min(aniso, ctx.max_anisotropy))
-            if layer.address == "border":
+            along_s, along_t = effect_of(layer).address(layer)
+            if along_s != along_t:  # repeat along one axis, clamp to the edge along the other
+                assert {along_s, along_t} == {"repeat", "edge"}, (along_s, along_t)
+                sampler.repeat_x, sampler.repeat_y = along_s == "repeat", along_t == "repeat"
+            elif along_s == "border":
                 sampler.border_color = layer.border_color
-            elif layer.address == "edge":
+            elif along_s == "edge":
                 sampler.repeat_x = sampler.repeat_y = False
-            elif layer.address == "mirror":
+            elif along_s == "mirror":
                 set_mirrored_repeat(int(sampler._glo))  # type: ignore[attr-defined]
             sampler.use(i)
             gl_tex.use(i)
 
-    def _texture(self, name: str, tex: Texture, *, mip: bool) -> moderngl.Texture:
+    def _texture(self, name: str, tex: Texture, *, mip: bool) -> Any:
+        """The GL texture of ``tex`` (a 2D texture, or a cube map: faces in GL's order,
+        seamless filtering on for the context), uploaded once per job as half floats."""
         gl_tex = self.textures.get(name)
         if gl_tex is None:
             raw = tex.pixels.astype(np.float16).tobytes()
-            gl_tex = self._own(self.ctx.texture((tex.width, tex.height), 4, raw, dtype="f2"))
+            size = (tex.width, tex.height)
+            if tex.cube:
+                gl_tex = self._own(self.ctx.texture_cube(size, 4, raw, dtype="f2"))
+            else:
+                gl_tex = self._own(self.ctx.texture(size, 4, raw, dtype="f2"))
             self.upload_bytes += len(raw)
             self.textures[name] = gl_tex
         if mip and gl_tex.extra != "mip":

@@ -35,6 +35,7 @@ class LayerSig:
     inputs: tuple[Varying, ...]
     outputs: tuple[Varying, ...]
     combine: str
+    sampler: str = "sampler2D"  # the GLSL type of its texture
 
     @property
     def bit(self) -> int:
@@ -87,6 +88,7 @@ class Signature:
                     inputs=effect.inputs(options),
                     outputs=effect.outputs(options),
                     combine=layer.combine,
+                    sampler=effect.sampler(options),
                 )
             )
         return Signature(tuple(sigs), attributes_read(layers))

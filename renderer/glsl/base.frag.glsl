@@ -19,7 +19,7 @@ uniform vec4 u_base_color;
 in {{ v.type }} {{ layer.varying(v) }};
 {% endfor %}
 vec2 g_st{{ layer.index }} = vec2(0.0);  // the (s, t) it sampled (read only by a probe)
-uniform sampler2D u_texture{{ layer.index }};
+uniform {{ layer.sampler }} u_texture{{ layer.index }};
 uniform float u_strength{{ layer.index }};
 {% if layer.stage == "fragment" %}
 {% include "effects/" ~ layer.effect ~ ".fn.glsl" %}

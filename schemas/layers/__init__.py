@@ -8,11 +8,12 @@ from typing import TYPE_CHECKING, Annotated, Any, Union, get_args
 from pydantic import Discriminator, Tag
 
 from schemas.layers.base import Address, Combine, Filter, LayerBase
+from schemas.layers.environment import EnvironmentLayer
 from schemas.layers.matrix import MatrixLayer
 from schemas.layers.projector import ProjectorLayer
 from schemas.layers.sphere_map import SphereMapLayer
 
-AnyLayer = MatrixLayer | ProjectorLayer | SphereMapLayer
+AnyLayer = MatrixLayer | ProjectorLayer | SphereMapLayer | EnvironmentLayer
 LAYER_MODELS: tuple[type[LayerBase], ...] = get_args(AnyLayer)
 
 
@@ -49,6 +50,7 @@ __all__ = [
     "Address",
     "AnyLayer",
     "Combine",
+    "EnvironmentLayer",
     "Filter",
     "Layer",
     "LayerBase",

@@ -32,6 +32,10 @@ class LayerBase(Strict):
         """Whether the layer's coordinates change with time."""
         return False
 
+    def samples_cube(self) -> bool:
+        """Whether the layer's texture must be a cube map (else a 2D image)."""
+        return False
+
     def reads(self) -> frozenset[str]:
         """The mesh attributes the layer reads besides positions (``normal``, ``uv``)."""
         return frozenset()

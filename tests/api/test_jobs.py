@@ -298,3 +298,39 @@ def test_scene_glb_is_linked_and_served(server: Server) -> None:
         assert plain["links"]["scene"] is None
         r = c.get(f"/v1/jobs/{plain['id']}/scene.glb")
         assert r.status_code == 409 and "output.formats" in r.json()["detail"]
+
+
+def test_environment_job_with_cube_faces_and_a_conversion(server: Server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A cube map from six image textures and one converted from the grid render through the
+    service; its export splits into directions and map coordinates as the CLI's does. A cube
+    layer on a 2D image, and unequal faces, are 422 naming the field, before any work."""
+    faces = {f: f"face_{f}" for f in ("px", "nx", "py", "ny", "pz", "nz")}
+    textures: dict[str, object] = {
+        f"face_{f}": {"builtin": "checker" if f[0] == "p" else "uv-grid", "size": 16} for f in faces
+    }
+    textures["sky"] = {"cube_faces": faces}
+    textures["grid"] = {"builtin": "uv-grid", "size": 32}
+    textures["conv"] = {"convert": "grid", "from": "equirect", "to": "cube", "size": 16}
+    layers = [
+        {"effect": "environment", "texture": "sky", "mapping": "cube"},
+        {"effect": "environment", "texture": "conv", "mapping": "cube", "combine": "add"},
+    ]
+    doc = scene(textures=textures, layers=layers, frames={"times": [0.0]})
+    with server.client() as c:
+        job = wait_terminal(c, post(c, doc).json()["id"])
+        assert job["status"] == "succeeded", job
+        got = np.load(io.BytesIO(c.get(job["links"]["texcoords"]).content))
+        texcoords_only(parse_scene(doc), tmp_path / "ref.npz")
+        ref = np.load(tmp_path / "ref.npz")
+        assert {"layer0", "layer0_map", "layer1_map"} <= set(got.files)
+        for k in ref.files:
+            np.testing.assert_array_equal(got[k], ref[k])
+        bad = scene(textures=textures, layers=[{**layers[0], "texture": "grid"}])
+        r = post(c, bad)
+        assert r.status_code == 422
+        assert [e["pointer"] for e in r.json()["errors"]] == ["/layers/0/texture"]
+        uneven = dict(textures)
+        uneven["face_nz"] = {"builtin": "checker", "size": 8}
+        r = post(c, scene(textures=uneven, layers=layers))
+        assert r.status_code == 422
+        assert [e["pointer"] for e in r.json()["errors"]] == ["/textures/sky/cube_faces/nz"]

@@ -5,6 +5,7 @@ no error and no warning (DESIGN §15)."""
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from pathlib import Path
@@ -13,6 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
+from PIL import Image
 
 from renderer import example_scenes, export
 from renderer import transforms as tf
@@ -399,3 +401,34 @@ def test_a_glb_only_job_draws_no_frames(assets: Path, tmp_path: Path, validate: 
 
 
 SCROLL_LAYER = {"effect": "matrix", "texture": "spot", "scroll_per_s": [0.5, 0.0]}
+
+
+def test_environment_layers_travel_as_directions(tmp_path: Path, validate: Validate) -> None:
+    """An environment layer is its d_env per vertex (``_TEXGEN_DIR_i``, the export's
+    directions as float32); a cube map is embedded as one 6n × n strip of its faces; an
+    equirect map's sampler repeats along s and clamps along t."""
+    doc = {
+        "mesh": {"builtin": "torus", "subdivisions": 6},
+        "textures": {
+            "grid": {"builtin": "uv-grid", "size": 32},
+            "env": {"convert": "grid", "from": "equirect", "to": "cube", "size": 16},
+        },
+        "layers": [
+            {"effect": "environment", "texture": "env", "mapping": "cube"},
+            {"effect": "environment", "texture": "grid", "vector": "normal", "combine": "add"},
+        ],
+    }
+    g, _, coords = write(doc, tmp_path, validate)
+    for i in (0, 1):
+        got = g.attribute(f"_TEXGEN_DIR_{i}")
+        assert np.array_equal(got, coords[i].coords[0][:, :3].astype(F32))
+    strip = next(im for im in g.json["images"] if im["name"] == "env")
+    view = g.json["bufferViews"][strip["bufferView"]]
+    start = view.get("byteOffset", 0)
+    img = Image.open(io.BytesIO(g.blob[start : start + view["byteLength"]]))
+    assert img.size == (6 * 16, 16)
+    grid_tex = next(t for t in g.json["textures"] if t["name"] == "grid")
+    sampler = g.json["samplers"][grid_tex["sampler"]]
+    assert (sampler["wrapS"], sampler["wrapT"]) == (10497, 33071)  # REPEAT, CLAMP_TO_EDGE
+    notes = json.dumps(g.json["extras"], ensure_ascii=False)
+    assert "6n × n strip" in notes

@@ -99,6 +99,24 @@ def teapot_sphere(assets: Path, mode: str) -> dict[str, Any]:
     )
 
 
+def teapot_environment(assets: Path, mapping: str) -> dict[str, Any]:
+    """The teapot reflecting field.jpg as an equirect map, or converted to a cube or a
+    dual-paraboloid map, turned by 60° (view-independent: world space)."""
+    textures = {"pano": asset_texture(assets, "field.jpg")}
+    name = "pano"
+    if mapping != "equirect":
+        name = "env"
+        textures["env"] = {"convert": "pano", "from": "equirect", "to": mapping, "size": 256}
+    layer = {
+        "effect": "environment",
+        "texture": name,
+        "mapping": mapping,
+        "rotate_y_deg": 60,
+        "combine": "replace",
+    }
+    return scene(assets, "teapot", [layer], textures, rotate=(20, 30, 0))
+
+
 def combined(assets: Path) -> dict[str, Any]:
     return scene(
         assets,

@@ -32,6 +32,12 @@ CASES: dict[str, tuple[Callable[[Path], dict[str, Any]], int]] = {
     "teapot_sphere_normal": (lambda a: scenes.teapot_sphere(a, "normal"), 1),
     "teapot_sphere_reflection": (lambda a: scenes.teapot_sphere(a, "reflection"), 1),
     "combined": (scenes.combined, 1),
+    "teapot_environment_equirect": (lambda a: scenes.teapot_environment(a, "equirect"), 1),
+    "teapot_environment_cube": (lambda a: scenes.teapot_environment(a, "cube"), 1),
+    "teapot_environment_dual_paraboloid": (
+        lambda a: scenes.teapot_environment(a, "dual_paraboloid"),
+        1,
+    ),
 }
 PIXEL_TOL, BAD_FRAC, MAX_TOL = 6, 0.005, 96
 

@@ -122,3 +122,40 @@ def test_sweep_renders_each_combination_and_a_sheet(tmp_path: Path) -> None:
     )
     assert bad.returncode == 2 and "/vary/0/pointer" in bad.stderr
     assert texgen("sweep", "-", "--vary", "nothing", "-o", str(out), stdin="{}").returncode == 2
+
+
+def test_convert_between_layouts(tmp_path: Path) -> None:
+    """`texgen convert`: an equirect EXR to six cube faces and back, float64 in between,
+    within bilinear's error of the smooth map it started from; a cube path without {face}
+    and an unknown file type are bad input (exit 2)."""
+    from renderer import envmaps
+    from renderer.encode import read_image, write_exr
+
+    h, w = 32, 64
+    gy, gx = np.meshgrid(np.arange(h) + 0.5, np.arange(w) + 0.5, indexing="ij")
+    d = envmaps.equirect_dir(gx / w, gy / h)
+    img = np.concatenate([0.5 + 0.4 * d, np.ones((h, w, 1))], axis=-1)
+    src = tmp_path / "pano.exr"
+    write_exr(src, img[::-1].astype(np.float32), pixel_type="float")  # files: top row first
+    faces = str(tmp_path / "sky_{face}.exr")
+    r = texgen("convert", str(src), "-o", faces, "--from", "equirect", "--to", "cube",
+               "--size", "24", "--float")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    for f in ("px", "nx", "py", "ny", "pz", "nz"):
+        assert read_image(Path(faces.replace("{face}", f))).shape == (24, 24, 4)
+    back = tmp_path / "back.exr"
+    r = texgen("convert", faces, "-o", str(back), "--from", "cube", "--to", "equirect",
+               "--size", "32", "--float")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    got = read_image(back)[::-1]
+    assert got.shape == (32, 64, 4)
+    assert np.abs(got - img).max() < 5e-3
+    r = texgen("convert", str(src), "-o", str(tmp_path / "x.exr"), "--from", "equirect",
+               "--to", "cube")  # fmt: skip
+    assert r.returncode == 2 and "{face}" in r.stderr
+    r = texgen("convert", str(src), "-o", str(tmp_path / "x.tga"), "--from", "equirect",
+               "--to", "sphere")  # fmt: skip
+    assert r.returncode == 2 and ".png or .exr" in r.stderr
+    r = texgen("convert", str(tmp_path / "none.exr"), "-o", str(back), "--from", "equirect",
+               "--to", "sphere")  # fmt: skip
+    assert r.returncode == 2 and "cannot read" in r.stderr

@@ -24,6 +24,7 @@ OPTIONS = {
     "matrix": {"source": "normal_eye", "scroll_per_s": [0.5, 0.25]},
     "projector": {"eye": [2, 1, 3], "target": [0, 0, 0], "backface": "lighting"},
     "sphere_map": {"mode": "normal"},
+    "environment": {"mapping": "dual_paraboloid", "vector": "normal", "rotate_y_deg": 30},
 }
 
 

@@ -30,6 +30,22 @@ GOOD: dict[str, Any] = {
 }
 
 
+FACES6 = dict.fromkeys(("px", "nx", "py", "ny", "pz", "nz"), "c")
+CUBE = {"cube_faces": FACES6}
+ENV: dict[str, Any] = {
+    **GOOD,
+    "textures": {
+        "c": {"builtin": "checker", "size": 16},
+        "env": CUBE,
+        "conv": {"convert": "env", "from": "cube", "to": "equirect", "size": 8},
+    },
+    "layers": [
+        {"effect": "environment", "texture": "env", "mapping": "cube"},
+        {"effect": "environment", "texture": "conv", "mapping": "equirect"},
+    ],
+}
+
+
 def with_(path: str, value: Any, base: dict[str, Any] | None = None) -> dict[str, Any]:
     doc = copy.deepcopy(base or GOOD)
     *parents, last = path.strip("/").split("/")
@@ -149,6 +165,60 @@ CASES: list[tuple[str, dict[str, Any], str]] = [
         "/model/0/3",
     ),
     ("bool as number", with_("/mesh/positions/0/0", True), "/mesh/positions/0/0"),
+    (
+        "environment mapping unknown",
+        with_("/layers/2", {"effect": "environment", "texture": "c", "mapping": "octahedral"}),
+        "/layers/2/mapping",
+    ),
+    (
+        "cube layer on a 2D image",
+        with_("/layers/2", {"effect": "environment", "texture": "c", "mapping": "cube"}),
+        "/layers/2/texture",
+    ),
+    (
+        "2D layer on a cube map",
+        with_("/layers/0/texture", "env", with_("/textures/env", CUBE)),
+        "/layers/0/texture",
+    ),
+    (
+        "cube face not defined",
+        with_("/textures/env", {"cube_faces": {**FACES6, "ny": "missing"}}),
+        "/textures/env/cube_faces/ny",
+    ),
+    (
+        "cube face is a conversion",
+        with_("/textures/env", {"cube_faces": {**FACES6, "pz": "conv"}}, ENV),
+        "/textures/env/cube_faces/pz",
+    ),
+    (
+        "conversion of nothing",
+        with_("/textures/conv", {"convert": "nope", "from": "equirect", "to": "cube"}, ENV),
+        "/textures/conv/convert",
+    ),
+    (
+        "conversion of a conversion",
+        with_("/textures/x", {"convert": "conv", "from": "cube", "to": "sphere"}, ENV),
+        "/textures/x/convert",
+    ),
+    (
+        "conversion from the wrong layout",
+        with_("/textures/conv", {"convert": "env", "from": "equirect", "to": "sphere"}, ENV),
+        "/textures/conv/from",
+    ),
+    (
+        "conversion to an unknown layout",
+        with_("/textures/conv", {"convert": "c", "from": "equirect", "to": "octahedral"}, ENV),
+        "/textures/conv/to",
+    ),
+    (
+        "conversion too wide",
+        with_(
+            "/textures/conv",
+            {"convert": "c", "from": "equirect", "to": "equirect", "size": 5000},
+            ENV,
+        ),
+        "/textures/conv/size",
+    ),
 ]
 
 
@@ -163,6 +233,15 @@ def test_invalid_scene_names_its_pointer(name: str, doc: dict[str, Any], pointer
 
 def test_there_are_at_least_25_cases() -> None:
     assert len(CASES) >= 25
+
+
+def test_environment_scene_parses_and_round_trips() -> None:
+    from schemas import canonical
+
+    scene = parse_scene(ENV)
+    assert scene.textures["conv"].from_ == "cube"  # type: ignore[union-attr]
+    again = parse_scene_json(canonical(scene))
+    assert canonical(again) == canonical(scene) and '"from":"cube"' in canonical(scene)
 
 
 def test_good_scene_parses() -> None:
@@ -220,6 +299,15 @@ LOAD_CASES: list[tuple[str, dict[str, Any], str]] = [
         "garbage glb",
         with_("/mesh", {"data": b64(b"glTF" + b"\x00" * 40), "format": "glb"}),
         "/mesh/data",
+    ),
+    (
+        "cube faces of two sizes",
+        with_(
+            "/textures/big",
+            {"builtin": "checker", "size": 8},
+            with_("/textures/env", {"cube_faces": {**FACES6, "nz": "big"}}, ENV),
+        ),
+        "/textures/env/cube_faces/nz",
     ),
     (
         "obj without uvs read by a matrix layer",
