@@ -91,9 +91,10 @@ def subdivided(doc_mesh: dict[str, Any]) -> dict[str, Any]:
     )
     n = a["normals"]
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    out: dict[str, Any] = {"positions": v, "normals": n, "indices": f}
+    # JSON lists: a scene is validated from its JSON text (DESIGN §11)
+    out: dict[str, Any] = {"positions": v.tolist(), "normals": n.tolist(), "indices": f.tolist()}
     if "uvs" in a:
-        out["uvs"] = a["uvs"]
+        out["uvs"] = a["uvs"].tolist()
     return out
 
 
@@ -200,6 +201,7 @@ def time_frames(job: Any, t: float, runs: int) -> float:
 def measure(
     case: Case, runs: int, samples: int, log: Callable[[str], None] = lambda _: None
 ) -> tuple[list[Row], float]:
+    from renderer.effects.registry import effect_of
     from renderer.gl.context import get_context
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
@@ -228,7 +230,11 @@ def measure(
             job.release()
         # same triangle at the pixel centre, and the layer applies there
         keep = (gl_ids == ref_ids) & (ref_ids >= 0) & np.isfinite(ref_st).all(axis=-1)
-        texel = np.linalg.norm((st - ref_st) * size, axis=-1)[keep]
+        step = st - ref_st
+        for axis, mode in enumerate(effect_of(base.layers[0]).address(base.layers[0])):
+            if mode == "repeat":  # the same texel a whole period away: the short way round
+                step[..., axis] -= np.round(step[..., axis])
+        texel = np.linalg.norm(step * size, axis=-1)[keep]
         diff = frame[..., :3] - ref.image[..., :3]
         rmse = float(np.sqrt((diff**2).mean()))
         # interior: a 3 × 3 neighbourhood of one triangle; too few such pixels on meshes
@@ -285,11 +291,15 @@ def export_precision(case: Case, runs: int) -> dict[str, float]:
             coords[prec] = export.compute(layers, inputs.env, [case.t], prec)
             times.append((time.perf_counter() - start) * 1e3)
         out[f"{prec}_ms"] = statistics.median(times)
+    names = coords["f64"][0].components
     a = coords["f64"][0].coords[0].astype(np.float64)
     b = coords["f32"][0].coords[0].astype(np.float64)
-    if a.shape[-1] == 4:  # projector: compare the divided (s, t)
+    if "q" in names:  # projector: compare the divided (s, t)
         a = a[:, :2] / np.where(np.abs(a[:, 3:4]) > 1e-12, a[:, 3:4], 1.0)
         b = b[:, :2] / np.where(np.abs(b[:, 3:4]) > 1e-12, b[:, 3:4], 1.0)
+    else:  # (s, t) where the coordinates hold more (an environment's map coordinates)
+        k = names.index("s")
+        a, b = a[:, k : k + 2], b[:, k : k + 2]
     valid = coords["f64"][0].valid[0]
     err = np.linalg.norm((a - b) * np.array([tex.width, tex.height]), axis=1)[valid]
     out["f32_texel_max"] = float(err.max()) if err.size else 0.0

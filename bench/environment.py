@@ -226,10 +226,13 @@ def write_report(
         " the surface the pixel sees (``renderer/reference.py``), looked up bilinearly in the"
         " source panorama at its full resolution. Each map is made from the panorama by"
         " ``envmaps.convert`` (float64, area-averaged where it shrinks), at the size that"
-        " spends the budget: equirect and dual paraboloid 2N × N, cube 6 × N², sphere N².",
-        " Maps above the panorama's 0.5 Mtexel are upsampled from it, so past that budget",
-        " the error floors at the resampling's. PSNR over pixels one or more inside the",
-        " silhouette, averaged over meshes and panoramas.",
+        " spends the budget: equirect and dual paraboloid 2N × N, cube 6 × N², sphere N²."
+        " Maps above the panorama's 0.5 Mtexel are upsampled from it: the error left there"
+        " is the second resampling's, which shrinks as the map's texels do. PSNR over pixels"
+        " one or more inside the silhouette, averaged over meshes and panoramas; ms is the"
+        " mean of the meshes' frames (the bunny's 69k triangles cost about 5× the teapot's"
+        " 6k; per mesh in the last table). The solid-angle spread is max / min texel solid"
+        " angle over the texels a lookup reaches (a sphere map's wholly inside its disc).",
         "",
         "## Error and time against the texel budget (camera A)",
         "",
@@ -249,6 +252,16 @@ def write_report(
             )
         sp = ", ".join(f"{spread[(layout_of[n], b)]:.1f}" for b in budgets)
         lines.append(f"| {n} | " + " | ".join(cells) + f" | {sp} |")
+    for b in budgets:
+        db = {
+            n: mean([r["psnr"] for r in rows if r["mapping"] == n and r["mtexel"] == b])
+            for n in names
+        }
+        best = max(db, key=lambda n: db[n])
+        others = ", ".join(f"{n} {db[n] - db[best]:+.2f}" for n in names if n != best)
+        lines.append(
+            f"\nAt {b:g} Mtexel the least error is {best}'s ({db[best]:.2f} dB; {others} dB)."
+        )
     lines += [
         "",
         "Conversion from the panorama, ms (float64, once per texture; cached by the worker):",
@@ -316,6 +329,8 @@ def write_plot(
         ]
         left.plot(budgets, ys, marker="o", label=n)
     left.set_xscale("log")
+    left.set_xticks(budgets, [f"{b:g}" for b in budgets])
+    left.minorticks_off()
     left.set_xlabel("texel budget (Mtexel)")
     left.set_ylabel("PSNR against the float64 reference (dB)")
     left.set_title("camera A")

@@ -143,6 +143,7 @@ def main() -> None:
         peer = root / "peer.py"
         peer.write_text(PYRENDER)
         results: dict[str, dict[int, list[tuple[float, float]]]] = {}
+        phases: dict[str, float] = {}
 
         def cmds(n: int, out: Path) -> dict[str, list[str]]:
             doc = root / f"scene{n}.json"
@@ -174,6 +175,9 @@ def main() -> None:
                 for name, cmd in cmds(n, root / "out").items():
                     (root / "out").mkdir(exist_ok=True)
                     results.setdefault(name, {}).setdefault(n, []).append(run(cmd))
+                    report = root / "out" / "report.json"
+                    if name == "texgen render" and n == args.frames and report.exists():
+                        phases = json.loads(report.read_text())["timings_ms"]
                     for f in (root / "out").iterdir():
                         f.unlink()
     rows = {}
@@ -190,9 +194,18 @@ def main() -> None:
     for name, (wall, cpu, marginal) in rows.items():
         print(f"| {name} | {wall:.2f} | {cpu:.2f} | {marginal:.0f} |")
     t, p = rows["texgen render"], rows["pyrender script"]
+    f = rows["bare moderngl floor"]
     print(
         f"texgen vs pyrender: {p[0] / t[0]:.2f}× as fast (wall; target ≥ 1.5×),"
         f" {t[1] / p[1]:.2f}× its CPU seconds (target ≤ 0.8×)"
+    )
+    print(
+        f"the bare moderngl floor (the same draws, no texgen) vs pyrender: {p[0] / f[0]:.2f}× as"
+        f" fast, {f[1] / p[1]:.2f}× its CPU: the most a moderngl renderer gets here"
+    )
+    print(
+        "texgen's own phases, last full run (ms; encode overlaps render): "
+        + ", ".join(f"{k} {v:.0f}" for k, v in phases.items())
     )
 
 
