@@ -140,7 +140,7 @@ def test_frames_match_the_reference(
     assets: Path, mapping: str, vector: str, filt: str, floor_db: float
 ) -> None:
     """GL against the float64 reference, per-fragment texgen, over fully covered pixels:
-    bilinear ≥ 50 dB (measured 57–91), trilinear ≥ 33 dB (measured 35–53: GL's level of
+    bilinear ≥ 50 dB (measured 60–95), trilinear ≥ 33 dB (measured 35–56: GL's level of
     detail comes from 2 × 2 quads, the reference's from one pixel's step)."""
     doc = pano_scene(assets, mapping, vector=vector, filter=filt)
     scene = parse_scene(doc)
@@ -156,7 +156,7 @@ def test_frames_match_the_reference(
 @pytest.mark.assets
 def test_the_mappings_of_one_panorama_render_alike(assets: Path) -> None:
     """field.jpg looked up directly and converted to a 192² cube and a 2·192 × 192
-    paraboloid map: the three frames within 30 dB of each other (measured 35–38)."""
+    paraboloid map: the three frames within 30 dB of each other (measured 33.7 and 34.3)."""
     frames = {m: gl_frame(pano_scene(assets, m, filter="trilinear")) for m in MAPPINGS}
     cov = frames["equirect"][..., 3] > 0.99
     for m in ("cube", "dual_paraboloid"):
