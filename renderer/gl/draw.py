@@ -21,7 +21,7 @@ from renderer.env import Env
 from renderer.gl import probes, raw
 from renderer.gl.context import idle_framebuffer
 from renderer.gl.programs import ProgramCache, Signature
-from renderer.gl.raw import set_mirrored_repeat
+from renderer.gl.raw import set_wrap
 from renderer.gl.targets import Targets
 from renderer.gl.uniforms import write_uniform, write_uniforms
 from renderer.textures import Texture
@@ -148,16 +148,10 @@ class JobGL:
             sampler.filter = FILTERS[filt]
             aniso = knobs.anisotropy or layer.anisotropy
             sampler.anisotropy = float(min(aniso, ctx.max_anisotropy))
-            along_s, along_t = effect_of(layer).address(layer)
-            if along_s != along_t:  # repeat along one axis, clamp to the edge along the other
-                assert {along_s, along_t} == {"repeat", "edge"}, (along_s, along_t)
-                sampler.repeat_x, sampler.repeat_y = along_s == "repeat", along_t == "repeat"
-            elif along_s == "border":
+            along = effect_of(layer).address(layer)
+            if "border" in along:
                 sampler.border_color = layer.border_color
-            elif along_s == "edge":
-                sampler.repeat_x = sampler.repeat_y = False
-            elif along_s == "mirror":
-                set_mirrored_repeat(int(sampler._glo))  # type: ignore[attr-defined]
+            set_wrap(int(sampler._glo), *along)  # type: ignore[attr-defined]
             sampler.use(i)
             gl_tex.use(i)
 

@@ -1,6 +1,7 @@
-"""GL calls made through ctypes: GL_MIRRORED_REPEAT on a sampler (moderngl does not expose
-it), and glFinish without the GIL (moderngl holds the GIL while it waits for the GPU, or for
-llvmpipe's threads, which starves the encoder threads; ctypes releases it for the call)."""
+"""GL calls made through ctypes: a sampler's wrap mode per axis (moderngl sets both axes at
+once and has no GL_MIRRORED_REPEAT), and glFinish without the GIL (moderngl holds the GIL while
+it waits for the GPU, or for llvmpipe's threads, which starves the encoder threads; ctypes
+releases it for the call)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,12 @@ from typing import Any
 
 GL_TEXTURE_WRAP_S = 0x2802
 GL_TEXTURE_WRAP_T = 0x2803
-GL_MIRRORED_REPEAT = 0x8370
+WRAP = {  # schemas.layers.Address → GL
+    "repeat": 0x2901,  # GL_REPEAT
+    "mirror": 0x8370,  # GL_MIRRORED_REPEAT
+    "edge": 0x812F,  # GL_CLAMP_TO_EDGE
+    "border": 0x812D,  # GL_CLAMP_TO_BORDER
+}
 
 
 @cache
@@ -40,10 +46,11 @@ def finish_without_gil() -> None:
     _finish()()
 
 
-def set_mirrored_repeat(sampler_glo: int) -> None:
+def set_wrap(sampler_glo: int, along_s: str, along_t: str) -> None:
+    """The sampler's address mode along s and along t."""
     fn = _sampler_parameteri()
-    fn(sampler_glo, GL_TEXTURE_WRAP_S, GL_MIRRORED_REPEAT)
-    fn(sampler_glo, GL_TEXTURE_WRAP_T, GL_MIRRORED_REPEAT)
+    fn(sampler_glo, GL_TEXTURE_WRAP_S, WRAP[along_s])
+    fn(sampler_glo, GL_TEXTURE_WRAP_T, WRAP[along_t])
 
 
 GL_SAMPLES = 0x80A9
