@@ -98,7 +98,8 @@ def main(argv: list[str] | None = None) -> int:
         "- **texel err**: per-pixel (s, t) the GPU sampled (a probe program writes them) against"
         " the reference's, in texels of the layer's texture, on pixels where both drew the same"
         " triangle and the layer applies (a projector's q > ε, front-facing); along an axis"
-        " that repeats, the short way round. An environment layer's (s, t) is within its cube"
+        " whose coordinate wraps by itself (an equirect map's s), the short way round. An"
+        " environment layer's (s, t) is within its cube"
         " face: where the per-vertex direction and the per-pixel one fall on different faces"
         " the max measures across two faces (it says a face changed, not how far the direction"
         " moved); the mean and the RMSE are the figures to read there.",

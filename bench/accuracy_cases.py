@@ -231,8 +231,8 @@ def measure(
         # same triangle at the pixel centre, and the layer applies there
         keep = (gl_ids == ref_ids) & (ref_ids >= 0) & np.isfinite(ref_st).all(axis=-1)
         step = st - ref_st
-        for axis, mode in enumerate(effect_of(base.layers[0]).address(base.layers[0])):
-            if mode == "repeat":  # the same texel a whole period away: the short way round
+        for axis, wraps in enumerate(effect_of(base.layers[0]).periodic(base.layers[0])):
+            if wraps:  # the coordinate wraps by itself: the short way round
                 step[..., axis] -= np.round(step[..., axis])
         texel = np.linalg.norm(step * size, axis=-1)[keep]
         diff = frame[..., :3] - ref.image[..., :3]

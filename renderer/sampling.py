@@ -102,16 +102,24 @@ def between_levels(rho: F64, levels: int, at: Callable[[int, NDArray[np.bool_]],
     return out
 
 
-def footprint(st: F64, beside: tuple[F64, F64], size: tuple[int, int]) -> F64:
+def footprint(
+    st: F64,
+    beside: tuple[F64, F64],
+    size: tuple[int, int],
+    periodic: tuple[bool, bool] = (False, False),
+) -> F64:
     """Texels per output pixel: the larger step in (s, t) to the sample one pixel to the side
-    and the one above, in texels of a ``size`` (w, h) texture."""
+    and the one above, in texels of a ``size`` (w, h) texture. Along an axis whose coordinate
+    wraps by itself (``periodic``: an equirect map's s), a step is taken the short way round."""
     scale = np.array(size, dtype=np.float64)
-    return np.asarray(
-        np.maximum(
-            np.linalg.norm((beside[0] - st) * scale, axis=1),
-            np.linalg.norm((beside[1] - st) * scale, axis=1),
-        )
-    )
+    steps = []
+    for other in beside:
+        step = other - st
+        for axis, wraps in enumerate(periodic):
+            if wraps:
+                step[:, axis] -= np.round(step[:, axis])
+        steps.append(np.linalg.norm(step * scale, axis=1))
+    return np.asarray(np.maximum(*steps))
 
 
 Chains = dict[Any, Any]

@@ -17,7 +17,8 @@ An effect declares, with named options (a frozen dataclass, never a positional t
   ``fragment(...)``: what the reference renderer samples with per pixel;
 - ``texels(layer, texture, fragment, beside, chains)``: the reference renderer's float64
   filtered texels (default: a 2D texture at ``fragment.st`` with the layer's filter and
-  address), ``sampler(options)`` the GLSL sampler type and ``address(layer)`` the GL address
+  address, its mip level from a footprint that ``periodic(layer)`` axes take the short way
+  round), ``sampler(options)`` the GLSL sampler type and ``address(layer)`` the GL address
   mode per axis (s, t);
 - ``export_parts``: how its components split into the npz's arrays (default: one,
   ``layer{i}``);
@@ -156,6 +157,11 @@ class Effect(ABC, Generic[L, O]):
         """The address mode along s and along t (``schemas.layers.Address``)."""
         return (layer.address, layer.address)
 
+    def periodic(self, layer: L) -> tuple[bool, bool]:
+        """Whether the layer's s and t wrap by themselves (a step of a whole period between
+        neighbouring samples is no step): default neither."""
+        return (False, False)
+
     def texels(
         self,
         layer: L,
@@ -174,7 +180,8 @@ class Effect(ABC, Generic[L, O]):
         rho = None
         if beside is not None:
             size = (texture.width, texture.height)
-            rho = footprint(fragment.st, (beside[0].st, beside[1].st), size)
+            near = (beside[0].st, beside[1].st)
+            rho = footprint(fragment.st, near, size, self.periodic(layer))
         border = np.array(layer.border_color, dtype=np.float64)
         return sample(chain, fragment.st, layer.filter, self.address(layer), border, rho)
 

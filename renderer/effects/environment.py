@@ -18,7 +18,7 @@ from renderer import envmaps, texgen
 from renderer import transforms as tf
 from renderer.effects.base import F64, Effect, Fragment, GltfCarrier, Mask, Varying
 from renderer.env import Env, Surface
-from renderer.sampling import Chains, between_levels, mip_chain, sample, sample_level
+from renderer.sampling import Chains, between_levels, mip_chain, sample_level
 from renderer.textures import Texture
 from schemas.layers import EnvironmentLayer
 from schemas.quality import QualityKnobs
@@ -102,6 +102,9 @@ class EnvironmentEffect(Effect[EnvironmentLayer, EnvironmentOptions]):
     def address(self, layer: EnvironmentLayer) -> tuple[str, str]:
         return ("repeat", "edge") if layer.mapping == "equirect" else ("edge", "edge")
 
+    def periodic(self, layer: EnvironmentLayer) -> tuple[bool, bool]:
+        return (layer.mapping == "equirect", False)  # atan2 wraps s at −Z's antipode
+
     def view_dependent(self, layer: EnvironmentLayer) -> bool:
         return layer.vector == "reflection"  # the normal's direction ignores the camera
 
@@ -140,9 +143,9 @@ class EnvironmentEffect(Effect[EnvironmentLayer, EnvironmentOptions]):
         """Each mapping sampled as GL samples it: the equirect wrapping in s (its footprint
         measured across the wrap), the paraboloid's halves apart, the cube seamless; the mip
         level from the neighbours' directions mapped by this sample's own face or half."""
+        if layer.mapping == "equirect":  # a 2D texture: its s wraps (``periodic``)
+            return super().texels(layer, texture, fragment, beside, chains)
         assert isinstance(fragment, EnvironmentFragment)
-        if layer.mapping == "equirect":
-            return self._equirect(layer, texture, fragment, beside, chains)
         key = (layer.texture, layer.mapping)
         levels = chains.get(key)
         if levels is None:
@@ -151,7 +154,6 @@ class EnvironmentEffect(Effect[EnvironmentLayer, EnvironmentOptions]):
         rho = None
         if beside is not None:
             steps = [_st_on(layer.mapping, b, fragment) - fragment.st for b in beside]
-            assert all(isinstance(b, EnvironmentFragment) for b in beside)
             rho = np.maximum(*(np.linalg.norm(s * n, axis=1) for s in steps))
 
         def at(level: int, sel: NDArray[np.bool_]) -> F64:
@@ -160,29 +162,6 @@ class EnvironmentEffect(Effect[EnvironmentLayer, EnvironmentOptions]):
         if layer.filter != "trilinear" or rho is None:
             return _sample_faces(layer, levels[0], fragment, None)
         return between_levels(rho, len(levels), at)
-
-    def _equirect(
-        self,
-        layer: EnvironmentLayer,
-        texture: Texture,
-        fragment: EnvironmentFragment,
-        beside: tuple[Fragment, Fragment] | None,
-        chains: Chains,
-    ) -> F64:
-        chain = chains.get(layer.texture)
-        if chain is None:
-            chain = chains[layer.texture] = mip_chain(texture.pixels.astype(np.float64))
-        rho = None
-        if beside is not None:
-            size = np.array([texture.width, texture.height], dtype=np.float64)
-            steps = []
-            for b in beside:
-                step = b.st - fragment.st
-                step[:, 0] -= np.round(step[:, 0])  # across the wrap: the short way round
-                steps.append(np.linalg.norm(step * size, axis=1))
-            rho = np.maximum(*steps)
-        border = np.array(layer.border_color, dtype=np.float64)
-        return sample(chain, fragment.st, layer.filter, self.address(layer), border, rho)
 
     def gltf(
         self, layer: EnvironmentLayer, env: Env, coords: F64, times: list[float]
