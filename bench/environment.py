@@ -36,11 +36,11 @@ from renderer.inputs import load_inputs
 from renderer.meshes import load_mesh
 from renderer.reference import psnr, render_reference
 from schemas import DEFAULT_LIMITS, parse_scene
+from schemas.texture import layout_shape
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_ASSETS = ROOT.parent / "shared" / "assets"
 MAPPINGS = ("equirect", "cube", "dual_paraboloid")
-PER_SIZE = {"equirect": 2, "cube": 6, "dual_paraboloid": 2, "sphere": 1}  # texels / size²
 CAMERAS = {  # A: the sphere map's own (its eye space is world space); B, C: others
     "A": [0.0, 0.0, 3.2],
     "B (45°)": [3.2 * math.sin(math.pi / 4), 0.8, 3.2 * math.cos(math.pi / 4)],
@@ -53,7 +53,7 @@ def b64(path: Path) -> str:
 
 
 def size_for(layout: str, mtexel: float) -> int:
-    return max(2, round(math.sqrt(mtexel * 1e6 / PER_SIZE[layout])))
+    return max(2, round(math.sqrt(mtexel * 1e6 / math.prod(layout_shape(layout, 1)))))
 
 
 def fit(mesh: dict[str, Any]) -> list[list[float]]:

@@ -14,10 +14,9 @@ from renderer import envmaps
 from renderer.encode import write_exr, write_png
 from renderer.textures import cube_from_faces, decode_image
 from schemas import DEFAULT_LIMITS, SceneError
-from schemas.texture import FACES
+from schemas.texture import FACES, layout_shape
 
 F64 = NDArray[np.float64]
-PER_SIZE = {"equirect": 2, "cube": 6, "dual_paraboloid": 2, "sphere": 1}  # texels per size²
 
 
 def face_paths(path: str, layout: str) -> list[Path]:
@@ -45,10 +44,11 @@ def read_map(path: str, layout: str, *, linear: bool = False) -> F64:
     return np.asarray(tex.pixels, dtype=np.float64)
 
 
-def default_size(pixels: F64, src: str, dst: str) -> int:
+def default_size(pixels: F64, dst: str) -> int:
     """The size that keeps about the source's texel count."""
     texels = int(np.prod(pixels.shape[:-1]))
-    return max(2, round(math.sqrt(texels / PER_SIZE[dst])))
+    per_size = math.prod(layout_shape(dst, 1))  # texels per size²
+    return max(2, round(math.sqrt(texels / per_size)))
 
 
 def write_map(
@@ -79,8 +79,8 @@ def convert_file(
     float32: bool = False,
 ) -> list[Path]:
     pixels = read_map(src_path, src, linear=linear)
-    n = size or default_size(pixels, src, dst)
-    if n * (2 if dst in ("equirect", "dual_paraboloid") else 1) > DEFAULT_LIMITS.texture_side:
+    n = size or default_size(pixels, dst)
+    if layout_shape(dst, n)[2] > DEFAULT_LIMITS.texture_side:
         raise SceneError.at("", f"--size {n} makes a map wider than {DEFAULT_LIMITS.texture_side}")
     out = envmaps.convert(pixels, src, dst, n)
     return write_map(dst_path, dst, out, float32=float32)

@@ -20,15 +20,19 @@ GL's face order +X, −X, +Y, −Y, +Z, −Z, row 0 at t = 0 of each face (the f
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from typing import get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
+from renderer.sampling import bilinear, sample_level
+from schemas.texture import Layout, layout_shape
+
 F64 = NDArray[np.float64]
 Ints = NDArray[np.int64]
+NO_BORDER = np.zeros(4)  # every lookup here clamps or wraps: no border colour is read
 
-LAYOUTS = ("equirect", "cube", "dual_paraboloid", "sphere")
+LAYOUTS: tuple[str, ...] = get_args(Layout)
 # per face: (axis of ma, sign of ma, (axis, sign) of sc, (axis, sign) of tc) — Table 8.19
 CUBE_FACES = (
     (0, 1, (2, -1), (1, -1)),
@@ -165,26 +169,6 @@ def paraboloid_dir(half: int | Ints, s: F64, t: F64) -> F64:
 # --------------------------------------------------------------------------- sampling
 
 
-def sample_bilinear(img: F64, u: F64, v: F64, *, wrap_u: bool) -> F64:
-    """Bilinear lookup at texture coordinates (u, v) in [0, 1] (texel centres at
-    (i + 0.5) / n), wrapping u or clamping it, clamping v."""
-    h, w = img.shape[:2]
-    x = u * w - 0.5
-    y = np.clip(v * h - 0.5, 0, h - 1)
-    x0 = np.floor(x)
-    y0 = np.floor(y)
-    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
-    x0i, y0i = x0.astype(np.int64), y0.astype(np.int64)
-    x1i, y1i = x0i + 1, np.minimum(y0i + 1, h - 1)
-    if wrap_u:
-        x0i, x1i = x0i % w, x1i % w
-    else:
-        x0i, x1i = np.clip(x0i, 0, w - 1), np.clip(x1i, 0, w - 1)
-    top = img[y1i, x0i] * (1 - fx) + img[y1i, x1i] * fx
-    bottom = img[y0i, x0i] * (1 - fx) + img[y0i, x1i] * fx
-    return np.asarray(bottom * (1 - fy) + top * fy)
-
-
 def _cube_fetch(faces: F64, face: Ints, i: Ints, j: Ints) -> F64:
     """Texel (i, j) (column, row) of ``face``; one just off the face is fetched from the
     neighbouring face its centre's direction falls on (seamless, GL's
@@ -205,15 +189,7 @@ def sample_cube(faces: F64, d: F64) -> F64:
     """Bilinear lookup of unit directions in a cube map, seamless across edges."""
     n = faces.shape[1]
     st, face = cube_st(d)
-    x, y = st[..., 0] * n - 0.5, st[..., 1] * n - 0.5
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
-    i, j = x0.astype(np.int64), y0.astype(np.int64)
-    c00 = _cube_fetch(faces, face, i, j)
-    c10 = _cube_fetch(faces, face, i + 1, j)
-    c01 = _cube_fetch(faces, face, i, j + 1)
-    c11 = _cube_fetch(faces, face, i + 1, j + 1)
-    return np.asarray((c00 * (1 - fx) + c10 * fx) * (1 - fy) + (c01 * (1 - fx) + c11 * fx) * fy)
+    return bilinear(st[:, 0] * n, st[:, 1] * n, lambda i, j: _cube_fetch(faces, face, i, j))
 
 
 def sample_halves(img: F64, st: F64, half: Ints) -> F64:
@@ -225,7 +201,7 @@ def sample_halves(img: F64, st: F64, half: Ints) -> F64:
         sel = half == h
         if sel.any():
             part = img[:, h * w : (h + 1) * w]
-            out[sel] = sample_bilinear(part, st[sel, 0], st[sel, 1], wrap_u=False)
+            out[sel] = sample_level(part, st[sel], True, "edge", NO_BORDER)
     return out
 
 
@@ -237,22 +213,19 @@ def sample_layout(layout: str, pixels: F64, d: F64) -> F64:
         st, half = paraboloid_st(d)
         return sample_halves(pixels, st, half)
     if layout == "equirect":
-        st = equirect_st(d)
-        return sample_bilinear(pixels, st[:, 0], st[:, 1], wrap_u=True)
-    st = sphere_st(d)
-    return sample_bilinear(pixels, st[:, 0], st[:, 1], wrap_u=False)
+        return sample_level(pixels, equirect_st(d), True, ("repeat", "edge"), NO_BORDER)
+    return sample_level(pixels, sphere_st(d), True, "edge", NO_BORDER)
 
 
 # --------------------------------------------------------------------------- conversions
 
 
-def texel_dirs(layout: str, shape: tuple[int, int, int], fx: F64, fy: F64) -> F64:
-    """Directions of points inside the texels of a map: ``fx``/``fy`` are fractional texel
-    coordinates (column + u, row + v) broadcast over (faces, h, w)."""
-    faces, h, w = shape
+def texel_dirs(layout: str, shape: tuple[int, int, int], fx: F64, fy: F64, face: int = 0) -> F64:
+    """Directions of points of a map's ``face`` (a cube's; else its one image): ``fx``/``fy``
+    are fractional texel coordinates (column + u, row + v)."""
+    _, h, w = shape
     s, t = fx / w, fy / h
     if layout == "cube":
-        face = np.arange(faces).reshape(-1, 1, 1) + np.zeros_like(s, dtype=np.int64)
         return cube_dir(face, s, t)
     if layout == "equirect":
         return equirect_dir(s, t)
@@ -265,16 +238,6 @@ def texel_dirs(layout: str, shape: tuple[int, int, int], fx: F64, fy: F64) -> F6
     x, y = c[..., 0] * scale, c[..., 1] * scale
     nz = np.sqrt(np.clip(1.0 - x * x - y * y, 0.0, 1.0))
     return np.stack([2 * x * nz, 2 * y * nz, 2 * nz * nz - 1], axis=-1)
-
-
-def layout_shape(layout: str, size: int) -> tuple[int, int, int]:
-    """(faces, height, width) of a map of ``size`` (the face side, the sphere map's side, or
-    the height of a 2:1 map)."""
-    if layout == "cube":
-        return (6, size, size)
-    if layout == "sphere":
-        return (1, size, size)
-    return (1, size, 2 * size)
 
 
 def supersampling(src_texels: int, dst_texels: int) -> int:
@@ -310,10 +273,7 @@ def convert(
             fy = (np.arange(r0, r1)[:, None] + offsets[None, :]).reshape(-1)
             fx = (np.arange(w)[:, None] + offsets[None, :]).reshape(-1)
             gy, gx = np.meshgrid(fy, fx, indexing="ij")
-            if dst == "cube":
-                d = cube_dir(f, gx / w, gy / h)
-            else:
-                d = texel_dirs(dst, shape, gx[None], gy[None])[0]
+            d = texel_dirs(dst, shape, gx, gy, f)
             c = sample_layout(src, pixels, d.reshape(-1, 3))
             c = c.reshape(r1 - r0, k, w, k, -1).mean(axis=(1, 3))
             out[f, r0:r1] = c
@@ -355,18 +315,7 @@ def texel_solid_angles(layout: str, size: int) -> F64:
             inside = (c[None, :] ** 2 + r[:, None] ** 2) <= 1
             out[0, :, half * n : (half + 1) * n] = np.where(inside, area, np.nan)
         return out
-    corners: Callable[[int], F64]
-    if layout == "cube":
-
-        def corners(f: int) -> F64:
-            return cube_dir(f, gx / w, gy / h)
-
-    else:
-
-        def corners(f: int) -> F64:
-            return np.asarray(texel_dirs(layout, shape, gx[None], gy[None])[0])
-
-    out = np.stack([_quad_areas(corners(f)) for f in range(faces)])
+    out = np.stack([_quad_areas(texel_dirs(layout, shape, gx, gy, f)) for f in range(faces)])
     if layout == "sphere":
         c = (np.arange(size) + 0.5) / size * 2 - 1
         # only texels wholly inside the disc: the rim's ring is the singular point
@@ -395,6 +344,7 @@ __all__ = [
     "cube_st",
     "equirect_dir",
     "equirect_st",
+    "layout_shape",
     "lookup",
     "paraboloid_dir",
     "paraboloid_st",

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 F64 = NDArray[np.float64]
+Ints = NDArray[np.int64]
 Modes = str | tuple[str, str]
 
 
@@ -54,21 +55,27 @@ def _fetch(img: F64, x: NDArray[np.int64], y: NDArray[np.int64], mode: Modes, bo
     return np.where((okx & oky)[:, None], texel, border)
 
 
+def bilinear(x: F64, y: F64, fetch: Callable[[Ints, Ints], F64]) -> F64:
+    """The bilinear blend at texel-space points (x, y) (texel centres at i + 0.5) of the four
+    texels ``fetch(column, row)`` returns, however it addresses them."""
+    x, y = x - 0.5, y - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    x0i, y0i = x0.astype(np.int64), y0.astype(np.int64)
+    c00 = fetch(x0i, y0i)
+    c10 = fetch(x0i + 1, y0i)
+    c01 = fetch(x0i, y0i + 1)
+    c11 = fetch(x0i + 1, y0i + 1)
+    return np.asarray((c00 * (1 - fx) + c10 * fx) * (1 - fy) + (c01 * (1 - fx) + c11 * fx) * fy)
+
+
 def sample_level(img: F64, st: F64, linear: bool, mode: Modes, border: F64) -> F64:
     h, w = img.shape[:2]
     u = st[:, 0] * w
     v = st[:, 1] * h
     if not linear:
         return _fetch(img, np.floor(u).astype(np.int64), np.floor(v).astype(np.int64), mode, border)
-    x, y = u - 0.5, v - 0.5
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    x0i, y0i = x0.astype(np.int64), y0.astype(np.int64)
-    c00 = _fetch(img, x0i, y0i, mode, border)
-    c10 = _fetch(img, x0i + 1, y0i, mode, border)
-    c01 = _fetch(img, x0i, y0i + 1, mode, border)
-    c11 = _fetch(img, x0i + 1, y0i + 1, mode, border)
-    return np.asarray((c00 * (1 - fx) + c10 * fx) * (1 - fy) + (c01 * (1 - fx) + c11 * fx) * fy)
+    return bilinear(u, v, lambda i, j: _fetch(img, i, j, mode, border))
 
 
 def sample(

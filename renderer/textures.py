@@ -207,10 +207,6 @@ def cube_from_faces(faces: list[Texture], pointer: str) -> Texture:
     return Texture.of(np.stack([f.pixels[::-1] for f in faces]))
 
 
-def _layout_pixels(tex: Texture) -> F64:
-    return np.asarray(tex.pixels, dtype=np.float64)
-
-
 def load_textures(
     specs: dict[str, TextureSpec],
     names: set[str],
@@ -234,7 +230,7 @@ def load_textures(
             key = f"convert|{src.digest}|{spec.from_}|{spec.to}|{spec.size}"
 
             def make() -> Texture:
-                out = convert(_layout_pixels(src), spec.from_, spec.to, spec.size)
+                out = convert(src.pixels.astype(np.float64), spec.from_, spec.to, spec.size)
                 return _frozen(Texture.of(out))
 
             tex = TEXTURE_CACHE.get_or_make(key, make)

@@ -96,10 +96,17 @@ class Convert(Strict):
 
     def shape(self) -> tuple[int, int, int]:
         """(faces, height, width) of the result."""
-        n = self.size
-        return {"equirect": (1, n, 2 * n), "cube": (6, n, n), "dual_paraboloid": (1, n, 2 * n)}.get(
-            self.to, (1, n, n)
-        )
+        return layout_shape(self.to, self.size)
+
+
+def layout_shape(layout: str, size: int) -> tuple[int, int, int]:
+    """(faces, height, width) of a map of ``layout`` and ``size``: the cube's face side, the
+    sphere map's side, or the height of a 2:1 equirect or dual-paraboloid map."""
+    if layout == "cube":
+        return (6, size, size)
+    if layout == "sphere":
+        return (1, size, size)
+    return (1, size, 2 * size)
 
 
 def is_cube(spec: object) -> bool:

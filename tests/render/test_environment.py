@@ -57,7 +57,7 @@ def env_textures(mapping: str, size: int, f: Any = pattern) -> dict[str, Any]:
             "cube_faces": {n: f"face_{n}" for n in ("px", "nx", "py", "ny", "pz", "nz")}
         }
         return textures
-    img = f(envmaps.texel_dirs(mapping, shape, gx[None], gy[None])[0])
+    img = f(envmaps.texel_dirs(mapping, shape, gx, gy))
     return {"env": exr_data(img[::-1])}  # texels are bottom row first, files top first
 
 

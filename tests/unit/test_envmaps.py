@@ -85,7 +85,7 @@ def test_each_lookup_inverts(layout: str) -> None:
     elif layout == "dual_paraboloid":
         back = envmaps.paraboloid_dir(face, st[:, 0], st[:, 1])
     else:
-        back = envmaps.texel_dirs("sphere", (1, 1, 1), st[:, 0][None], st[:, 1][None])[0]
+        back = envmaps.texel_dirs("sphere", (1, 1, 1), st[:, 0], st[:, 1])
     tol = 2e-7 if layout == "sphere" else 1e-12  # the sphere map's inverse squares a root
     assert np.abs(back - d).max() < tol
 
@@ -122,7 +122,7 @@ def analytic(layout: str, size: int) -> np.ndarray:
     gy, gx = np.meshgrid(np.arange(h) + 0.5, np.arange(w) + 0.5, indexing="ij")
     if layout == "cube":
         return np.stack([smooth(envmaps.cube_dir(f, gx / w, gy / h)) for f in range(6)])
-    return smooth(envmaps.texel_dirs(layout, shape, gx[None], gy[None])[0])
+    return smooth(envmaps.texel_dirs(layout, shape, gx, gy))
 
 
 @pytest.mark.parametrize("src", ["equirect", "cube", "dual_paraboloid"])
