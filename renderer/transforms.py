@@ -198,3 +198,21 @@ def normal_matrix(m: F64) -> F64:
         c = -c
     big = float(np.abs(c).max())
     return np.asarray(c / big if big > 0 else c, dtype=np.float64)
+
+
+def inverse_affine(m: F64) -> F64 | None:
+    """The inverse of an affine 4×4: exact for a rigid one (R^T, −R^T t), general otherwise
+    (beyond float64: inf, for the caller's range checks); None for a singular one (a view
+    that flattens the world has no camera pose)."""
+    r = m[:3, :3]
+    if np.abs(r.T @ r - np.eye(3)).max() < 1e-12 and np.all(m[3] == (0.0, 0.0, 0.0, 1.0)):
+        out = np.eye(4)
+        out[:3, :3] = r.T
+        with np.errstate(over="ignore", invalid="ignore"):
+            out[:3, 3] = -(r.T @ m[:3, 3])
+        return out
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.asarray(np.linalg.inv(m), dtype=np.float64)
+    except np.linalg.LinAlgError:
+        return None

@@ -52,10 +52,11 @@ def environment_frame(layer: EnvironmentLayer, env: Env) -> tuple[F64, F64, F64]
     """
     turn = envmaps.rotate_y(layer.rotate_y_deg)
     view = env.view
-    try:
-        eye = np.linalg.solve(view[:3, :3], -view[:3, 3])
-    except np.linalg.LinAlgError:
-        eye = np.linalg.lstsq(view[:3, :3], -view[:3, 3], rcond=None)[0]
+    world = tf.inverse_affine(view)
+    if world is not None:
+        eye = world[:3, 3]
+    else:  # a view that flattens the world: the point nearest to being its eye
+        eye = np.asarray(np.linalg.lstsq(view[:3, :3], -view[:3, 3], rcond=None)[0], np.float64)
     to_eye = np.eye(4)
     to_eye[:3, :3] = turn
     to_eye = to_eye @ tf.translate(-eye) @ env.model_c

@@ -40,7 +40,6 @@ from renderer.export.gltf_math import (
     camera_of_projection,
     decompose,
     fits,
-    inverse_affine,
     lens_values,
     transform_keys,
 )
@@ -419,8 +418,12 @@ class _Writer:
             if cam is not None and not fits(lens_values(cam)):
                 cam = None  # derived from the matrix: no camera rather than none of the rest
         node = gl.Node(name="camera")
-        world = inverse_affine(env.view)
-        if cam is None or not _node_trs(node, world, "/camera", "the camera's pose"):
+        world = tf.inverse_affine(env.view)
+        if (
+            cam is None
+            or world is None
+            or not _node_trs(node, world, "/camera", "the camera's pose")
+        ):
             self.notes.append("the camera's matrices are not a glTF camera: no camera node")
             return
         self.doc.cameras.append(gl.Camera.from_dict({**cam, "name": "camera"}))
@@ -438,7 +441,9 @@ class _Writer:
             self.notes.append(
                 "the turntable is keyed at frame / fps (its frame times do not increase)"
             )
-        parts = [decompose(inverse_affine(view_matrix(self.scene, k))) for k in range(len(times))]
+        poses = [tf.inverse_affine(view_matrix(self.scene, k)) for k in range(len(times))]
+        assert all(p is not None for p in poses)  # a turntable's look-at views are rigid
+        parts = [decompose(p) for p in poses if p is not None]
         assert all(p is not None for p in parts)
         t = _f32([p[0] for p in parts if p is not None], "/camera/orbit", "the turntable's eye")
         q = np.array([p[1] for p in parts if p is not None])

@@ -26,20 +26,6 @@ def fits(a: ArrayLike) -> bool:
     return bool(v.size == 0 or (np.all(np.isfinite(v)) and np.abs(v).max() <= F32_MAX))
 
 
-def inverse_affine(m: F64) -> F64:
-    """The inverse of an affine 4×4: exact for a rigid one (R^T, −R^T t), general otherwise
-    (beyond float64: inf, refused by the range checks)."""
-    r = m[:3, :3]
-    if np.abs(r.T @ r - np.eye(3)).max() < 1e-12 and np.all(m[3] == (0.0, 0.0, 0.0, 1.0)):
-        out = np.eye(4)
-        out[:3, :3] = r.T
-        with np.errstate(over="ignore", invalid="ignore"):
-            out[:3, 3] = -(r.T @ m[:3, 3])
-        return out
-    with np.errstate(over="ignore", invalid="ignore"):
-        return np.asarray(np.linalg.inv(m), dtype=np.float64)
-
-
 def transform_keys(transforms: tuple[F64, ...]) -> dict[str, F64]:
     """Per key, the transform's offset (VEC2), rotation (unwrapped, SCALAR) and scale (VEC2),
     for the properties that change between keys."""
@@ -93,7 +79,9 @@ def camera_of_projection(proj: F64) -> dict[str, Any] | None:
     if np.any(np.abs(off) > 1e-12) or p[0, 0] <= 0 or p[1, 1] <= 0:
         return None
     if tuple(p[3]) == (0.0, 0.0, -1.0, 0.0):
-        a, b = p[2, 2], p[2, 3]  # (n + f)/(n − f), 2nf/(n − f)
+        a, b = float(p[2, 2]), float(p[2, 3])  # (n + f)/(n − f), 2nf/(n − f)
+        if a in (1.0, -1.0):  # an infinite far (or near) plane: glTF's zfar must be finite
+            return None
         near, far = b / (a - 1.0), b / (a + 1.0)
         if not (0 < near < far and math.isfinite(far)):
             return None

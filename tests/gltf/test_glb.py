@@ -212,6 +212,17 @@ def test_matrix_camera(tmp_path: Path, validate: Validate) -> None:
     g, _, _ = write(doc, tmp_path, validate)
     assert not g.json.get("cameras")
     assert any("not a glTF camera" in n for n in g.texgen["notes"])
+    # a view that flattens the world (singular) and a projection with an infinite far plane:
+    # no camera node either, and the file is still written (not a crash, not a warning)
+    flat = (tf.scale([1, 1, 0]) @ view).tolist()
+    infinite = proj.copy()
+    infinite[2, 2], infinite[2, 3] = -1.0, -1.0  # far → ∞ (near 0.5)
+    for camera in ({"view": flat, "projection": proj.tolist()},
+                   {"view": view.tolist(), "projection": infinite.tolist()}):  # fmt: skip
+        doc["camera"] = camera
+        g, _, _ = write(doc, tmp_path, validate)
+        assert not g.json.get("cameras")
+        assert any("not a glTF camera" in n for n in g.texgen["notes"])
 
 
 def test_turntable_is_the_camera_node_animation(tmp_path: Path, validate: Validate) -> None:

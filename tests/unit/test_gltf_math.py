@@ -17,7 +17,6 @@ from renderer.export.gltf_math import (
     camera_of_projection,
     decompose,
     fits,
-    inverse_affine,
     transform_keys,
 )
 
@@ -61,11 +60,14 @@ def test_shear_and_projective_rows_do_not_decompose() -> None:
 
 def test_rigid_inverse_is_exact_and_general_inverse_otherwise() -> None:
     view = tf.look_at([1, 2, 3], [0, 0, 0], [0, 1, 0])
-    inv = inverse_affine(view)
+    inv = tf.inverse_affine(view)
+    assert inv is not None
     assert np.allclose(inv @ view, np.eye(4), atol=1e-14)
     assert np.array_equal(inv[:3, 3], -(view[:3, :3].T @ view[:3, 3]))
     scaled = tf.scale([2, 3, 4]) @ view
-    assert np.allclose(inverse_affine(scaled) @ scaled, np.eye(4), atol=1e-12)
+    inv_scaled = tf.inverse_affine(scaled)
+    assert inv_scaled is not None and np.allclose(inv_scaled @ scaled, np.eye(4), atol=1e-12)
+    assert tf.inverse_affine(tf.scale([1, 1, 0]) @ view) is None  # flattening: no pose
 
 
 @pytest.mark.parametrize(("fov", "aspect", "near", "far"), [(45, 1.5, 0.1, 100), (90, 0.5, 2, 3)])
