@@ -136,14 +136,13 @@ class Scene(Strict):
                 )
             cube = is_cube(self.textures[layer.texture])
             if cube != layer.samples_cube():
+                why = (
+                    "a cube map; this layer samples a 2D image"
+                    if cube
+                    else "not a cube map; this layer samples a cube map"
+                )
                 raise fail(
-                    f"texture {layer.texture!r} is "
-                    + ("a cube map" if cube else "not a cube map")
-                    + (
-                        "; this layer samples a cube map"
-                        if not cube
-                        else "; this layer samples a 2D image"
-                    ),
+                    f"texture {layer.texture!r} is {why}",
                     f"layers/{i}/texture",
                 )
             if (
