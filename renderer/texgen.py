@@ -93,6 +93,33 @@ def lambert(normals: F64, projnormal: F64) -> F64:
     return np.maximum(n[:, 2], 0.0)
 
 
+def projector_distance(positions: F64, projview: F64, *, orthographic: bool) -> F64:
+    """The distance from the projector's eye (orthographic: along its forward axis, −z in
+    its view space) of each point."""
+    pv = apply(projview, positions)[:, :3]
+    return np.asarray(-pv[:, 2] if orthographic else np.linalg.norm(pv, axis=1))
+
+
+def falloff(distance: F64, mode: str, reach: float) -> F64:
+    """DESIGN §13: ``linear`` 1 − d/R clamped to [0, 1]; ``inverse_square`` (R/d)², 1 within
+    R (so d → 0 is finite); ``none`` 1."""
+    if mode == "linear":
+        return np.asarray(np.clip(1.0 - distance / reach, 0.0, 1.0))
+    if mode == "inverse_square":
+        d2 = np.maximum(distance * distance, reach * reach)
+        return np.asarray(reach * reach / d2)
+    return np.ones(len(distance))
+
+
+def edge_fade(st: F64, softness: float) -> F64:
+    """DESIGN §13: 1 inside, falling linearly to 0 at the frustum's edge over ``softness`` of
+    its half-width, per axis, the two multiplied (1 everywhere where softness is 0)."""
+    if softness <= 0:
+        return np.ones(len(st))
+    inner = np.clip((1.0 - np.abs(2.0 * st - 1.0)) / softness, 0.0, 1.0)
+    return np.asarray(inner[:, 0] * inner[:, 1])
+
+
 def sphere_map_coords(
     positions: F64, normals: F64, modelview: F64, normal_eye: F64, *, mode: str
 ) -> tuple[F64, Mask]:

@@ -77,6 +77,18 @@ class Fragment:
 
 
 @dataclass(frozen=True)
+class DepthView:
+    """A depth pass a layer asks for (compiled and run only then, DESIGN §6): the mesh seen
+    through ``clip`` (4×4, centred object → clip space) rendered once per job into a
+    ``resolution``² depth texture with glPolygonOffset(``slope``, 0); the layer's fragment
+    program reads it as ``u_depth{i}``."""
+
+    clip: F64
+    resolution: int
+    slope: float
+
+
+@dataclass(frozen=True)
 class GltfNode:
     """A node a layer adds to a glb: its world ``pose`` (4×4, looking down its −Z), a glTF
     ``camera`` object (``{"type": …, "perspective" | "orthographic": {…}}``: a projector's
@@ -148,6 +160,10 @@ class Effect(ABC, Generic[L, O]):
         st, _ = self.coords(layer, env, surface, t)
         n = len(surface)
         return Fragment(st, np.ones(n, dtype=bool), np.ones(n))
+
+    def depth_view(self, layer: L, env: Env) -> DepthView | None:
+        """The depth pass the layer needs before its frames are drawn (default: none)."""
+        return None
 
     def sampler(self, options: O) -> str:
         """The GLSL sampler type of the layer's texture."""

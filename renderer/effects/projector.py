@@ -4,15 +4,27 @@ by q per fragment (or per vertex: the affine artifact), masked by the shine-thro
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from renderer import texgen
 from renderer import transforms as tf
-from renderer.effects.base import F64, Effect, Fragment, GltfCarrier, GltfNode, Mask, Varying
+from renderer.constants import EPS_Q
+from renderer.effects.base import (
+    F64,
+    DepthView,
+    Effect,
+    Fragment,
+    GltfCarrier,
+    GltfNode,
+    Mask,
+    Varying,
+)
 from renderer.env import Env, Surface
+from renderer.sampling import Chains
+from renderer.textures import Texture
 from schemas.layers import ProjectorLayer
 from schemas.quality import QualityKnobs
 
@@ -23,6 +35,14 @@ class ProjectorOptions:
     projection: str  # perspective | orthographic
     depth_clip: bool
     divide: str  # fragment | vertex (the projective_divide knob)
+    falloff: str = "none"  # none | linear | inverse_square
+    soft: bool = False  # edge_softness > 0
+    occlusion: str = "none"  # none | nearest | pcf3 | pcf5 (the depth map's filter)
+
+    @property
+    def taps(self) -> int:
+        """The half-width of the depth map's filter: 0 (one tap), 1 (3 × 3) or 2 (5 × 5)."""
+        return {"pcf3": 1, "pcf5": 2}.get(self.occlusion, 0)
 
     @property
     def face(self) -> bool:
@@ -34,11 +54,36 @@ class ProjectorOptions:
         """Whether facing is measured towards the eye (else along the forward axis)."""
         return self.backface == "normal" and self.projection == "perspective"
 
+    @property
+    def view(self) -> bool:
+        """Whether the projector's view matrix is a uniform (facing or distance need it)."""
+        return self.to_eye or self.falloff != "none"
+
+
+@dataclass(frozen=True)
+class ProjectorFragment(Fragment):
+    """A fragment that also knows how far inside the frustum's soft edge it is (1: inside)."""
+
+    fade: F64 = field(default_factory=lambda: np.ones(0))
+
 
 def projector_aspect(layer: ProjectorLayer, env: Env) -> float:
     """The frustum's width / height: ``aspect``, else the texture's."""
     tex = env.textures[layer.texture]
     return layer.aspect or tex.width / tex.height
+
+
+def occluded(layer: ProjectorLayer, env: Env, centred: F64) -> Mask:
+    """Whether the mesh hides each point (centred object space) from the projector: the
+    segment to its eye, or for an orthographic one the ray towards it along −forward."""
+    from renderer import raycast
+
+    points = raycast.world_points(env, centred)
+    eye = np.asarray(layer.eye, dtype=np.float64)
+    if layer.projection == "orthographic":
+        back = eye - np.asarray(layer.target, dtype=np.float64)
+        return raycast.blocked(env, points, eye, direction=back / np.linalg.norm(back))
+    return raycast.blocked(env, points, eye)
 
 
 def projector_matrices(layer: ProjectorLayer, env: Env) -> tuple[F64, F64, F64]:
@@ -64,6 +109,9 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
             projection=layer.projection,
             depth_clip=layer.depth_clip,
             divide=knobs.projective_divide,
+            falloff="none" if layer.falloff == "none" else layer.falloff.mode,
+            soft=layer.edge_softness > 0,
+            occlusion="none" if layer.occlusion == "none" else layer.occlusion.filter,
         )
 
     def stage(self, options: ProjectorOptions, texgen_stage: str) -> str:
@@ -78,7 +126,9 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
         out: tuple[Varying, ...] = (Varying("stq", "vec4"),)
         if options.divide == "vertex":
             out = (Varying("st", "vec2"), Varying("ok", "float"), Varying("rq", "float"))
-        return (*out, Varying("face", "float")) if options.face else out
+        if options.face:
+            out = (*out, Varying("face", "float"))
+        return (*out, Varying("dist", "float")) if options.falloff != "none" else out
 
     def view_dependent(self, layer: ProjectorLayer) -> bool:
         return False  # the projector's own pose and the model: the camera does not enter
@@ -88,16 +138,45 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
         u = {"texture_matrix": texmat}
         if layer.backface != "none":
             u["projector_normal"] = projnormal
-        if layer.backface == "normal" and layer.projection == "perspective":
+        if (layer.backface == "normal" and layer.projection == "perspective") or (
+            layer.falloff != "none"
+        ):
             u["projector_view"] = projview
         return u
 
     def sample_uniforms(self, layer: ProjectorLayer) -> dict[str, Any]:
-        return {"border_color": np.array(layer.border_color)}
+        u: dict[str, Any] = {"border_color": np.array(layer.border_color)}
+        if layer.falloff != "none":
+            u["falloff_range"] = layer.falloff.range
+        if layer.edge_softness > 0:
+            u["edge_softness"] = layer.edge_softness
+        if layer.occlusion != "none":
+            u["depth_bias"] = layer.occlusion.bias
+            if layer.occlusion.filter != "nearest":
+                u["depth_texel"] = 1.0 / layer.occlusion.resolution
+        return u
+
+    def depth_view(self, layer: ProjectorLayer, env: Env) -> DepthView | None:
+        """With ``occlusion: depth``: the mesh from the projector (its P · L · M_c, the
+        texture matrix without the bias), slope-scaled by ``slope_bias``."""
+        if layer.occlusion == "none":
+            return None
+        texmat, _, _ = projector_matrices(layer, env)
+        clip = np.linalg.inv(tf.texture_bias()) @ texmat
+        occ = layer.occlusion
+        return DepthView(clip, occ.resolution, occ.slope_bias)
 
     def coords(
         self, layer: ProjectorLayer, env: Env, surface: Surface, t: float
     ) -> tuple[F64, Mask]:
+        """``texgen.projector_coords``; with ``occlusion``, also not valid where the mesh lies
+        between the point and the projector (ray cast in float64, DESIGN §13)."""
+        stq, valid = self._unoccluded(layer, env, surface)
+        if layer.occlusion != "none" and valid.any():
+            valid = valid & ~occluded(layer, env, surface.position)
+        return stq, valid
+
+    def _unoccluded(self, layer: ProjectorLayer, env: Env, surface: Surface) -> tuple[F64, Mask]:
         texmat, projview, projnormal = projector_matrices(layer, env)
         return texgen.projector_coords(
             surface.position_h,
@@ -110,17 +189,42 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
             depth_clip=layer.depth_clip,
         )
 
-    def fragment(self, layer: ProjectorLayer, env: Env, surface: Surface, t: float) -> Fragment:
+    def fragment(
+        self, layer: ProjectorLayer, env: Env, surface: Surface, t: float
+    ) -> ProjectorFragment:
         """Divided per sample; masked (border colour) where q ≤ ε or back-facing; the
-        ``lighting`` fix scales by its Lambert term."""
+        ``lighting`` fix scales by its Lambert term and ``falloff`` by its factor; the soft
+        edge fades towards the border colour (``texels``)."""
         stq, ok = self.coords(layer, env, surface, t)
-        q = np.where(ok, stq[:, 3], 1.0)
+        # divided wherever q > ε, masked or not: a sample's neighbours (for the mip level)
+        # may be masked or occluded and still need their (s, t)
+        q = np.where(stq[:, 3] > EPS_Q, stq[:, 3], 1.0)
         st = stq[:, :2] / q[:, None]
+        _, projview, projnormal = projector_matrices(layer, env)
+        scale = np.ones(len(surface))
         if layer.backface == "lighting":
-            scale = texgen.lambert(surface.normal, projector_matrices(layer, env)[2])
-        else:
-            scale = np.ones(len(surface))
-        return Fragment(st, ok, scale)
+            scale = texgen.lambert(surface.normal, projnormal)
+        if layer.falloff != "none":
+            orthographic = layer.projection == "orthographic"
+            d = texgen.projector_distance(surface.position_h, projview, orthographic=orthographic)
+            scale = scale * texgen.falloff(d, layer.falloff.mode, layer.falloff.range)
+        return ProjectorFragment(st, ok, scale, texgen.edge_fade(st, layer.edge_softness))
+
+    def texels(
+        self,
+        layer: ProjectorLayer,
+        texture: Texture,
+        fragment: Fragment,
+        beside: tuple[Fragment, Fragment] | None,
+        chains: Chains,
+    ) -> F64:
+        """The 2D texels, mixed towards the border colour by the soft edge's fade."""
+        texel = super().texels(layer, texture, fragment, beside, chains)
+        if layer.edge_softness <= 0:
+            return texel
+        assert isinstance(fragment, ProjectorFragment)
+        border = np.array(layer.border_color, dtype=np.float64)
+        return np.asarray(border + (texel - border) * fragment.fade[:, None])
 
     def gltf(self, layer: ProjectorLayer, env: Env, coords: F64, times: list[float]) -> GltfCarrier:
         """The raw (s, t, r, q) per vertex (glTF cannot divide by q per fragment), and a node

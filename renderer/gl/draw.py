@@ -73,6 +73,7 @@ class JobGL:
         self.upload_bytes = 0
         self.textures: dict[str, Any] = {}  # moderngl.Texture or TextureCube
         self.qa_fbo: moderngl.Framebuffer | None = None
+        self.depth_units: dict[int, int] = {}  # layer → texture unit of its depth map
         self.sig = Signature.of(layers, knobs)
         start = time.perf_counter()
         self.program = programs.get(self.sig)
@@ -84,6 +85,7 @@ class JobGL:
             self.upload_bytes += env.mesh.indices.nbytes
             self.vao = self.vertex_array(self.program)
             self._bind_textures()
+            self._depth_passes()
             self.targets = Targets(ctx, self.size, samples, knobs.supersample, self._own)
             self.write_static(self.program, frame.base_color)
         except BaseException:
@@ -155,6 +157,28 @@ class JobGL:
             sampler.use(i)
             gl_tex.use(i)
 
+    def _depth_passes(self) -> None:
+        """Each depth pass a layer asks for, rendered now (its view does not change between
+        frames) and bound to a unit after the layers' textures."""
+        from renderer.gl.depth import render_depth
+
+        for i, layer in enumerate(self.layers):
+            view = effect_of(layer).depth_view(layer, self.env)
+            if view is None:
+                continue
+
+            def positions_only(program: moderngl.Program) -> Any:
+                vao = self.ctx.vertex_array(
+                    program, self.content[:1], index_buffer=self.ibo, index_element_size=4
+                )
+                return self._own(vao)
+
+            tex = render_depth(self.ctx, view, positions_only, self._own)
+            unit = len(self.layers) + len(self.depth_units)
+            tex.use(unit)
+            self.depth_units[i] = unit
+            self.uploaded.append(f"depth{i}")
+
     def _texture(self, name: str, tex: Texture, *, mip: bool) -> Any:
         """The GL texture of ``tex`` (a 2D texture, or a cube map: faces in GL's order,
         seamless filtering on for the context), uploaded once per job as half floats."""
@@ -184,6 +208,8 @@ class JobGL:
             write_uniform(program, f"u_texture{i}", i)
             write_uniform(program, f"u_strength{i}", layer.strength)
             write_uniforms(program, effect_of(layer).sample_uniforms(layer), str(i))
+            if i in self.depth_units:
+                write_uniform(program, f"u_depth{i}", self.depth_units[i])
 
     def use_env(self, env: Env) -> None:
         """Draw with these matrices from now on (a turntable's next frame: the same mesh,

@@ -4,7 +4,7 @@ uniform mat4 u_texture_matrix{{ i }};
 {% if o.face %}
 uniform mat3 u_projector_normal{{ i }};
 {% endif %}
-{% if o.to_eye %}
+{% if o.view %}
 uniform mat4 u_projector_view{{ i }};
 {% endif %}
 {% if o.face %}
@@ -21,7 +21,8 @@ float projector_face{{ i }}(vec3 p, vec3 n_object) {
 {% endif %}
 void texgen{{ i }}(vec3 p{% if o.face %}, vec3 n{% endif %},
 {%- if o.divide == "vertex" %} out vec2 st, out float ok, out float rq
-{%- else %} out vec4 stq{% endif %}{% if o.face %}, out float face{% endif %}) {
+{%- else %} out vec4 stq{% endif %}{% if o.face %}, out float face{% endif %}
+{%- if o.falloff != "none" %}, out float dist{% endif %}) {
 {% if o.divide == "vertex" %}
     vec4 h = u_texture_matrix{{ i }} * vec4(p, 1.0);
     st = h.xy / max(h.w, EPS_Q);
@@ -32,5 +33,9 @@ void texgen{{ i }}(vec3 p{% if o.face %}, vec3 n{% endif %},
 {% endif %}
 {% if o.face %}
     face = projector_face{{ i }}(p, n);
+{% endif %}
+{% if o.falloff != "none" %}
+    vec3 pv = (u_projector_view{{ i }} * vec4(p, 1.0)).xyz;
+    dist = {% if o.projection == "orthographic" %}-pv.z{% else %}length(pv){% endif %};
 {% endif %}
 }
