@@ -35,10 +35,17 @@ class Inputs:
 
 
 def check_uvs(scene: Scene, mesh: Mesh) -> None:
-    """A layer that reads uvs needs a mesh that has them (known once a file is loaded)."""
+    """A layer that reads uvs, or a bake, needs a mesh that has them (known once a file is
+    loaded; ``mesh.uvs: "generate"`` has unwrapped one that had none)."""
     for i, layer in enumerate(scene.layers):
         if "uv" in effect_of(layer).reads(layer) and mesh.uvs is None:
             raise SceneError.at("/mesh/uvs", f"layer {i} reads uvs but the mesh has none")
+    if scene.output.bake and mesh.uvs is None:
+        raise SceneError.at(
+            "/mesh/uvs",
+            "output.bake needs mesh uvs and the mesh has none: set mesh.uvs to 'generate'"
+            " to unwrap it with xatlas",
+        )
 
 
 def load_inputs(

@@ -33,6 +33,7 @@ class Mesh:
     uvs: F64 | None
     indices: NDArray[np.int32]
     normals_computed: bool
+    uvs_generated: bool = False  # unwrapped here (``mesh.uvs: "generate"``), not given
 
     @property
     def center(self) -> F64:
@@ -133,13 +134,14 @@ def _rot(axis: int, deg: float) -> F64:
 
 def inline_mesh(spec: InlineMesh) -> Mesh:
     pos = np.asarray(spec.positions, dtype=np.float64)
+    uvs = spec.uvs if isinstance(spec.uvs, np.ndarray) else None
     if spec.indices is None:
         idx = np.arange(len(pos), dtype=np.int32).reshape(-1, 3)
     else:
         idx = np.asarray(spec.indices, dtype=np.int32)
     if spec.normals is None:
-        return Mesh(pos, vertex_normals(pos, idx), spec.uvs, idx, normals_computed=True)
-    return Mesh(pos, unit_normals(np.asarray(spec.normals)), spec.uvs, idx, normals_computed=False)
+        return Mesh(pos, vertex_normals(pos, idx), uvs, idx, normals_computed=True)
+    return Mesh(pos, unit_normals(np.asarray(spec.normals)), uvs, idx, normals_computed=False)
 
 
 def file_mesh(spec: FileMesh, limits: Limits) -> Mesh:
@@ -224,6 +226,10 @@ def load_mesh(
 
     def frozen() -> Mesh:
         mesh = make()
+        if isinstance(getattr(spec, "uvs", None), str) and mesh.uvs is None:  # "generate"
+            from renderer.unwrap import unwrap
+
+            mesh = unwrap(mesh)
         for a in (mesh.positions, mesh.normals, mesh.uvs, mesh.indices):
             if a is not None:
                 a.flags.writeable = False

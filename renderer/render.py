@@ -33,11 +33,15 @@ def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.Lay
     env_at = inputs.env_at if scene.orbit() is not None else None
     precision = scene.knobs().coords_precision
     coords = export.compute(list(scene.layers), inputs.env, times, precision, env_at=env_at)
+    mesh = inputs.mesh
+    arrays: dict[str, Any] | None = None
+    if mesh.uvs_generated:  # the exports carry the unwrapped mesh's uvs and triangles
+        arrays = {"uvs": mesh.uvs, "indices": mesh.indices}
     if path.suffix == ".json":
-        export.write_json(path, inputs.mesh.positions, times, coords)
+        export.write_json(path, mesh.positions, times, coords, mesh=arrays)
     else:
         compress = scene.output.npz_compression
-        export.write_npz(path, inputs.mesh.positions, times, coords, compress=compress)
+        export.write_npz(path, mesh.positions, times, coords, compress=compress, mesh=arrays)
     return coords
 
 
@@ -83,7 +87,7 @@ def render_scene(
     unique = times if scene.animated() else times[:1]
     if not draws_frames(scene):  # only scene.glb (and the coordinates): no frame is drawn
         unique = []
-    frames, gl, qa_mask, accuracy = _draw(
+    frames, gl, qa_mask, accuracy, bakes = _draw(
         scene, inputs, unique, out_dir, timings, progress, cancelled, png_compression,
         encode_threads,
     )  # fmt: skip
@@ -102,6 +106,8 @@ def render_scene(
     timings.ms["total"] = (time.perf_counter() - t_start) * 1e3
     layers = report.layer_qa(coords, qa_mask)
     doc = report.build(scene, inputs, gl, frames, len(unique), timings, layers, accuracy)
+    if bakes:
+        doc["bakes"] = bakes
     (out_dir / "report.json").write_text(json.dumps(doc, indent=2))
     return doc
 
@@ -126,9 +132,9 @@ def _draw(
     cancelled: Callable[[], bool] | None,
     png_compression: int,
     encode_threads: int | None,
-) -> tuple[Frames, report.GLFacts, Any, dict[str, Any] | None]:
-    """The GL part of a job: upload, the frame pipeline, the QA mask and the accuracy check;
-    every GL object released before it returns."""
+) -> tuple[Frames, report.GLFacts, Any, dict[str, Any] | None, list[dict[str, Any]]]:
+    """The GL part of a job: upload, the frame pipeline, the QA mask, the accuracy check and
+    the bakes; every GL object released before it returns."""
     from renderer.gl.context import encoder_threads, get_context, renderer_string
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
@@ -160,6 +166,14 @@ def _draw(
                 accuracy = report.frame_accuracy(
                     scene, inputs.env_at, unique, frames.kept, stride, ctx
                 )
+        bakes: list[dict[str, Any]] = []
+        if out.bake:
+            from renderer.bake import bake_layers
+
+            with timings.phase("bake"):
+                baked = bake_layers(scene, inputs.env, out_dir, ctx, programs)
+            frames.files.extend(baked["files"])
+            bakes = baked["bakes"]
         gl = report.GLFacts(
             renderer=renderer_string(ctx),
             error=ctx.error,
@@ -169,7 +183,7 @@ def _draw(
             programs_compiled=programs.compiled - compiled0,
             program_cache_hits=programs.hits - hits0,
         )
-        return frames, gl, qa_mask, accuracy
+        return frames, gl, qa_mask, accuracy, bakes
     finally:
         if job is not None:
             job.release()

@@ -76,6 +76,9 @@ class JobLinks(BaseModel):
     report: str | None = None
     mask: str | None = Field(None, description="mask.png, when the scene asked for report.mask")
     scene: str | None = Field(None, description="scene.glb, when output.formats asks for glb")
+    bakes: list[str] = Field(
+        default_factory=list, description="bake_layer{i}.png|exr, one per output.bake entry"
+    )
 
     model_config = ConfigDict(populate_by_name=True)
 

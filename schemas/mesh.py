@@ -34,7 +34,13 @@ class InlineMesh(Strict):
 
     positions: Rows3
     normals: Rows3 | None = None
-    uvs: Rows2 | None = None
+    uvs: (
+        Annotated[
+            Annotated[Rows2, Tag("~rows")] | Annotated[Literal["generate"], Tag("~generate")],
+            Discriminator(lambda v: "~generate" if isinstance(v, str) else "~rows"),
+        ]
+        | None
+    ) = Field(None, description="(n, 2) uvs, or 'generate': unwrap with xatlas (DESIGN §14)")
     indices: Triangles | None = None
 
     @model_validator(mode="after")
@@ -47,7 +53,7 @@ class InlineMesh(Strict):
             raise fail(f"{n} vertices exceed the limit of {limits.vertices}", "positions")
         for name in ("normals", "uvs"):
             arr = getattr(self, name)
-            if arr is not None and len(arr) != n:
+            if isinstance(arr, np.ndarray) and len(arr) != n:
                 raise fail(f"has {len(arr)} rows but positions has {n}", name)
         if self.indices is None:
             if n % 3:
@@ -77,6 +83,11 @@ class FileMesh(Strict):
 
     data: Annotated[str, Field(description="base64 of the file's bytes"), Base64Text()]
     format: MeshFormat
+    uvs: Literal["generate"] | None = Field(
+        None,
+        description="'generate': where the file has no uvs, unwrap the mesh with xatlas"
+        " (DESIGN §14; its vertices split along the charts' seams, and every export follows)",
+    )
 
     def payload(self) -> bytes:
         return base64.b64decode(self.data)
@@ -88,6 +99,11 @@ class AssetMesh(Strict):
 
     asset: AssetId
     format: MeshFormat | None = None
+    uvs: Literal["generate"] | None = Field(
+        None,
+        description="'generate': where the file has no uvs, unwrap the mesh with xatlas"
+        " (DESIGN §14; its vertices split along the charts' seams, and every export follows)",
+    )
 
 
 Mesh = Annotated[

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 
 from schemas.base import AtMost, Color, IntegerOnly, IntegerSchema, Positive, Strict, fail
 
@@ -26,6 +26,38 @@ class ReportOptions(Strict):
         " (single-sample): bit i of the red, green, blue bytes (layers 0-7, 8-15, 16-23) is set"
         " where layer i is valid; alpha is 255 where the mesh covers the pixel, 0 elsewhere",
     )
+
+
+Side = Annotated[int, Field(ge=1), AtMost("output_side"), IntegerOnly]
+
+
+class Bake(Strict):
+    """One layer rendered into the mesh's UV space (DESIGN §14): ``bake_layer{i}.png|exr``,
+    the layer's colour × strength at the surface point each texel maps to (frame 0; a
+    view-dependent layer from frame 0's camera), alpha 0 where the layer does not apply,
+    filled ``padding`` texels into the gutters from the nearest texel a triangle covers."""
+
+    layer: Annotated[int, Field(ge=0, description="the index of the layer baked"), IntegerOnly]
+    size: Annotated[
+        Annotated[Side, Tag("~side")] | Annotated[tuple[Side, Side], Tag("~pair")],
+        Discriminator(lambda v: "~pair" if isinstance(v, list | tuple) else "~side"),
+    ] = Field(1024, description="the bake's side, or [width, height], in texels")
+    padding: Annotated[int, Field(ge=0, le=64), IntegerOnly] = Field(
+        8, description="texels the baked colour is dilated into the gutters around each chart"
+    )
+    format: Literal["png", "exr"] = "png"
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(width, height)."""
+        return (self.size, self.size) if isinstance(self.size, int) else self.size
+
+    def file_name(self) -> str:
+        return bake_name(self.layer, self.format)
+
+
+def bake_name(layer: int, fmt: str) -> str:
+    return f"bake_layer{layer}.{fmt}"
 
 
 class Output(Strict):
@@ -51,10 +83,21 @@ class Output(Strict):
         " time (bench/export.py); off by default",
     )
 
+    bake: list[Bake] = Field(
+        default_factory=list,
+        description="layers baked into the mesh's UV space (DESIGN §14); the mesh needs uvs,"
+        " or mesh.uvs 'generate'",
+    )
+
     @model_validator(mode="after")
     def _formats(self) -> Output:
         if len(set(self.formats)) != len(self.formats):
             raise fail("must not repeat a format", "formats")
+        seen: set[int] = set()
+        for k, bake in enumerate(self.bake):
+            if bake.layer in seen:
+                raise fail(f"layer {bake.layer} is baked twice", f"bake/{k}/layer")
+            seen.add(bake.layer)
         return self
 
 
@@ -77,3 +120,8 @@ def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
     if fmt == "png":
         return 4 * output.png_bits // 8
     return 4 * (2 if output.exr_type == "half" else 4)
+
+
+def bake_bytes_per_texel(output: Output, bake: Bake) -> int:
+    """Uncompressed bytes per texel of a bake (PNG: ``png_bits``; EXR: ``exr_type``)."""
+    return frame_bytes_per_pixel(output, bake.format)

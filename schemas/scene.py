@@ -27,7 +27,13 @@ from schemas.frames import CountFrames, Frames, TimesFrames
 from schemas.layers import Layer
 from schemas.limits import DEFAULT_LIMITS, Limits
 from schemas.mesh import AssetMesh, BuiltinMesh, InlineMesh, Mesh
-from schemas.output import MASK_LAYERS, Output, ReportOptions, frame_bytes_per_pixel
+from schemas.output import (
+    MASK_LAYERS,
+    Output,
+    ReportOptions,
+    bake_bytes_per_texel,
+    frame_bytes_per_pixel,
+)
 from schemas.quality import PRESETS, QualityKnobs
 from schemas.texture import (
     FACES,
@@ -151,6 +157,17 @@ class Scene(Strict):
                 and "uv" in layer.reads()
             ):
                 raise fail(f"layer {i} reads uvs but the mesh has none", "mesh/uvs")
+        for k, bake in enumerate(self.output.bake):
+            if bake.layer >= len(self.layers):
+                raise fail(
+                    f"there is no layer {bake.layer} (the scene has {len(self.layers)})",
+                    f"output/bake/{k}/layer",
+                )
+        if self.output.bake and isinstance(self.mesh, InlineMesh) and self.mesh.uvs is None:
+            raise fail(
+                "output.bake needs mesh uvs: give them, or 'generate' to unwrap with xatlas",
+                "mesh/uvs",
+            )
         return self
 
     def _texture_refs(self, name: str, tex: Texture) -> None:
@@ -187,6 +204,7 @@ class Scene(Strict):
                 field,
             )
         written = frames * pixels * sum(frame_bytes_per_pixel(out, f) for f in out.formats)
+        written += sum(b.shape[0] * b.shape[1] * bake_bytes_per_texel(out, b) for b in out.bake)
         if written > limits.output_bytes:
             raise fail(
                 f"{frames} frames of {out.width}×{out.height} as {', '.join(out.formats)} are"

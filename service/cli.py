@@ -121,6 +121,9 @@ def _download(client: Any, links: dict[str, Any], out: Path) -> None:
     for url in [
         *links["frames"],
         *links.get("animations", []),
+        *links.get("bakes", []),
+        links.get("scene"),
+        links.get("mask"),
         links["texcoords"],
         links["report"],
     ]:

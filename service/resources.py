@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
+import re
 
 from renderer.pipeline import MASK
 from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
@@ -35,6 +36,16 @@ def has_mask(row: JobRow) -> bool:
     return MASK in ((row.report or {}).get("files") or {})
 
 
+def bake_links(row: JobRow) -> list[str]:
+    """The bake files the job wrote (``output.bake``), as links."""
+    names = (row.report or {}).get("files") or {}
+    base = job_path(row.id)
+    return [f"{base}/{name}" for name in sorted(names) if BAKE_FILE.fullmatch(name)]
+
+
+BAKE_FILE = re.compile(r"bake_layer\d+\.(png|exr)")
+
+
 def to_job(row: JobRow) -> Job:
     base = job_path(row.id)
     report = row.report or {}
@@ -51,6 +62,7 @@ def to_job(row: JobRow) -> Job:
         report=f"{base}/report.json" if done else None,
         mask=f"{base}/mask.png" if done and has_mask(row) else None,
         scene=f"{base}/scene.glb" if done and GLB in row.formats else None,
+        bakes=bake_links(row) if done else [],
     )
     return Job(
         id=row.id,

@@ -32,13 +32,24 @@ def _rows(f: TextIO, array: NDArray[np.generic]) -> None:
     f.write("]")
 
 
-def write_json(path: Path, positions: F64, times: list[float], layers: list[LayerCoords]) -> None:
+def write_json(
+    path: Path,
+    positions: F64,
+    times: list[float],
+    layers: list[LayerCoords],
+    *,
+    mesh: dict[str, NDArray[np.generic]] | None = None,
+) -> None:
     """texcoords.json, streamed: each array goes out in chunks of rows, so the file never
     exists as one Python list (DESIGN §4: positions, times, and per layer its index, effect,
-    components, coords per frame and valid per frame; compact separators)."""
+    components, coords per frame and valid per frame; compact separators). ``mesh``: as for
+    ``write_npz``, after ``positions``."""
     with open(path, "w") as f:
         f.write('{"positions":')
         _rows(f, np.asarray(positions, dtype=np.float64))
+        for name, array in (mesh or {}).items():
+            f.write(f',"{name}":')
+            _rows(f, array)
         f.write(',"times":' + _compact([float(t) for t in times]))
         f.write(',"layers":[')
         for k, lc in enumerate(layers):

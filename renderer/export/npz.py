@@ -21,10 +21,14 @@ def write_npz(
     layers: list[LayerCoords],
     *,
     compress: bool = False,
+    mesh: dict[str, NDArray[np.generic]] | None = None,
 ) -> None:
+    """texcoords.npz; ``mesh``: arrays of a mesh that is not the one the scene gave (its
+    generated ``uvs`` and the ``indices`` of its split vertices, DESIGN §14)."""
     arrays: dict[str, NDArray[np.generic]] = {
         "positions": np.asarray(positions, dtype=np.float64),
         "times": np.asarray(times, dtype=np.float64),
+        **(mesh or {}),
     }
     for lc in layers:
         start = 0

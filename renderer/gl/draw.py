@@ -60,7 +60,11 @@ class JobGL:
         env: Env,
         frame: FrameSpec,
         knobs: QualityKnobs,
+        *,
+        bake: bool = False,
     ) -> None:
+        """``bake``: a job that bakes its one layer into UV space (``renderer.bake``): no
+        frame targets, and no camera matrix (the triangles are placed at their uvs)."""
         self.ctx = ctx
         self.programs = programs
         self.layers = layers
@@ -75,6 +79,8 @@ class JobGL:
         self.qa_fbo: moderngl.Framebuffer | None = None
         self.depth_units: dict[int, int] = {}  # layer → texture unit of its depth map
         self.sig = Signature.of(layers, knobs)
+        if bake:
+            self.sig = self.sig.baking()
         start = time.perf_counter()
         self.program = programs.get(self.sig)
         self.compile_ms = (time.perf_counter() - start) * 1e3
@@ -86,7 +92,8 @@ class JobGL:
             self.vao = self.vertex_array(self.program)
             self._bind_textures()
             self._depth_passes()
-            self.targets = Targets(ctx, self.size, samples, knobs.supersample, self._own)
+            if not bake:
+                self.targets = Targets(ctx, self.size, samples, knobs.supersample, self._own)
             self.write_static(self.program, frame.base_color)
         except BaseException:
             self.release()
@@ -130,13 +137,15 @@ class JobGL:
         return content
 
     def vertex_array(self, program: moderngl.Program, *, indexed: bool = True) -> Any:
-        """The mesh's buffers bound to ``program`` (owned by the job)."""
+        """The mesh's buffers bound to ``program`` (owned by the job): those it reads (a bake
+        of a layer that reads only uvs places its triangles by them and reads no position)."""
+        content = [
+            c for c in self.content if isinstance(program.get(c[2], None), moderngl.Attribute)
+        ]
         if not indexed:
-            return self._own(self.ctx.vertex_array(program, self.content))
+            return self._own(self.ctx.vertex_array(program, content))
         return self._own(
-            self.ctx.vertex_array(
-                program, self.content, index_buffer=self.ibo, index_element_size=4
-            )
+            self.ctx.vertex_array(program, content, index_buffer=self.ibo, index_element_size=4)
         )
 
     def _bind_textures(self) -> None:
@@ -202,8 +211,9 @@ class JobGL:
     def write_static(self, program: moderngl.Program, base_color: Color) -> None:
         """What does not change between frames: the base colour, the MVP, each layer's
         texture unit, strength and sampling uniforms."""
-        write_uniform(program, "u_base_color", np.array(base_color))
-        write_uniform(program, "u_mvp", self.env.mvp)
+        if not self.sig.bake:
+            write_uniform(program, "u_base_color", np.array(base_color))
+            write_uniform(program, "u_mvp", self.env.mvp)
         for i, layer in enumerate(self.layers):
             write_uniform(program, f"u_texture{i}", i)
             write_uniform(program, f"u_strength{i}", layer.strength)

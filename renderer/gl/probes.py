@@ -14,7 +14,7 @@ if TYPE_CHECKING:
     from renderer.gl.draw import JobGL
 
 
-def _mask_target(job: JobGL, *extra: str) -> moderngl.Framebuffer:
+def mask_target(job: JobGL, *extra: str) -> moderngl.Framebuffer:
     """Single-sample colour + mask (+ extra float RGBA) attachments with depth, job-owned."""
     ctx, size = job.ctx, job.size
     color = job._own(ctx.renderbuffer(size, 4, dtype="f4"))
@@ -29,7 +29,7 @@ def probe(job: JobGL, t: float, index: int) -> tuple[NDArray[np.float32], NDArra
     """Layer ``index``'s (s, t) at each pixel centre (single-sample) and the triangle drawn
     there (−1: none); top row first. A program variant that also writes them."""
     program = job.programs.get(job.sig.probing(index))
-    fbo = _mask_target(job, "probe")
+    fbo = mask_target(job, "probe")
     vao = job.vertex_array(program)
     job.write_static(program, (1.0, 1.0, 1.0, 1.0))
     job.write_texgen(program, t)
@@ -50,7 +50,7 @@ def qa_mask(job: JobGL, t: float) -> NDArray[np.uint32]:
     """Per-pixel validity bits of each layer (bit i) and coverage (bit 31), single-sample,
     top row first."""
     if job.qa_fbo is None:
-        job.qa_fbo = _mask_target(job)
+        job.qa_fbo = mask_target(job)
     job.draw(t, job.qa_fbo)
     w, h = job.size
     raw = job.qa_fbo.read(components=1, dtype="u4", attachment=1)

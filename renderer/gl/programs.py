@@ -68,9 +68,17 @@ class Signature:
     layers: tuple[LayerSig, ...]
     attributes: frozenset[str]
     probe: int | None = None  # a layer whose per-pixel (s, t) the program also writes
+    bake: bool = False  # draw in UV space the one layer's colour × strength (DESIGN §14)
 
     def probing(self, index: int) -> Signature:
-        return Signature(self.layers, self.attributes, index)
+        return Signature(self.layers, self.attributes, index, self.bake)
+
+    def baking(self) -> Signature:
+        """The program that bakes its one layer: triangles placed at their uvs (which it
+        therefore reads), the layer's colour × strength where it applies, 0 elsewhere."""
+        if len(self.layers) != 1:
+            raise ValueError("a bake program holds exactly one layer")
+        return Signature(self.layers, self.attributes | {"uv"}, self.probe, True)
 
     @staticmethod
     def of(layers: Sequence[LayerBase], knobs: QualityKnobs | None = None) -> Signature:
@@ -123,6 +131,7 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "layers": sig.layers,
         "attributes": sig.attributes,
         "probe": sig.probe,
+        "bake": sig.bake,
         "combines": sorted({lay.combine for lay in sig.layers}),
         "eps_q": f"{EPS_Q:.9e}",
         "eps_m": f"{EPS_M:.9e}",

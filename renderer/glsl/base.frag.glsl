@@ -7,7 +7,9 @@ layout(location = 1) out uint f_mask;  // bit i: layer i valid here; bit 31: geo
 {% if probe is not none %}
 layout(location = 2) out vec4 f_probe;  // layer {{ probe }}'s (s, t) and the triangle, for accuracy runs
 {% endif %}
+{% if not bake %}
 uniform vec4 u_base_color;
+{% endif %}
 {% include "common.glsl" %}
 {% for mode in combines %}
 {% include "combine_" ~ mode ~ ".glsl" %}
@@ -39,6 +41,13 @@ vec4 layer{{ layer.index }}(inout uint mask) {
 {% endfor %}
 
 void main() {
+{% if bake %}
+    // a bake (DESIGN §14): the layer's colour × strength where it applies, else 0
+    uint mask = 0u;
+    vec4 s = layer0(mask);
+    f_color = (mask & 1u) != 0u ? vec4(s.rgb * u_strength0, s.a) : vec4(0.0);
+    f_mask = mask | 0x80000000u;
+{% else %}
     vec4 c = u_base_color;
     uint mask = 0x80000000u;
 {% for layer in layers %}
@@ -46,6 +55,7 @@ void main() {
 {% endfor %}
     f_color = c;
     f_mask = mask;
+{% endif %}
 {% if probe is not none %}
     f_probe = vec4(g_st{{ probe }}, float(gl_PrimitiveID), 1.0);
 {% endif %}

@@ -9,7 +9,9 @@ in vec3 in_normal;
 {% if "uv" in attributes %}
 in vec2 in_uv;
 {% endif %}
+{% if not bake %}
 uniform mat4 u_mvp;
+{% endif %}
 {% include "common.glsl" %}
 {% for layer in layers %}
 
@@ -24,7 +26,11 @@ out {{ v.type }} {{ layer.varying(v) }};
 {% endfor %}
 
 void main() {
+{% if bake %}
+    gl_Position = vec4(in_uv * 2.0 - 1.0, 0.0, 1.0);  // a bake: the triangle at its uvs
+{% else %}
     gl_Position = u_mvp * vec4(in_position, 1.0);
+{% endif %}
 {% for layer in layers %}
     {
 {% for v in layer.inputs %}

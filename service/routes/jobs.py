@@ -15,7 +15,7 @@ from starlette.concurrency import run_in_threadpool
 from renderer.export.glb import GLB_FILE
 from renderer.pipeline import MASK, animation_name, frame_name
 from schemas.jobs import Job, JobStatus
-from schemas.output import GLB
+from schemas.output import GLB, bake_name
 from service import jobs
 from service.backend import JobRow
 from service.deps import Services, Svc
@@ -354,6 +354,42 @@ def scene_glb(job_id: JobId, services: Svc, request: Request) -> Response:
     if GLB not in row.formats:
         raise ProblemError(409, f"job {job_id} was not asked for glb (output.formats)")
     return file_response(request, services, row, GLB_FILE, GLB_MEDIA, GLB_FILE)
+
+
+LayerNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="the layer baked")]
+
+
+def _bake(request: Request, services: Services, job_id: str, i: int, fmt: str) -> Response:
+    row = succeeded_row(services, job_id)
+    name = bake_name(i, fmt)
+    if name not in ((row.report or {}).get("files") or {}):
+        raise ProblemError(
+            409, f"job {job_id} was not asked to bake layer {i} as {fmt} (output.bake)"
+        )
+    media = "image/png" if fmt == "png" else "image/x-exr"
+    return file_response(request, services, row, name, media, name)
+
+
+@router.get(
+    "/{job_id}/bake_layer{i}.png",
+    response_class=FileResponse,
+    operation_id="bake_png",
+    summary="Layer i baked into the mesh's UV space (output.bake, DESIGN §14)",
+    responses=downloaded(binary("image/png")),
+)
+def bake_png(job_id: JobId, i: LayerNo, services: Svc, request: Request) -> Response:
+    return _bake(request, services, job_id, i, "png")
+
+
+@router.get(
+    "/{job_id}/bake_layer{i}.exr",
+    response_class=FileResponse,
+    operation_id="bake_exr",
+    summary="Layer i baked into the mesh's UV space (output.bake, DESIGN §14), as EXR",
+    responses=downloaded(binary("image/x-exr")),
+)
+def bake_exr(job_id: JobId, i: LayerNo, services: Svc, request: Request) -> Response:
+    return _bake(request, services, job_id, i, "exr")
 
 
 @router.get(

@@ -334,3 +334,28 @@ def test_environment_job_with_cube_faces_and_a_conversion(server: Server, tmp_pa
         r = post(c, scene(textures=uneven, layers=layers))
         assert r.status_code == 422
         assert [e["pointer"] for e in r.json()["errors"]] == ["/textures/sky/cube_faces/nz"]
+
+
+def test_bakes_are_linked_and_served(server: Server) -> None:
+    """output.bake: each bake_layer{i}.png|exr linked from the job and served with its
+    type; a bake the job was not asked for answers 409."""
+    projector = {"effect": "projector", "texture": "grid", "eye": [1, 2, 3], "target": [0, 0, 0]}
+    doc = scene(frames={"times": [0.0]})
+    doc["layers"] = [*doc["layers"], projector]  # type: ignore[misc]
+    doc["output"] = {
+        "width": 16, "height": 16, "formats": [], "texcoords": "none",
+        "bake": [{"layer": 0, "size": 32}, {"layer": 1, "size": [32, 16], "format": "exr"}],
+    }  # fmt: skip
+    with server.client() as c:
+        job = wait_terminal(c, post(c, doc).json()["id"])
+        assert job["status"] == "succeeded", job
+        base = f"/v1/jobs/{job['id']}"
+        assert job["links"]["bakes"] == [f"{base}/bake_layer0.png", f"{base}/bake_layer1.exr"]
+        png = c.get(job["links"]["bakes"][0])
+        assert png.status_code == 200 and png.headers["content-type"] == "image/png"
+        assert png.content[:8] == b"\x89PNG\r\n\x1a\n"
+        exr = c.get(job["links"]["bakes"][1])
+        assert exr.status_code == 200 and exr.headers["content-type"] == "image/x-exr"
+        assert exr.content[:4] == b"\x76\x2f\x31\x01"
+        r = c.get(f"{base}/bake_layer1.png")
+        assert r.status_code == 409 and "output.bake" in r.json()["detail"]

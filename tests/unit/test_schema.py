@@ -219,6 +219,45 @@ CASES: list[tuple[str, dict[str, Any], str]] = [
         ),
         "/textures/conv/size",
     ),
+    (
+        "bake of a layer that does not exist",
+        with_("/output", {"bake": [{"layer": 3}]}),
+        "/output/bake/0/layer",
+    ),
+    (
+        "bake of one layer twice",
+        with_("/output", {"bake": [{"layer": 1}, {"layer": 1, "format": "exr"}]}),
+        "/output/bake/1/layer",
+    ),
+    (
+        "bake of an unknown format",
+        with_("/output", {"bake": [{"layer": 1, "format": "jpg"}]}),
+        "/output/bake/0/format",
+    ),
+    (
+        "bake too large",
+        with_("/output", {"bake": [{"layer": 1, "size": [64, 5000]}]}),
+        "/output/bake/0/size/1",
+    ),
+    (
+        "bake padding out of range",
+        with_("/output", {"bake": [{"layer": 1, "padding": 65}]}),
+        "/output/bake/0/padding",
+    ),
+    (
+        "bake of an inline mesh without uvs",
+        with_(
+            "/mesh",
+            {"positions": TRI["positions"]},
+            with_("/output", {"bake": [{"layer": 0}]}, with_("/layers", [GOOD["layers"][1]])),
+        ),
+        "/mesh/uvs",
+    ),
+    (
+        "uvs neither rows nor 'generate'",
+        with_("/mesh/uvs", "make"),
+        "/mesh/uvs",
+    ),
 ]
 
 
@@ -312,6 +351,15 @@ LOAD_CASES: list[tuple[str, dict[str, Any], str]] = [
     (
         "obj without uvs read by a matrix layer",
         with_("/mesh", {"data": b64(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), "format": "obj"}),
+        "/mesh/uvs",
+    ),
+    (
+        "obj without uvs baked",
+        with_(
+            "/mesh",
+            {"data": b64(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), "format": "obj"},
+            with_("/output", {"bake": [{"layer": 0}]}, with_("/layers", [GOOD["layers"][1]])),
+        ),
         "/mesh/uvs",
     ),
 ]
