@@ -51,15 +51,23 @@ def write_bake(path: Path, image: F32, bake: Bake, scene: Scene) -> int:
 
 
 def bake_layers(
-    scene: Scene, env: Env, out_dir: Path, ctx: moderngl.Context, programs: ProgramCache
+    scene: Scene,
+    env: Env,
+    out_dir: Path,
+    ctx: moderngl.Context,
+    programs: ProgramCache,
+    *,
+    keep: bool = False,
 ) -> dict[str, Any]:
-    """Every bake the scene asks for, at frame 0's time (and camera): the files written and,
-    per bake, its texels covered and applied (report.json's ``bakes``)."""
+    """Every bake the scene asks for, at frame 0's time (and camera): the files written,
+    per bake its texels covered and applied (report.json's ``bakes``), and with ``keep`` the
+    images by layer (``images``: for scene.glb)."""
     from renderer.gl.bake import draw_bake
 
     t0 = scene.times()[0]
     files: list[str] = []
     facts: list[dict[str, Any]] = []
+    images: dict[int, F32] = {}
     for bake in scene.output.bake:
         layer = scene.layers[bake.layer]
         color, covered, applies, uploaded = draw_bake(
@@ -69,6 +77,8 @@ def bake_layers(
         name = bake.file_name()
         bad = write_bake(out_dir / name, image, bake, scene)
         files.append(name)
+        if keep:
+            images[bake.layer] = image
         texels = covered.size
         facts.append(
             {
@@ -81,4 +91,4 @@ def bake_layers(
                 "attributes_uploaded": uploaded,
             }
         )
-    return {"files": files, "bakes": facts}
+    return {"files": files, "bakes": facts, "images": images}

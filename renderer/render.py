@@ -87,7 +87,7 @@ def render_scene(
     unique = times if scene.animated() else times[:1]
     if not draws_frames(scene):  # only scene.glb (and the coordinates): no frame is drawn
         unique = []
-    frames, gl, qa_mask, accuracy, bakes = _draw(
+    frames, gl, qa_mask, accuracy, baked = _draw(
         scene, inputs, unique, out_dir, timings, progress, cancelled, png_compression,
         encode_threads,
     )  # fmt: skip
@@ -101,13 +101,14 @@ def render_scene(
         coords = export.compute(list(scene.layers), inputs.env, times[:1], "f64")
     if GLB in scene.output.formats:
         with timings.phase("glb"):
-            export.write_glb(out_dir / export.GLB_FILE, scene, inputs, coords)
+            bakes = baked.get("images")
+            export.write_glb(out_dir / export.GLB_FILE, scene, inputs, coords, bakes)
             frames.files.append(export.GLB_FILE)
     timings.ms["total"] = (time.perf_counter() - t_start) * 1e3
     layers = report.layer_qa(coords, qa_mask)
     doc = report.build(scene, inputs, gl, frames, len(unique), timings, layers, accuracy)
-    if bakes:
-        doc["bakes"] = bakes
+    if baked:
+        doc["bakes"] = baked["bakes"]
     (out_dir / "report.json").write_text(json.dumps(doc, indent=2))
     return doc
 
@@ -132,7 +133,7 @@ def _draw(
     cancelled: Callable[[], bool] | None,
     png_compression: int,
     encode_threads: int | None,
-) -> tuple[Frames, report.GLFacts, Any, dict[str, Any] | None, list[dict[str, Any]]]:
+) -> tuple[Frames, report.GLFacts, Any, dict[str, Any] | None, dict[str, Any]]:
     """The GL part of a job: upload, the frame pipeline, the QA mask, the accuracy check and
     the bakes; every GL object released before it returns."""
     from renderer.gl.context import encoder_threads, get_context, renderer_string
@@ -166,14 +167,14 @@ def _draw(
                 accuracy = report.frame_accuracy(
                     scene, inputs.env_at, unique, frames.kept, stride, ctx
                 )
-        bakes: list[dict[str, Any]] = []
+        baked: dict[str, Any] = {}
         if out.bake:
             from renderer.bake import bake_layers
 
             with timings.phase("bake"):
-                baked = bake_layers(scene, inputs.env, out_dir, ctx, programs)
+                keep = GLB in out.formats
+                baked = bake_layers(scene, inputs.env, out_dir, ctx, programs, keep=keep)
             frames.files.extend(baked["files"])
-            bakes = baked["bakes"]
         gl = report.GLFacts(
             renderer=renderer_string(ctx),
             error=ctx.error,
@@ -183,7 +184,7 @@ def _draw(
             programs_compiled=programs.compiled - compiled0,
             program_cache_hits=programs.hits - hits0,
         )
-        return frames, gl, qa_mask, accuracy, bakes
+        return frames, gl, qa_mask, accuracy, baked
     finally:
         if job is not None:
             job.release()

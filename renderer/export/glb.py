@@ -201,11 +201,19 @@ class _Base:
     carrier: GltfCarrier
     transform: dict[str, Any] | None  # KHR_texture_transform at frame 0, None: none
     alpha: bool
+    baked: bool = False  # the texture is the layer's bake: colour × strength, alpha = applies
 
 
 class _Writer:
-    def __init__(self, scene: Scene, inputs: Inputs, coords: list[LayerCoords]) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        inputs: Inputs,
+        coords: list[LayerCoords],
+        bakes: dict[int, NDArray[np.float32]] | None = None,
+    ) -> None:
         self.scene, self.inputs = scene, inputs
+        self.bakes = bakes or {}
         self.frame0 = {lc.index: np.asarray(lc.coords[0], dtype=np.float64) for lc in coords}
         self.doc = gl.GLTF2(
             asset=gl.Asset(version="2.0", generator="Texgen"),
@@ -314,6 +322,28 @@ class _Writer:
         self.textures[key] = (len(self.doc.textures) - 1, alpha)
         return self.textures[key]
 
+    def bake_texture(self, i: int) -> tuple[int, bool]:
+        """The glTF texture of layer i's bake (``output.bake``): its image (top row first)
+        as a PNG, sampled linearly, clamped to the edge, on TEXCOORD_0."""
+        image = self.bakes[i]
+        tex = Texture(np.ascontiguousarray(image[::-1]))
+        data, alpha = _png(tex)
+        view = self.buf.view(data)
+        name = f"bake_layer{i}"
+        self.doc.images.append(gl.Image(name=name, bufferView=view, mimeType=PNG))
+        self.doc.samplers.append(
+            gl.Sampler(
+                magFilter=gl.LINEAR, minFilter=gl.LINEAR, wrapS=gl.CLAMP_TO_EDGE,
+                wrapT=gl.CLAMP_TO_EDGE,
+            )
+        )  # fmt: skip
+        self.doc.textures.append(
+            gl.Texture(
+                name=name, source=len(self.doc.images) - 1, sampler=len(self.doc.samplers) - 1
+            )
+        )
+        return len(self.doc.textures) - 1, alpha
+
     # ---- layers ---------------------------------------------------------------------------
 
     def layers(self) -> tuple[list[dict[str, Any]], _Base | None]:
@@ -351,6 +381,13 @@ class _Writer:
                     ),
                 )
                 gltf["as"] = name
+                if i in self.bakes and self.sets:  # its bake, sampled on the mesh's uvs
+                    baked, alpha = self.bake_texture(i)
+                    gltf["bake"] = {"texture": baked, "texCoord": 0}
+                    if base is None:
+                        bake = GltfCarrier("uv", note="its bake (output.bake) on TEXCOORD_0")
+                        base = _Base(i, layer, baked, 0, bake, None, alpha, baked=True)
+                        gltf["bake"]["as"] = "baseColorTexture"
             if carrier.note:
                 gltf["note"] = carrier.note
             if carrier.node is not None:
@@ -379,7 +416,7 @@ class _Writer:
             elif not (layer.combine == "modulate" and layer.strength == 1.0):
                 exact = False
                 why = f"layer {base.index} combines by {layer.combine} at strength {layer.strength}"
-            if layer.address == "border":
+            if layer.address == "border" and not base.baked:  # a bake holds its border
                 exact = False
                 why = f"layer {base.index} uses a border colour (glTF clamps to the edge)"
             blend = blend or base.alpha
@@ -574,10 +611,18 @@ def _vec(a: NDArray[Any]) -> str:
     return kinds[int(a.shape[1])]
 
 
-def write_glb(path: Path, scene: Scene, inputs: Inputs, coords: list[LayerCoords]) -> list[str]:
+def write_glb(
+    path: Path,
+    scene: Scene,
+    inputs: Inputs,
+    coords: list[LayerCoords],
+    bakes: dict[int, NDArray[np.float32]] | None = None,
+) -> list[str]:
     """scene.glb from the scene, its loaded inputs and every layer's coordinates (frame 0 is
-    read); returns the notes it wrote to ``extras.texgen.notes``."""
-    writer = _Writer(scene, inputs, coords)
+    read); ``bakes``: the job's bake images by layer (top row first), which carry a layer
+    glTF cannot sample (a projector's) on TEXCOORD_0. Returns the notes it wrote to
+    ``extras.texgen.notes``."""
+    writer = _Writer(scene, inputs, coords, bakes)
     save(path, writer.build(), writer.buf.data)
     return writer.notes
 

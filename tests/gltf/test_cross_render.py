@@ -132,3 +132,53 @@ def test_turntable_camera_at_a_later_frame(assets: Path, tmp_path: Path, three: 
     db, n = psnr(texgen_frame(tmp_path, 2), theirs)
     assert n > SIZE * SIZE // 8 and db >= TARGET_DB, f"frame 2: {db:.1f} dB over {n} pixels"
     assert psnr(texgen_frame(tmp_path, 0), theirs)[0] < TARGET_DB  # the camera did move
+
+
+PROJECTOR = {
+    "effect": "projector",
+    "texture": "pisa",
+    "eye": [1.2, 1.0, 1.6],
+    "target": [0, 0.1, 0],
+    "fov_y_deg": 35,
+    "filter": "linear",
+    "occlusion": {"mode": "depth", "resolution": 512},
+}
+
+
+def projector_bake_scene(assets: Path) -> dict[str, Any]:
+    doc = spot_scene(assets, PROJECTOR)
+    doc["output"]["bake"] = [{"layer": 0, "size": 1024, "padding": 8}]
+    doc["quality"] = {"msaa": 0, "texgen_stage": "fragment"}
+    return doc
+
+
+def test_projector_bake(assets: Path, tmp_path: Path, three: Render, validate: Validate) -> None:
+    """A projector (occluding) baked into spot's uvs: the glb's material samples the bake on
+    TEXCOORD_0, and three.js' frame agrees with Texgen's (where the projection shows;
+    measured 39.0 dB over 5344 pixels; the same bake upside down: 13.6 dB)."""
+    db, n, path = render_both(projector_bake_scene(assets), tmp_path, three)
+    assert_valid(validate(path))
+    doc = json.loads(glb_json(path))
+    layer = doc["extras"]["texgen"]["layers"][0]["gltf"]
+    assert layer["as"] == "_TEXGEN_STRQ_0" and layer["bake"]["as"] == "baseColorTexture"
+    info = doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]
+    assert info["index"] == layer["bake"]["texture"] and info.get("texCoord", 0) == 0
+    assert n > SIZE * SIZE // 20, "the projection should cover part of the frame"
+    assert db >= TARGET_DB, f"{db:.1f} dB over {n} pixels"
+
+
+def test_an_upside_down_bake_is_caught(
+    assets: Path, tmp_path: Path, three: Render, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import renderer.bake
+
+    real = renderer.bake.dilate
+    monkeypatch.setattr(renderer.bake, "dilate", lambda c, m, p: real(c, m, p)[::-1])
+    db, _n, _ = render_both(projector_bake_scene(assets), tmp_path, three)
+    assert db < TARGET_DB, f"a flipped bake still gives {db:.1f} dB: the test cannot catch it"
+
+
+def glb_json(path: Path) -> str:
+    data = path.read_bytes()
+    length = int(np.frombuffer(data[12:16], dtype="<u4")[0])
+    return data[20 : 20 + length].decode()
