@@ -13,6 +13,8 @@ from renderer.effects.base import DepthView
 from renderer.gl.programs import utility_program
 from renderer.gl.uniforms import write_uniform
 
+GL_DEPTH_CLAMP = 0x864F
+
 
 def render_depth(
     ctx: moderngl.Context,
@@ -37,8 +39,12 @@ def render_depth(
     ctx.enable(moderngl.DEPTH_TEST)
     fbo.clear(depth=1.0)
     ctx.polygon_offset = (float(view.slope), 0.0)
+    # depth clamp: geometry between the eye and the near plane is not clipped but written at
+    # depth 0, so it occludes what lies behind it, as the export's ray cast says (DESIGN §13)
+    ctx.enable_direct(GL_DEPTH_CLAMP)
     try:
         vao.render(moderngl.TRIANGLES)
     finally:
+        ctx.disable_direct(GL_DEPTH_CLAMP)
         ctx.polygon_offset = (0.0, 0.0)
     return tex

@@ -14,7 +14,9 @@ uniform float u_depth_bias{{ i }};
 uniform float u_depth_texel{{ i }};
 {% endif %}
 // The fraction of depth-map taps ({{ 2 * o.taps + 1 }} × {{ 2 * o.taps + 1 }}) that the fragment at depth z is not behind.
-float projector_lit{{ i }}(vec2 st, float z) {
+// z is clamped to the map's range as the depth pass clamps (beyond the far plane: 1).
+float projector_lit{{ i }}(vec2 st, float z_in) {
+    float z = clamp(z_in, 0.0, 1.0);
 {% if not o.taps %}
     return z - u_depth_bias{{ i }} <= texture(u_depth{{ i }}, st).r ? 1.0 : 0.0;
 {% else %}
