@@ -14,6 +14,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from bench import occlusion
 from bench.accuracy_cases import KNOBS, Row, cases, export_precision, measure, pareto, write_plot
 from schemas.quality import PRESETS
 
@@ -140,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
         "| case | vertices | f64 ms | f32 ms | f32 error, texels (max) |",
         "|---|---|---|---|---|",
         *precision,
+        "",
+        *occlusion.section(args.assets, args.size, args.runs, log),
         "",
     ]
     (args.out / "accuracy-cost.md").write_text("\n".join(doc))

@@ -17,7 +17,14 @@ class DepthOcclusion(Strict):
 
     mode: Literal["depth"]
     resolution: int = Field(2048, ge=16, le=8192)
-    bias: float = Field(0.0005, ge=0, le=1, allow_inf_nan=False, description="depth units")
+    bias: float = Field(
+        0.0001,
+        ge=0,
+        le=1,
+        allow_inf_nan=False,
+        description="constant depth bias, in depth units (the lookup compares z − bias);"
+        " docs/accuracy-cost.md measures its acne and leaks",
+    )
     slope_bias: float = Field(2.0, ge=0, le=1e3, allow_inf_nan=False)
     filter: Literal["nearest", "pcf3", "pcf5"] = "pcf3"
 

@@ -84,17 +84,18 @@ def test_eye_on_the_surface() -> None:
 @pytest.mark.parametrize(
     ("bias", "slope", "least", "most"),
     [
-        (0.0005, 2.0, 0.0, 0.01),
+        (0.0001, 2.0, 0.0, 0.01),
         (0.0, 2.0, 0.0, 0.01),
-        (0.0005, 0.0, 0.0, 0.01),
+        (0.0001, 0.0, 0.01, 1.0),
         (0.0, 0.0, 0.1, 1.0),
     ],
 )
 def test_grazing_incidence(bias: float, slope: float, least: float, most: float) -> None:
     """A projector 2° above a bare plane: nothing occludes, so every plane pixel in the
-    frustum that is not lit is acne. Either bias alone keeps it under 1% (measured 0 with
-    the defaults, each alone); with neither, half the plane shadows itself (measured 53%):
-    the test sees acne when it is there. Finite in every case."""
+    frustum that is not lit is acne. The defaults (bias 0.0001, slope bias 2) and the slope
+    bias alone keep it under 1% (measured 0); the default constant bias alone does not at
+    this angle (measured 10%; 0.0005 alone: 0), and with neither half the plane shadows
+    itself (measured 53%): the test sees acne when it is there. Finite in every case."""
     doc = sphere_over_plane(bias=bias, slope_bias=slope, filter="nearest")
     n = 41 * 41
     mesh = doc["mesh"]

@@ -1,0 +1,246 @@
+"""Projector occlusion's accuracy against its cost (DESIGN §13, issue 12): each depth-pass
+knob (resolution, bias, slope bias, filter) against a float64 reference that decides every
+pixel's visibility from the projector by ray casting; writes its section of
+docs/accuracy-cost.md in place (``bench/accuracy.py`` includes the same section when it
+rewrites the file).
+
+    .venv/bin/python bench/occlusion.py [--size 256] [--runs 7] [--assets DIR]
+
+Per pixel the scene's layer is a white texture over a black border (replace, no back-face
+fix), so a frame's red channel is the fraction of the depth map's taps that say lit, and the
+reference's is 1 exactly where the segment to the projector's eye is clear. On the pixels the
+mesh covers inside the frustum: **acne** = lit by the reference, shadowed by the depth pass
+(lit < 0.5); **leaks** = the other way (peter-panning, light through thin parts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+DEFAULT_ASSETS = Path(__file__).resolve().parent.parent.parent / "shared" / "assets"
+BEGIN, END = "<!-- occlusion: bench/occlusion.py -->", "<!-- /occlusion -->"
+
+BASE = {"mode": "depth", "resolution": 2048, "bias": 0.0001, "slope_bias": 2.0, "filter": "pcf3"}
+KNOBS: list[tuple[str, dict[str, Any] | None]] = [
+    ("default (2048², bias 0.0001, pcf3)", {}),
+    ("resolution=256", {"resolution": 256}),
+    ("resolution=512", {"resolution": 512}),
+    ("resolution=1024", {"resolution": 1024}),
+    ("resolution=4096", {"resolution": 4096}),
+    ("bias=0", {"bias": 0.0}),
+    ("bias=0.00005", {"bias": 0.00005}),
+    ("bias=0.0005", {"bias": 0.0005}),
+    ("bias=0.002", {"bias": 0.002}),
+    ("bias=0.01", {"bias": 0.01}),
+    ("slope_bias=0", {"slope_bias": 0.0}),
+    ("slope_bias=8", {"slope_bias": 8.0}),
+    ("bias=0, slope_bias=0", {"bias": 0.0, "slope_bias": 0.0}),
+    ("filter=nearest", {"filter": "nearest"}),
+    ("filter=pcf5", {"filter": "pcf5"}),
+    ("occlusion none", None),
+]
+
+
+def white_png() -> str:
+    import OpenImageIO as oiio
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "white.png"
+        out = oiio.ImageOutput.create(str(path))
+        out.open(str(path), oiio.ImageSpec(4, 4, 4, oiio.UINT8))
+        out.write_image(np.full((4, 4, 4), 255, dtype=np.uint8))
+        out.close()
+        return base64.b64encode(path.read_bytes()).decode()
+
+
+def cases(assets: Path, size: int) -> list[tuple[str, dict[str, Any]]]:
+    white = {"data": white_png()}
+    layer = {
+        "effect": "projector", "texture": "w", "target": [0, 0, 0], "fov_y_deg": 40,
+        "backface": "none", "combine": "replace", "filter": "nearest",
+        "border_color": [0, 0, 0, 1],
+    }  # fmt: skip
+    out = {"width": size, "height": size, "formats": ["exr"], "texcoords": "none"}
+    quality = {"msaa": 0, "texgen_stage": "fragment"}
+    bunny = base64.b64encode((assets / "meshes" / "stanford-bunny.obj").read_bytes()).decode()
+    import trimesh
+
+    ico = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
+    n = 41
+    g = np.linspace(-2.0, 2.0, n)
+    plane = np.array([[x, 0.0, z] for z in g for x in g])
+    quads = [
+        (r * n + c, (r + 1) * n + c, r * n + c + 1) for r in range(n - 1) for c in range(n - 1)
+    ]
+    quads += [(r * n + c + 1, (r + 1) * n + c, (r + 1) * n + c + 1) for r in range(n - 1)
+              for c in range(n - 1)]  # fmt: skip
+    sphere_plane = {
+        "positions": np.vstack([plane, ico.vertices + np.array([0.0, 0.7, 0.0])]).tolist(),
+        "indices": np.vstack([np.array(quads), ico.faces + len(plane)]).tolist(),
+    }
+    return [
+        (
+            "bunny, self-occlusion (the ear on the body, the body on itself)",
+            {
+                "mesh": {"data": bunny, "format": "obj"},
+                "model": {"scale": [11, 11, 11], "translate": [0.2, -1.1, 0]},
+                "camera": {"eye": [0.0, 0.4, 2.6], "target": [0, 0, 0], "fov_y_deg": 40},
+                "textures": {"w": white},
+                "layers": [{**layer, "eye": [1.2, 1.6, 1.8], "fov_y_deg": 45}],
+                "output": out,
+                "quality": quality,
+            },
+        ),
+        (
+            "sphere over a plane, projector 20° above the horizon (grazing, long shadow)",
+            {
+                "mesh": sphere_plane,
+                "camera": {"eye": [0.0, 3.5, 3.5], "target": [0, 0, 0], "fov_y_deg": 50},
+                "textures": {"w": white},
+                "layers": [{**layer, "eye": [-5.0, 1.82, 0.0], "fov_y_deg": 40}],
+                "output": out,
+                "quality": quality,
+            },
+        ),
+    ]
+
+
+def measure(doc: dict[str, Any], runs: int, log: Any) -> tuple[list[list[str]], float]:
+    from renderer.gl.context import get_context
+    from renderer.gl.draw import JobGL
+    from renderer.gl.programs import program_cache
+    from renderer.inputs import load_inputs
+    from renderer.reference import render_reference
+    from schemas import parse_scene
+
+    ctx = get_context()
+    programs = program_cache(ctx)
+    ref_doc = {**doc, "layers": [{**doc["layers"][0], "occlusion": {"mode": "depth"}}]}
+    scene = parse_scene(ref_doc)
+    inputs = load_inputs(scene)
+    start = time.perf_counter()
+    ref = render_reference(scene, inputs.env, 0.0, samples=1)
+    ref_ms = (time.perf_counter() - start) * 1e3
+    # the frustum's footprint: lit with occlusion off (the reference without it)
+    open_scene = parse_scene({**doc, "layers": [{**doc["layers"][0], "occlusion": "none"}]})
+    frustum = render_reference(open_scene, inputs.env, 0.0, samples=1).image[..., 0] > 0.5
+    pixels = (ref.coverage > 0.99) & frustum
+    ref_lit = ref.image[..., 0] > 0.5
+    rows = []
+    for label, knob in KNOBS:
+        occ = "none" if knob is None else {**BASE, **knob}
+        s = parse_scene({**doc, "layers": [{**doc["layers"][0], "occlusion": occ}]})
+        setups, frames = [], []
+        for _ in range(3):
+            start = time.perf_counter()
+            job = JobGL.for_scene(ctx, programs, s, inputs.env)
+            job.finish()
+            setups.append((time.perf_counter() - start) * 1e3)
+            try:
+                for _ in range(runs):
+                    start = time.perf_counter()
+                    job.draw(0.0)
+                    job.finish()
+                    frame = job.read()
+                    frames.append((time.perf_counter() - start) * 1e3)
+            finally:
+                job.release()
+        lit = frame[..., 0] >= 0.5
+        acne = float((pixels & ref_lit & ~lit).sum() / pixels.sum() * 100)
+        leak = float((pixels & ~ref_lit & lit).sum() / pixels.sum() * 100)
+        ms, setup = statistics.median(frames), statistics.median(setups)
+        rows.append([label, f"{acne:.2f}%", f"{leak:.2f}%", f"{ms:.2f}", f"{setup:.1f}"])
+        log(
+            f"  {label:24s} acne {acne:6.2f}%  leaks {leak:6.2f}%  {ms:7.2f} ms  set-up {setup:.1f}"
+        )
+    return rows, ref_ms
+
+
+def section(assets: Path, size: int, runs: int, log: Any = lambda _: None) -> list[str]:
+    """The markdown section, between its markers."""
+    from renderer.gl.context import get_context, renderer_string
+
+    gl = renderer_string(get_context())
+    out = [
+        BEGIN,
+        "## Projector occlusion (the depth pass)",
+        "",
+        f"Measured on {gl}, {os.cpu_count()} cores, {size}² frames, median of {runs} × 3 frames"
+        f" per knob. Reproduce: `.venv/bin/python bench/occlusion.py --size {size} --runs"
+        f" {runs}` (rewrites this section in place).",
+        "",
+        "Each row changes one knob of `occlusion` from its defaults (`resolution` 2048, `bias`"
+        " 0.0001 depth units, `slope_bias` 2 (glPolygonOffset's factor), `filter` pcf3)."
+        " The reference decides each pixel's visibility from the projector in float64 by ray"
+        " casting (embree), the export's rule (DESIGN §13: blocked farther than ε = 1e-6 ×"
+        " the bounding box's diagonal). The layer is a white texture over a black border,"
+        " replace, without the back-face fix, so the frame's red channel is the fraction of"
+        " depth-map taps that say lit. On the covered pixels inside the frustum:",
+        "",
+        "- **acne**: lit by the reference, shadowed by the depth pass (self-shadowing:"
+        " too little bias, too coarse a map);",
+        "- **leaks**: shadowed by the reference, lit by the depth pass (peter-panning from"
+        " too much bias; light through parts thinner than a depth texel);",
+        "- **ms / frame**: draw + finish + read-back (the lookup and its taps);"
+        " **set-up ms**: the job's GL set-up, the depth pass included (once per job: a"
+        " projector does not move between frames).",
+        "",
+    ]
+    for name, doc in cases(assets, size):
+        log(name)
+        rows, ref_ms = measure(doc, runs, log)
+        out += [
+            f"### {name}",
+            "",
+            f"Reference (ray cast per pixel): {ref_ms:.0f} ms.",
+            "",
+            "| knob | acne | leaks | ms / frame | set-up ms |",
+            "|---|---|---|---|---|",
+            *[f"| {' | '.join(r)} |" for r in rows],
+            "",
+        ]
+    return [*out, END]
+
+
+def replace_section(path: Path, lines: list[str]) -> None:
+    text = path.read_text() if path.exists() else ""
+    block = "\n".join(lines)
+    if BEGIN in text and END in text:
+        head, rest = text.split(BEGIN, 1)
+        tail = rest.split(END, 1)[1]
+        text = head + block + tail
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    path.write_text(text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--assets", type=Path, default=DEFAULT_ASSETS)
+    ap.add_argument("--size", type=int, default=256)
+    ap.add_argument("--runs", type=int, default=7)
+    ap.add_argument("--doc", type=Path, default=Path("docs/accuracy-cost.md"))
+    args = ap.parse_args(argv)
+    if not args.assets.is_dir():
+        print(f"error: no assets at {args.assets} (--assets DIR)", file=sys.stderr)
+        return 2
+    lines = section(args.assets, args.size, args.runs, lambda s: print(s, file=sys.stderr))
+    replace_section(args.doc, lines)
+    print(f"wrote {args.doc}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
