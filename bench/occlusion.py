@@ -226,16 +226,68 @@ def replace_section(path: Path, lines: list[str]) -> None:
     path.write_text(text)
 
 
+def figure(assets: Path, path: Path, size: int = 320) -> None:
+    """docs/projector-occlusion.png: the bunny under a projector without occlusion (the
+    image shines through the ear onto the body and through the body), with the depth pass,
+    and that layer baked into the bunny's generated uvs."""
+    from renderer import encode
+    from renderer.render import render_scene
+    from schemas import parse_scene
+
+    bunny = base64.b64encode((assets / "meshes" / "stanford-bunny.obj").read_bytes()).decode()
+    layer = {
+        "effect": "projector", "texture": "g", "eye": [1.4, 1.2, 1.6], "target": [0, 0, 0],
+        "fov_y_deg": 40, "backface": "none", "combine": "replace",
+        "border_color": [0.12, 0.12, 0.12, 1],
+    }  # fmt: skip
+    doc: dict[str, Any] = {
+        "mesh": {"data": bunny, "format": "obj", "uvs": "generate"},
+        "model": {"scale": [11, 11, 11], "translate": [0.2, -1.1, 0]},
+        "camera": {"eye": [-1.2, 0.6, 2.4], "target": [0, 0, 0], "fov_y_deg": 40},
+        "textures": {"g": {"builtin": "uv-grid", "size": 512}},
+        "base_color": [0.12, 0.12, 0.12, 1],
+        "background": [1, 1, 1, 1],
+        "layers": [layer],
+        "output": {"width": size, "height": size, "formats": ["exr"], "texcoords": "none",
+                   "background": [1, 1, 1, 1]},
+        "quality": "balanced",
+    }  # fmt: skip
+    doc.pop("background")
+    panels = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, occ in enumerate(["none", {"mode": "depth"}]):
+            d = {**doc, "layers": [{**layer, "occlusion": occ}]}
+            if k == 1:
+                bake = [{"layer": 0, "size": 3 * size, "format": "exr"}]
+                d["output"] = {**d["output"], "bake": bake}
+            render_scene(parse_scene(d), Path(tmp) / str(k))
+            panels.append(encode.read_image(Path(tmp) / str(k) / "frame_0000.exr"))
+        big = encode.read_image(Path(tmp) / "1" / "bake_layer0.exr")
+    bake = big.reshape(size, 3, size, 3, 4).mean(axis=(1, 3))  # 3 × 3 texels a pixel
+    white = np.ones_like(bake)
+    bake = bake + white * (1.0 - bake[..., 3:4])  # over white, where the layer does not apply
+    gap = np.ones((size, 8, 4), dtype=np.float32)
+    strip = np.concatenate([panels[0], gap, panels[1], gap, bake], axis=1)
+    encode.write_png(path, np.ascontiguousarray(strip, dtype=np.float32))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--assets", type=Path, default=DEFAULT_ASSETS)
     ap.add_argument("--size", type=int, default=256)
     ap.add_argument("--runs", type=int, default=7)
     ap.add_argument("--doc", type=Path, default=Path("docs/accuracy-cost.md"))
+    ap.add_argument(
+        "--figure", type=Path, help="write only the figure (docs/projector-occlusion.png)"
+    )
     args = ap.parse_args(argv)
     if not args.assets.is_dir():
         print(f"error: no assets at {args.assets} (--assets DIR)", file=sys.stderr)
         return 2
+    if args.figure:
+        figure(args.assets, args.figure)
+        print(f"wrote {args.figure}", file=sys.stderr)
+        return 0
     lines = section(args.assets, args.size, args.runs, lambda s: print(s, file=sys.stderr))
     replace_section(args.doc, lines)
     print(f"wrote {args.doc}", file=sys.stderr)

@@ -126,7 +126,7 @@ def ray_casts(assets: Path) -> list[str]:
             inputs = load_inputs(scene, LIMITS)
             runs = []
             for _ in range(3):
-                inputs.env.__dict__.pop("_ray_mesh", None)  # the BVH is built per job
+                inputs.env.__dict__.pop("_ray_scene", None)  # the BVH is built per job
                 start = time.perf_counter()
                 coords = export.compute(list(scene.layers), inputs.env, [0.0], "f64")
                 runs.append((time.perf_counter() - start) * 1e3)

@@ -39,12 +39,13 @@ def dilate(color: F32, covered: NDArray[np.bool_], padding: int) -> F32:
     return out
 
 
-def write_bake(path: Path, image: F32, bake: Bake, scene: Scene) -> int:
-    """Write one bake; the number of non-finite texels replaced by 0 (the tests hold it 0)."""
+def write_bake(path: Path, image: F32, bake: Bake, scene: Scene, png_compression: int = 6) -> int:
+    """Write one bake as the frames are written (``png_bits``, ``exr_type``, the PNG
+    compression level); the number of non-finite texels replaced by 0 (the tests hold it 0)."""
     image, bad = encode.sanitize(image)
     out = scene.output
     if bake.format == "png":
-        encode.write_png(path, image, bits=out.png_bits)
+        encode.write_png(path, image, bits=out.png_bits, compression=png_compression)
     else:
         encode.write_exr(path, image, pixel_type=out.exr_type)
     return bad
@@ -58,6 +59,7 @@ def bake_layers(
     programs: ProgramCache,
     *,
     keep: bool = False,
+    png_compression: int = 6,
 ) -> dict[str, Any]:
     """Every bake the scene asks for, at frame 0's time (and camera): the files written,
     per bake its texels covered and applied (report.json's ``bakes``), and with ``keep`` the
@@ -75,7 +77,7 @@ def bake_layers(
         )
         image = dilate(color, covered, bake.padding)
         name = bake.file_name()
-        bad = write_bake(out_dir / name, image, bake, scene)
+        bad = write_bake(out_dir / name, image, bake, scene, png_compression)
         files.append(name)
         if keep:
             images[bake.layer] = image

@@ -173,7 +173,10 @@ def _draw(
 
             with timings.phase("bake"):
                 keep = GLB in out.formats
-                baked = bake_layers(scene, inputs.env, out_dir, ctx, programs, keep=keep)
+                baked = bake_layers(
+                    scene, inputs.env, out_dir, ctx, programs, keep=keep,
+                    png_compression=png_compression,
+                )  # fmt: skip
             frames.files.extend(baked["files"])
         gl = report.GLFacts(
             renderer=renderer_string(ctx),

@@ -173,7 +173,9 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
         between the point and the projector (ray cast in float64, DESIGN §13)."""
         stq, valid = self._unoccluded(layer, env, surface)
         if layer.occlusion != "none" and valid.any():
-            valid = valid & ~occluded(layer, env, surface.position)
+            valid = valid.copy()
+            ask = np.flatnonzero(valid)  # rays only where nothing else masks the point
+            valid[ask] = ~occluded(layer, env, surface.position[ask])
         return stq, valid
 
     def _unoccluded(self, layer: ProjectorLayer, env: Env, surface: Surface) -> tuple[F64, Mask]:
