@@ -29,6 +29,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from testing import meshes
+
 DEFAULT_ASSETS = Path(__file__).resolve().parent.parent.parent / "shared" / "assets"
 BEGIN, END = "<!-- occlusion: bench/occlusion.py -->", "<!-- /occlusion -->"
 
@@ -75,21 +77,7 @@ def cases(assets: Path, size: int) -> list[tuple[str, dict[str, Any]]]:
     out = {"width": size, "height": size, "formats": ["exr"], "texcoords": "none"}
     quality = {"msaa": 0, "texgen_stage": "fragment"}
     bunny = base64.b64encode((assets / "meshes" / "stanford-bunny.obj").read_bytes()).decode()
-    import trimesh
-
-    ico = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
-    n = 41
-    g = np.linspace(-2.0, 2.0, n)
-    plane = np.array([[x, 0.0, z] for z in g for x in g])
-    quads = [
-        (r * n + c, (r + 1) * n + c, r * n + c + 1) for r in range(n - 1) for c in range(n - 1)
-    ]
-    quads += [(r * n + c + 1, (r + 1) * n + c, (r + 1) * n + c + 1) for r in range(n - 1)
-              for c in range(n - 1)]  # fmt: skip
-    sphere_plane = {
-        "positions": np.vstack([plane, ico.vertices + np.array([0.0, 0.7, 0.0])]).tolist(),
-        "indices": np.vstack([np.array(quads), ico.faces + len(plane)]).tolist(),
-    }
+    sphere_plane = meshes.sphere_over_plane((0.0, 0.7, 0.0), 0.5)
     return [
         (
             "bunny, self-occlusion (the ear on the body, the body on itself)",

@@ -13,6 +13,7 @@ from renderer.effects.projector import EFFECT, occluded
 from renderer.inputs import load_inputs
 from renderer.reference import psnr, render_reference
 from schemas import parse_scene
+from testing import meshes
 from tests.conftest import asset_mesh
 from tests.helpers import gl_frame, gl_job
 
@@ -145,19 +146,7 @@ TOP = 128  # pixels of the top-down view of [-2, 2]²
 
 
 def sphere_over_plane(**occlusion: Any) -> dict[str, Any]:
-    import trimesh
-
-    ico = trimesh.creation.icosphere(subdivisions=4, radius=SPHERE_R)
-    n = 41
-    g = np.linspace(-2.0, 2.0, n)
-    plane = np.array([[x, 0.0, z] for z in g for x in g])
-    quads = [
-        (r * n + c, (r + 1) * n + c, r * n + c + 1) for r in range(n - 1) for c in range(n - 1)
-    ]
-    quads += [(r * n + c + 1, (r + 1) * n + c, (r + 1) * n + c + 1) for r in range(n - 1)
-              for c in range(n - 1)]  # fmt: skip
-    positions = np.vstack([plane, ico.vertices + SPHERE_C])
-    indices = np.vstack([np.array(quads), ico.faces + len(plane)])
+    mesh = meshes.sphere_over_plane(tuple(SPHERE_C), SPHERE_R)
     # looking straight down (-y), image up = -z, orthographic over [-2, 2]²
     view = [[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, -6], [0, 0, 0, 1]]
     proj = [[0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, -2 / 9.9, -10.1 / 9.9], [0, 0, 0, 1]]
@@ -171,7 +160,7 @@ def sphere_over_plane(**occlusion: Any) -> dict[str, Any]:
         "occlusion": {"mode": "depth", "resolution": 1024, **occlusion},
     }
     return {
-        "mesh": {"positions": positions.tolist(), "indices": indices.tolist()},
+        "mesh": mesh,
         "camera": {"view": view, "projection": proj},
         "textures": {"t": {"builtin": "checker", "size": 16}},
         "layers": [layer],
