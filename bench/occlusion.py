@@ -185,6 +185,13 @@ def section(assets: Path, size: int, runs: int, log: Any = lambda _: None) -> li
         " **set-up ms**: the job's GL set-up, the depth pass included (once per job: a"
         " projector does not move between frames).",
         "",
+        "PCF changes how soft a shadow's edge looks (the colour mixes by the lit fraction),"
+        " not which side of one half a pixel falls on: its acne and leaks are nearest's, at"
+        " 1.3–1.6× nearest's lookup time. The constant bias trades acne for leaks; at a"
+        " grazing angle the slope bias is what keeps acne away (tests/stability: a projector"
+        " 2° above a plane has 10% acne with the default constant bias alone, none with the"
+        " slope bias).",
+        "",
     ]
     for name, doc in cases(assets, size):
         log(name)
