@@ -187,7 +187,8 @@ def section(assets: Path, size: int, runs: int, log: Any = lambda _: None) -> li
         "",
         "PCF changes how soft a shadow's edge looks (the colour mixes by the lit fraction),"
         " not which side of one half a pixel falls on: its acne and leaks are nearest's, at"
-        " 1.3–1.6× nearest's lookup time. The constant bias trades acne for leaks; at a"
+        " 1.2× (pcf3) and 1.6× (pcf5) nearest's frame time at 1024² (bench/projectors.py). The"
+        " constant bias trades acne for leaks; at a"
         " grazing angle the slope bias is what keeps acne away (tests/stability: a projector"
         " 2° above a plane has 10% acne with the default constant bias alone, none with the"
         " slope bias).",
