@@ -67,7 +67,10 @@ def check_inputs(
     whose bytes are bad is answered 422, not accepted and failed later. Raises
     ``SceneError`` with the pointer of the bad bytes."""
     if not isinstance(scene.mesh, BuiltinMesh | InlineMesh):
-        check_uvs(scene, load_mesh(scene.mesh, limits, assets))
+        if scene.mesh.uvs is None:
+            check_uvs(scene, load_mesh(scene.mesh, limits, assets))
+        else:  # "generate": the bytes are checked here, the unwrapping is the worker's
+            load_mesh(scene.mesh.model_copy(update={"uvs": None}), limits, assets)
     for name, spec in scene.textures.items():
         ptr = f"/textures/{escape(name)}"
         if isinstance(spec, SphereMapFrom):

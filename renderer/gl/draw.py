@@ -128,13 +128,25 @@ class JobGL:
     def _upload_mesh(self) -> list[tuple[moderngl.Buffer, str, str]]:
         mesh = self.env.mesh
         attrs = self.sig.attributes
-        content = [(self._buffer("position", self.env.centred.astype("f4")), "3f", "in_position")]
+        content = []
+        # every program reads positions but a bake's of a layer that reads only uvs (its
+        # triangles are placed by them); a depth pass a layer asks for reads them too
+        depth = any(effect_of(layer).depth_view(layer, self.env) for layer in self.layers)
+        if "position" in self._reads() or depth:
+            centred = self.env.centred.astype("f4")
+            content.append((self._buffer("position", centred), "3f", "in_position"))
         if "normal" in attrs:
             content.append((self._buffer("normal", mesh.normals.astype("f4")), "3f", "in_normal"))
         if "uv" in attrs:
             assert mesh.uvs is not None
             content.append((self._buffer("uv", mesh.uvs.astype("f4")), "2f", "in_uv"))
         return content
+
+    def _reads(self) -> set[str]:
+        """The attributes the job's program reads (GLSL drops what it does not use)."""
+        names = {"in_position": "position", "in_normal": "normal", "in_uv": "uv"}
+        got = {n: self.program.get(n, None) for n in names}
+        return {names[n] for n, member in got.items() if isinstance(member, moderngl.Attribute)}
 
     def vertex_array(self, program: moderngl.Program, *, indexed: bool = True) -> Any:
         """The mesh's buffers bound to ``program`` (owned by the job): those it reads (a bake
@@ -178,7 +190,10 @@ class JobGL:
 
             def positions_only(program: moderngl.Program) -> Any:
                 vao = self.ctx.vertex_array(
-                    program, self.content[:1], index_buffer=self.ibo, index_element_size=4
+                    program,
+                    [c for c in self.content if c[2] == "in_position"],
+                    index_buffer=self.ibo,
+                    index_element_size=4,
                 )
                 return self._own(vao)
 

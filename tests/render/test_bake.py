@@ -83,6 +83,32 @@ def test_bake_matches_the_texture_at_each_vertex(tmp_path: Path) -> None:
     assert float(np.percentile(fine, 99)) < 0.6 * float(np.percentile(coarse, 99))
 
 
+def test_a_view_dependent_layer_is_baked_from_frame_0s_camera(tmp_path: Path) -> None:
+    """A sphere map (view-dependent) on a turntable: the bake is frame 0's view — at each
+    vertex it is the texture at the vertex's exported frame-0 (s, t) — and not frame 2's
+    (measured: 99th percentile 0.0024, max 0.013; frame 2's: 90th percentile 0.99)."""
+    doc = sphere_projector()
+    doc["layers"] = [{"effect": "sphere_map", "texture": "t", "filter": "linear"}]
+    doc["camera"] = {"eye": [0.5, 0.8, 3.0], "target": [0, 0, 0], "orbit": {"frames": 4}}
+    scene = parse_scene(doc)
+    render_scene(scene, tmp_path)
+    image = read_image(tmp_path / "bake_layer0.exr")
+    inputs = load_inputs(scene)
+    tex = inputs.textures["t"].pixels.astype(np.float64)
+    got = bake_at(image, inputs.mesh.uvs)
+
+    def error(frame: int) -> np.ndarray:
+        env = inputs.env_at(frame)
+        coords = export.compute(list(scene.layers), env, [0.0], "f64")[0]
+        st, valid = coords.coords[0], coords.valid[0]
+        want = sample_level(tex, st, True, "clamp", np.zeros(4))
+        return np.asarray(np.abs(got - want).max(axis=1)[valid])
+
+    first = error(0)
+    assert float(np.percentile(first, 99)) < 0.01 and float(first.max()) < 0.03
+    assert float(np.percentile(error(2), 90)) > 0.5  # the camera has turned 180°
+
+
 def test_bake_alpha_where_the_layer_applies(tmp_path: Path) -> None:
     """Alpha (an opaque texture's 1) where the layer applies, 0 where it does not (the far
     side, outside the frustum), as the export's valid says at the vertices; RGB 0 wherever
@@ -177,6 +203,21 @@ def test_gutters_and_uv_seams(tmp_path: Path) -> None:
     assert np.all(alpha[:13] == 0.0) and np.all(alpha[51:] == 0.0)
     assert np.all(alpha[:, :13] == 0.0) and np.all(alpha[:, 51:] == 0.0)
     assert np.allclose(image[14, 16:48], image[16, 16:48])  # the edge row, copied outwards
+
+
+def test_a_bake_uploads_what_its_layer_reads(tmp_path: Path) -> None:
+    """Only what is called for: a matrix layer on the mesh's uvs is baked from its uvs
+    alone (no positions, no normals); a projector's from positions, normals (its back-face
+    fix) and the uvs that place its triangles; a projector with occlusion adds its depth map."""
+    doc = sphere_projector()
+    doc["layers"].append({"effect": "matrix", "texture": "t", "scroll_per_s": [0.1, 0]})
+    doc["output"]["bake"] = [{"layer": 1, "size": 32}, {"layer": 0, "size": 32}]
+    report = render_scene(parse_scene(doc), tmp_path / "a")
+    uploads = {b["layer"]: b["attributes_uploaded"] for b in report["bakes"]}
+    assert uploads == {1: ["uv"], 0: ["position", "normal", "uv"]}
+    doc["layers"][0]["occlusion"] = {"mode": "depth", "resolution": 64}
+    report = render_scene(parse_scene(doc), tmp_path / "b")
+    assert report["bakes"][1]["attributes_uploaded"] == ["position", "normal", "uv", "depth0"]
 
 
 def test_generated_uvs_go_to_every_export(tmp_path: Path) -> None:
