@@ -46,6 +46,7 @@ bench: setup
 	$(BIN)/python bench/stability.py
 	$(BIN)/python bench/glb.py
 	$(BIN)/python bench/readback.py
+	$(BIN)/python bench/projectors.py
 
 clean:
 	rm -rf $(VENV) $(OUT) $(DATA) *.egg-info
