@@ -4,6 +4,7 @@ the files are here."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -21,6 +22,17 @@ if TYPE_CHECKING:
     from renderer.gl.programs import ProgramCache
 
 F32 = NDArray[np.float32]
+
+
+@dataclass
+class Bakes:
+    """What a job's bakes wrote: the files, per bake its facts for report.json (texels
+    covered and applied, non-finite texels, uploads), and the images by layer when they were
+    kept (for scene.glb)."""
+
+    files: list[str] = field(default_factory=list)
+    facts: list[dict[str, Any]] = field(default_factory=list)
+    images: dict[int, F32] = field(default_factory=dict)
 
 
 def dilate(color: F32, covered: NDArray[np.bool_], padding: int) -> F32:
@@ -43,11 +55,7 @@ def write_bake(path: Path, image: F32, bake: Bake, scene: Scene, png_compression
     """Write one bake as the frames are written (``png_bits``, ``exr_type``, the PNG
     compression level); the number of non-finite texels replaced by 0 (the tests hold it 0)."""
     image, bad = encode.sanitize(image)
-    out = scene.output
-    if bake.format == "png":
-        encode.write_png(path, image, bits=out.png_bits, compression=png_compression)
-    else:
-        encode.write_exr(path, image, pixel_type=out.exr_type)
+    encode.write_image(path, image, bake.format, scene.output, png_compression)
     return bad
 
 
@@ -60,16 +68,13 @@ def bake_layers(
     *,
     keep: bool = False,
     png_compression: int = 6,
-) -> dict[str, Any]:
-    """Every bake the scene asks for, at frame 0's time (and camera): the files written,
-    per bake its texels covered and applied (report.json's ``bakes``), and with ``keep`` the
-    images by layer (``images``: for scene.glb)."""
+) -> Bakes:
+    """Every bake the scene asks for, at frame 0's time (and camera); with ``keep`` the
+    images are kept too."""
     from renderer.gl.bake import draw_bake
 
     t0 = scene.times()[0]
-    files: list[str] = []
-    facts: list[dict[str, Any]] = []
-    images: dict[int, F32] = {}
+    out = Bakes()
     for bake in scene.output.bake:
         layer = scene.layers[bake.layer]
         color, covered, applies, uploaded = draw_bake(
@@ -78,11 +83,11 @@ def bake_layers(
         image = dilate(color, covered, bake.padding)
         name = bake.file_name()
         bad = write_bake(out_dir / name, image, bake, scene, png_compression)
-        files.append(name)
+        out.files.append(name)
         if keep:
-            images[bake.layer] = image
+            out.images[bake.layer] = image
         texels = covered.size
-        facts.append(
+        out.facts.append(
             {
                 "layer": bake.layer,
                 "file": name,
@@ -93,4 +98,4 @@ def bake_layers(
                 "attributes_uploaded": uploaded,
             }
         )
-    return {"files": files, "bakes": facts, "images": images}
+    return out

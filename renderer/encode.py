@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from renderer.textures import linear_to_srgb
+from schemas.output import Output
 
 F32 = NDArray[np.float32]
 
@@ -215,6 +216,15 @@ def write_exr(path: Path, frame: F32, *, pixel_type: str = "half") -> None:
         oiio.HALF if pixel_type == "half" else oiio.FLOAT,
         {"compression": "zip", "oiio:ColorSpace": "lin_rec709"},
     )
+
+
+def write_image(path: Path, frame: F32, fmt: str, output: Output, png_compression: int) -> None:
+    """A frame (or a bake) as the scene's output asks: PNG at ``output.png_bits`` and
+    ``png_compression``, or EXR of ``output.exr_type``."""
+    if fmt == "png":
+        write_png(path, frame, bits=output.png_bits, compression=png_compression)
+    else:
+        write_exr(path, frame, pixel_type=output.exr_type)
 
 
 def read_image(path: Path) -> NDArray[np.float32]:

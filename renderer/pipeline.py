@@ -180,10 +180,7 @@ class FramePipeline:
         names = []
         for fmt in self.per_frame_formats():
             path = self.out_dir / frame_name(k, fmt)
-            if fmt == "png":
-                encode.write_png(path, frame, bits=out.png_bits, compression=self.png_compression)
-            else:
-                encode.write_exr(path, frame, pixel_type=out.exr_type)
+            encode.write_image(path, frame, fmt, out, self.png_compression)
             names.append(path.name)
         still = None
         if any(f in ANIMATIONS for f in out.formats):

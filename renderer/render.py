@@ -13,6 +13,7 @@ from typing import Any
 
 from renderer import encode, export, report
 from renderer.assets import AssetLookup, no_assets
+from renderer.bake import Bakes, bake_layers
 from renderer.inputs import Inputs, check_export, load_inputs
 from renderer.pipeline import MASK, FramePipeline, Frames, Progress, RenderCancelledError, Timings
 from schemas import DEFAULT_LIMITS, Limits, Scene
@@ -101,14 +102,14 @@ def render_scene(
         coords = export.compute(list(scene.layers), inputs.env, times[:1], "f64")
     if GLB in scene.output.formats:
         with timings.phase("glb"):
-            bakes = baked.get("images")
+            bakes = baked.images if baked is not None else None
             export.write_glb(out_dir / export.GLB_FILE, scene, inputs, coords, bakes)
             frames.files.append(export.GLB_FILE)
     timings.ms["total"] = (time.perf_counter() - t_start) * 1e3
     layers = report.layer_qa(coords, qa_mask)
     doc = report.build(scene, inputs, gl, frames, len(unique), timings, layers, accuracy)
-    if baked:
-        doc["bakes"] = baked["bakes"]
+    if baked is not None:
+        doc["bakes"] = baked.facts
     (out_dir / "report.json").write_text(json.dumps(doc, indent=2))
     return doc
 
@@ -133,7 +134,7 @@ def _draw(
     cancelled: Callable[[], bool] | None,
     png_compression: int,
     encode_threads: int | None,
-) -> tuple[Frames, report.GLFacts, Any, dict[str, Any] | None, dict[str, Any]]:
+) -> tuple[Frames, report.GLFacts, Any, dict[str, Any] | None, Bakes | None]:
     """The GL part of a job: upload, the frame pipeline, the QA mask, the accuracy check and
     the bakes; every GL object released before it returns."""
     from renderer.gl.context import encoder_threads, get_context, renderer_string
@@ -167,17 +168,15 @@ def _draw(
                 accuracy = report.frame_accuracy(
                     scene, inputs.env_at, unique, frames.kept, stride, ctx
                 )
-        baked: dict[str, Any] = {}
+        baked = None
         if out.bake:
-            from renderer.bake import bake_layers
-
             with timings.phase("bake"):
                 keep = GLB in out.formats
                 baked = bake_layers(
                     scene, inputs.env, out_dir, ctx, programs, keep=keep,
                     png_compression=png_compression,
                 )  # fmt: skip
-            frames.files.extend(baked["files"])
+            frames.files.extend(baked.files)
         gl = report.GLFacts(
             renderer=renderer_string(ctx),
             error=ctx.error,

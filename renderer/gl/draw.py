@@ -49,6 +49,12 @@ class FrameSpec:
     base_color: Color = (1.0, 1.0, 1.0, 1.0)
 
 
+def _reads(program: moderngl.Program, attribute: str) -> bool:
+    """Whether ``program`` reads the vertex attribute (GLSL drops what a program does not
+    use)."""
+    return isinstance(program.get(attribute, None), moderngl.Attribute)
+
+
 class JobGL:
     """Uploads what the scene's layers read, then draws frames into a float target."""
 
@@ -78,6 +84,11 @@ class JobGL:
         self.textures: dict[str, Any] = {}  # moderngl.Texture or TextureCube
         self.qa_fbo: moderngl.Framebuffer | None = None
         self.depth_units: dict[int, int] = {}  # layer → texture unit of its depth map
+        self.depth_views = {  # the depth passes the layers ask for, by layer
+            i: view
+            for i, layer in enumerate(layers)
+            if (view := effect_of(layer).depth_view(layer, env)) is not None
+        }
         self.sig = Signature.of(layers, knobs)
         if bake:
             self.sig = self.sig.baking()
@@ -131,8 +142,7 @@ class JobGL:
         content = []
         # every program reads positions but a bake's of a layer that reads only uvs (its
         # triangles are placed by them); a depth pass a layer asks for reads them too
-        depth = any(effect_of(layer).depth_view(layer, self.env) for layer in self.layers)
-        if "position" in self._reads() or depth:
+        if _reads(self.program, "in_position") or self.depth_views:
             centred = self.env.centred.astype("f4")
             content.append((self._buffer("position", centred), "3f", "in_position"))
         if "normal" in attrs:
@@ -142,18 +152,10 @@ class JobGL:
             content.append((self._buffer("uv", mesh.uvs.astype("f4")), "2f", "in_uv"))
         return content
 
-    def _reads(self) -> set[str]:
-        """The attributes the job's program reads (GLSL drops what it does not use)."""
-        names = {"in_position": "position", "in_normal": "normal", "in_uv": "uv"}
-        got = {n: self.program.get(n, None) for n in names}
-        return {names[n] for n, member in got.items() if isinstance(member, moderngl.Attribute)}
-
     def vertex_array(self, program: moderngl.Program, *, indexed: bool = True) -> Any:
         """The mesh's buffers bound to ``program`` (owned by the job): those it reads (a bake
         of a layer that reads only uvs places its triangles by them and reads no position)."""
-        content = [
-            c for c in self.content if isinstance(program.get(c[2], None), moderngl.Attribute)
-        ]
+        content = [c for c in self.content if _reads(program, c[2])]
         if not indexed:
             return self._own(self.ctx.vertex_array(program, content))
         return self._own(
@@ -183,21 +185,8 @@ class JobGL:
         frames) and bound to a unit after the layers' textures."""
         from renderer.gl.depth import render_depth
 
-        for i, layer in enumerate(self.layers):
-            view = effect_of(layer).depth_view(layer, self.env)
-            if view is None:
-                continue
-
-            def positions_only(program: moderngl.Program) -> Any:
-                vao = self.ctx.vertex_array(
-                    program,
-                    [c for c in self.content if c[2] == "in_position"],
-                    index_buffer=self.ibo,
-                    index_element_size=4,
-                )
-                return self._own(vao)
-
-            tex = render_depth(self.ctx, view, positions_only, self._own)
+        for i, view in self.depth_views.items():
+            tex = render_depth(self.ctx, view, self.vertex_array, self._own)
             unit = len(self.layers) + len(self.depth_units)
             tex.use(unit)
             self.depth_units[i] = unit

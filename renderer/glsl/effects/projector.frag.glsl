@@ -53,13 +53,13 @@ vec4 sample{{ i }}(
     g_st{{ i }} = st;
     vec4 c = texture(u_texture{{ i }}, st);
     if (!inside) return u_border_color{{ i }};
+    bool valid = all(greaterThanEqual(st, vec2(0.0))) && all(lessThanEqual(st, vec2(1.0)));
 {% if o.occlusion != "none" %}
     float lit = projector_lit{{ i }}(st, {% if o.divide == "vertex" %}rq{% else %}stq.z / max(stq.w, EPS_Q){% endif %});
     c = mix(u_border_color{{ i }}, c, lit);
-    if (lit >= 0.5 && all(greaterThanEqual(st, vec2(0.0))) && all(lessThanEqual(st, vec2(1.0)))) mask |= {{ layer.bit }}u;
-{% else %}
-    if (all(greaterThanEqual(st, vec2(0.0))) && all(lessThanEqual(st, vec2(1.0)))) mask |= {{ layer.bit }}u;
+    valid = valid && lit >= 0.5;
 {% endif %}
+    if (valid) mask |= {{ layer.bit }}u;
 {% if o.soft %}
     // fade to the border colour over edge_softness of the half-width, per axis
     vec2 inner = clamp((1.0 - abs(2.0 * st - 1.0)) / u_edge_softness{{ i }}, 0.0, 1.0);
