@@ -78,16 +78,21 @@ MeshFormat = Literal["obj", "glb", "gltf", "ply", "stl", "off"]
 MESH_FORMATS: tuple[str, ...] = get_args(MeshFormat)
 
 
+GenerateUvs = Annotated[
+    Literal["generate"] | None,
+    Field(
+        description="'generate': where the file has no uvs, unwrap the mesh with xatlas"
+        " (DESIGN §14; its vertices split along the charts' seams, and every export follows)"
+    ),
+]
+
+
 class FileMesh(Strict):
     """A mesh file (base64), loaded with trimesh without merging or reordering vertices."""
 
     data: Annotated[str, Field(description="base64 of the file's bytes"), Base64Text()]
     format: MeshFormat
-    uvs: Literal["generate"] | None = Field(
-        None,
-        description="'generate': where the file has no uvs, unwrap the mesh with xatlas"
-        " (DESIGN §14; its vertices split along the charts' seams, and every export follows)",
-    )
+    uvs: GenerateUvs = None
 
     def payload(self) -> bytes:
         return base64.b64decode(self.data)
@@ -99,11 +104,7 @@ class AssetMesh(Strict):
 
     asset: AssetId
     format: MeshFormat | None = None
-    uvs: Literal["generate"] | None = Field(
-        None,
-        description="'generate': where the file has no uvs, unwrap the mesh with xatlas"
-        " (DESIGN §14; its vertices split along the charts' seams, and every export follows)",
-    )
+    uvs: GenerateUvs = None
 
 
 Mesh = Annotated[

@@ -112,7 +112,8 @@ GLB = "glb"
 
 
 def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
-    """Uncompressed bytes per pixel of one RGBA frame in ``fmt`` (0: not a frame format)."""
+    """Uncompressed bytes per pixel of one RGBA frame (or bake texel) in ``fmt`` (0: not a
+    frame format)."""
     if fmt == GLB:
         return 0
     if fmt in ANIMATIONS:
@@ -120,8 +121,3 @@ def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
     if fmt == "png":
         return 4 * output.png_bits // 8
     return 4 * (2 if output.exr_type == "half" else 4)
-
-
-def bake_bytes_per_texel(output: Output, bake: Bake) -> int:
-    """Uncompressed bytes per texel of a bake (PNG: ``png_bits``; EXR: ``exr_type``)."""
-    return frame_bytes_per_pixel(output, bake.format)

@@ -27,13 +27,7 @@ from schemas.frames import CountFrames, Frames, TimesFrames
 from schemas.layers import Layer
 from schemas.limits import DEFAULT_LIMITS, Limits
 from schemas.mesh import AssetMesh, BuiltinMesh, InlineMesh, Mesh
-from schemas.output import (
-    MASK_LAYERS,
-    Output,
-    ReportOptions,
-    bake_bytes_per_texel,
-    frame_bytes_per_pixel,
-)
+from schemas.output import MASK_LAYERS, Output, ReportOptions, frame_bytes_per_pixel
 from schemas.quality import PRESETS, QualityKnobs
 from schemas.texture import (
     FACES,
@@ -204,7 +198,9 @@ class Scene(Strict):
                 field,
             )
         written = frames * pixels * sum(frame_bytes_per_pixel(out, f) for f in out.formats)
-        written += sum(b.shape[0] * b.shape[1] * bake_bytes_per_texel(out, b) for b in out.bake)
+        written += sum(
+            b.shape[0] * b.shape[1] * frame_bytes_per_pixel(out, b.format) for b in out.bake
+        )
         if written > limits.output_bytes:
             raise fail(
                 f"{frames} frames of {out.width}×{out.height} as {', '.join(out.formats)} are"

@@ -54,6 +54,11 @@ class JobRow:
     """The result directory's name: the job's own id, or a cache source's."""
     cached_from: str | None = None
 
+    @property
+    def digests(self) -> dict[str, str]:
+        """The files its render wrote, each with its sha256 (from its report; none yet)."""
+        return dict((self.report or {}).get("files") or {})
+
 
 @dataclass(frozen=True)
 class Event:

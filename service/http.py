@@ -162,7 +162,7 @@ def file_response(
     accept = request.headers.get("accept", "")
     if OCTET in accept and media not in accept:  # the generic binary type, when asked for
         media = OCTET
-    digest = ((row.report or {}).get("files") or {}).get(name)
+    digest = row.digests.get(name)
     headers = {"Cache-Control": IMMUTABLE}
     if digest:
         headers["ETag"] = f'"{digest}"'

@@ -33,17 +33,16 @@ def animation_links(row: JobRow) -> list[str]:
 
 def has_mask(row: JobRow) -> bool:
     """Whether the job's files hold mask.png (the scene asked for ``report.mask``)."""
-    return MASK in ((row.report or {}).get("files") or {})
+    return MASK in row.digests
+
+
+BAKE_FILE = re.compile(r"bake_layer\d+\.(png|exr)")
 
 
 def bake_links(row: JobRow) -> list[str]:
     """The bake files the job wrote (``output.bake``), as links."""
-    names = (row.report or {}).get("files") or {}
     base = job_path(row.id)
-    return [f"{base}/{name}" for name in sorted(names) if BAKE_FILE.fullmatch(name)]
-
-
-BAKE_FILE = re.compile(r"bake_layer\d+\.(png|exr)")
+    return [f"{base}/{name}" for name in sorted(row.digests) if BAKE_FILE.fullmatch(name)]
 
 
 def to_job(row: JobRow) -> Job:

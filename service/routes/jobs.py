@@ -362,7 +362,7 @@ LayerNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="the layer ba
 def _bake(request: Request, services: Services, job_id: str, i: int, fmt: str) -> Response:
     row = succeeded_row(services, job_id)
     name = bake_name(i, fmt)
-    if name not in ((row.report or {}).get("files") or {}):
+    if name not in row.digests:
         raise ProblemError(
             409, f"job {job_id} was not asked to bake layer {i} as {fmt} (output.bake)"
         )
