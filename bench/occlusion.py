@@ -105,16 +105,35 @@ def cases(assets: Path, size: int) -> list[tuple[str, dict[str, Any]]]:
     ]
 
 
-def measure(doc: dict[str, Any], runs: int, log: Any) -> tuple[list[list[str]], float]:
+def job_costs(scene: Any, env: Any, runs: int, repeats: int = 3) -> tuple[float, float, Any]:
+    """(ms per frame: the median over ``repeats`` fresh jobs of ``time_frames``'s median of
+    ``runs`` frames; ms to set a job up, its depth passes included, median; the last frame)."""
+    from bench.accuracy_cases import time_frames
     from renderer.gl.context import get_context
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
+
+    ctx = get_context()
+    programs = program_cache(ctx)
+    setups, frames = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        job = JobGL.for_scene(ctx, programs, scene, env)
+        job.finish()
+        setups.append((time.perf_counter() - start) * 1e3)
+        try:
+            frames.append(time_frames(job, 0.0, runs))
+            frame = job.read()
+        finally:
+            job.release()
+    return statistics.median(frames), statistics.median(setups), frame
+
+
+def measure(doc: dict[str, Any], runs: int, log: Any) -> tuple[list[list[str]], float]:
     from renderer.inputs import load_inputs
     from renderer.reference import render_reference
     from schemas import parse_scene
 
-    ctx = get_context()
-    programs = program_cache(ctx)
     ref_doc = {**doc, "layers": [{**doc["layers"][0], "occlusion": {"mode": "depth"}}]}
     scene = parse_scene(ref_doc)
     inputs = load_inputs(scene)
@@ -130,25 +149,10 @@ def measure(doc: dict[str, Any], runs: int, log: Any) -> tuple[list[list[str]], 
     for label, knob in KNOBS:
         occ = "none" if knob is None else {**BASE, **knob}
         s = parse_scene({**doc, "layers": [{**doc["layers"][0], "occlusion": occ}]})
-        setups, frames = [], []
-        for _ in range(3):
-            start = time.perf_counter()
-            job = JobGL.for_scene(ctx, programs, s, inputs.env)
-            job.finish()
-            setups.append((time.perf_counter() - start) * 1e3)
-            try:
-                for _ in range(runs):
-                    start = time.perf_counter()
-                    job.draw(0.0)
-                    job.finish()
-                    frame = job.read()
-                    frames.append((time.perf_counter() - start) * 1e3)
-            finally:
-                job.release()
+        ms, setup, frame = job_costs(s, inputs.env, runs)
         lit = frame[..., 0] >= 0.5
         acne = float((pixels & ref_lit & ~lit).sum() / pixels.sum() * 100)
         leak = float((pixels & ~ref_lit & lit).sum() / pixels.sum() * 100)
-        ms, setup = statistics.median(frames), statistics.median(setups)
         rows.append([label, f"{acne:.2f}%", f"{leak:.2f}%", f"{ms:.2f}", f"{setup:.1f}"])
         log(
             f"  {label:24s} acne {acne:6.2f}%  leaks {leak:6.2f}%  {ms:7.2f} ms  set-up {setup:.1f}"

@@ -23,9 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from bench.occlusion import job_costs
 from renderer.gl.context import get_context, renderer_string
-from renderer.gl.draw import JobGL
-from renderer.gl.programs import program_cache
 from renderer.inputs import load_inputs
 from schemas import Limits, parse_scene
 
@@ -63,8 +62,6 @@ def doc(mesh: dict[str, Any], layer: dict[str, Any], size: int, **out: Any) -> d
 
 
 def frame_costs(assets: Path, size: int, runs: int) -> list[str]:
-    ctx = get_context()
-    programs = program_cache(ctx)
     rows = [
         "| mesh | occlusion | ms / frame | × without | depth pass + set-up ms |",
         "|---|---|---|---|---|",
@@ -80,29 +77,9 @@ def frame_costs(assets: Path, size: int, runs: int) -> list[str]:
         ]:
             scene = parse_scene(doc(mesh, projector(occ), size), LIMITS)
             inputs = load_inputs(scene, LIMITS)
-            setups, frames = [], []
-            for _ in range(3):
-                start = time.perf_counter()
-                job = JobGL.for_scene(ctx, programs, scene, inputs.env)
-                job.finish()
-                setups.append((time.perf_counter() - start) * 1e3)
-                try:
-                    job.draw(0.0)
-                    job.finish()
-                    for _ in range(runs):
-                        start = time.perf_counter()
-                        job.draw(0.0)
-                        job.finish()
-                        job.read()
-                        frames.append((time.perf_counter() - start) * 1e3)
-                finally:
-                    job.release()
-            ms = statistics.median(frames)
+            ms, setup, _ = job_costs(scene, inputs.env, runs)
             base_ms = base_ms or ms
-            rows.append(
-                f"| {name} | {label} | {ms:.1f} | {ms / base_ms:.2f} |"
-                f" {statistics.median(setups):.1f} |"
-            )
+            rows.append(f"| {name} | {label} | {ms:.1f} | {ms / base_ms:.2f} | {setup:.1f} |")
             print(rows[-1], file=sys.stderr)
     return rows
 
