@@ -139,12 +139,9 @@ def test_bake_alpha_where_the_layer_applies(tmp_path: Path) -> None:
 
 
 def test_occluded_texels_are_not_baked(tmp_path: Path) -> None:
-    """A plane under a projector, with a small box between: the plane's bake has a hole
-    (alpha 0) in the box's shadow with occlusion, none without."""
-    box = {
-        "positions": [[x, y, z] for x in (-0.15, 0.15) for y in (0.3, 0.6) for z in (-0.15, 0.15)],
-    }
-    del box  # the builtin plane alone cannot occlude itself: use the sphere, lit from behind
+    """A sphere under a projector without the back-face fix: with occlusion its near half
+    hides its far half, so the far half's texels are not baked (alpha 0); without, the
+    projection shines through onto the far half too."""
     doc = sphere_projector(eye=[0.0, 0.0, 3.0], fov_y_deg=60, occlusion={"mode": "depth"})
     doc["layers"][0]["backface"] = "none"  # only the depth pass keeps the far side dark
     doc["textures"]["t"] = {"builtin": "checker", "size": 8}
