@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from renderer.env import Env
 from renderer.gl.draw import FrameSpec, JobGL
-from renderer.gl.probes import mask_target
+from renderer.gl.probes import mask_bits, mask_target
 from renderer.gl.programs import ProgramCache
 from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
@@ -48,8 +48,7 @@ def draw_bake(
         job.vao.render(moderngl.TRIANGLES)
         job.finish()
         color = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)
-        bits = np.frombuffer(fbo.read(components=1, dtype="u4", attachment=1), np.uint32)
-        bits = bits.reshape(h, w)[::-1]
+        bits = mask_bits(job, fbo)
         covered, applies = (bits >> 31).astype(bool), (bits & 1).astype(bool)
         return color[::-1].copy(), covered, applies, list(job.uploaded)
     finally:

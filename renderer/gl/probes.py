@@ -52,8 +52,13 @@ def qa_mask(job: JobGL, t: float) -> NDArray[np.uint32]:
     if job.qa_fbo is None:
         job.qa_fbo = mask_target(job)
     job.draw(t, job.qa_fbo)
+    return mask_bits(job, job.qa_fbo)
+
+
+def mask_bits(job: JobGL, fbo: moderngl.Framebuffer) -> NDArray[np.uint32]:
+    """The mask attachment of a ``mask_target``, top row first."""
     w, h = job.size
-    raw = job.qa_fbo.read(components=1, dtype="u4", attachment=1)
+    raw = fbo.read(components=1, dtype="u4", attachment=1)
     return np.frombuffer(raw, dtype=np.uint32).reshape(h, w)[::-1]
 
 
