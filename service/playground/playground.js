@@ -182,28 +182,62 @@ function control(name, schema, value, pointer, set) {
   return wrap(name, pointer, text);
 }
 
-// A union of named presets and an object (the quality: a preset or its knobs).
+// A union of presets (string enums or consts) and one or more objects: the quality (a preset
+// or its knobs), a projector's occlusion and falloff ("none" or their knobs). Found from the
+// schema's shape, not from field names, so a new field of that shape gets the same control.
 function presetOrObject(s) {
   const alts = (s.oneOf || s.anyOf || []).map(resolve);
-  const presets = alts.find((a) => a.enum);
-  const object = alts.find((a) => a.properties);
-  return alts.length === 2 && presets && object ? { presets, object } : null;
+  const isPreset = (a) => a.enum !== undefined || a.const !== undefined;
+  const presets = alts.filter(isPreset).flatMap((a) => a.enum ?? [a.const]);
+  const objects = alts.filter((a) => a.properties);
+  const whole = presets.length && objects.length && alts.every((a) => isPreset(a) || a.properties);
+  return whole ? { presets, objects } : null;
+}
+
+// The property that tells an object variant apart (a `const`, such as occlusion's
+// mode "depth"): [name, value], or null.
+function discriminator(object) {
+  for (const [name, prop] of Object.entries(object.properties)) {
+    const p = resolve(prop);
+    if (p.const !== undefined) return [name, p.const];
+  }
+  return null;
+}
+
+// Which of the union's objects a value is: the one whose discriminator it carries.
+function variantOf(objects, value) {
+  const k = objects.findIndex((o) => {
+    const tag = discriminator(o);
+    return tag && value[tag[0]] === tag[1];
+  });
+  return Math.max(k, 0);
+}
+
+// "…" marks a choice that opens its own controls.
+function variantLabel(object, count) {
+  const tag = discriminator(object);
+  if (tag) return `${tag[1]}…`;
+  return count > 1 ? `${object.title}…` : "custom…";
 }
 
 function presetControl(name, choice, value, pointer, set) {
   const select = document.createElement("select");
   select.name = pointer;
-  for (const v of choice.presets.enum) select.add(new Option(String(v), JSON.stringify(v)));
-  select.add(new Option("custom…", "custom"));
+  for (const v of choice.presets) select.add(new Option(String(v), JSON.stringify(v)));
+  choice.objects.forEach((o, k) => select.add(new Option(variantLabel(o, choice.objects.length), `object:${k}`)));
   const custom = value !== null && typeof value === "object";
-  select.value = custom ? "custom" : JSON.stringify(value);
+  const k = custom ? variantOf(choice.objects, value) : -1;
+  select.value = custom ? `object:${k}` : JSON.stringify(value);
   select.addEventListener("change", () => {
-    set(select.value === "custom" ? {} : JSON.parse(select.value), true);
+    const [kind, index] = select.value.split(":");
+    // an object starts as its required fields at their defaults, which the service accepts
+    const picked = kind === "object" ? defaultOf(choice.objects[Number(index)]) : JSON.parse(select.value);
+    set(picked, true); // structural: the object's controls appear or go
   });
   const div = wrap(name, pointer, select);
   if (custom) {
     const box = document.createElement("fieldset");
-    objectControls(box, choice.object, value, pointer);
+    objectControls(box, choice.objects[k], value, pointer);
     div.append(box);
   }
   return div;
@@ -211,6 +245,8 @@ function presetControl(name, choice, value, pointer, set) {
 
 function defaultOf(s) {
   if (s.default !== undefined) return s.default;
+  if (s.const !== undefined) return s.const;
+  if (s.enum) return s.enum[0];
   if (s.properties) {
     const obj = {}; // the required fields, each at its own default
     for (const name of s.required || []) obj[name] = defaultOf(resolve(s.properties[name]));

@@ -1,6 +1,8 @@
 """The playground (DESIGN §16) in headless chromium: it loads cleanly, renders the projector
 example, follows a control and a drag, shows the server's pointer next to the control it
-names, overlays a layer's valid mask, and its download links answer with the right types."""
+names, overlays a layer's valid mask, gives a preset-or-object union (a projector's occlusion
+and falloff) a selector and the object's own controls, and its download links answer with the
+right types."""
 
 from __future__ import annotations
 
@@ -234,4 +236,92 @@ def test_a_nested_object_such_as_the_orbit_gets_its_own_controls(page: Any) -> N
     set_value(page, "/camera/orbit/frames", 12)
     frame_after(page, first)
     assert scene_json(page)["camera"]["orbit"]["frames"] == 12
+    assert severe(page) == []
+
+
+RECORD_RENDERS = """
+window.sentScenes = [];
+window.sentBase = Number(document.getElementById('frame').dataset.generation || 0);
+const fetch0 = window.fetch;
+window.fetch = (url, options) => {
+  if (String(url).endsWith('/v1/render')) window.sentScenes.push(JSON.parse(options.body));
+  return fetch0(url, options);
+};
+"""
+
+LAST_SENT = """
+const frame = document.getElementById('frame');
+return [window.sentScenes.length, window.sentScenes.at(-1)?.layers[0],
+        Number(frame.dataset.generation || 0) - window.sentBase];
+"""
+
+
+def record_renders(page: Any) -> None:
+    """From now on keep each scene the page sends to /v1/render (call with no render due)."""
+    page.execute_script(RECORD_RENDERS)
+
+
+def shown(page: Any, key: str, want: object) -> list[int]:
+    """Wait until the last scene sent has layer 0's ``key`` == ``want`` and its frame is the
+    one shown (each render sends one request and takes the next generation); its pixels."""
+
+    def ready() -> list[int] | None:
+        sent, layer, frames = page.execute_script(LAST_SENT)
+        if not (layer and layer.get(key) == want and frames == sent):
+            return None
+        pixels: list[int] | None = page.execute_script(FRAME_PIXELS)
+        return pixels
+
+    pixels: list[int] = wait_for(ready, 60, every=0.1)
+    return pixels
+
+
+def no_error_shown(page: Any) -> bool:
+    status = page.find_element("id", "status")
+    flagged = "error" in (status.get_attribute("class") or "")
+    return not flagged and not page.find_elements("css selector", ".control .error")
+
+
+def choose(page: Any, pointer: str, label: str) -> None:
+    from selenium.webdriver.support.select import Select
+
+    select = Select(page.find_element("css selector", f'select[name="{pointer}"]'))
+    select.select_by_visible_text(label)
+
+
+def controls(page: Any, pointer: str) -> list[Any]:
+    found: list[Any] = page.find_elements("css selector", f'[name^="{pointer}/"]')
+    return found
+
+
+def test_occlusion_and_falloff_get_a_preset_selector_and_their_objects_controls(
+    page: Any,
+) -> None:
+    _, plain = frame_after(page, 0)
+    record_renders(page)
+    layer = '[data-pointer="/layers/0"]'
+    assert page.find_elements("css selector", f"{layer} textarea") == []
+
+    choose(page, "/layers/0/occlusion", "depth…")  # the object form: its own controls appear
+    shown(page, "occlusion", {"mode": "depth"})
+    assert controls(page, "/layers/0/occlusion")
+    set_value(page, "/layers/0/occlusion/resolution", 256)
+    choose(page, "/layers/0/occlusion/filter", "nearest")
+    want = {"mode": "depth", "resolution": 256, "filter": "nearest"}
+    shown(page, "occlusion", want)
+    assert scene_json(page)["layers"][0]["occlusion"] == want
+    assert no_error_shown(page)
+
+    choose(page, "/layers/0/occlusion", "none")  # back to the preset: the controls go
+    shown(page, "occlusion", "none")
+    assert controls(page, "/layers/0/occlusion") == []
+
+    choose(page, "/layers/0/falloff", "custom…")
+    shown(page, "falloff", {"mode": "inverse_square", "range": 1})
+    choose(page, "/layers/0/falloff/mode", "linear")
+    set_value(page, "/layers/0/falloff/range", 3.5)
+    faded = shown(page, "falloff", {"mode": "linear", "range": 3.5})
+    assert no_error_shown(page)
+    assert faded != plain  # the falloff darkens the projected image
+    assert page.find_elements("css selector", f"{layer} textarea") == []
     assert severe(page) == []
