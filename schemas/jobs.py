@@ -53,6 +53,9 @@ class Problem(BaseModel):
     instance: str | None = None
     errors: list[ProblemDetail] | None = None
     job_id: str | None = None
+    quota: str | None = Field(
+        None, description="the quota a 429 `…quota-exceeded` problem is about (DESIGN §18)"
+    )
 
 
 class JobError(BaseModel):

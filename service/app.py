@@ -11,18 +11,21 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
-from schemas import Limits, scene_json_schema
+from schemas import scene_json_schema
 from schemas.jobs import Problem, Texcoords
 from schemas.sweeps import SweepRequest
+from schemas.tenants import KeyCreate, QuotaLimits
 from service import logs, problems
 from service.assets import AssetStore
+from service.audit import Audit
 from service.backend import JobQueue, Store
 from service.deps import Services
 from service.metrics import Metrics
 from service.middleware import BodyLimit, RequestLog
 from service.pool import EmbeddedPool
+from service.ratelimit import RateLimit
 from service.results import ResultStore
-from service.routes import assets, health, jobs, render, sweeps
+from service.routes import assets, health, jobs, keys, render, sweeps, tenants
 from service.settings import Settings
 from service.store import JobStore
 
@@ -31,12 +34,51 @@ PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
 DOCS_STATIC = "/static/docs"
 
 
-def _openapi(app: FastAPI, limits: Limits) -> dict[str, Any]:
+AUTH_RESPONSES: dict[str, dict[str, Any]] = {
+    "401": {
+        "description": "no key, or not a live one (unknown, revoked or expired)",
+        "headers": {"WWW-Authenticate": {"schema": {"type": "string"}}},
+    },
+    "403": {"description": "the key lacks the scope this operation needs"},
+    "429": {
+        "description": "over the key's rate limit, a quota (type …quota-exceeded) or the"
+        " queue's capacity: retry after `Retry-After` seconds",
+        "headers": {
+            "Retry-After": {"schema": {"type": "integer"}, "description": "seconds"},
+            "RateLimit-Policy": {"schema": {"type": "string"}, "description": "IETF draft"},
+            "RateLimit": {"schema": {"type": "string"}, "description": "IETF draft"},
+        },
+    },
+}
+
+
+def _security(doc: dict[str, Any], mode: str) -> None:
+    """With keys, every operation a key guards declares the bearer scheme and its 401, 403
+    and 429 answers; with auth off (no key is asked for) the document names no scheme."""
+    schemes = doc.get("components", {}).get("securitySchemes", {})
+    for ops in doc["paths"].values():
+        for op in ops.values():
+            if "security" not in op:
+                continue
+            if mode == "off":
+                del op["security"]
+                continue
+            for code, resp in AUTH_RESPONSES.items():
+                have = op["responses"].setdefault(code, {"description": resp["description"]})
+                have["content"] = {"application/problem+json": {"schema": PROBLEM_REF}}
+                if "headers" in resp:
+                    have["headers"] = {**resp["headers"], **have.get("headers", {})}
+    if mode == "off" and schemes:
+        doc["components"].pop("securitySchemes")
+
+
+def _openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
     """FastAPI's document, plus the Scene schema with this service's limits as bounds (routes
     read the body themselves, to validate it against those limits), the coordinate export's
-    schema, and problem+json on every error response."""
+    schema, problem+json on every error response, and the bearer scheme in keys mode."""
     if app.openapi_schema:
         return app.openapi_schema
+    limits = settings.limits
     doc = get_openapi(
         title=app.title, version=app.version, description=app.description, routes=app.routes
     )
@@ -50,6 +92,8 @@ def _openapi(app: FastAPI, limits: Limits) -> dict[str, Any]:
         ("Problem", Problem),
         ("Texcoords", Texcoords),
         ("SweepRequest", SweepRequest),
+        ("KeyCreate", KeyCreate),
+        ("QuotaLimits", QuotaLimits),
     ):
         schema = model.model_json_schema(ref_template=ref)
         comps.update(schema.pop("$defs", {}))
@@ -86,6 +130,7 @@ def _openapi(app: FastAPI, limits: Limits) -> dict[str, Any]:
                     "description": "invalid parameters",
                     "content": {"application/problem+json": {"schema": PROBLEM_REF}},
                 }
+    _security(doc, settings.auth_mode)
     app.openapi_schema = doc
     return doc
 
@@ -165,7 +210,9 @@ def build_services(settings: Settings) -> Services:
         return {"jobs": store.counts(), "queue_depth": pool.depth(), "workers": states}
 
     metrics.watch(live)
-    return Services(settings, store, assets, pool, metrics, results)
+    # one rate budget per key however many API processes run: Redis when there is a broker
+    rate = RateLimit(settings.rate_per_s, settings.rate_burst, settings.broker or "memory://")
+    return Services(settings, store, assets, pool, metrics, results, rate)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -182,6 +229,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             backend="celery" if settings.broker else "embedded",
             workers=settings.workers,
             data_dir=str(settings.data_dir),
+            auth=settings.auth_mode,
         )
         try:
             yield
@@ -202,17 +250,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
     )
     problems.install(app)
-    for r in (jobs.router, render.router, sweeps.router, assets.router, health.router):
-        app.include_router(r)
+    routers = (jobs, render, sweeps, assets, keys, tenants, health)
+    for r in routers:
+        app.include_router(r.router)
 
     def count(method: str, route: str, status: int) -> None:
         services = getattr(app.state, "services", None)
         if services is not None:
             services.metrics.requests.labels(method, route, str(status)).inc()
 
+    def audit(entry: dict[str, Any]) -> None:
+        app.state.services.store.audit(entry)
+
+    app.add_middleware(Audit, record=audit)
     app.add_middleware(BodyLimit, limit=settings.limits.body_bytes)
     app.add_middleware(RequestLog, on_done=count)
-    app.openapi = lambda: _openapi(app, settings.limits)  # type: ignore[method-assign]
+    app.openapi = lambda: _openapi(app, settings)  # type: ignore[method-assign]
     offline_docs(app)
     playground(app)
     return app

@@ -73,6 +73,8 @@ def run_attempt(
             assets=assets.lookup,
         )
         report["files"] = digests(tmp)
+        # what the job stores: the stored-bytes quota counts it (DESIGN §18)
+        report["bytes"] = sum(p.stat().st_size for p in tmp.iterdir() if p.is_file())
         results.publish(tmp, job_id)
         return Outcome(JobStatus.succeeded, report=report)
     except reraise:

@@ -6,7 +6,7 @@ queue (workers). The embedded back-end is SQLite + a local process pool (``store
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from schemas.jobs import JobStatus, Worker
@@ -53,11 +53,38 @@ class JobRow:
     files: str = ""
     """The result directory's name: the job's own id, or a cache source's."""
     cached_from: str | None = None
+    tenant: str = "local"
+    labels: dict[str, str] = field(default_factory=dict)
 
     @property
     def digests(self) -> dict[str, str]:
         """The files its render wrote, each with its sha256 (from its report; none yet)."""
         return dict((self.report or {}).get("files") or {})
+
+
+@dataclass(frozen=True)
+class KeyRow:
+    """A key as stored: never its secret, only the secret's sha256."""
+
+    id: str
+    tenant: str
+    scopes: tuple[str, ...]
+    created_at: float
+    expires_at: float | None
+    revoked_at: float | None
+    secret_sha256: str
+
+    def live(self, now: float) -> bool:
+        return self.revoked_at is None and (self.expires_at is None or now < self.expires_at)
+
+
+@dataclass(frozen=True)
+class TenantUsage:
+    """What a tenant holds in the job store now: its active jobs and its results' bytes."""
+
+    running: int
+    queued: int
+    result_bytes: int
 
 
 @dataclass(frozen=True)
@@ -93,8 +120,20 @@ class Store(Protocol):
         use_cache: bool = False,
         idem_key: str | None = None,
         fault: str | None = None,
+        tenant: str = "local",
+        labels: dict[str, str] | None = None,
     ) -> tuple[JobRow, bool]: ...
     def get(self, job_id: str) -> JobRow | None: ...
+    def tenant_jobs(
+        self,
+        tenant: str,
+        *,
+        status: str | None,
+        label: tuple[str, str] | None,
+        limit: int,
+        cursor: str | None,
+    ) -> tuple[list[JobRow], str | None]: ...
+    def tenant_usage(self, tenant: str) -> TenantUsage: ...
     def events_after(self, job_id: str, seq: int) -> list[Event]: ...
     def progress(self, job_id: str, done: int, total: int) -> None: ...
     def finish(
@@ -114,6 +153,22 @@ class Store(Protocol):
     def delete(self, job_id: str) -> str | None: ...
     def mean_run_s(self) -> float: ...
     def close(self) -> None: ...
+    # tenants (DESIGN §18)
+    def add_key(self, row: KeyRow) -> None: ...
+    def get_key(self, key_id: str) -> KeyRow | None: ...
+    def list_keys(self, tenant: str | None = None) -> list[KeyRow]: ...
+    def revoke_key(self, key_id: str, at: float) -> KeyRow | None: ...
+    def get_quota(self, tenant: str) -> dict[str, int | None]: ...
+    def set_quota(self, tenant: str, limits: dict[str, int | None]) -> None: ...
+    def audit(self, record: dict[str, Any]) -> None: ...
+    def audit_page(
+        self, tenant: str | None, limit: int, cursor: str | None
+    ) -> tuple[list[dict[str, Any]], str | None]: ...
+    def own_asset(self, tenant: str, asset_id: str, size: int, at: float) -> bool: ...
+    def owns_asset(self, tenant: str, asset_id: str) -> bool: ...
+    def asset_bytes(self, tenant: str) -> int: ...
+    def add_work(self, tenant: str, pixels: int, at: float) -> None: ...
+    def work_since(self, tenant: str, since: float) -> list[tuple[float, int]]: ...
 
 
 class JobQueue(Protocol):

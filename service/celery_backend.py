@@ -23,6 +23,7 @@ import socket
 import tempfile
 import threading
 import time
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -33,10 +34,11 @@ from schemas.jobs import JobStatus, Worker
 from service import logs
 from service.assets import AssetStore
 from service.backend import JobRow, retry_or_fail
-from service.jobs import expire, settle
+from service.jobs import settle
 from service.metrics import Metrics
 from service.redis_store import RedisJobStore
 from service.results import ResultStore
+from service.retention import expire
 from service.settings import Settings
 
 log = logging.getLogger("texgen.celery")
@@ -126,16 +128,53 @@ def _heartbeat(store: RedisJobStore, job_id: str, stop: threading.Event) -> None
 
 
 def _render_task(self: Any, job_id: str) -> str:
+    """One delivery of a ticket. Each queued job sends one ticket, but a ticket runs the job
+    fair share picks (DESIGN §18: the oldest queued job of the tenant with the fewest running
+    jobs), not necessarily its own: the broker's order is first come, first served. A ticket
+    redelivered after its worker died finds the job it was running (``texgen:ticket:ID``) and
+    retries or fails that one, as before."""
     settings = _settings()
     store = _store()
-    row = store.get(job_id)
-    if row is None or row.status.terminal:
-        return "gone"
+    task_id = str(self.request.id or job_id)
+    ran = store.r.get(f"texgen:ticket:{task_id}")
+    row = store.get(ran) if ran else None
+    if row is not None and row.status == JobStatus.running:
+        return _redelivered(self, store, settings, row, task_id)
+    for _ in range(16):  # another worker may claim the pick first: pick again
+        pick = store.next_fair(settings.quota_running_jobs)
+        if pick is None:
+            return "idle"
+        picked = store.get(pick)
+        if picked is not None and picked.cancel_requested:
+            store.finish(pick, JobStatus.cancelled)
+            continue
+        claimed = _claim(store, settings, pick, task_id, queued_only=True)
+        if claimed is not None:
+            return _run_claimed(self, store, settings, claimed)
+    return "idle"
+
+
+def _claim(
+    store: RedisJobStore, settings: Settings, job_id: str, task_id: str, *, queued_only: bool
+) -> JobRow | None:
+    hostname = f"{socket.gethostname()}:{os.getpid()}"
+    deadline = time.time() + settings.time_limit_s + 5.0
+    claimed = store.claim(job_id, hostname, deadline, task=task_id, queued_only=queued_only)
+    if claimed is not None:
+        store.r.set(f"texgen:ticket:{task_id}", job_id, ex=int(settings.visibility()) + 3600)
+    return claimed
+
+
+def _redelivered(
+    task: Any, store: RedisJobStore, settings: Settings, row: JobRow, task_id: str
+) -> str:
+    """The ticket's worker died while it ran ``row``: fail it when every attempt died, else
+    run it again."""
     if row.cancel_requested:
-        store.finish(job_id, JobStatus.cancelled)
+        store.finish(row.id, JobStatus.cancelled)
         return "cancelled"
     if row.attempts >= settings.max_attempts:  # every attempt died: do not loop
-        deadline = float(store.field(job_id, "deadline") or 0)
+        deadline = float(store.field(row.id, "deadline") or 0)
         timed_out = deadline and time.time() >= deadline - 1.0
         reason = (
             f"over the time limit of {settings.time_limit_s:g} s"
@@ -143,21 +182,25 @@ def _render_task(self: Any, job_id: str) -> str:
             else "the worker died"
         )
         kind = "timeout" if timed_out else "crashed"
-        retry_or_fail(store, job_id, row.attempts, settings.max_attempts, kind=kind, reason=reason)
+        retry_or_fail(store, row.id, row.attempts, settings.max_attempts, kind=kind, reason=reason)
         return "failed"
-    hostname = f"{socket.gethostname()}:{os.getpid()}"
-    claimed = store.claim(job_id, hostname, deadline=time.time() + settings.time_limit_s + 5.0)
-    if claimed is None:
-        return "gone"
+    claimed = _claim(store, settings, row.id, task_id, queued_only=False)
+    return "gone" if claimed is None else _run_claimed(task, store, settings, claimed)
+
+
+def _run_claimed(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRow) -> str:
+    job_id = claimed.id
     token = logs.job_id.set(job_id)
     stop = threading.Event()
     beat = threading.Thread(target=_heartbeat, args=(store, job_id, stop), daemon=True)
     beat.start()
     try:
-        return _attempt(self, store, settings, claimed)
+        return _attempt(task, store, settings, claimed)
     finally:
         stop.set()
         logs.job_id.reset(token)
+        if store.queued():  # a job held back by its tenant's running quota may go now
+            send_ticket(task.app)
 
 
 def _attempt(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRow) -> str:
@@ -214,6 +257,11 @@ def send(app: Celery, store: RedisJobStore, job_id: str) -> None:
     """Send (again) a job's task; each send has its own task id."""
     n = store.mark_sent(job_id)
     app.send_task("texgen.render", args=[job_id], task_id=f"{job_id}.{n}", queue=QUEUE)
+
+
+def send_ticket(app: Celery) -> None:
+    """A ticket of no job of its own: it runs whatever fair share picks (or nothing)."""
+    app.send_task("texgen.render", args=["*"], task_id=f"ticket.{uuid.uuid4().hex}", queue=QUEUE)
 
 
 def run_worker(
@@ -289,8 +337,9 @@ class CeleryQueue:
                 return
             row = self.store.get(job_id)
             if row is not None and row.status == JobStatus.running:
-                n = int(self.store.field(job_id, "sends") or 0)
-                self.app.control.revoke(f"{job_id}.{n}", terminate=True, signal="SIGKILL")
+                task = self.store.field(job_id, "task")  # the ticket that runs it
+                if task:
+                    self.app.control.revoke(task, terminate=True, signal="SIGKILL")
                 logs.log(
                     log, logging.WARNING, "revoked a job that ignored its cancel", job_id=job_id
                 )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -26,7 +27,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
         overrides["data_dir"] = Path(args.data_dir)
     if args.broker is not None:
         overrides["broker"] = args.broker
-    settings = Settings(**overrides)
+    if args.auth is not None:
+        overrides["auth"] = args.auth
+    settings = Settings(**overrides, host=args.host)
     logs.setup(args.log_level.upper())
     uvicorn.run(
         create_app(settings),
@@ -57,6 +60,64 @@ def cmd_worker(args: argparse.Namespace) -> int:
     return run_worker(settings, args.concurrency, args.device_index, args.log_level)
 
 
+def _key_store(args: argparse.Namespace) -> Any:
+    """The store ``texgen serve`` with these options uses: Redis with a broker, else the
+    SQLite file under the data directory."""
+    from service.settings import Settings
+
+    overrides: dict[str, Any] = {}
+    if args.data_dir is not None:
+        overrides["data_dir"] = Path(args.data_dir)
+    if args.broker is not None:
+        overrides["broker"] = args.broker
+    settings = Settings(**overrides)
+    if settings.broker:
+        from service.redis_store import RedisJobStore
+
+        return RedisJobStore(settings.broker)
+    from service.store import JobStore
+
+    return JobStore(settings.jobs_db)
+
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    """``texgen keys create | list | revoke``: the same keys as POST/GET/DELETE /v1/keys."""
+    import time
+
+    from pydantic import ValidationError
+
+    from schemas.tenants import KeyCreate
+    from service.auth import new_key
+    from service.routes.keys import key_created, key_info
+
+    store = _key_store(args)
+    try:
+        if args.action == "create":
+            try:
+                body = KeyCreate(
+                    tenant=args.tenant, scopes=args.scope, expires_days=args.expires_days
+                )
+            except ValidationError as exc:
+                for e in exc.errors(include_url=False):
+                    where = "/".join(str(p) for p in e["loc"])
+                    print(f"error: --{where.split('/')[0]}: {e['msg']}", file=sys.stderr)
+                return 2
+            row, key = new_key(body.tenant, list(body.scopes), body.expires_days)
+            store.add_key(row)
+            print(key_created(row, key).model_dump_json())
+        elif args.action == "list":
+            for row in store.list_keys(args.tenant):
+                print(key_info(row).model_dump_json())
+        else:
+            if store.revoke_key(args.id, time.time()) is None:
+                print(f"error: no key {args.id}", file=sys.stderr)
+                return 1
+            print(key_info(store.get_key(args.id)).model_dump_json())
+    finally:
+        store.close()
+    return 0
+
+
 def cmd_submit(args: argparse.Namespace) -> int:
     import httpx
     from rich.console import Console
@@ -65,7 +126,10 @@ def cmd_submit(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     text = sys.stdin.read() if args.scene == "-" else Path(args.scene).read_text()
     out = Path(args.out)
-    with httpx.Client(base_url=args.server, timeout=httpx.Timeout(30.0, read=None)) as client:
+    key = args.key or os.environ.get("TEXGEN_KEY")
+    headers = {"authorization": f"Bearer {key}"} if key else {}
+    timeout = httpx.Timeout(30.0, read=None)
+    with httpx.Client(base_url=args.server, timeout=timeout, headers=headers) as client:
         r = client.post("/v1/jobs", content=text, headers={"content-type": "application/json"})
         if r.status_code >= 400:
             _print_problem(r)
@@ -160,7 +224,33 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--data-dir", default=None, help="job table, results and assets")
     s.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
     s.add_argument("--broker", default=None, help="redis://…: enqueue to Celery workers instead")
+    s.add_argument(
+        "--auth",
+        choices=["off", "keys"],
+        default=None,
+        help="API keys (DESIGN §18); default: off on a loopback --host, keys otherwise",
+    )
     s.set_defaults(func=cmd_serve)
+    k = sub.add_parser("keys", help="create, list or revoke API keys (texgen serve --auth keys)")
+    ksub = k.add_subparsers(dest="action", required=True)
+    kc = ksub.add_parser("create", help="print one JSON object with the key (shown once)")
+    kc.add_argument("--tenant", required=True)
+    kc.add_argument(
+        "--scope",
+        action="append",
+        required=True,
+        choices=["jobs:read", "jobs:write", "assets:write", "webhooks", "admin"],
+        help="repeat for several",
+    )
+    kc.add_argument("--expires-days", type=float, default=None)
+    kl = ksub.add_parser("list", help="one JSON object per key (never a secret)")
+    kl.add_argument("--tenant", default=None)
+    kr = ksub.add_parser("revoke", help="revoke a key by its id: at once, everywhere")
+    kr.add_argument("id")
+    for each in (kc, kl, kr):
+        each.add_argument("--data-dir", default=None, help="as texgen serve's")
+        each.add_argument("--broker", default=None, help="as texgen serve's (redis://…)")
+        each.set_defaults(func=cmd_keys)
     w = sub.add_parser("worker", help="run a Celery GL worker for texgen serve --broker")
     w.add_argument("--broker", default=None, help="redis://… (or TEXGEN_BROKER)")
     w.add_argument("--concurrency", type=int, default=1, help="prefork children (GL contexts)")
@@ -171,6 +261,9 @@ def parser() -> argparse.ArgumentParser:
     m = sub.add_parser("submit", help="submit a scene to a server, follow it, download results")
     m.add_argument("scene", help="scene JSON file, or - for standard input")
     m.add_argument("--server", default="http://127.0.0.1:8000")
+    m.add_argument(
+        "--key", default=None, help="an API key (default: TEXGEN_KEY) for a server with keys"
+    )
     m.add_argument("-o", "--out", default="out", help="output directory")
     m.add_argument("-q", "--quiet", action="store_true")
     m.set_defaults(func=cmd_submit)

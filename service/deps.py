@@ -11,6 +11,7 @@ from fastapi import Depends, Request
 from service.assets import AssetStore
 from service.backend import JobQueue, Store
 from service.metrics import Metrics
+from service.ratelimit import RateLimit
 from service.results import ResultStore
 from service.settings import Settings
 
@@ -23,6 +24,7 @@ class Services:
     pool: JobQueue
     metrics: Metrics
     results: ResultStore
+    rate: RateLimit
     started: float = field(default_factory=time.monotonic)
     closing: bool = False
 

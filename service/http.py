@@ -5,20 +5,36 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 from fastapi import Query, Request, Response
 from fastapi.responses import FileResponse, StreamingResponse
+from pydantic import BaseModel, ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from renderer import example_scenes
 from schemas import FieldError, Scene, SceneError, parse_scene_json
+from schemas.errors import from_validation_error
 from schemas.jobs import ProblemDetail
+from schemas.strict_json import check_unique_keys
 from service.backend import JobRow
 from service.deps import Services
 from service.problems import ProblemError, invalid
 
 JSON_TYPES = ("application/json", "application/scene+json")
+CURSOR = r"^[A-Za-z0-9_-]+$"
+
+
+def check_cursor(cursor: str) -> None:
+    """A page cursor is one this service gave (opaque to clients): else a 422 naming it."""
+    from service.tenant_sql import decode_cursor
+
+    if decode_cursor(cursor) is None:
+        raise ProblemError(
+            422,
+            "the cursor is not one this service gave",
+            errors=[ProblemDetail(pointer="/cursor", message="not a cursor", **{"in": "query"})],
+        )
 
 
 def check_json(request: Request) -> None:
@@ -27,20 +43,23 @@ def check_json(request: Request) -> None:
         raise ProblemError(415, f"the body must be application/json, not {ctype or 'unspecified'}")
 
 
-def _parse(body: bytes, services: Services) -> Scene:
+def _parse(body: bytes, services: Services, tenant: str) -> Scene:
     """Validate the body exactly as a worker will (strict JSON, this service's limits), check
     that the assets it names exist, and decode every byte it carries or names."""
     try:
         scene = parse_scene_json(body, services.settings.limits)
     except SceneError as exc:
         raise invalid(exc) from None
-    check_scene(scene, services)
+    check_scene(scene, services, tenant)
     return scene
 
 
-def check_scene(scene: Scene, services: Services, *, prefix: str = "", cell: str = "") -> None:
-    """The assets a valid scene names exist, and every byte it carries or names decodes: else
-    a 422 whose pointers are ``prefix`` + the scene's (a sweep's cells: ``/scene``)."""
+def check_scene(
+    scene: Scene, services: Services, tenant: str, *, prefix: str = "", cell: str = ""
+) -> None:
+    """The assets a valid scene names exist and are ``tenant``'s (another tenant's upload is
+    answered as no asset), and every byte it carries or names decodes: else a 422 whose
+    pointers are ``prefix`` + the scene's (a sweep's cells: ``/scene``)."""
     from renderer.inputs import check_inputs
 
     where = f"in the cell {cell}: " if cell else ""
@@ -50,7 +69,7 @@ def check_scene(scene: Scene, services: Services, *, prefix: str = "", cell: str
             message=f"{where}no asset {asset_id}: upload it to /v1/assets first",
         )
         for ptr, asset_id in scene.asset_refs()
-        if services.assets.info(asset_id) is None
+        if services.assets.info(asset_id) is None or not services.store.owns_asset(tenant, asset_id)
     ]
     if missing:
         raise ProblemError(422, "the scene names assets that do not exist", errors=missing)
@@ -62,11 +81,29 @@ def check_scene(scene: Scene, services: Services, *, prefix: str = "", cell: str
         ) from None
 
 
-async def read_scene(request: Request, services: Services) -> Scene:
-    """The request's scene, validated against this service's limits, assets checked."""
+M = TypeVar("M", bound=BaseModel)
+
+
+async def read_model(request: Request, model: type[M]) -> M:
+    """A JSON body (each key once per object) as ``model``: else 415, or 422 naming each bad
+    field by its pointer."""
     check_json(request)
     body = await request.body()
-    return await run_in_threadpool(_parse, body, services)
+    try:
+        check_unique_keys(body)
+        return model.model_validate_json(body)
+    except SceneError as exc:
+        raise invalid(exc, "the request") from None
+    except ValidationError as exc:
+        raise invalid(from_validation_error(exc), "the request") from None
+
+
+async def read_scene(request: Request, services: Services, tenant: str) -> Scene:
+    """The request's scene, validated against this service's limits, the assets it names
+    checked to be ``tenant``'s."""
+    check_json(request)
+    body = await request.body()
+    return await run_in_threadpool(_parse, body, services, tenant)
 
 
 def examples() -> dict[str, Any]:
@@ -75,6 +112,12 @@ def examples() -> dict[str, Any]:
         text = example_scenes.text(name)
         out[name] = {"summary": f"the {name} example", "value": json.loads(text)}
     return out
+
+
+def json_body(model: str) -> dict[str, Any]:
+    """``openapi_extra`` for a route that reads a JSON body of ``model`` itself."""
+    schema = {"$ref": f"#/components/schemas/{model}"}
+    return {"requestBody": {"required": True, "content": {"application/json": {"schema": schema}}}}
 
 
 def scene_body() -> dict[str, Any]:
@@ -94,6 +137,8 @@ def scene_body() -> dict[str, Any]:
 def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
     """Error responses for the OpenAPI document (their content is set to problem+json)."""
     text = {
+        401: "no key, or not a live one (unknown, revoked or expired)",
+        403: "the key lacks the scope this needs",
         404: "no such job, frame or asset",
         406: "the Accept header asks for a type this route cannot give",
         409: "the job has not succeeded, was not asked for that output, or has finished and"
@@ -101,7 +146,8 @@ def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
         413: "the body is over the size limit",
         415: "the body's content type is not accepted",
         422: "invalid input: `errors` names each field by JSON pointer",
-        429: "the queue is full: retry after `Retry-After` seconds",
+        429: "the queue is full, or a quota (type …quota-exceeded) or the key's rate limit is"
+        " reached: retry after `Retry-After` seconds where it is given",
         502: "the job's worker crashed on every attempt",
         503: "no worker is ready, or the service is draining",
         504: "the job did not finish in time; it goes on (see `job_id`)",

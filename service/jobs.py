@@ -1,6 +1,6 @@
 """What the routes do with jobs, written once for both back-ends (DESIGN §11): submit a
 validated scene (its canonical JSON stored, its result key looked up), settle an attempt's
-outcome, delete a job and the files no other job shares, expire old jobs."""
+outcome, delete a job and the files no other job shares (``retention`` expires old ones)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from typing import Any
 
 from schemas import Scene, canonical
 from schemas.jobs import JobStatus
-from service import logs
+from service import quotas
 from service.backend import IdempotencyConflictError, JobRow, Store
 from service.deps import Services
 from service.problems import ProblemError
@@ -32,11 +32,18 @@ def texgen_version() -> str:
         return "0+unknown"
 
 
-def result_key(scene_json: str, png_compression: int) -> str:
-    """sha256 of what decides a result's bytes: the canonical scene, Texgen's version and the
-    PNG settings (DESIGN §11)."""
-    head = f"texgen {texgen_version()}\npng_compression {png_compression}\n"
+def result_key(scene_json: str, png_compression: int, tenant: str) -> str:
+    """sha256 of what decides a result's bytes — the canonical scene (without its labels),
+    Texgen's version and the PNG settings (DESIGN §11) — and of whose it is: a cache hit is
+    always the tenant's own (§18)."""
+    head = f"texgen {texgen_version()}\npng_compression {png_compression}\ntenant {tenant}\n"
     return hashlib.sha256((head + scene_json).encode()).hexdigest()
+
+
+def render_json(scene: Scene) -> str:
+    """The canonical scene without its labels: what decides the result's bytes."""
+    labels = getattr(scene, "labels", None)
+    return canonical(scene.model_copy(update={"labels": {}}) if labels else scene)
 
 
 def retry_after(services: Services) -> str:
@@ -54,6 +61,7 @@ def _known_fault(fault: str | None) -> bool:
 
 def submit(
     services: Services,
+    tenant: str,
     scene: Scene,
     *,
     kind: str = "job",
@@ -61,13 +69,14 @@ def submit(
     idem_key: str | None = None,
     fault: str | None = None,
 ) -> tuple[JobRow, bool]:
-    """Store a validated scene as a job: answered from an identical succeeded job's files
-    when there is one (and ``use_cache``), else queued; 429 when the queue is full, 503
-    while draining. Returns the job and whether it is new (False: an ``idem_key`` replay)."""
+    """Store a validated scene as ``tenant``'s job: answered from an identical succeeded job
+    of the tenant's when there is one (and ``use_cache``), else queued; 429 when the queue is
+    full or a quota is, 503 while draining. Returns the job and whether it is new (False: an
+    ``idem_key`` replay; idempotency keys are the tenant's own too)."""
     if services.closing or services.pool.draining:
         raise ProblemError(503, "the service is shutting down", headers={"Retry-After": "5"})
     text = canonical(scene)
-    key = result_key(text, services.settings.png_compression)
+    key = result_key(render_json(scene), services.settings.png_compression, tenant)
     fault = fault if services.settings.fault_injection and _known_fault(fault) else None
     use_cache = use_cache and services.settings.result_cache and fault is None
     fields: dict[str, Any] = {
@@ -78,9 +87,17 @@ def submit(
         "frames_total": len(scene.times()),
         "formats": list(scene.output.formats),
         "texcoords": scene.output.texcoords,
-        "idem_key": idem_key,
+        "idem_key": None if idem_key is None else f"{tenant}:{idem_key}",
         "fault": fault,
+        "tenant": tenant,
+        "labels": dict(getattr(scene, "labels", None) or {}),
     }
+    pixels = quotas.work_pixels(scene)
+    quota: ProblemError | None = None
+    try:
+        quotas.check_submit(services, tenant, pixels)
+    except ProblemError as exc:  # a cache hit or a replay needs no quota: known after create
+        quota = exc
     full = services.store.queued() >= services.settings.queue_capacity
     try:
         row, created = services.store.create(use_cache=use_cache, **fields)
@@ -92,6 +109,9 @@ def submit(
         if created:
             services.metrics.cache_hits.inc()
         return row, created
+    if quota is not None:
+        services.store.delete(row.id)
+        raise quota
     if full:  # a cache hit needs no queue room; a new render does
         services.store.delete(row.id)
         raise ProblemError(
@@ -99,6 +119,7 @@ def submit(
             f"the queue holds {services.settings.queue_capacity} jobs, its capacity",
             headers={"Retry-After": retry_after(services)},
         )
+    services.store.add_work(tenant, pixels, time.time())
     services.pool.enqueue(row.id)
     return row, created
 
@@ -128,25 +149,11 @@ def settle(
     return False
 
 
-def expire(store: Store, results: ResultStore, retention_s: float) -> list[str]:
-    """Delete the jobs finished longer ago than the retention period, with the files no
-    remaining job shares, and the sweeps made before then. Returns the jobs' ids."""
-    from service import sweeps
-
-    before = time.time() - retention_s
-    gone = store.expired(before)
-    for job_id in gone:
-        remove(store, results, job_id)
-        logs.log(log, logging.INFO, "job expired", job_id=job_id)
-    for sweep_id in sweeps.expire(results, before):
-        logs.log(log, logging.INFO, "sweep expired", sweep_id=sweep_id)
-    return gone
-
-
-def get(services: Services, job_id: str) -> JobRow:
-    """The job, or a 404 problem."""
+def get(services: Services, tenant: str, job_id: str) -> JobRow:
+    """The tenant's job, or a 404 problem — the same for another tenant's job as for none
+    (DESIGN §18: existence is not visible across tenants)."""
     row = services.store.get(job_id)
-    if row is None:
+    if row is None or row.tenant != tenant:
         raise ProblemError(404, f"no job {job_id}")
     return row
 

@@ -24,7 +24,7 @@ from typing import Any
 from schemas.jobs import JobStatus, Worker, WorkerState
 from service import logs, worker
 from service.backend import JobRow, retry_or_fail
-from service.jobs import expire, settle
+from service.jobs import settle
 from service.messages import (
     Broken,
     FromWorker,
@@ -36,6 +36,7 @@ from service.messages import (
 )
 from service.metrics import Metrics
 from service.results import ResultStore
+from service.retention import expire
 from service.settings import Settings
 from service.store import JobStore
 
@@ -320,7 +321,7 @@ class EmbeddedPool:
         for slot in self.slots:
             if slot.state != "idle" or slot.conn is None:
                 continue
-            job = self.store.claim_next(slot.index)
+            job = self.store.claim_next(slot.index, self.settings.quota_running_jobs)
             if job is None:
                 return
             slot.cancel.clear()

@@ -31,16 +31,19 @@ class ProblemError(Exception):
         errors: list[ProblemDetail] | None = None,
         headers: dict[str, str] | None = None,
         job_id: str | None = None,
+        type: str = "about:blank",
+        quota: str | None = None,
     ) -> None:
         super().__init__(detail)
         self.status, self.detail, self.errors = status, detail, errors
         self.headers, self.job_id = headers or {}, job_id
+        self.type, self.quota = type, quota
 
 
-def invalid(exc: SceneError) -> ProblemError:
+def invalid(exc: SceneError, what: str = "the scene") -> ProblemError:
     errors = [ProblemDetail(pointer=e.pointer, message=e.message) for e in exc.errors]
     n = len(errors)
-    return ProblemError(422, f"the scene has {n} problem{'s' * (n != 1)}", errors=errors)
+    return ProblemError(422, f"{what} has {n} problem{'s' * (n != 1)}", errors=errors)
 
 
 def problem_response(
@@ -51,8 +54,12 @@ def problem_response(
     errors: list[ProblemDetail] | None = None,
     headers: dict[str, str] | None = None,
     job_id: str | None = None,
+    type: str = "about:blank",
+    quota: str | None = None,
 ) -> JSONResponse:
     body = Problem(
+        type=type,
+        quota=quota,
         title=HTTPStatus(status).phrase,
         status=status,
         detail=detail,
@@ -103,6 +110,8 @@ def install(app: FastAPI) -> None:
             errors=exc.errors,
             headers=exc.headers,
             job_id=exc.job_id,
+            type=exc.type,
+            quota=exc.quota,
         )
 
     @app.exception_handler(SceneError)

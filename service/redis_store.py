@@ -19,7 +19,16 @@ from typing import Any
 import redis
 
 from schemas.jobs import JobStatus
-from service.backend import ACTIVE, Event, IdempotencyConflictError, JobRow, cached_report
+from service.backend import (
+    ACTIVE,
+    Event,
+    IdempotencyConflictError,
+    JobRow,
+    TenantUsage,
+    cached_report,
+)
+from service.tenant_redis import RedisTenants
+from service.tenant_sql import decode_cursor, encode_cursor
 
 P = "texgen"
 
@@ -34,6 +43,33 @@ FRESH = {  # the hash fields of a job just queued that do not depend on the requ
 
 def _k(*parts: str) -> str:
     return ":".join((P, *parts))
+
+
+def _bytes(report: str | None) -> int:
+    """The result bytes a report records (0 for none)."""
+    return int(json.loads(report).get("bytes", 0)) if report else 0
+
+
+# Fair share (DESIGN §18), in one round trip: over the tenants with queued jobs, the one with
+# the fewest running jobs (ties: the oldest head) that is under its running-jobs quota
+# (ARGV[1], "" for none, unless its quota hash says otherwise); returns its oldest queued job.
+FAIR_PICK = """
+local best, best_n, best_at
+for _, t in ipairs(redis.call('SMEMBERS', KEYS[1])) do
+  local head = redis.call('ZRANGE', 'texgen:tqueued:' .. t, 0, 0, 'WITHSCORES')
+  if #head > 0 then
+    local n = redis.call('SCARD', 'texgen:trunning:' .. t)
+    local cap = redis.call('HGET', 'texgen:quota:' .. t, 'running_jobs')
+    if not cap or cap == '' then cap = ARGV[1] end
+    local at = tonumber(head[2])
+    if (cap == '' or n < tonumber(cap)) and
+       (not best or n < best_n or (n == best_n and at < best_at)) then
+      best, best_n, best_at = head[1], n, at
+    end
+  end
+end
+return best
+"""
 
 
 class PollingNotifier:
@@ -81,14 +117,17 @@ def _row(job_id: str, h: dict[str, str]) -> JobRow:
         result_key=h.get("result_key", ""),
         files=h.get("files") or job_id,
         cached_from=h.get("cached_from") or None,
+        tenant=h.get("tenant") or "local",
+        labels=json.loads(h.get("labels") or "{}"),
     )
 
 
-class RedisJobStore:
+class RedisJobStore(RedisTenants):
     def __init__(self, url: str) -> None:
         self.url = url
         self.r: Any = redis.Redis.from_url(url, decode_responses=True)  # str in, str out
         self.notifier = PollingNotifier()
+        self.fair_pick = self.r.register_script(FAIR_PICK)
 
     def close(self) -> None:
         self.r.close()
@@ -119,6 +158,7 @@ class RedisJobStore:
             if new and new != h["status"]:
                 pipe.srem(_k("status", h["status"]), job_id)
                 pipe.sadd(_k("status", new), job_id)
+                self._tenant_moved(pipe, job_id, h, h["status"], new, fields.get("report"))
                 if new in ("succeeded", "failed", "cancelled"):
                     pipe.zadd(_k("finished"), {job_id: float(fields["finished_at"])})
                 if new == "succeeded" and h.get("result_key"):
@@ -129,6 +169,23 @@ class RedisJobStore:
 
         result: bool = self.r.transaction(tx, key, value_from_callable=True)
         return result
+
+    @staticmethod
+    def _tenant_moved(
+        pipe: Any, job_id: str, h: dict[str, str], old: str, new: str, report: str | None
+    ) -> None:
+        """Keep the tenant's queued/running sets and stored bytes with a status change."""
+        t = h.get("tenant") or "local"
+        if old == "queued":
+            pipe.zrem(_k("tqueued", t), job_id)
+        if old == "running":
+            pipe.srem(_k("trunning", t), job_id)
+        if new == "queued":
+            pipe.zadd(_k("tqueued", t), {job_id: float(h["created_at"])})
+        if new == "running":
+            pipe.sadd(_k("trunning", t), job_id)
+        if new == "succeeded" and _bytes(report):
+            pipe.incrby(_k("tbytes", t), _bytes(report))
 
     # ------------------------------------------------------------------ the store interface
 
@@ -153,6 +210,8 @@ class RedisJobStore:
         use_cache: bool = False,
         idem_key: str | None = None,
         fault: str | None = None,
+        tenant: str = "local",
+        labels: dict[str, str] | None = None,
     ) -> tuple[JobRow, bool]:
         """As ``JobStore.create``. The result key → succeeded jobs map is a set per key
         (``texgen:result:KEY``), and each result directory has the set of jobs that share it
@@ -178,6 +237,8 @@ class RedisJobStore:
             "created_at": repr(now),
             "result_key": result_key,
             "files": job_id,
+            "tenant": tenant,
+            "labels": json.dumps(labels or {}),
         }
         queued_event = json.dumps(
             {"event": "queued", "data": {"status": "queued", "frames_total": frames_total}}
@@ -191,6 +252,9 @@ class RedisJobStore:
         pipe = self.r.pipeline(transaction=True)
         pipe.hset(_k("job", job_id), mapping=fields)
         pipe.sadd(_k("status", "queued"), job_id)
+        pipe.sadd(_k("tenants"), tenant)
+        pipe.zadd(_k("tjobs", tenant), {job_id: now})
+        pipe.zadd(_k("tqueued", tenant), {job_id: now})
         pipe.sadd(_k("refs", job_id), job_id)
         pipe.rpush(_k("events", job_id), queued_event)
         pipe.execute()
@@ -238,6 +302,10 @@ class RedisJobStore:
             pipe.multi()
             pipe.hset(_k("job", job_id), mapping=done)
             pipe.sadd(_k("status", "succeeded"), job_id)
+            pipe.sadd(_k("tenants"), fields["tenant"])
+            pipe.zadd(_k("tjobs", fields["tenant"]), {job_id: now})
+            if _bytes(done["report"]):
+                pipe.incrby(_k("tbytes", fields["tenant"]), _bytes(done["report"]))
             pipe.zadd(_k("finished"), {job_id: now})
             pipe.sadd(_k("refs", files), job_id)
             pipe.sadd(_k("result", fields["result_key"]), job_id)
@@ -260,11 +328,28 @@ class RedisJobStore:
         value: str | None = self.r.hget(_k("job", job_id), name)
         return value
 
-    def claim(self, job_id: str, worker: str, deadline: float) -> JobRow | None:
-        """A worker starts an attempt: running, one more attempt, its hard deadline noted."""
+    def next_fair(self, running_cap: int | None) -> str | None:
+        """The job fair share runs next (DESIGN §18), or None; claim it to run it."""
+        job_id: str | None = self.fair_pick(
+            keys=[_k("tenants")], args=["" if running_cap is None else str(running_cap)]
+        )
+        return job_id
+
+    def claim(
+        self,
+        job_id: str,
+        worker: str,
+        deadline: float,
+        *,
+        task: str = "",
+        queued_only: bool = False,
+    ) -> JobRow | None:
+        """A worker starts an attempt: running, one more attempt, its hard deadline and the
+        task that runs it noted. ``queued_only``: only a queued job (a fair-share pick that
+        another worker may have claimed first)."""
 
         def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
-            if h["status"] not in ACTIVE:
+            if h["status"] not in ACTIVE or (queued_only and h["status"] != "queued"):
                 return None
             attempts = int(h["attempts"]) + 1
             now = time.time()
@@ -277,6 +362,7 @@ class RedisJobStore:
                     "deadline": repr(deadline),
                     "heartbeat": repr(now),
                     "worker": worker,
+                    "task": task,
                 },
                 "running",
                 {"status": "running", "attempt": attempts},
@@ -377,6 +463,12 @@ class RedisJobStore:
             pipe.multi()
             if h:
                 pipe.srem(_k("status", h["status"]), job_id)
+                t = h.get("tenant") or "local"
+                pipe.zrem(_k("tjobs", t), job_id)
+                pipe.zrem(_k("tqueued", t), job_id)
+                pipe.srem(_k("trunning", t), job_id)
+                if h["status"] == "succeeded" and _bytes(h.get("report")):
+                    pipe.decrby(_k("tbytes", t), _bytes(h.get("report")))
                 if h.get("idem_key"):
                     pipe.delete(_k("idem", h["idem_key"]))
                 if h.get("result_key"):
@@ -398,3 +490,54 @@ class RedisJobStore:
             if row and row.status == JobStatus.succeeded and row.started_at and row.finished_at:
                 spans.append(row.finished_at - row.started_at)
         return sum(spans) / len(spans) if spans else 1.0
+
+    # ------------------------------------------------------------------ tenants' jobs
+
+    def tenant_jobs(
+        self,
+        tenant: str,
+        *,
+        status: str | None,
+        label: tuple[str, str] | None,
+        limit: int,
+        cursor: str | None,
+    ) -> tuple[list[JobRow], str | None]:
+        """As ``JobStore.tenant_jobs``: newest first from the tenant's sorted set, filtered
+        here (a page may read several batches)."""
+        before = decode_cursor(cursor) if cursor else None
+        hi: Any = "+inf"
+        after_id = None
+        if before and len(before) == 2:
+            hi, after_id = before[0], str(before[1])
+        out: list[JobRow] = []
+        offset = 0
+        while len(out) <= limit:
+            ids = self.r.zrevrangebyscore(
+                _k("tjobs", tenant), hi, "-inf", start=offset, num=256, withscores=True
+            )
+            if not ids:
+                break
+            offset += len(ids)
+            for job_id, score in ids:
+                if after_id is not None and score == before[0] and job_id >= after_id:  # type: ignore[index]
+                    continue
+                row = self.get(job_id)
+                if row is None or (status is not None and row.status.value != status):
+                    continue
+                if label is not None and row.labels.get(label[0]) != label[1]:
+                    continue
+                out.append(row)
+                if len(out) > limit:
+                    break
+        if len(out) <= limit:
+            return out, None
+        last = out[limit - 1]
+        return out[:limit], encode_cursor(last.created_at, last.id)
+
+    def tenant_usage(self, tenant: str) -> TenantUsage:
+        pipe = self.r.pipeline()
+        pipe.scard(_k("trunning", tenant))
+        pipe.zcard(_k("tqueued", tenant))
+        pipe.get(_k("tbytes", tenant))
+        running, queued, stored = pipe.execute()
+        return TenantUsage(int(running), int(queued), int(stored or 0))

@@ -2,13 +2,27 @@
 
 from __future__ import annotations
 
+import ipaddress
 import os
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, computed_field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from schemas import Limits
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or a name) binds loopback only: a public bind must never
+    start without keys by accident. ``localhost`` counts; ``0.0.0.0``, ``::`` and names do
+    not."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 def default_workers() -> int:
@@ -63,6 +77,30 @@ class Settings(BaseSettings):
         30.0, gt=0, description="a running job without a heartbeat for this long is re-queued"
     )
     limits: Limits = Field(default_factory=Limits)
+    host: str = Field("127.0.0.1", description="the address the API binds (decides `auth`)")
+    auth: Literal["off", "keys"] | None = Field(
+        None,
+        description="off: every request is tenant 'local'; keys: Bearer API keys (DESIGN §18)."
+        " Default: off on a loopback bind, keys otherwise",
+    )
+    rate_per_s: float = Field(20.0, gt=0, description="requests per second per key")
+    rate_burst: int = Field(40, ge=1, description="requests a key may make at once")
+    quota_running_jobs: int | None = Field(None, ge=0, description="per tenant; unset: none")
+    quota_queued_jobs: int | None = Field(None, ge=0, description="per tenant; unset: none")
+    quota_work_pixels_24h: int | None = Field(
+        None, ge=0, description="rendered pixels (DESIGN §9's measure) per rolling 24 h"
+    )
+    quota_stored_bytes: int | None = Field(
+        None, ge=0, description="result and asset bytes per tenant; unset: none"
+    )
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def auth_mode(self) -> Literal["off", "keys"]:
+        """``auth``, or its default: ``off`` only where the API binds a loopback address."""
+        if self.auth is not None:
+            return self.auth
+        return "off" if is_loopback(self.host) else "keys"
 
     @computed_field  # type: ignore[prop-decorator]
     @property

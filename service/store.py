@@ -22,10 +22,12 @@ from service.backend import (
     Event,
     IdempotencyConflictError,
     JobRow,
+    TenantUsage,
     cached_report,
     retry_or_fail,
 )
 from service.notify import Notifier
+from service.tenant_sql import TenantTables, decode_cursor, encode_cursor
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -62,6 +64,8 @@ CREATE TABLE IF NOT EXISTS events (
 INDEXES = """
 CREATE INDEX IF NOT EXISTS jobs_result ON jobs (result_key, status);
 CREATE INDEX IF NOT EXISTS jobs_files ON jobs (files);
+CREATE INDEX IF NOT EXISTS jobs_tenant ON jobs (tenant, created_at);
+CREATE INDEX IF NOT EXISTS jobs_fair ON jobs (status, tenant, created_at);
 """
 ADDED_COLUMNS = {  # columns newer than the first job table, added to it when missing
     # sha256 of what decides the result's bytes (DESIGN §11)
@@ -69,7 +73,26 @@ ADDED_COLUMNS = {  # columns newer than the first job table, added to it when mi
     # the result directory: this job's id, or that of the job whose files it shares
     "files": "TEXT",
     "cached_from": "TEXT",
+    # DESIGN §18: the tenant that owns the job, and the labels it was given at submit
+    "tenant": "TEXT NOT NULL DEFAULT 'local'",
+    "labels": "TEXT NOT NULL DEFAULT '{}'",
 }
+
+
+FAIR_PICK = """
+WITH heads AS (
+    SELECT tenant, MIN(created_at) AS oldest FROM jobs WHERE status = 'queued' GROUP BY tenant
+), running AS (
+    SELECT tenant, COUNT(*) AS n FROM jobs WHERE status = 'running' GROUP BY tenant
+)
+SELECT heads.tenant FROM heads
+LEFT JOIN running ON running.tenant = heads.tenant
+LEFT JOIN quotas ON quotas.tenant = heads.tenant
+WHERE COALESCE(quotas.running_jobs, ?1) IS NULL
+   OR COALESCE(running.n, 0) < COALESCE(quotas.running_jobs, ?1)
+ORDER BY COALESCE(running.n, 0), heads.oldest
+LIMIT 1
+"""
 
 
 def row_of(r: sqlite3.Row) -> JobRow:
@@ -96,10 +119,12 @@ def row_of(r: sqlite3.Row) -> JobRow:
         result_key=r["result_key"],
         files=r["files"] or r["id"],
         cached_from=r["cached_from"],
+        tenant=r["tenant"],
+        labels=json.loads(r["labels"]),
     )
 
 
-class JobStore:
+class JobStore(TenantTables):
     def __init__(self, path: Path, notifier: Notifier | None = None) -> None:
         self.notifier = notifier or Notifier()
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -113,6 +138,7 @@ class JobStore:
             if name not in have:
                 self.db.execute(f"ALTER TABLE jobs ADD COLUMN {name} {decl}")
         self.db.executescript(INDEXES)
+        self._tenant_schema()
         self.lock = threading.RLock()
 
     def close(self) -> None:
@@ -170,11 +196,13 @@ class JobStore:
         use_cache: bool = False,
         idem_key: str | None = None,
         fault: str | None = None,
+        tenant: str = "local",
+        labels: dict[str, str] | None = None,
     ) -> tuple[JobRow, bool]:
-        """Insert a queued job; with an ``idem_key`` seen before, return that job instead
-        (``created`` is then False). Raises ``IdempotencyConflictError`` for a different body.
-        With ``use_cache``, a succeeded job of the same ``result_key`` makes the new job
-        succeeded at once, sharing that job's files (``cached_from``)."""
+        """Insert a queued job of ``tenant``; with an ``idem_key`` seen before, return that
+        job instead (``created`` is then False). Raises ``IdempotencyConflictError`` for a
+        different body. With ``use_cache``, a succeeded job of the same ``result_key`` makes
+        the new job succeeded at once, sharing that job's files (``cached_from``)."""
         with self.tx() as db:
             if idem_key is not None:
                 old = db.execute("SELECT * FROM jobs WHERE idem_key = ?", (idem_key,)).fetchone()
@@ -187,10 +215,11 @@ class JobStore:
             now = time.time()
             db.execute(
                 "INSERT INTO jobs (id, kind, idem_key, body_hash, scene, fault, status,"
-                " frames_total, formats, texcoords, created_at, result_key, files)"
-                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?)",
+                " frames_total, formats, texcoords, created_at, result_key, files, tenant,"
+                " labels) VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?, ?, ?)",
                 (job_id, kind, idem_key, body_hash, scene, fault, frames_total,
-                 json.dumps(formats), texcoords, now, result_key, job_id),
+                 json.dumps(formats), texcoords, now, result_key, job_id, tenant,
+                 json.dumps(labels or {})),
             )  # fmt: skip
             self._event(db, job_id, "queued", status="queued", frames_total=frames_total)
             if source is not None:
@@ -226,14 +255,20 @@ class JobStore:
             row = self.db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
         return row_of(row) if row else None
 
-    def claim_next(self, worker: int) -> JobRow | None:
-        """The oldest queued job, now running on ``worker`` with one more attempt."""
+    def claim_next(self, worker: int, running_cap: int | None = None) -> JobRow | None:
+        """Fair share (DESIGN §18): the oldest queued job of the tenant with the fewest
+        running jobs (ties: the tenant whose oldest queued job is oldest), skipping tenants
+        at their running-jobs quota (``running_cap`` where no override says otherwise); now
+        running on ``worker`` with one more attempt."""
         with self.tx() as db:
-            row = db.execute(
-                "SELECT id FROM jobs WHERE status = 'queued' ORDER BY created_at LIMIT 1"
-            ).fetchone()
-            if row is None:
+            pick = db.execute(FAIR_PICK, (running_cap,)).fetchone()
+            if pick is None:
                 return None
+            row = db.execute(
+                "SELECT id FROM jobs WHERE status = 'queued' AND tenant = ?"
+                " ORDER BY created_at LIMIT 1",
+                (pick[0],),
+            ).fetchone()
             db.execute(
                 "UPDATE jobs SET status = 'running', attempts = attempts + 1, worker = ?,"
                 " started_at = COALESCE(started_at, ?), frames_done = 0 WHERE id = ?",
@@ -370,3 +405,46 @@ class JobStore:
                 " FROM jobs WHERE status = 'succeeded' ORDER BY finished_at DESC LIMIT 50)"
             ).fetchone()
         return float(row[0] or 1.0)
+
+    # ------------------------------------------------------------------ tenants' jobs
+
+    def tenant_jobs(
+        self,
+        tenant: str,
+        *,
+        status: str | None,
+        label: tuple[str, str] | None,
+        limit: int,
+        cursor: str | None,
+    ) -> tuple[list[JobRow], str | None]:
+        """The tenant's jobs, newest first, ``limit`` at a time after ``cursor``."""
+        where, args = ["tenant = ?"], [tenant]
+        before = decode_cursor(cursor) if cursor else None
+        if before and len(before) == 2:
+            where.append("(created_at < ? OR (created_at = ? AND id < ?))")
+            args += [before[0], before[0], str(before[1])]
+        if status is not None:
+            where.append("status = ?")
+            args.append(status)
+        if label is not None:
+            where.append("json_extract(labels, ?) = ?")
+            args += ['$."' + label[0] + '"', label[1]]
+        sql = f"SELECT * FROM jobs WHERE {' AND '.join(where)}"
+        sql += " ORDER BY created_at DESC, id DESC LIMIT ?"
+        with self.lock:
+            rows = [row_of(r) for r in self.db.execute(sql, (*args, limit + 1)).fetchall()]
+        if len(rows) <= limit:
+            return rows, None
+        last = rows[limit - 1]
+        return rows[:limit], encode_cursor(last.created_at, last.id)
+
+    def tenant_usage(self, tenant: str) -> TenantUsage:
+        with self.lock:
+            r = self.db.execute(
+                "SELECT SUM(status = 'running'), SUM(status = 'queued'),"
+                " SUM(CASE WHEN status = 'succeeded' THEN"
+                " COALESCE(json_extract(report, '$.bytes'), 0) ELSE 0 END)"
+                " FROM jobs WHERE tenant = ?",
+                (tenant,),
+            ).fetchone()
+        return TenantUsage(int(r[0] or 0), int(r[1] or 0), int(r[2] or 0))

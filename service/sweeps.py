@@ -26,9 +26,11 @@ def sweep_path(sweep_id: str) -> str:
     return f"/v1/sweeps/{sweep_id}"
 
 
-def create(services: Services, request: SweepRequest, *, use_cache: bool = True) -> dict[str, Any]:
-    """Validate every cell, then submit one job per cell: all or none (422 naming the
-    request's field, 429 when the queue has no room for all of them)."""
+def create(
+    services: Services, tenant: str, request: SweepRequest, *, use_cache: bool = True
+) -> dict[str, Any]:
+    """Validate every cell, then submit one job per cell for ``tenant``: all or none (422
+    naming the request's field, 429 when the queue or a quota has no room for all)."""
     from service.http import check_scene
 
     try:
@@ -36,7 +38,7 @@ def create(services: Services, request: SweepRequest, *, use_cache: bool = True)
     except SceneError as exc:
         raise invalid(exc) from None
     for scene, cell in zip(scenes, combinations(request), strict=True):
-        check_scene(scene, services, prefix="/scene", cell=label(cell))
+        check_scene(scene, services, tenant, prefix="/scene", cell=label(cell))
     room = services.settings.queue_capacity - services.store.queued()
     if len(scenes) > room:
         raise ProblemError(
@@ -47,7 +49,7 @@ def create(services: Services, request: SweepRequest, *, use_cache: bool = True)
     cells: list[dict[str, Any]] = []
     try:
         for scene, cell in zip(scenes, combinations(request), strict=True):
-            row, _ = jobs.submit(services, scene, use_cache=use_cache)
+            row, _ = jobs.submit(services, tenant, scene, use_cache=use_cache)
             cells.append({"values": cell, "job": row.id})
     except ProblemError:  # the queue filled meanwhile, or the service is stopping: none
         for made in cells:
@@ -55,6 +57,7 @@ def create(services: Services, request: SweepRequest, *, use_cache: bool = True)
         raise
     record = {
         "id": secrets.token_urlsafe(12),
+        "tenant": tenant,
         "created_at": time.time(),
         "columns": len(request.vary[-1].values),
         "cells": cells,
@@ -70,13 +73,16 @@ def save(results: ResultStore, record: dict[str, Any]) -> None:
         json.dump(record, f)
 
 
-def load(results: ResultStore, sweep_id: str) -> dict[str, Any]:
-    """The sweep record, or a 404 problem."""
+def load(results: ResultStore, sweep_id: str, tenant: str | None = None) -> dict[str, Any]:
+    """The sweep record (``tenant``'s, when given), or a 404 problem — the same for another
+    tenant's sweep as for none."""
     path = f"{results.root}/{FOLDER}/{sweep_id}.json"
     if not results.fs.exists(path):
         raise ProblemError(404, f"no sweep {sweep_id}")
     with results.fs.open(path, "r") as f:
         record: dict[str, Any] = json.load(f)
+    if tenant is not None and record.get("tenant", "local") != tenant:
+        raise ProblemError(404, f"no sweep {sweep_id}")
     return record
 
 

@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import hashlib
+import time
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi import Path as PathParam
 from fastapi.responses import FileResponse
+from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException
 
 from schemas.jobs import Asset, ProblemDetail
 from schemas.mesh import MESH_FORMATS
+from service import quotas
 from service.assets import ASSET_MEDIA, MESH_MEDIA, OTHER_MEDIA, sniff_image
+from service.auth import Reader, Uploader
 from service.deps import Svc
 from service.http import BINARY, problems
 from service.problems import ProblemError
@@ -53,6 +58,7 @@ async def upload(
     request: Request,
     response: Response,
     services: Svc,
+    who: Uploader,
     format: Annotated[
         MeshFormat | None, Query(description="the mesh file's format; omit for an image")
     ] = None,
@@ -89,8 +95,19 @@ async def upload(
         data = await request.body()
     # An asset is a content-addressed blob: any bytes are stored. Whether they decode is
     # checked where a scene names them (a 422 with that pointer), as for inline data.
+    if not data:
+        raise ProblemError(
+            422,
+            "the asset is empty: 0 bytes are no mesh or image",
+            errors=[ProblemDetail(pointer="", message="0 bytes")],
+        )
     media = MESH_MEDIA[fmt] if fmt is not None else sniff_image(data) or OTHER_MEDIA
-    asset, new = services.assets.put(data, media_type=media, fmt=fmt)
+    asset_id = hashlib.sha256(data).hexdigest()
+    if not services.store.owns_asset(who.tenant, asset_id):
+        quotas.check_upload(services, who.tenant, len(data))
+    # bytes are stored once for every tenant; what a tenant sees is its own uploads (§18)
+    asset, _ = await run_in_threadpool(services.assets.put, data, media_type=media, fmt=fmt)
+    new = services.store.own_asset(who.tenant, asset.id, asset.size, time.time())
     response.status_code = 201 if new else 200
     response.headers["Location"] = f"/v1/assets/{asset.id}"
     return asset
@@ -108,8 +125,8 @@ async def upload(
         **problems(404),
     },
 )
-def download(asset_id: AssetId, services: Svc) -> FileResponse:
+def download(asset_id: AssetId, services: Svc, who: Reader) -> FileResponse:
     info, path = services.assets.info(asset_id), services.assets.path(asset_id)
-    if info is None or path is None:
+    if info is None or path is None or not services.store.owns_asset(who.tenant, asset_id):
         raise ProblemError(404, f"no asset {asset_id}")
     return FileResponse(path, media_type=info.media_type)

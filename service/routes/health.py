@@ -12,9 +12,12 @@ from service.deps import Svc
 router = APIRouter(tags=["health"])
 
 
-@router.get("/healthz", summary="Liveness: the API answers")
-def healthz() -> dict[str, str]:
-    return {"status": "ok"}
+@router.get(
+    "/healthz",
+    summary="Liveness: the API answers; `auth` says whether /v1 needs an API key (keys)",
+)
+def healthz(services: Svc) -> dict[str, str]:
+    return {"status": "ok", "auth": services.settings.auth_mode}
 
 
 @router.get(

@@ -6,7 +6,7 @@ import json
 from collections.abc import AsyncIterator
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Header, Request, Response
+from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi import Path as PathParam
 from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
@@ -16,12 +16,16 @@ from renderer.export.glb import GLB_FILE
 from renderer.pipeline import MASK, animation_name, frame_name
 from schemas.jobs import Job, JobStatus
 from schemas.output import GLB, bake_name
+from schemas.tenants import JobPage
 from service import jobs
+from service.auth import Principal, Reader, Writer
 from service.backend import JobRow
 from service.deps import Services, Svc
 from service.http import (
+    CURSOR,
     CacheQuery,
     binary,
+    check_cursor,
     downloaded,
     file_response,
     problems,
@@ -86,13 +90,15 @@ async def create_job(
     request: Request,
     response: Response,
     services: Svc,
+    who: Writer,
     cache: CacheQuery = True,
     idempotency_key: Annotated[str | None, Header(max_length=256)] = None,
 ) -> Job:
-    scene = await read_scene(request, services)
+    scene = await read_scene(request, services, who.tenant)
     row, created = await run_in_threadpool(
         submit,
         services,
+        who.tenant,
         scene,
         use_cache=use_cache(cache, request),
         idem_key=idempotency_key,
@@ -106,9 +112,43 @@ async def create_job(
     return to_job(row)
 
 
+LABEL_QUERY = r"^[a-z0-9][a-z0-9_.-]{0,31}:[^\x00-\x1f\x7f]{0,64}$"
+
+
+@router.get(
+    "",
+    response_model=JobPage,
+    operation_id="list_jobs",
+    summary="The caller's jobs, newest first: `limit` at a time, `next_cursor` for the next page",
+    responses=problems(422),
+)
+def list_jobs(
+    services: Svc,
+    who: Reader,
+    status: Annotated[JobStatus | None, Query(description="only jobs in this state")] = None,
+    label: Annotated[
+        str | None,
+        Query(pattern=LABEL_QUERY, description="only jobs with this label, as `key:value`"),
+    ] = None,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    cursor: Annotated[str | None, Query(max_length=512, pattern=CURSOR)] = None,
+) -> JobPage:
+    if cursor is not None:
+        check_cursor(cursor)
+    pair = tuple(label.split(":", 1)) if label is not None else None
+    rows, nxt = services.store.tenant_jobs(
+        who.tenant,
+        status=status.value if status is not None else None,
+        label=pair,  # type: ignore[arg-type]
+        limit=limit,
+        cursor=cursor,
+    )
+    return JobPage(items=[to_job(r) for r in rows], next_cursor=nxt)
+
+
 @router.get("/{job_id}", response_model=Job, operation_id="get_job", responses=problems(404))
-def get_job(job_id: JobId, services: Svc) -> Job:
-    return to_job(jobs.get(services, job_id))
+def get_job(job_id: JobId, services: Svc, who: Reader) -> Job:
+    return to_job(jobs.get(services, who.tenant, job_id))
 
 
 @router.post(
@@ -121,8 +161,8 @@ def get_job(job_id: JobId, services: Svc) -> Job:
         **problems(404, 409),
     },
 )
-def cancel_job(job_id: JobId, services: Svc, response: Response) -> Job:
-    row = jobs.get(services, job_id)
+def cancel_job(job_id: JobId, services: Svc, who: Writer, response: Response) -> Job:
+    row = jobs.get(services, who.tenant, job_id)
     if row.status in (JobStatus.succeeded, JobStatus.failed):
         raise ProblemError(409, f"job {job_id} has already {row.status.value}")
     row = jobs.cancel(services, row)
@@ -138,8 +178,8 @@ def cancel_job(job_id: JobId, services: Svc, response: Response) -> Job:
     summary="Delete the job (cancelled first if it is still active) and its results",
     responses={204: {"description": "deleted: the job and its results are gone"}, **problems(404)},
 )
-def delete_job(job_id: JobId, services: Svc) -> Response:
-    row = jobs.get(services, job_id)
+def delete_job(job_id: JobId, services: Svc, who: Writer) -> Response:
+    row = jobs.get(services, who.tenant, job_id)
     if not row.status.terminal:
         jobs.cancel(services, row)
     remove(services.store, services.results, job_id)
@@ -174,9 +214,10 @@ EVENT_SCHEMA: dict[str, Any] = {
 async def job_events(
     job_id: JobId,
     services: Svc,
+    who: Reader,
     last_event_id: Annotated[str | None, Header()] = None,
 ) -> EventSourceResponse:
-    jobs.get(services, job_id)
+    jobs.get(services, who.tenant, job_id)
     try:
         after = max(0, int(last_event_id)) if last_event_id else 0
     except ValueError:
@@ -206,9 +247,10 @@ async def job_events(
     return EventSourceResponse(stream(), ping=10)
 
 
-def succeeded_row(services: Services, job_id: str) -> JobRow:
-    """The job, if it has succeeded: 404 if there is none, 409 before it has succeeded."""
-    row = jobs.get(services, job_id)
+def succeeded_row(services: Services, who: Principal, job_id: str) -> JobRow:
+    """The caller's job, if it has succeeded: 404 if there is none, 409 before it has
+    succeeded."""
+    row = jobs.get(services, who.tenant, job_id)
     if row.status != JobStatus.succeeded:
         raise ProblemError(
             409, f"job {job_id} is {row.status.value}: results exist once it has succeeded"
@@ -219,18 +261,21 @@ def succeeded_row(services: Services, job_id: str) -> JobRow:
 def result_file(
     request: Request,
     services: Services,
+    who: Principal,
     job_id: str,
     name: str,
     media: str,
     filename: str | None = None,
 ) -> Response:
     """A succeeded job's file: 409 before it has succeeded, 404 if it has no such file."""
-    row = succeeded_row(services, job_id)
+    row = succeeded_row(services, who, job_id)
     return file_response(request, services, row, name, media, filename)
 
 
-def _frame(request: Request, services: Services, job_id: str, n: int, fmt: str) -> Response:
-    row = succeeded_row(services, job_id)
+def _frame(
+    request: Request, services: Services, who: Principal, job_id: str, n: int, fmt: str
+) -> Response:
+    row = succeeded_row(services, who, job_id)
     if fmt not in row.formats:
         # the job exists and has succeeded; what it was asked to make conflicts: 409
         raise ProblemError(409, f"job {job_id} was not asked for {fmt} frames")
@@ -251,8 +296,8 @@ FrameNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="frame index,
     operation_id="frame_png",
     responses=downloaded(binary("image/png")),
 )
-def frame_png(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Response:
-    return _frame(request, services, job_id, n, "png")
+def frame_png(job_id: JobId, n: FrameNo, services: Svc, who: Reader, request: Request) -> Response:
+    return _frame(request, services, who, job_id, n, "png")
 
 
 @router.get(
@@ -261,12 +306,14 @@ def frame_png(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Res
     operation_id="frame_exr",
     responses=downloaded(binary("image/x-exr")),
 )
-def frame_exr(job_id: JobId, n: FrameNo, services: Svc, request: Request) -> Response:
-    return _frame(request, services, job_id, n, "exr")
+def frame_exr(job_id: JobId, n: FrameNo, services: Svc, who: Reader, request: Request) -> Response:
+    return _frame(request, services, who, job_id, n, "exr")
 
 
-def _animation(request: Request, services: Services, job_id: str, fmt: str) -> Response:
-    row = succeeded_row(services, job_id)
+def _animation(
+    request: Request, services: Services, who: Principal, job_id: str, fmt: str
+) -> Response:
+    row = succeeded_row(services, who, job_id)
     if fmt not in row.formats:
         raise ProblemError(409, f"job {job_id} was not asked for {fmt} (output.formats)")
     return file_response(request, services, row, animation_name(fmt), f"image/{fmt}")
@@ -279,8 +326,8 @@ def _animation(request: Request, services: Services, job_id: str, fmt: str) -> R
     summary="Every frame in one animated WebP (lossless), when output.formats asks for webp",
     responses=downloaded(binary("image/webp")),
 )
-def animation_webp(job_id: JobId, services: Svc, request: Request) -> Response:
-    return _animation(request, services, job_id, "webp")
+def animation_webp(job_id: JobId, services: Svc, who: Reader, request: Request) -> Response:
+    return _animation(request, services, who, job_id, "webp")
 
 
 @router.get(
@@ -290,8 +337,8 @@ def animation_webp(job_id: JobId, services: Svc, request: Request) -> Response:
     summary="Every frame in one animated GIF, when output.formats asks for gif",
     responses=downloaded(binary("image/gif")),
 )
-def animation_gif(job_id: JobId, services: Svc, request: Request) -> Response:
-    return _animation(request, services, job_id, "gif")
+def animation_gif(job_id: JobId, services: Svc, who: Reader, request: Request) -> Response:
+    return _animation(request, services, who, job_id, "gif")
 
 
 @router.get(
@@ -300,8 +347,8 @@ def animation_gif(job_id: JobId, services: Svc, request: Request) -> Response:
     operation_id="texcoords_npz",
     responses=downloaded(binary("application/x-npz")),
 )
-def texcoords_npz(job_id: JobId, services: Svc, request: Request) -> Response:
-    return _texcoords(request, services, job_id, "npz")
+def texcoords_npz(job_id: JobId, services: Svc, who: Reader, request: Request) -> Response:
+    return _texcoords(request, services, who, job_id, "npz")
 
 
 @router.get(
@@ -310,12 +357,14 @@ def texcoords_npz(job_id: JobId, services: Svc, request: Request) -> Response:
     operation_id="texcoords_json",
     responses=downloaded({"application/json": {"schema": {"type": "object"}}}),
 )
-def texcoords_json(job_id: JobId, services: Svc, request: Request) -> Response:
-    return _texcoords(request, services, job_id, "json")
+def texcoords_json(job_id: JobId, services: Svc, who: Reader, request: Request) -> Response:
+    return _texcoords(request, services, who, job_id, "json")
 
 
-def _texcoords(request: Request, services: Services, job_id: str, fmt: str) -> Response:
-    row = succeeded_row(services, job_id)
+def _texcoords(
+    request: Request, services: Services, who: Principal, job_id: str, fmt: str
+) -> Response:
+    row = succeeded_row(services, who, job_id)
     if row.texcoords != fmt:
         asked = "no coordinates" if row.texcoords == "none" else f"{row.texcoords} coordinates"
         raise ProblemError(409, f"job {job_id} was asked for {asked} (output.texcoords)")
@@ -333,8 +382,8 @@ def _texcoords(request: Request, services: Services, job_id: str, fmt: str) -> R
     operation_id="mask_png",
     responses=downloaded(binary("image/png")),
 )
-def mask_png(job_id: JobId, services: Svc, request: Request) -> Response:
-    row = succeeded_row(services, job_id)
+def mask_png(job_id: JobId, services: Svc, who: Reader, request: Request) -> Response:
+    row = succeeded_row(services, who, job_id)
     if not has_mask(row):
         raise ProblemError(409, f"job {job_id} was not asked for a mask (report.mask)")
     return file_response(request, services, row, MASK, "image/png")
@@ -349,8 +398,8 @@ def mask_png(job_id: JobId, services: Svc, request: Request) -> Response:
     operation_id="scene_glb",
     responses=downloaded(binary(GLB_MEDIA)),
 )
-def scene_glb(job_id: JobId, services: Svc, request: Request) -> Response:
-    row = succeeded_row(services, job_id)
+def scene_glb(job_id: JobId, services: Svc, who: Reader, request: Request) -> Response:
+    row = succeeded_row(services, who, job_id)
     if GLB not in row.formats:
         raise ProblemError(409, f"job {job_id} was not asked for glb (output.formats)")
     return file_response(request, services, row, GLB_FILE, GLB_MEDIA, GLB_FILE)
@@ -359,8 +408,10 @@ def scene_glb(job_id: JobId, services: Svc, request: Request) -> Response:
 LayerNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="the layer baked")]
 
 
-def _bake(request: Request, services: Services, job_id: str, i: int, fmt: str) -> Response:
-    row = succeeded_row(services, job_id)
+def _bake(
+    request: Request, services: Services, who: Principal, job_id: str, i: int, fmt: str
+) -> Response:
+    row = succeeded_row(services, who, job_id)
     name = bake_name(i, fmt)
     if name not in row.digests:
         raise ProblemError(
@@ -377,8 +428,8 @@ def _bake(request: Request, services: Services, job_id: str, i: int, fmt: str) -
     summary="Layer i baked into the mesh's UV space (output.bake, DESIGN §14)",
     responses=downloaded(binary("image/png")),
 )
-def bake_png(job_id: JobId, i: LayerNo, services: Svc, request: Request) -> Response:
-    return _bake(request, services, job_id, i, "png")
+def bake_png(job_id: JobId, i: LayerNo, services: Svc, who: Reader, request: Request) -> Response:
+    return _bake(request, services, who, job_id, i, "png")
 
 
 @router.get(
@@ -388,8 +439,8 @@ def bake_png(job_id: JobId, i: LayerNo, services: Svc, request: Request) -> Resp
     summary="Layer i baked into the mesh's UV space (output.bake, DESIGN §14), as EXR",
     responses=downloaded(binary("image/x-exr")),
 )
-def bake_exr(job_id: JobId, i: LayerNo, services: Svc, request: Request) -> Response:
-    return _bake(request, services, job_id, i, "exr")
+def bake_exr(job_id: JobId, i: LayerNo, services: Svc, who: Reader, request: Request) -> Response:
+    return _bake(request, services, who, job_id, i, "exr")
 
 
 @router.get(
@@ -400,5 +451,5 @@ def bake_exr(job_id: JobId, i: LayerNo, services: Svc, request: Request) -> Resp
     operation_id="report_json",
     responses=downloaded({"application/json": {"schema": {"type": "object"}}}),
 )
-def report_json(job_id: JobId, services: Svc, request: Request) -> Response:
-    return result_file(request, services, job_id, "report.json", "application/json")
+def report_json(job_id: JobId, services: Svc, who: Reader, request: Request) -> Response:
+    return result_file(request, services, who, job_id, "report.json", "application/json")

@@ -17,6 +17,7 @@ from renderer.render import texcoords_only
 from schemas import Scene, SceneError
 from schemas.frames import TimesFrames
 from schemas.jobs import Job, JobStatus, ProblemDetail
+from service.auth import Writer
 from service.deps import Svc
 from service.http import (
     CacheQuery,
@@ -107,6 +108,7 @@ def accept_header(offers: tuple[str, ...]) -> Any:
 async def render(
     request: Request,
     services: Svc,
+    who: Writer,
     accept: Annotated[str | None, accept_header(("image/png", "image/x-exr"))] = None,
     wait_s: Annotated[
         float | None, Query(gt=0, le=3600, description="how long to wait (default: the setting)")
@@ -114,9 +116,14 @@ async def render(
     cache: CacheQuery = True,
 ) -> Response:
     fmt = accepted(accept, {"image/png": "png", "image/x-exr": "exr"}, "png")
-    scene = await read_scene(request, services)
+    scene = await read_scene(request, services, who.tenant)
     row, _ = await run_in_threadpool(
-        submit, services, one_frame(scene, fmt), kind="render", use_cache=use_cache(cache, request)
+        submit,
+        services,
+        who.tenant,
+        one_frame(scene, fmt),
+        kind="render",
+        use_cache=use_cache(cache, request),
     )
     if not row.status.terminal and not services.pool.ready():
         raise ProblemError(503, "no worker is ready", headers={"Retry-After": "2"})
@@ -173,10 +180,11 @@ async def render(
 async def texcoords(
     request: Request,
     services: Svc,
+    who: Writer,
     accept: Annotated[str | None, accept_header(("application/x-npz", "application/json"))] = None,
 ) -> Response:
     fmt = accepted(accept, {"application/x-npz": "npz", "application/json": "json"}, "npz")
-    scene = await read_scene(request, services)
+    scene = await read_scene(request, services, who.tenant)
 
     def run() -> bytes:
         with tempfile.TemporaryDirectory() as tmp:

@@ -14,6 +14,7 @@ from schemas import SceneError
 from schemas.jobs import Sweep
 from schemas.sweeps import parse_sweep_json
 from service import sweeps
+from service.auth import Reader, Writer
 from service.deps import Svc
 from service.http import CacheQuery, binary, check_json, problems, use_cache
 from service.problems import invalid
@@ -59,7 +60,7 @@ def body_schema() -> dict[str, Any]:
     },
 )
 async def create_sweep(
-    request: Request, response: Response, services: Svc, cache: CacheQuery = True
+    request: Request, response: Response, services: Svc, who: Writer, cache: CacheQuery = True
 ) -> Sweep:
     check_json(request)
     body = await request.body()
@@ -68,15 +69,15 @@ async def create_sweep(
     except SceneError as exc:
         raise invalid(exc) from None
     record = await run_in_threadpool(
-        sweeps.create, services, sweep, use_cache=use_cache(cache, request)
+        sweeps.create, services, who.tenant, sweep, use_cache=use_cache(cache, request)
     )
     response.headers["Location"] = sweeps.sweep_path(record["id"])
     return sweeps.resource(services, record)
 
 
 @router.get("/{sweep_id}", response_model=Sweep, operation_id="get_sweep", responses=problems(404))
-def get_sweep(sweep_id: SweepId, services: Svc) -> Sweep:
-    return sweeps.resource(services, sweeps.load(services.results, sweep_id))
+def get_sweep(sweep_id: SweepId, services: Svc, who: Reader) -> Sweep:
+    return sweeps.resource(services, sweeps.load(services.results, sweep_id, who.tenant))
 
 
 @router.get(
@@ -86,7 +87,7 @@ def get_sweep(sweep_id: SweepId, services: Svc) -> Sweep:
     summary="The contact sheet: each cell's frame 0, labelled with its values",
     responses={200: {"content": binary("image/png")}, **problems(404, 409)},
 )
-async def sweep_sheet(sweep_id: SweepId, services: Svc) -> Response:
-    record = sweeps.load(services.results, sweep_id)
+async def sweep_sheet(sweep_id: SweepId, services: Svc, who: Reader) -> Response:
+    record = sweeps.load(services.results, sweep_id, who.tenant)
     png = await run_in_threadpool(sweeps.sheet_png, services, record)
     return Response(png, media_type="image/png", headers={"Cache-Control": "no-store"})
