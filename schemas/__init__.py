@@ -2,7 +2,14 @@
 
 from schemas.errors import FieldError, SceneError
 from schemas.limits import DEFAULT_LIMITS, Limits
-from schemas.scene import Scene, canonical, parse_scene, parse_scene_json, scene_json_schema
+from schemas.scene import (
+    Scene,
+    canonical,
+    parse_scene,
+    parse_scene_json,
+    render_canonical,
+    scene_json_schema,
+)
 
 __all__ = [
     "DEFAULT_LIMITS",
@@ -13,5 +20,6 @@ __all__ = [
     "canonical",
     "parse_scene",
     "parse_scene_json",
+    "render_canonical",
     "scene_json_schema",
 ]

@@ -14,6 +14,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
+KEY = "[key]"  # the last part of pydantic's location of a bad dict key
+
 
 @dataclass(frozen=True)
 class FieldError:
@@ -43,9 +45,12 @@ def escape(token: str | int) -> str:
 
 
 def pointer(loc: Iterable[str | int]) -> str:
-    """The JSON pointer of a pydantic location, union tags dropped."""
-    parts = [escape(p) for p in loc if not (isinstance(p, str) and p.startswith("~"))]
-    return "/" + "/".join(parts) if parts else ""
+    """The JSON pointer of a pydantic location, union tags dropped; a bad dict key (pydantic
+    ends its location with ``"[key]"``) is pointed at as the member it names."""
+    parts = [p for p in loc if not (isinstance(p, str) and p.startswith("~"))]
+    if len(parts) > 1 and parts[-1] == KEY:
+        parts.pop()
+    return "/" + "/".join(map(escape, parts)) if parts else ""
 
 
 def from_validation_error(exc: ValidationError) -> SceneError:

@@ -27,8 +27,10 @@ from schemas.frames import CountFrames, Frames, TimesFrames
 from schemas.layers import Layer
 from schemas.limits import DEFAULT_LIMITS, Limits
 from schemas.mesh import AssetMesh, BuiltinMesh, InlineMesh, Mesh
+from schemas.names import KeysBounded, Labels, TextureName
 from schemas.output import MASK_LAYERS, Output, ReportOptions, frame_bytes_per_pixel
 from schemas.quality import PRESETS, QualityKnobs
+from schemas.strict_json import check_unique_keys
 from schemas.texture import (
     FACES,
     AssetTexture,
@@ -55,7 +57,7 @@ class Scene(Strict):
         Discriminator(_list_or_object("~matrix", "~trs")),
     ] = Field(default_factory=TRS)
     camera: Camera = Field(default_factory=LookAtCamera)
-    textures: dict[str, Texture] = Field(default_factory=dict)
+    textures: Annotated[dict[TextureName, Texture], KeysBounded()] = Field(default_factory=dict)
     base_color: Color = (1.0, 1.0, 1.0, 1.0)
     layers: list[Layer] = Field(default_factory=list)
     frames: Frames = Field(default_factory=lambda: TimesFrames(times=[0.0]))
@@ -66,6 +68,7 @@ class Scene(Strict):
         | Annotated[QualityKnobs, Tag("~knobs")],
         Discriminator(lambda v: "~preset" if isinstance(v, str) else "~knobs"),
     ] = "balanced"
+    labels: Labels = Field(default_factory=dict)
 
     @field_validator("model")
     @classmethod
@@ -76,13 +79,32 @@ class Scene(Strict):
 
     @model_validator(mode="after")
     def _cross(self, info: ValidationInfo) -> Scene:
+        """The rules between fields, each its own method, checked in this order: the first
+        one broken is the error."""
         limits = limits_of(info)
+        self._layer_count(limits)
+        times = self._frame_count(limits)
+        self._texture_budget(limits)
+        ss = self._render_side(limits)
+        self._work_budget(limits, len(times), ss)
+        self._builtin_mesh_size(limits)
+        for i, layer in enumerate(self.layers):
+            self._layer_texture(i, layer)
+            self._layer_reads(i, layer)
+        self._bake_rules()
+        return self
+
+    def _layer_count(self, limits: Limits) -> None:
+        """At most ``limits.layers`` layers, and at most ``MASK_LAYERS`` when a mask is asked."""
         if len(self.layers) > limits.layers:
             raise fail(f"{len(self.layers)} layers exceed the limit of {limits.layers}", "layers")
         if self.report.mask and len(self.layers) > MASK_LAYERS:
             raise fail(
                 f"mask.png holds {MASK_LAYERS} layers, not {len(self.layers)}", "report/mask"
             )
+
+    def _frame_count(self, limits: Limits) -> list[float]:
+        """A turntable names one time or one per frame; at most ``limits.frames`` frames."""
         orbit = self.orbit()
         named = len(self.frame_times())
         if orbit is not None and named not in (1, orbit.frames):
@@ -95,10 +117,13 @@ class Scene(Strict):
         if len(times) > limits.frames:
             field = "frames/times" if isinstance(self.frames, TimesFrames) else "frames/count"
             raise fail(f"{len(times)} frames exceed the limit of {limits.frames}", field)
+        return times
+
+    def _texture_budget(self, limits: Limits) -> None:
+        """Each texture's references hold and a conversion fits ``limits.texture_side``; all
+        the textures' pixels fit ``limits.texture_pixels``."""
         pixels = 0
         for name, tex in self.textures.items():
-            if not name:
-                raise fail("texture names must not be empty", "textures")
             side = tex.size if isinstance(tex, BuiltinTexture | SphereMapFrom) else 0
             pixels += side * side
             if isinstance(tex, Convert):
@@ -115,6 +140,9 @@ class Scene(Strict):
             raise fail(
                 f"{pixels} texture pixels exceed the limit of {limits.texture_pixels}", "textures"
             )
+
+    def _render_side(self, limits: Limits) -> int:
+        """The supersampled output side fits ``limits.render_side``; gives the supersample."""
         ss = self.knobs().supersample
         side = max(self.output.width, self.output.height) * ss
         if side > limits.render_side:
@@ -122,35 +150,39 @@ class Scene(Strict):
                 f"the supersampled side {side} exceeds the limit of {limits.render_side}",
                 "quality/supersample" if not isinstance(self.quality, str) else "quality",
             )
-        self._work_budget(limits, len(times), ss)
+        return ss
+
+    def _builtin_mesh_size(self, limits: Limits) -> None:
+        """A builtin mesh's vertex and triangle counts fit the limits."""
         if isinstance(self.mesh, BuiltinMesh):
             v, t = self.mesh.counts()
             if v > limits.vertices or t > limits.triangles:
                 raise fail(f"{v} vertices / {t} triangles exceed the limits", "mesh/subdivisions")
-        for i, layer in enumerate(self.layers):
-            if layer.texture not in self.textures:
-                known = ", ".join(sorted(self.textures)) or "none"
-                raise fail(
-                    f"texture {layer.texture!r} is not defined (defined: {known})",
-                    f"layers/{i}/texture",
-                )
-            cube = is_cube(self.textures[layer.texture])
-            if cube != layer.samples_cube():
-                why = (
-                    "a cube map; this layer samples a 2D image"
-                    if cube
-                    else "not a cube map; this layer samples a cube map"
-                )
-                raise fail(
-                    f"texture {layer.texture!r} is {why}",
-                    f"layers/{i}/texture",
-                )
-            if (
-                isinstance(self.mesh, InlineMesh)
-                and self.mesh.uvs is None
-                and "uv" in layer.reads()
-            ):
-                raise fail(f"layer {i} reads uvs but the mesh has none", "mesh/uvs")
+
+    def _layer_texture(self, i: int, layer: Layer) -> None:
+        """Layer ``i`` names a texture that exists and is a cube map exactly when it samples one."""
+        if layer.texture not in self.textures:
+            known = ", ".join(sorted(self.textures)) or "none"
+            raise fail(
+                f"texture {layer.texture!r} is not defined (defined: {known})",
+                f"layers/{i}/texture",
+            )
+        cube = is_cube(self.textures[layer.texture])
+        if cube != layer.samples_cube():
+            why = (
+                "a cube map; this layer samples a 2D image"
+                if cube
+                else "not a cube map; this layer samples a cube map"
+            )
+            raise fail(f"texture {layer.texture!r} is {why}", f"layers/{i}/texture")
+
+    def _layer_reads(self, i: int, layer: Layer) -> None:
+        """An inline mesh has the uvs layer ``i`` reads."""
+        if isinstance(self.mesh, InlineMesh) and self.mesh.uvs is None and "uv" in layer.reads():
+            raise fail(f"layer {i} reads uvs but the mesh has none", "mesh/uvs")
+
+    def _bake_rules(self) -> None:
+        """Each bake names an existing layer, and an inline mesh has uvs to bake into."""
         for k, bake in enumerate(self.output.bake):
             if bake.layer >= len(self.layers):
                 raise fail(
@@ -162,7 +194,6 @@ class Scene(Strict):
                 "output.bake needs mesh uvs: give them, or 'generate' to unwrap with xatlas",
                 "mesh/uvs",
             )
-        return self
 
     def _texture_refs(self, name: str, tex: Texture) -> None:
         """The textures a cube map or a conversion names exist and are of the right kind."""
@@ -257,15 +288,25 @@ class Scene(Strict):
 
 def canonical(scene: Scene) -> str:
     """The one JSON text of a validated scene (DESIGN §11): every field written, defaults
-    included, keys sorted, no whitespace, floats in their shortest round-trip form. The job
-    store keeps it, workers parse it, the result key hashes it; ``parse_scene_json`` of it
-    gives the same scene back."""
+    included, keys sorted, no whitespace, floats in their shortest round-trip form; ``labels``
+    only when there are some (so a scene without labels reads as it did before they
+    existed). The job store keeps it and workers parse it; ``parse_scene_json`` of it gives
+    the same scene back."""
+    data = scene.model_dump(mode="json", by_alias=True)
+    if not data["labels"]:
+        del data["labels"]
+    return _dumps(data)
+
+
+def render_canonical(scene: Scene) -> str:
+    """``canonical(scene)`` without its ``labels``: the text of what decides the render, which
+    the result key hashes, so scenes that differ only in labels share a result."""
+    return _dumps(scene.model_dump(mode="json", by_alias=True, exclude={"labels"}))
+
+
+def _dumps(data: Any) -> str:
     return json.dumps(
-        scene.model_dump(mode="json", by_alias=True),
-        sort_keys=True,
-        separators=(",", ":"),
-        ensure_ascii=False,
-        allow_nan=False,
+        data, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False
     )
 
 
@@ -276,12 +317,18 @@ def parse_scene(data: Any, limits: Limits | None = None) -> Scene:
         text = json.dumps(data, allow_nan=True)
     except (TypeError, ValueError) as exc:
         raise SceneError.at("", f"not a JSON document: {exc}") from None
-    return parse_scene_json(text, limits)
+    return _validate_json(text, limits)  # a decoded document has no duplicate keys
 
 
 def parse_scene_json(text: str | bytes, limits: Limits | None = None) -> Scene:
-    """Validate JSON text (strict types, see ``Strict``). ``NaN``/``Infinity`` literals parse
+    """Validate JSON text (strict types, see ``Strict``); a key given twice in an object is
+    an error at its pointer (``schemas.strict_json``). ``NaN``/``Infinity`` literals parse
     to floats that the finite-number checks then reject, with their pointer."""
+    check_unique_keys(text)
+    return _validate_json(text, limits)
+
+
+def _validate_json(text: str | bytes, limits: Limits | None) -> Scene:
     try:
         return Scene.model_validate_json(text, context={"limits": limits or DEFAULT_LIMITS})
     except ValidationError as exc:

@@ -14,6 +14,7 @@ from schemas.base import Strict, fail
 from schemas.errors import FieldError, SceneError, escape, from_validation_error
 from schemas.limits import Limits
 from schemas.scene import Scene, canonical, parse_scene
+from schemas.strict_json import check_unique_keys
 
 MAX_CELLS = 64
 Pointer = Annotated[
@@ -131,11 +132,17 @@ def _in_request(e: FieldError, request: SweepRequest, cell: list[tuple[str, Any]
 
 def parse_sweep(data: Any) -> SweepRequest:
     """Validate a decoded JSON document (as ``parse_sweep_json`` validates its text)."""
-    return parse_sweep_json(json.dumps(data))
+    return _validate_json(json.dumps(data))  # a decoded document has no duplicate keys
 
 
 def parse_sweep_json(text: str | bytes) -> SweepRequest:
-    """Validate a sweep request's JSON text; ``SceneError`` naming every bad field."""
+    """Validate a sweep request's JSON text; ``SceneError`` naming every bad field, and a
+    key given twice in an object (``schemas.strict_json``), in the scene too."""
+    check_unique_keys(text)
+    return _validate_json(text)
+
+
+def _validate_json(text: str | bytes) -> SweepRequest:
     try:
         return SweepRequest.model_validate_json(text)
     except ValidationError as exc:

@@ -10,6 +10,7 @@ from typing import Annotated, Literal
 from pydantic import Discriminator, Field, Tag
 
 from schemas.base import AssetId, AtMost, Base64Text, Strict, by_keys
+from schemas.names import TextureName
 
 
 class BuiltinTexture(Strict):
@@ -67,12 +68,12 @@ class Faces(Strict):
     (equal sizes). A face image's top row is its first row in GL (t = 0), as cube-map tools
     write them."""
 
-    px: str
-    nx: str
-    py: str
-    ny: str
-    pz: str
-    nz: str
+    px: TextureName
+    nx: TextureName
+    py: TextureName
+    ny: TextureName
+    pz: TextureName
+    nz: TextureName
 
     def names(self) -> tuple[str, ...]:
         return tuple(getattr(self, f) for f in FACES)
@@ -89,7 +90,7 @@ class Convert(Strict):
     float64 (area-averaged where it shrinks; DESIGN §12). ``size``: the cube's face side, the
     sphere map's side, or the height of an equirect or dual-paraboloid map (2·size wide)."""
 
-    convert: str = Field(description="a name in `textures`: an image, or a cube map")
+    convert: TextureName = Field(description="a name in `textures`: an image, or a cube map")
     from_: Layout = Field(alias="from")
     to: Layout
     size: Annotated[int, Field(ge=2), AtMost("texture_side")] = 512

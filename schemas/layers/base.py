@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Literal
 from pydantic import Field
 
 from schemas.base import Color, Strict
+from schemas.names import TextureName
 
 Address = Literal["repeat", "mirror", "edge", "border"]
 Filter = Literal["nearest", "linear", "trilinear"]
@@ -21,7 +22,7 @@ class LayerBase(Strict):
         effect: str
         address: Address
 
-    texture: str = Field(description="a name in `textures`")
+    texture: TextureName = Field(description="a name in `textures`")
     filter: Filter = "trilinear"
     anisotropy: int = Field(1, ge=1, le=16)
     border_color: Color = (0.0, 0.0, 0.0, 0.0)
