@@ -14,6 +14,7 @@ from typing import Any
 
 from schemas import Scene, canonical
 from schemas.jobs import JobStatus
+from schemas.scene import render_canonical
 from service import quotas
 from service.backend import IdempotencyConflictError, JobRow, Store
 from service.deps import Services
@@ -40,10 +41,7 @@ def result_key(scene_json: str, png_compression: int, tenant: str) -> str:
     return hashlib.sha256((head + scene_json).encode()).hexdigest()
 
 
-def render_json(scene: Scene) -> str:
-    """The canonical scene without its labels: what decides the result's bytes."""
-    labels = getattr(scene, "labels", None)
-    return canonical(scene.model_copy(update={"labels": {}}) if labels else scene)
+
 
 
 def retry_after(services: Services) -> str:
@@ -76,7 +74,7 @@ def submit(
     if services.closing or services.pool.draining:
         raise ProblemError(503, "the service is shutting down", headers={"Retry-After": "5"})
     text = canonical(scene)
-    key = result_key(render_json(scene), services.settings.png_compression, tenant)
+    key = result_key(render_canonical(scene), services.settings.png_compression, tenant)
     fault = fault if services.settings.fault_injection and _known_fault(fault) else None
     use_cache = use_cache and services.settings.result_cache and fault is None
     fields: dict[str, Any] = {
@@ -90,7 +88,7 @@ def submit(
         "idem_key": None if idem_key is None else f"{tenant}:{idem_key}",
         "fault": fault,
         "tenant": tenant,
-        "labels": dict(getattr(scene, "labels", None) or {}),
+        "labels": dict(scene.labels),
     }
     pixels = quotas.work_pixels(scene)
     quota: ProblemError | None = None

@@ -51,20 +51,22 @@ def _bytes(report: str | None) -> int:
 
 
 # Fair share (DESIGN §18), in one round trip: over the tenants with queued jobs, the one with
-# the fewest running jobs (ties: the oldest head) that is under its running-jobs quota
-# (ARGV[1], "" for none, unless its quota hash says otherwise); returns its oldest queued job.
+# the fewest running jobs (ties: the tenant whose last job started longest ago, never first;
+# then the oldest head) that is under its running-jobs quota (ARGV[1], "" for none, unless
+# its quota hash says otherwise); returns its oldest queued job.
 FAIR_PICK = """
-local best, best_n, best_at
+local best, best_n, best_turn, best_at
 for _, t in ipairs(redis.call('SMEMBERS', KEYS[1])) do
   local head = redis.call('ZRANGE', 'texgen:tqueued:' .. t, 0, 0, 'WITHSCORES')
   if #head > 0 then
     local n = redis.call('SCARD', 'texgen:trunning:' .. t)
     local cap = redis.call('HGET', 'texgen:quota:' .. t, 'running_jobs')
     if not cap or cap == '' then cap = ARGV[1] end
+    local turn = tonumber(redis.call('HGET', KEYS[2], t) or '0')
     local at = tonumber(head[2])
-    if (cap == '' or n < tonumber(cap)) and
-       (not best or n < best_n or (n == best_n and at < best_at)) then
-      best, best_n, best_at = head[1], n, at
+    if (cap == '' or n < tonumber(cap)) and (not best or n < best_n or
+        (n == best_n and (turn < best_turn or (turn == best_turn and at < best_at)))) then
+      best, best_n, best_turn, best_at = head[1], n, turn, at
     end
   end
 end
@@ -184,6 +186,7 @@ class RedisJobStore(RedisTenants):
             pipe.zadd(_k("tqueued", t), {job_id: float(h["created_at"])})
         if new == "running":
             pipe.sadd(_k("trunning", t), job_id)
+            pipe.hset(_k("turns"), t, repr(time.time()))
         if new == "succeeded" and _bytes(report):
             pipe.incrby(_k("tbytes", t), _bytes(report))
 
@@ -331,7 +334,8 @@ class RedisJobStore(RedisTenants):
     def next_fair(self, running_cap: int | None) -> str | None:
         """The job fair share runs next (DESIGN §18), or None; claim it to run it."""
         job_id: str | None = self.fair_pick(
-            keys=[_k("tenants")], args=["" if running_cap is None else str(running_cap)]
+            keys=[_k("tenants"), _k("turns")],
+            args=["" if running_cap is None else str(running_cap)],
         )
         return job_id
 

@@ -88,9 +88,10 @@ WITH heads AS (
 SELECT heads.tenant FROM heads
 LEFT JOIN running ON running.tenant = heads.tenant
 LEFT JOIN quotas ON quotas.tenant = heads.tenant
+LEFT JOIN turns ON turns.tenant = heads.tenant
 WHERE COALESCE(quotas.running_jobs, ?1) IS NULL
    OR COALESCE(running.n, 0) < COALESCE(quotas.running_jobs, ?1)
-ORDER BY COALESCE(running.n, 0), heads.oldest
+ORDER BY COALESCE(running.n, 0), COALESCE(turns.last_start, 0), heads.oldest
 LIMIT 1
 """
 
@@ -257,9 +258,10 @@ class JobStore(TenantTables):
 
     def claim_next(self, worker: int, running_cap: int | None = None) -> JobRow | None:
         """Fair share (DESIGN §18): the oldest queued job of the tenant with the fewest
-        running jobs (ties: the tenant whose oldest queued job is oldest), skipping tenants
-        at their running-jobs quota (``running_cap`` where no override says otherwise); now
-        running on ``worker`` with one more attempt."""
+        running jobs — ties: the tenant that has waited longest, i.e. whose last job started
+        longest ago (never: first), then the oldest queued job — skipping tenants at their
+        running-jobs quota (``running_cap`` where no override says otherwise); now running on
+        ``worker`` with one more attempt."""
         with self.tx() as db:
             pick = db.execute(FAIR_PICK, (running_cap,)).fetchone()
             if pick is None:
@@ -269,11 +271,13 @@ class JobStore(TenantTables):
                 " ORDER BY created_at LIMIT 1",
                 (pick[0],),
             ).fetchone()
+            now = time.time()
             db.execute(
                 "UPDATE jobs SET status = 'running', attempts = attempts + 1, worker = ?,"
                 " started_at = COALESCE(started_at, ?), frames_done = 0 WHERE id = ?",
-                (worker, time.time(), row["id"]),
+                (worker, now, row["id"]),
             )
+            db.execute("INSERT OR REPLACE INTO turns VALUES (?, ?)", (pick[0], now))
             job = row_of(db.execute("SELECT * FROM jobs WHERE id = ?", (row["id"],)).fetchone())
             self._event(db, job.id, "running", status="running", attempt=job.attempts)
         return job

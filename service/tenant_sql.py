@@ -56,6 +56,10 @@ CREATE TABLE IF NOT EXISTS work (
     pixels INTEGER NOT NULL
 );
 CREATE INDEX IF NOT EXISTS work_tenant ON work (tenant, at);
+CREATE TABLE IF NOT EXISTS turns (  -- when each tenant's last job started (fair share's ties)
+    tenant TEXT PRIMARY KEY,
+    last_start REAL NOT NULL
+);
 """
 QUOTA_COLUMNS = ("running_jobs", "queued_jobs", "work_pixels_24h", "stored_bytes")
 
