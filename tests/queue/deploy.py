@@ -30,8 +30,19 @@ class Deployment:
         self.api.start()
         return self
 
-    def client(self) -> httpx.Client:
-        return self.api.client()
+    def client(self, key: str | None = None) -> httpx.Client:
+        """A client of the API (with ``key`` as its Bearer token)."""
+        return self.api.client(headers={"Authorization": f"Bearer {key}"} if key else {})
+
+    def store_args(self) -> list[str]:
+        """The options ``texgen keys`` takes to reach this deployment's job store."""
+        return ["--data-dir", str(self.api.data_dir)]
+
+    def key(self, tenant: str, *scopes: str) -> str:
+        """A new API key of ``tenant``, made with ``texgen keys create``."""
+        from tests.keys import create_key
+
+        return str(create_key(self.store_args(), tenant, *scopes)["key"])
 
     def child_of(self, c: httpx.Client, job_id: str, timeout: float = 30.0) -> int:
         """The pid of the process rendering ``job_id`` (waits until there is one)."""
@@ -61,6 +72,7 @@ class CeleryDeployment(Deployment):
         super().__init__(root, **settings)
         self.n_workers, self.concurrency = workers, concurrency
         self.workers: list[Worker] = []
+        self.extra: list[Server] = []
 
     def env(self) -> dict[str, str]:
         env = {f"TEXGEN_{k.upper()}": str(v) for k, v in self.settings.items()}
@@ -85,6 +97,15 @@ class CeleryDeployment(Deployment):
         self.api.start(wait_ready=False)
         return self
 
+    def store_args(self) -> list[str]:
+        return ["--broker", self.redis.url]
+
+    def second_api(self) -> Server:
+        """Another API process on the same Redis (the distributed back-end is stateless)."""
+        srv = Server(self.root / "data2", workers=2, **self.settings)
+        self.extra.append(srv)
+        return srv.start(wait_ready=False)
+
     def add_worker(self) -> Worker:
         w = Worker(self.root, self.redis.url, self.env(), self.concurrency).start()
         self.workers.append(w)
@@ -104,7 +125,8 @@ class CeleryDeployment(Deployment):
         return pid
 
     def stop(self) -> None:
-        self.api.stop()
+        for srv in (self.api, *self.extra):
+            srv.stop()
         for w in self.workers:
             w.stop()
         self.redis.stop()
