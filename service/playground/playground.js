@@ -12,6 +12,7 @@ const state = {
   controller: null,
   job: null, // the last preview's job (from the Location header)
   generation: 0,
+  auth: "off", // GET /healthz: "off", or "keys" (every /v1 request needs a key)
 };
 
 // ---------------------------------------------------------------------------- schema
@@ -270,6 +271,73 @@ function objectControls(container, schema, obj, pointer, rerender) {
   if (rerender) rerender();
 }
 
+// ---------------------------------------------------------------------------- the service
+
+// Every /v1 request goes through api(). With keys (DESIGN §18) it carries the tab's key as a
+// Bearer header. An <img src>, a download link or an EventSource cannot carry a header, so
+// frames, masks and files are fetched as blobs through it, and job progress is polled.
+const KEY_ITEM = "texgen.key"; // sessionStorage: this tab's alone, gone when the tab closes
+
+function apiKey() {
+  return state.auth === "keys" ? sessionStorage.getItem(KEY_ITEM) || "" : "";
+}
+
+function api(path, options = {}) {
+  const headers = new Headers(options.headers);
+  const key = apiKey();
+  if (key) headers.set("authorization", `Bearer ${key}`);
+  return fetch(path, { ...options, headers });
+}
+
+// A /v1 answer's JSON, or null once refused() has said why there is none.
+async function apiJson(path, options) {
+  const response = await api(path, options);
+  const body = await problem(response);
+  if (response.ok) return body;
+  refused(response, body);
+  return null;
+}
+
+// Say why the service said no. A 401 or 403 is about the key, not the scene: say so plainly
+// (the 403's detail names the scope the key lacks); otherwise show the scene's errors next to
+// the controls they name.
+function refused(response, body) {
+  const detail = body.detail || body.title || "";
+  const keyProblem = response.status === 401 || response.status === 403;
+  if (response.status === 401) status(`the key is missing or not valid: ${detail}`, true);
+  else if (response.status === 403) status(`the key may not do this: ${detail}`, true);
+  else status(`${response.status} ${body.title || ""}: ${body.detail || ""}`, true);
+  if (state.auth === "keys") $("api-key").classList.toggle("invalid", keyProblem);
+  if (!keyProblem) showErrors(body.errors || []);
+}
+
+// The key field, shown only when the service asks for keys. Typing a key retries the preview.
+function keyField() {
+  const input = $("api-key");
+  $("key-box").hidden = false;
+  input.value = sessionStorage.getItem(KEY_ITEM) || "";
+  input.addEventListener("input", () => {
+    const key = input.value.trim();
+    if (key) sessionStorage.setItem(KEY_ITEM, key);
+    else sessionStorage.removeItem(KEY_ITEM);
+    input.classList.remove("invalid");
+    changed(false);
+  });
+}
+
+// A file the service holds, saved through api() (a plain link would go without the key).
+async function download(href, name) {
+  const response = await api(href);
+  if (!response.ok) {
+    refused(response, await problem(response));
+    return;
+  }
+  const url = URL.createObjectURL(await response.blob());
+  const a = Object.assign(document.createElement("a"), { href: url, download: name });
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(url), 60_000);
+}
+
 // ---------------------------------------------------------------------------- the page
 
 function buildControls() {
@@ -328,8 +396,10 @@ function showSource() {
   const text = JSON.stringify(state.scene, null, 2);
   $("scene-json").textContent = text;
   const origin = window.location.origin;
+  // with keys, a variable stands for the key: the page never prints a secret
+  const auth = state.auth === "keys" ? `-H "authorization: Bearer $TEXGEN_KEY" ` : "";
   $("curl").textContent =
-    `curl -s ${origin}/v1/render -H 'content-type: application/json' -o frame.png \\\n` +
+    `curl -s ${origin}/v1/render ${auth}-H 'content-type: application/json' -o frame.png \\\n` +
     `  --data-binary @- <<'EOF'\n${JSON.stringify(state.scene)}\nEOF`;
 }
 
@@ -394,7 +464,7 @@ async function render() {
   status("rendering…");
   let response;
   try {
-    response = await fetch("/v1/render", {
+    response = await api("/v1/render", {
       method: "POST",
       headers: { "content-type": "application/json", accept: "image/png" },
       body: JSON.stringify(previewScene()),
@@ -423,14 +493,12 @@ async function render() {
     status(`still rendering: ${location}`);
     return;
   }
-  const body = await problem(response);
-  status(`${response.status} ${body.title || ""}: ${body.detail || ""}`, true);
-  showErrors(body.errors || []);
+  refused(response, await problem(response));
 }
 
 async function showReport(location, generation) {
-  const job = await (await fetch(location)).json();
-  if (generation !== state.generation) return;
+  const job = await apiJson(location);
+  if (!job || generation !== state.generation) return;
   $("report").textContent = JSON.stringify({ timings_ms: job.timings, qa: job.qa, work: job.work }, null, 2);
   const canvas = $("overlay");
   const ctx = canvas.getContext("2d");
@@ -438,7 +506,12 @@ async function showReport(location, generation) {
     ctx.clearRect(0, 0, canvas.width, canvas.height);
     return;
   }
-  const bitmap = await createImageBitmap(await (await fetch(job.links.mask)).blob());
+  const mask = await api(job.links.mask); // a blob, not an <img src>: it needs the key
+  if (!mask.ok) {
+    refused(mask, await problem(mask));
+    return;
+  }
+  const bitmap = await createImageBitmap(await mask.blob());
   if (generation !== state.generation) return;
   canvas.width = bitmap.width;
   canvas.height = bitmap.height;
@@ -465,21 +538,16 @@ async function makeFiles() {
   const scene = structuredClone(state.scene);
   scene.output = { ...(scene.output || {}), formats: ["png", "exr", "glb"], texcoords: "npz" };
   status("making files…");
-  const r = await fetch("/v1/jobs", {
+  let job = await apiJson("/v1/jobs", {
     method: "POST",
     headers: { "content-type": "application/json" },
     body: JSON.stringify(scene),
   });
-  let job = await r.json();
-  if (!r.ok) {
-    status(`${r.status} ${job.title || ""}: ${job.detail || ""}`, true);
-    showErrors(job.errors || []);
-    return;
-  }
-  while (!["succeeded", "failed", "cancelled"].includes(job.status)) {
+  while (job && !["succeeded", "failed", "cancelled"].includes(job.status)) {
     await new Promise((ok) => setTimeout(ok, 250));
-    job = await (await fetch(`/v1/jobs/${job.id}`)).json();
+    job = await apiJson(`/v1/jobs/${job.id}`); // polled: an EventSource cannot send the key
   }
+  if (!job) return;
   if (job.status !== "succeeded") {
     status(`job ${job.id} ${job.status}: ${job.error?.message || ""}`, true);
     return;
@@ -500,19 +568,21 @@ async function makeFiles() {
     a.textContent = label;
     a.download = "";
     a.dataset.kind = label.toLowerCase();
+    // with keys, the link itself would go without one: fetch the file through api()
+    if (state.auth === "keys") {
+      a.addEventListener("click", (e) => {
+        e.preventDefault();
+        download(href, href.split("/").pop());
+      });
+    }
     box.append(a);
   }
   status(`files of job ${job.id}`);
 }
 
 async function upload(file, params) {
-  const r = await fetch(`/v1/assets${params}`, { method: "POST", body: file });
-  const body = await r.json();
-  if (!r.ok) {
-    status(`${r.status} ${body.title || ""}: ${body.detail || ""}`, true);
-    return null;
-  }
-  return body.id;
+  const body = await apiJson(`/v1/assets${params}`, { method: "POST", body: file });
+  return body ? body.id : null;
 }
 
 // ---------------------------------------------------------------------------- orbit
@@ -586,7 +656,15 @@ function load(name) {
   changed(true);
 }
 
+// The service's auth mode; one that predates keys answers without "auth": off.
+async function authMode() {
+  const health = await (await fetch("/healthz")).json();
+  return health.auth === "keys" ? "keys" : "off";
+}
+
 async function start() {
+  state.auth = await authMode();
+  if (state.auth === "keys") keyField();
   const doc = await (await fetch("/openapi.json")).json();
   state.schemas = doc.components.schemas;
   const examples = doc.paths["/v1/jobs"].post.requestBody.content["application/json"].examples;

@@ -76,6 +76,8 @@ def test_loads_without_console_errors_and_renders_the_projector_example(page: An
     assert page.execute_script("return document.getElementById('frame').naturalWidth") == width
     assert len(set(pixels)) > 16  # a picture, not a blank
     assert severe(page) == []
+    assert not page.find_element("id", "key-box").is_displayed()  # auth off: no key field
+    assert "authorization" not in page.find_element("id", "curl").text
     report = json.loads(wait_for(lambda: page.find_element("id", "report").text, 30))
     assert report["timings_ms"]["render"] >= 0 and report["qa"][0]["effect"] == "projector"
 
