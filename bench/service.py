@@ -1,9 +1,11 @@
 """Service benchmark: overhead of a tiny job, an identical repeated job answered from the
-result cache beside a rendered one, start-up to first job, 2 workers vs 1, and frames/s of a
-48-frame 1024² PNG job against its bound, all against real ``texgen serve`` subprocesses on
-loopback.
+result cache beside a rendered one, what API keys cost a request (auth + rate + quota +
+audit, keys against off), the fair-share pick among 10,000 queued jobs of 100 tenants (both
+job stores), start-up to first job, 2 workers vs 1, and frames/s of a 48-frame 1024² PNG job
+against its bound, all against real ``texgen serve`` subprocesses on loopback.
 
     .venv/bin/python bench/service.py [--runs 30] [--jobs 12] [--frames 48] [--latency-only]
+        [--tenants-only]
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import httpx
 
-from testing.launch import Server
+from testing.launch import REDIS, RedisServer, Server
+from tests.keys import create_key
 
 CORES = os.cpu_count() or 1
 
@@ -245,6 +248,112 @@ def bench_frames(data: Path, frames: int, level: int) -> dict[str, float]:
     }
 
 
+def bench_keys(root: Path, runs: int) -> list[tuple[str, float, float]]:
+    """p50 ms of a read (GET /v1/jobs/{id}) and of a cache-hit submit (POST /v1/jobs: auth,
+    rate, quota check, audit) on a server with auth off and one with keys, both running, the
+    requests interleaved between them so the machine's load falls on both alike."""
+    servers, clients, job_ids = {}, {}, {}
+    quotas = {"quota_queued_jobs": 1000, "quota_work_pixels_24h": 10**12}
+    doc = tiny(4242)
+    try:
+        for mode in ("off", "keys"):
+            env = {"auth": mode, "rate_per_s": 1e6, "rate_burst": 10**6, **quotas}
+            srv = servers[mode] = Server(root / f"keys-{mode}", workers=1, **env).start()
+            headers = {}
+            if mode == "keys":
+                key = create_key(["--data-dir", str(srv.data_dir)], "bench", "jobs:read",
+                                 "jobs:write")["key"]  # fmt: skip
+                headers = {"Authorization": f"Bearer {key}"}
+            c = clients[mode] = srv.client(headers=headers)
+            job_ids[mode] = wait_done(c, c.post("/v1/jobs", json=doc).json()["id"])["id"]
+        ms: dict[tuple[str, str], list[float]] = {}
+        for k in range(runs + 10):  # 10 to warm up, then interleaved
+            for mode, c in clients.items():
+                t0 = time.perf_counter()
+                c.get(f"/v1/jobs/{job_ids[mode]}").raise_for_status()
+                t1 = time.perf_counter()
+                r = c.post("/v1/jobs", json=doc)
+                t2 = time.perf_counter()
+                assert r.status_code == 201, r.text
+                if k >= 10:
+                    ms.setdefault((mode, "read"), []).append((t1 - t0) * 1e3)
+                    ms.setdefault((mode, "hit"), []).append((t2 - t1) * 1e3)
+    finally:
+        for c in clients.values():
+            c.close()
+        for srv in servers.values():
+            srv.stop()
+    p50 = {k: statistics.median(v) for k, v in ms.items()}
+    return [
+        ("GET /v1/jobs/{id}", p50["off", "read"], p50["keys", "read"]),
+        ("POST /v1/jobs, a cache hit", p50["off", "hit"], p50["keys", "hit"]),
+    ]
+
+
+def fill_queue(store: Any, tenants: int, jobs: int) -> None:
+    """``jobs`` queued jobs over ``tenants`` tenants, round robin. Each timed pick leaves its
+    job running, so the pick weighs running counts from the second pick on."""
+    for k in range(jobs):
+        store.create(
+            kind="job", scene="{}", body_hash="b", frames_total=1, formats=["png"],
+            texcoords="none", tenant=f"t{k % tenants:03d}",
+        )  # fmt: skip
+
+
+def bench_fair_share(tenants: int = 100, jobs: int = 10_000, picks: int = 200) -> list[Any]:
+    """Median µs of one fair-share pick + claim with ``jobs`` queued over ``tenants``."""
+    from service.redis_store import RedisJobStore
+    from service.store import JobStore
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        sql = JobStore(Path(tmp) / "jobs.sqlite")
+        fill_queue(sql, tenants, jobs)
+        times = []
+        for k in range(picks):
+            t0 = time.perf_counter()
+            job = sql.claim_next(k % 4)
+            times.append((time.perf_counter() - t0) * 1e6)
+            assert job is not None
+        rows.append(("embedded (SQLite): claim_next", statistics.median(times), pct(times, 0.9)))
+        sql.close()
+        if REDIS:
+            server = RedisServer(Path(tmp) / "redis").start()
+            try:
+                store = RedisJobStore(server.url)
+                fill_queue(store, tenants, jobs)
+                times = []
+                for k in range(picks):
+                    t0 = time.perf_counter()
+                    pick = store.next_fair(None)
+                    assert pick is not None
+                    store.claim(pick, f"w{k}", time.time() + 60, queued_only=True)
+                    times.append((time.perf_counter() - t0) * 1e6)
+                rows.append(
+                    ("distributed (Redis): next_fair + claim", statistics.median(times),
+                     pct(times, 0.9))
+                )  # fmt: skip
+                store.close()
+            finally:
+                server.stop()
+    return rows
+
+
+def print_tenants(root: Path, runs: int, out: dict[str, Any]) -> None:
+    keys = bench_keys(root, runs)
+    print(f"\nWhat API keys cost a request (DESIGN §18), p50 of {runs}, 1 worker, loopback:")
+    print("| request | auth off ms | keys ms | keys − off ms |\n|---|---|---|---|")
+    for name, off, on in keys:
+        print(f"| {name} | {off:.2f} | {on:.2f} | {on - off:+.2f} |")
+    out["keys"] = keys
+    fair = bench_fair_share()
+    print("\nThe fair-share pick with 10,000 queued jobs over 100 tenants (200 picks):")
+    print("| store | p50 µs | p90 µs |\n|---|---|---|")
+    for name, p50, p90 in fair:
+        print(f"| {name} | {p50:.0f} | {p90:.0f} |")
+    out["fair_share_us"] = fair
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--runs", type=int, default=30)
@@ -254,6 +363,9 @@ def main() -> None:
     ap.add_argument(
         "--latency-only", action="store_true", help="only the tiny-job and cache-hit tables"
     )
+    ap.add_argument(
+        "--tenants-only", action="store_true", help="only the API-key and fair-share tables"
+    )
     ap.add_argument("--isolated", type=int, metavar="LEVEL", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.isolated is not None:
@@ -262,6 +374,9 @@ def main() -> None:
     out: dict[str, Any] = {"cores": CORES}
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
+        if args.tenants_only:
+            print_tenants(root, args.runs, out)
+            return
         srv = Server(root / "latency", workers=2).start()
         try:
             with srv.client() as c:
@@ -287,6 +402,7 @@ def main() -> None:
             f" {cached['render_p90']:.1f} |"
         )
         out["cached"] = cached
+        print_tenants(root, args.runs, out)
         if args.latency_only:
             if args.json:
                 Path(args.json).write_text(json.dumps(out, indent=2))

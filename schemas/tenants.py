@@ -26,7 +26,7 @@ KEY_ID_PATTERN = r"^[0-9a-f]{12}$"
 class KeyCreate(BaseModel):
     """``POST /v1/keys``: a key for a tenant, with its scopes."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     tenant: TenantName
     scopes: list[Scope] = Field(min_length=1, max_length=len(SCOPES))
@@ -67,7 +67,7 @@ QUOTAS: tuple[QuotaName, ...] = ("running_jobs", "queued_jobs", "work_pixels_24h
 class QuotaLimits(BaseModel):
     """A tenant's limits; ``null``: the service's default (TEXGEN_QUOTA_*), which may be none."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     running_jobs: int | None = Field(None, ge=0, le=1_000_000)
     queued_jobs: int | None = Field(None, ge=0, le=1_000_000)

@@ -1,8 +1,9 @@
 """Hypothesis strategies for JSON documents from a JSON Schema — the subset pydantic writes
 (``$ref``, ``anyOf``/``oneOf``, ``const``, ``enum``, objects with ``required`` and
-``additionalProperties``, arrays with ``prefixItems``/``items`` and their bounds, numbers and
-integers with their bounds, strings with ``pattern`` and ``maxLength``). hypothesis-jsonschema
-would do this, but its last release does not run on current Hypothesis."""
+``additionalProperties`` (keys drawn from ``propertyNames``), arrays with ``prefixItems``/
+``items`` and their bounds, numbers and integers with their bounds, strings with ``pattern``
+and ``maxLength``). hypothesis-jsonschema would do this, but its last release does not run on
+current Hypothesis."""
 
 from __future__ import annotations
 
@@ -84,10 +85,10 @@ def from_schema(root: Schema, *, max_list: int = 4) -> st.SearchStrategy[Any]:
         fixed = {k: of(v) for k, v in props.items() if k in required}
         optional = {k: of(v) for k, v in props.items() if k not in required}
         extra = schema.get("additionalProperties")
+        names = schema.get("propertyNames")  # bounded keys (texture names, labels)
+        keys = of({"type": "string", **names}) if names else st.text(min_size=1, max_size=6)
         extras = (
-            st.dictionaries(st.text(min_size=1, max_size=6), of(extra), max_size=2)
-            if isinstance(extra, dict)
-            else st.just({})
+            st.dictionaries(keys, of(extra), max_size=2) if isinstance(extra, dict) else st.just({})
         )
         return st.builds(
             lambda a, b, c: {**c, **a, **b},

@@ -713,13 +713,22 @@ async function start() {
     if (!file) return;
     const id = await upload(file, "");
     if (id) {
-      const name = file.name.replace(/\.[^.]*$/, "") || "upload";
+      const name = textureName(file.name);
       state.scene.textures = { ...(state.scene.textures || {}), [name]: { asset: id } };
       changed(true);
     }
   });
   orbit();
   load(first);
+}
+
+// A texture's name in the scene: the file's stem made to fit the names the schema allows
+// (letters, digits, '.', '_', '-'; a letter or digit first; at most 64), so "my photo (1).png"
+// becomes "my_photo__1_" instead of a 422.
+function textureName(fileName) {
+  const stem = fileName.replace(/\.[^.]*$/, "");
+  const safe = stem.replace(/[^A-Za-z0-9._-]/g, "_").replace(/^[._-]+/, "").slice(0, 64);
+  return safe || "upload";
 }
 
 start().catch((err) => status(`the playground could not start: ${err.message}`, true));

@@ -81,11 +81,18 @@ def list_keys(
     "/{key_id}",
     status_code=204,
     operation_id="revoke_key",
-    summary="Revoke a key: it stops working at once, on every API process",
-    responses={204: {"description": "revoked"}, **problems(404)},
+    summary="Revoke a key: it stops working at once, on every API process (not the key making"
+    " the call: 409 — revoke it with another admin key or `texgen keys revoke`)",
+    responses={
+        204: {"description": "revoked"},
+        **problems(404, 409),
+        409: {"description": "the key making the call cannot revoke itself"},
+    },
 )
 def revoke_key(key_id: KeyId, request: Request, services: Svc, who: Admin) -> Response:
     request.state.resource = f"key:{key_id}"
+    if key_id == who.key_id:  # an admin locking itself out by accident
+        raise ProblemError(409, "a key cannot revoke itself: use another admin key")
     if services.store.revoke_key(key_id, time.time()) is None:
         raise ProblemError(404, f"no key {key_id}")
     return Response(status_code=204)

@@ -2,7 +2,9 @@
 phase (examples, coverage, fuzzing, stateful), a fixed seed and a bounded number of cases.
 Any failure it reports fails this test, with its report in the assertion message.
 
-The server has tight limits (256² output, 8 frames, small meshes and textures), so the
+It runs with a key of every scope against a server with API keys: the document declares the
+bearer scheme on every /v1 operation, and schemathesis checks that a request without the key
+is refused (``ignored_auth``). The server has tight limits (256² output, 8 frames, small meshes and textures), so the
 schema-valid scenes schemathesis makes stay cheap to render. ``schemathesis.toml`` beside
 this file says which 422s a schema-valid scene may get (the rules a JSON Schema cannot
 state); nothing else is tuned.
@@ -20,6 +22,7 @@ import pytest
 
 from tests.api.conftest import TIGHT
 from tests.api.server import Server
+from tests.keys import create_key
 
 pytestmark = pytest.mark.gl
 
@@ -30,13 +33,18 @@ CASES_PER_OPERATION = 25
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    srv = Server(tmp_path_factory.mktemp("st-cli"), **TIGHT).start()
+    """The tight server with API keys (DESIGN §18), and a rate high enough that the run's
+    thousands of requests are never rate-limited (the 429 itself is tested elsewhere)."""
+    keyed = {**TIGHT, "auth": "keys", "rate_per_s": 1e6, "rate_burst": 10**6}
+    srv = Server(tmp_path_factory.mktemp("st-cli"), **keyed).start()
     yield srv
     srv.stop()
 
 
 def test_schemathesis_cli_finds_no_failure(live: Server, tmp_path: Path) -> None:
     st = Path(sys.executable).with_name("st")
+    scopes = ("jobs:read", "jobs:write", "assets:write", "webhooks", "admin")
+    key = create_key(["--data-dir", str(live.data_dir)], "schemathesis", *scopes)["key"]
     cmd = [
         str(st),
         "--config-file",
@@ -50,6 +58,8 @@ def test_schemathesis_cli_finds_no_failure(live: Server, tmp_path: Path) -> None
         "examples,coverage,fuzzing,stateful",
         "--seed",
         str(SEED),
+        "--header",
+        f"Authorization: Bearer {key}",
         "--max-examples",
         str(CASES_PER_OPERATION),
         "--workers",

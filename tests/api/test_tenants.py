@@ -133,6 +133,7 @@ def test_key_lifecycle(keyed: Server, keys: dict[str, dict[str, Any]]) -> None:
     with client(keyed, keys["admin"]) as admin:
         assert admin.delete(f"/v1/keys/{made['id']}").status_code == 204
         assert admin.delete("/v1/keys/0123456789ab").status_code == 404
+        assert admin.delete(f"/v1/keys/{keys['admin']['id']}").status_code == 409  # itself
     bad.append(made["key"])  # revoked: refused at once
     short = create_key(store_of(keyed), "c", "jobs:read", expires_days=2 / 86400)  # 2 s
     with client(keyed, short) as c:

@@ -188,6 +188,21 @@ def test_an_uploaded_mesh_goes_through_the_assets_api(page: Any, tmp_path: Any) 
     assert severe(page) == []
 
 
+def test_an_uploaded_texture_gets_a_name_the_schema_allows(page: Any, tmp_path: Any) -> None:
+    """Texture names are bounded (letters, digits, '.', '_', '-'): a file called "my photo
+    (1).png" becomes the texture "my_photo__1_", not a 422."""
+    from PIL import Image
+
+    first, _ = frame_after(page, 0)
+    path = tmp_path / "my photo (1).png"
+    Image.new("RGB", (8, 8), (30, 200, 90)).save(path)
+    page.find_element("id", "texture-file").send_keys(str(path))
+    frame_after(page, first)
+    textures = scene_json(page)["textures"]
+    assert textures["my_photo__1_"].keys() == {"asset"}
+    assert severe(page) == []
+
+
 def test_dragging_can_move_the_projector_instead(page: Any) -> None:
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.support.select import Select
