@@ -4,9 +4,10 @@ The request bodies forbid unknown fields; the responses are what the service sen
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic_core import PydanticCustomError
 
 from schemas.jobs import Job
 
@@ -60,6 +61,18 @@ class KeyList(BaseModel):
     items: list[KeyInfo]
 
 
+def _whole(value: Any) -> Any:
+    """A JSON Schema integer: an integer, or a number with no fraction (``3.0``); never a
+    boolean or a string (pydantic's lax mode would take ``false`` for 0)."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise PydanticCustomError("int_type", "Input should be a valid integer")
+    return value
+
+
+Whole = BeforeValidator(_whole)
+
 QuotaName = Literal["running_jobs", "queued_jobs", "work_pixels_24h", "stored_bytes"]
 QUOTAS: tuple[QuotaName, ...] = ("running_jobs", "queued_jobs", "work_pixels_24h", "stored_bytes")
 
@@ -69,10 +82,10 @@ class QuotaLimits(BaseModel):
 
     model_config = ConfigDict(extra="forbid", strict=True)
 
-    running_jobs: int | None = Field(None, ge=0, le=1_000_000)
-    queued_jobs: int | None = Field(None, ge=0, le=1_000_000)
-    work_pixels_24h: int | None = Field(None, ge=0, le=10**18)
-    stored_bytes: int | None = Field(None, ge=0, le=10**18)
+    running_jobs: Annotated[int, Field(ge=0, le=1_000_000), Whole] | None = None
+    queued_jobs: Annotated[int, Field(ge=0, le=1_000_000), Whole] | None = None
+    work_pixels_24h: Annotated[int, Field(ge=0, le=10**18), Whole] | None = None
+    stored_bytes: Annotated[int, Field(ge=0, le=10**18), Whole] | None = None
 
 
 class QuotaUsage(BaseModel):

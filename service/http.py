@@ -22,19 +22,6 @@ from service.deps import Services
 from service.problems import ProblemError, invalid
 
 JSON_TYPES = ("application/json", "application/scene+json")
-CURSOR = r"^[A-Za-z0-9_-]+$"
-
-
-def check_cursor(cursor: str) -> None:
-    """A page cursor is one this service gave (opaque to clients): else a 422 naming it."""
-    from service.tenant_sql import decode_cursor
-
-    if decode_cursor(cursor) is None:
-        raise ProblemError(
-            422,
-            "the cursor is not one this service gave",
-            errors=[ProblemDetail(pointer="/cursor", message="not a cursor", **{"in": "query"})],
-        )
 
 
 def check_json(request: Request) -> None:

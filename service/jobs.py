@@ -41,9 +41,6 @@ def result_key(scene_json: str, png_compression: int, tenant: str) -> str:
     return hashlib.sha256((head + scene_json).encode()).hexdigest()
 
 
-
-
-
 def retry_after(services: Services) -> str:
     """Seconds until the queue has room, estimated from its depth and the mean run time."""
     queued = services.store.queued()

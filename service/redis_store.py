@@ -28,7 +28,7 @@ from service.backend import (
     cached_report,
 )
 from service.tenant_redis import RedisTenants
-from service.tenant_sql import decode_cursor, encode_cursor
+from service.tenant_sql import job_cursor, parse_job_cursor
 
 P = "texgen"
 
@@ -508,11 +508,10 @@ class RedisJobStore(RedisTenants):
     ) -> tuple[list[JobRow], str | None]:
         """As ``JobStore.tenant_jobs``: newest first from the tenant's sorted set, filtered
         here (a page may read several batches)."""
-        before = decode_cursor(cursor) if cursor else None
         hi: Any = "+inf"
         after_id = None
-        if before and len(before) == 2:
-            hi, after_id = before[0], str(before[1])
+        if cursor:
+            hi, after_id = parse_job_cursor(cursor)
         out: list[JobRow] = []
         offset = 0
         while len(out) <= limit:
@@ -523,7 +522,7 @@ class RedisJobStore(RedisTenants):
                 break
             offset += len(ids)
             for job_id, score in ids:
-                if after_id is not None and score == before[0] and job_id >= after_id:  # type: ignore[index]
+                if after_id is not None and score == hi and job_id >= after_id:
                     continue
                 row = self.get(job_id)
                 if row is None or (status is not None and row.status.value != status):
@@ -536,7 +535,7 @@ class RedisJobStore(RedisTenants):
         if len(out) <= limit:
             return out, None
         last = out[limit - 1]
-        return out[:limit], encode_cursor(last.created_at, last.id)
+        return out[:limit], job_cursor(last.created_at, last.id)
 
     def tenant_usage(self, tenant: str) -> TenantUsage:
         pipe = self.r.pipeline()

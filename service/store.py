@@ -27,7 +27,7 @@ from service.backend import (
     retry_or_fail,
 )
 from service.notify import Notifier
-from service.tenant_sql import TenantTables, decode_cursor, encode_cursor
+from service.tenant_sql import TenantTables, job_cursor, parse_job_cursor
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -423,10 +423,10 @@ class JobStore(TenantTables):
     ) -> tuple[list[JobRow], str | None]:
         """The tenant's jobs, newest first, ``limit`` at a time after ``cursor``."""
         where, args = ["tenant = ?"], [tenant]
-        before = decode_cursor(cursor) if cursor else None
-        if before and len(before) == 2:
+        if cursor:
+            at, after = parse_job_cursor(cursor)
             where.append("(created_at < ? OR (created_at = ? AND id < ?))")
-            args += [before[0], before[0], str(before[1])]
+            args += [at, at, after]  # type: ignore[list-item]
         if status is not None:
             where.append("status = ?")
             args.append(status)
@@ -440,7 +440,7 @@ class JobStore(TenantTables):
         if len(rows) <= limit:
             return rows, None
         last = rows[limit - 1]
-        return rows[:limit], encode_cursor(last.created_at, last.id)
+        return rows[:limit], job_cursor(last.created_at, last.id)
 
     def tenant_usage(self, tenant: str) -> TenantUsage:
         with self.lock:

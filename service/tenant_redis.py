@@ -14,7 +14,7 @@ import secrets
 from typing import Any
 
 from service.backend import KeyRow
-from service.tenant_sql import QUOTA_COLUMNS, decode_cursor, encode_cursor
+from service.tenant_sql import QUOTA_COLUMNS
 
 AUDIT_MAX = 1_000_000  # entries kept per stream (approximately: XADD MAXLEN ~)
 
@@ -93,11 +93,10 @@ class RedisTenants:
         self, tenant: str | None, limit: int, cursor: str | None
     ) -> tuple[list[dict[str, Any]], str | None]:
         stream = "texgen:audit" if tenant is None else f"texgen:audit:{tenant}"
-        before = decode_cursor(cursor) if cursor else None
-        top = f"({before[0]}" if before and isinstance(before[0], str) else "+"
+        top = f"({cursor}" if cursor else "+"
         entries = self.r.xrevrange(stream, max=top, min="-", count=limit + 1)
         items = [json.loads(fields["record"]) for _, fields in entries[:limit]]
-        nxt = encode_cursor(entries[limit - 1][0]) if len(entries) > limit else None
+        nxt = str(entries[limit - 1][0]) if len(entries) > limit else None
         return items, nxt
 
     # ------------------------------------------------------------------ assets and work

@@ -6,7 +6,6 @@ joins the quota table with the job table in one statement."""
 
 from __future__ import annotations
 
-import base64
 import json
 import sqlite3
 import threading
@@ -64,17 +63,21 @@ CREATE TABLE IF NOT EXISTS turns (  -- when each tenant's last job started (fair
 QUOTA_COLUMNS = ("running_jobs", "queued_jobs", "work_pixels_24h", "stored_bytes")
 
 
-def encode_cursor(*parts: Any) -> str:
-    return base64.urlsafe_b64encode(json.dumps(parts).encode()).decode().rstrip("=")
+JOB_CURSOR = r"^[0-9]{1,12}(\.[0-9]{1,20})?~[A-Za-z0-9_-]{1,64}$"
+"""A position in a job list: the last job's creation time and id (``1797521116.03~Ab_c``).
+Every string of this form is a position, so a cursor is never refused; a stale one just
+starts after that point."""
+AUDIT_CURSOR = r"^[0-9]{1,20}(-[0-9]{1,20})?$"
+"""A position in the audit: the last record's sequence number (SQLite) or stream id (Redis)."""
 
 
-def decode_cursor(cursor: str) -> list[Any] | None:
-    """The parts of a cursor this service made, or None for anything else."""
-    try:
-        parts = json.loads(base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)))
-    except (ValueError, UnicodeDecodeError):
-        return None
-    return parts if isinstance(parts, list) else None
+def job_cursor(created_at: float, job_id: str) -> str:
+    return f"{created_at!r}~{job_id}"
+
+
+def parse_job_cursor(cursor: str) -> tuple[float, str]:
+    at, job_id = cursor.split("~", 1)
+    return float(at), job_id
 
 
 def _key(r: sqlite3.Row) -> KeyRow:
@@ -161,8 +164,7 @@ class TenantTables:
         self, tenant: str | None, limit: int, cursor: str | None
     ) -> tuple[list[dict[str, Any]], str | None]:
         """Newest first; ``tenant`` None: every tenant's (admin)."""
-        before = decode_cursor(cursor) if cursor else None
-        seq = int(before[0]) if before and isinstance(before[0], int) else 2**62
+        seq = int(cursor.split("-")[0]) if cursor else 2**62
         where, args = "seq < ?", [seq]
         if tenant is not None:
             where, args = where + " AND tenant = ?", [seq, tenant]  # type: ignore[list-item]
@@ -171,7 +173,7 @@ class TenantTables:
                 f"SELECT * FROM audit WHERE {where} ORDER BY seq DESC LIMIT ?", (*args, limit + 1)
             ).fetchall()
         items = [dict(r) for r in rows[:limit]]
-        nxt = encode_cursor(items[-1]["seq"]) if len(rows) > limit else None
+        nxt = str(items[-1]["seq"]) if len(rows) > limit else None
         return items, nxt
 
     # ------------------------------------------------------------------ assets and work

@@ -22,10 +22,8 @@ from service.auth import Principal, Reader, Writer
 from service.backend import JobRow
 from service.deps import Services, Svc
 from service.http import (
-    CURSOR,
     CacheQuery,
     binary,
-    check_cursor,
     downloaded,
     file_response,
     problems,
@@ -36,6 +34,7 @@ from service.http import (
 from service.jobs import remove, submit
 from service.problems import ProblemError
 from service.resources import has_mask, job_path, to_job
+from service.tenant_sql import JOB_CURSOR
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]
@@ -131,10 +130,10 @@ def list_jobs(
         Query(pattern=LABEL_QUERY, description="only jobs with this label, as `key:value`"),
     ] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
-    cursor: Annotated[str | None, Query(max_length=512, pattern=CURSOR)] = None,
+    cursor: Annotated[
+        str | None, Query(pattern=JOB_CURSOR, description="`next_cursor` of the page before")
+    ] = None,
 ) -> JobPage:
-    if cursor is not None:
-        check_cursor(cursor)
     pair = tuple(label.split(":", 1)) if label is not None else None
     rows, nxt = services.store.tenant_jobs(
         who.tenant,

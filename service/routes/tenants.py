@@ -13,8 +13,9 @@ from schemas.tenants import TENANT_PATTERN, AuditPage, AuditRecord, Quota, Quota
 from service import quotas
 from service.auth import Admin, Anyone
 from service.deps import Services, Svc
-from service.http import CURSOR, check_cursor, json_body, problems, read_model
+from service.http import json_body, problems, read_model
 from service.problems import ProblemError
+from service.tenant_sql import AUDIT_CURSOR
 
 router = APIRouter(prefix="/v1", tags=["tenants"])
 Tenant = Annotated[str, PathParam(pattern=TENANT_PATTERN, description="a tenant")]
@@ -69,10 +70,10 @@ def list_audit(
     who: Anyone,
     tenant: Annotated[str | None, Query(pattern=TENANT_PATTERN)] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
-    cursor: Annotated[str | None, Query(max_length=512, pattern=CURSOR)] = None,
+    cursor: Annotated[
+        str | None, Query(pattern=AUDIT_CURSOR, description="`next_cursor` of the page before")
+    ] = None,
 ) -> AuditPage:
-    if cursor is not None:
-        check_cursor(cursor)
     if tenant is not None and tenant != who.tenant and not who.admin:
         raise ProblemError(403, "another tenant's audit needs the scope 'admin'")
     scope = tenant if tenant is not None else (None if who.admin else who.tenant)

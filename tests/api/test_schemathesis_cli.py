@@ -4,10 +4,10 @@ Any failure it reports fails this test, with its report in the assertion message
 
 It runs with a key of every scope against a server with API keys: the document declares the
 bearer scheme on every /v1 operation, and schemathesis checks that a request without the key
-is refused (``ignored_auth``). The server has tight limits (256² output, 8 frames, small meshes and textures), so the
-schema-valid scenes schemathesis makes stay cheap to render. ``schemathesis.toml`` beside
-this file says which 422s a schema-valid scene may get (the rules a JSON Schema cannot
-state); nothing else is tuned.
+is refused (``ignored_auth``). The server has tight limits (256² output, 8 frames, small
+meshes and textures), so the schema-valid scenes schemathesis makes stay cheap to render.
+``schemathesis.toml`` beside this file says which 422s a schema-valid scene may get (the
+rules a JSON Schema cannot state) and that an upload may meet a quota; nothing else is tuned.
 """
 
 from __future__ import annotations

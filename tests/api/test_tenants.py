@@ -447,6 +447,8 @@ def test_job_list(keyed: Server) -> None:
         assert len(c.get("/v1/jobs", params={"status": "succeeded"}).json()["items"]) == 5
         assert c.get("/v1/jobs", params={"status": "queued"}).json()["items"] == []
         assert c.get("/v1/jobs", params={"cursor": "nonsense"}).status_code == 422
+        far = c.get("/v1/jobs", params={"cursor": "1~zzz"}).json()  # before every job
+        assert far == {"items": [], "next_cursor": None}
         assert c.get("/v1/jobs", params={"label": "no-colon"}).status_code == 422
 
 
