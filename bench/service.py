@@ -325,7 +325,7 @@ def bench_fair_share(tenants: int = 100, jobs: int = 10_000, picks: int = 200) -
                 times = []
                 for k in range(picks):
                     t0 = time.perf_counter()
-                    pick = store.next_fair(None)
+                    pick = store.next_fair()
                     assert pick is not None
                     store.claim(pick, f"w{k}", time.time() + 60, queued_only=True)
                     times.append((time.perf_counter() - t0) * 1e6)

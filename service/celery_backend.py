@@ -141,7 +141,7 @@ def _render_task(self: Any, job_id: str) -> str:
     if row is not None and row.status == JobStatus.running:
         return _redelivered(self, store, settings, row, task_id)
     for _ in range(16):  # another worker may claim the pick first: pick again
-        pick = store.next_fair(settings.quota_running_jobs)
+        pick = store.next_fair()
         if pick is None:
             return "idle"
         picked = store.get(pick)
@@ -313,6 +313,7 @@ class CeleryQueue:
         self.seen_at = 0.0
 
     def start(self) -> None:
+        self.store.publish_defaults(self.settings.quota_running_jobs)
         for target in (self._reap_loop, self._inspect_loop):
             t = threading.Thread(target=target, daemon=True, name=target.__name__)
             t.start()

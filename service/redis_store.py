@@ -52,8 +52,8 @@ def _bytes(report: str | None) -> int:
 
 # Fair share (DESIGN §18), in one round trip: over the tenants with queued jobs, the one with
 # the fewest running jobs (ties: the tenant whose last job started longest ago, never first;
-# then the oldest head) that is under its running-jobs quota (ARGV[1], "" for none, unless
-# its quota hash says otherwise); returns its oldest queued job.
+# then the oldest head) that is under its running-jobs quota (its quota hash, else the API's
+# default in KEYS[3], "" for none); returns its oldest queued job.
 FAIR_PICK = """
 local best, best_n, best_turn, best_at
 for _, t in ipairs(redis.call('SMEMBERS', KEYS[1])) do
@@ -61,7 +61,7 @@ for _, t in ipairs(redis.call('SMEMBERS', KEYS[1])) do
   if #head > 0 then
     local n = redis.call('SCARD', 'texgen:trunning:' .. t)
     local cap = redis.call('HGET', 'texgen:quota:' .. t, 'running_jobs')
-    if not cap or cap == '' then cap = ARGV[1] end
+    if not cap or cap == '' then cap = redis.call('HGET', KEYS[3], 'running_jobs') or '' end
     local turn = tonumber(redis.call('HGET', KEYS[2], t) or '0')
     local at = tonumber(head[2])
     if (cap == '' or n < tonumber(cap)) and (not best or n < best_n or
@@ -331,13 +331,16 @@ class RedisJobStore(RedisTenants):
         value: str | None = self.r.hget(_k("job", job_id), name)
         return value
 
-    def next_fair(self, running_cap: int | None) -> str | None:
+    def next_fair(self) -> str | None:
         """The job fair share runs next (DESIGN §18), or None; claim it to run it."""
-        job_id: str | None = self.fair_pick(
-            keys=[_k("tenants"), _k("turns")],
-            args=["" if running_cap is None else str(running_cap)],
-        )
+        job_id: str | None = self.fair_pick(keys=[_k("tenants"), _k("turns"), _k("quota-default")])
         return job_id
+
+    def publish_defaults(self, running_cap: int | None) -> None:
+        """The API's default running-jobs quota, where every worker's fair-share pick reads
+        it (a worker need not be told the API's quota settings)."""
+        value = "" if running_cap is None else str(running_cap)
+        self.r.hset(_k("quota-default"), "running_jobs", value)
 
     def claim(
         self,

@@ -517,3 +517,18 @@ def test_secrets_stay_secret(keyed: Server, keys: dict[str, dict[str, Any]]) -> 
         for where, text in (("log", log), ("metrics", metrics), ("audit", audit)):
             assert secret not in text, where
         assert secret.encode() not in db
+
+
+def test_every_state_changing_operation_is_audited(keyed: Server) -> None:
+    """Each POST, PUT, PATCH and DELETE of the document is an audited action — but the one
+    that changes nothing (coordinates computed and returned): a new route cannot be missed."""
+    from service.audit import ACTIONS
+
+    doc = httpx.get(keyed.url + "/openapi.json").json()
+    changing = {
+        (method.upper(), path)
+        for path, ops in doc["paths"].items()
+        for method in ops
+        if method in ("post", "put", "patch", "delete")
+    }
+    assert changing - {("POST", "/v1/texcoords")} == set(ACTIONS)

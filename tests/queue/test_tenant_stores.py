@@ -47,7 +47,7 @@ def claim(store: Any) -> str | None:
     if isinstance(store, JobStore):
         row = store.claim_next(0)
         return row.id if row else None
-    pick = store.next_fair(None)
+    pick = store.next_fair()
     if pick is not None:
         assert store.claim(pick, "w", time.time() + 60, queued_only=True) is not None
     return pick  # type: ignore[no-any-return]
@@ -140,3 +140,16 @@ def test_fair_share_order(store: Any) -> None:
     d = [job(store, "d") for _ in range(2)]
     assert claim(store) == d[0].id
     assert claim(store) is None  # d's second job waits for its first
+    e = [job(store, "e") for _ in range(2)]  # the service's default: 1 running job at most
+    assert default_cap(store, 1) == e[0].id
+    assert default_cap(store, 1) is None
+    assert default_cap(store, None) == e[1].id  # no default: no limit
+
+
+def default_cap(store: Any, cap: int | None) -> str | None:
+    """A claim under the service's default running-jobs quota ``cap``."""
+    if isinstance(store, JobStore):
+        row = store.claim_next(0, cap)
+        return row.id if row else None
+    store.publish_defaults(cap)
+    return claim(store)
