@@ -62,7 +62,7 @@ def test_405_lists_every_allowed_method(server: Server) -> None:
         assert r.status_code == 405
         assert r.headers["allow"] == "DELETE, GET"
         assert r.headers["content-type"] == "application/problem+json"
-        assert c.put("/v1/jobs").headers["allow"] == "POST"
+        assert c.put("/v1/jobs").headers["allow"] == "GET, POST"  # submit, and the list
 
 
 def test_docs_are_served_offline(server: Server) -> None:

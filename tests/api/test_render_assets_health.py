@@ -133,11 +133,11 @@ def test_assets_are_blobs_checked_where_a_scene_names_them(server: Server) -> No
             content=b"",
             headers={"content-type": "application/octet-stream"},
         )
-        assert empty.status_code == 201 and empty.json()["size"] == 0
+        assert empty.status_code == 422  # 0 bytes are no mesh or image (DESIGN §18's "bytes")
+        assert empty.json()["errors"] == [{"pointer": "", "message": "0 bytes", "in": "body"}]
         for doc, ptr in (
             (scene(textures={"grid": {"asset": text_id}}), "/textures/grid/asset"),
             (scene(textures={"grid": {"asset": png_id}}), "/textures/grid/asset"),
-            (scene(mesh={"asset": empty.json()["id"]}), "/mesh/asset"),
         ):
             r = c.post("/v1/jobs", json=doc)
             assert r.status_code == 422, r.text
@@ -177,7 +177,7 @@ def _tetra_obj() -> bytes:
 
 def test_health_ready_metrics(server: Server) -> None:
     with server.client() as c:
-        assert c.get("/healthz").json() == {"status": "ok"}
+        assert c.get("/healthz").json() == {"status": "ok", "auth": "off"}  # a loopback bind
         ready = c.get("/readyz")
         assert ready.status_code == 200
         workers = ready.json()["workers"]
