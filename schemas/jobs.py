@@ -61,9 +61,10 @@ class Problem(BaseModel):
 class JobError(BaseModel):
     """Why a job failed: ``kind`` is ``invalid`` (its input; ``errors`` name the fields),
     ``render`` (an error while rendering), ``crashed`` (its worker died on every attempt) or
-    ``timeout`` (over the time limit on every attempt)."""
+    ``timeout`` (over the time limit on every attempt) or ``store`` (the result or asset store
+    failed under every attempt)."""
 
-    kind: Literal["invalid", "render", "crashed", "timeout"]
+    kind: Literal["invalid", "render", "crashed", "timeout", "store"]
     message: str
     errors: list[ProblemDetail] | None = None
 

@@ -188,8 +188,8 @@ def build_services(settings: Settings) -> Services:
     stores and metrics; not started."""
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     metrics = Metrics()
-    results = ResultStore(settings.results_location)
-    assets = AssetStore(settings.assets_path)
+    results = ResultStore(settings.results_location, settings.s3_endpoint_url)
+    assets = AssetStore(settings.assets_location, settings.s3_endpoint_url)
     store: Store
     pool: JobQueue
     if settings.broker:

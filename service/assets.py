@@ -7,9 +7,11 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import IO
 
 from renderer.assets import AssetData
 from schemas.jobs import Asset
+from service import objects
 
 MESH_MEDIA = {
     "obj": "model/obj",
@@ -37,12 +39,23 @@ def sniff_image(data: bytes) -> str | None:
 
 
 class AssetStore:
-    def __init__(self, root: Path) -> None:
-        self.root = root
-        root.mkdir(parents=True, exist_ok=True)
+    """Assets in a directory or a bucket (DESIGN §20): ``<id[:2]>/<id>`` holds the bytes and
+    ``<id[:2]>/<id>.json`` the sidecar, written after the bytes — an asset exists once its
+    sidecar does, so a half-written upload is never seen. Which tenant uploaded what is the
+    job store's business (§18); bytes are stored once for everyone."""
 
-    def _path(self, asset_id: str) -> Path:
-        return self.root / asset_id[:2] / asset_id
+    def __init__(self, url: str | Path, endpoint: str | None = None) -> None:
+        self.url = str(url)
+        self.fs, self.root = objects.filesystem(self.url, endpoint)
+        self.local = objects.is_local(self.fs)
+        if self.local:
+            Path(self.root).mkdir(parents=True, exist_ok=True)
+
+    def check(self) -> str | None:
+        return objects.check(self.fs, self.root)
+
+    def _path(self, asset_id: str) -> str:
+        return f"{self.root}/{asset_id[:2]}/{asset_id}"
 
     def put(self, data: bytes, *, media_type: str, fmt: str | None) -> tuple[Asset, bool]:
         """Store bytes (once); returns the asset and whether it is new."""
@@ -54,33 +67,46 @@ class AssetStore:
             format=fmt,
             kind="mesh" if fmt else "image" if media_type in IMAGE_MEDIA else "other",
         )
+        known = self.info(asset_id)
+        if known is not None:
+            return known, False
         path = self._path(asset_id)
-        if path.exists():
-            return self.info(asset_id) or asset, False
-        path.parent.mkdir(parents=True, exist_ok=True)
-        for target, payload in (
-            (path.with_suffix(".json"), asset.model_dump_json().encode()),
-            (path, data),
-        ):
-            fd, tmp = tempfile.mkstemp(dir=path.parent)
-            with os.fdopen(fd, "wb") as f:
-                f.write(payload)
-            os.replace(tmp, target)
+        sidecar = asset.model_dump_json().encode()
+        if self.local:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            for target, payload in ((path, data), (path + ".json", sidecar)):
+                fd, tmp = tempfile.mkstemp(dir=Path(path).parent)
+                with os.fdopen(fd, "wb") as f:
+                    f.write(payload)
+                os.replace(tmp, target)
+        else:
+            self.fs.pipe_file(path, data)
+            self.fs.pipe_file(path + ".json", sidecar)  # last: the asset exists
         return asset, True
 
     def info(self, asset_id: str) -> Asset | None:
-        side = self._path(asset_id).with_suffix(".json")
-        if len(asset_id) != 64 or not side.exists():
+        if len(asset_id) != 64:
             return None
-        return Asset.model_validate(json.loads(side.read_text()))
+        try:
+            side = self.fs.cat_file(self._path(asset_id) + ".json")
+        except FileNotFoundError:
+            return None
+        return Asset.model_validate(json.loads(side))
 
-    def path(self, asset_id: str) -> Path | None:
-        p = self._path(asset_id)
-        return p if len(asset_id) == 64 and p.exists() else None
+    def local_path(self, asset_id: str) -> Path | None:
+        """The bytes as a local file (a FileResponse), when the store is a directory."""
+        if not self.local:
+            return None
+        p = Path(self._path(asset_id))
+        return p if len(asset_id) == 64 and p.is_file() else None
+
+    def open(self, asset_id: str) -> IO[bytes]:
+        f: IO[bytes] = self.fs.open(self._path(asset_id), "rb")
+        return f
 
     def lookup(self, asset_id: str) -> AssetData:
         """The renderer's ``AssetLookup``: raises ``KeyError`` for an unknown id."""
-        info, path = self.info(asset_id), self.path(asset_id)
-        if info is None or path is None:
+        info = self.info(asset_id)
+        if info is None:
             raise KeyError(asset_id)
-        return AssetData(path.read_bytes(), info.format)
+        return AssetData(self.fs.cat_file(self._path(asset_id)), info.format)

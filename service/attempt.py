@@ -3,7 +3,6 @@ scratch directory, publish the results; the outcome as the job store records it.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import shutil
 from collections.abc import Callable
@@ -13,6 +12,7 @@ from typing import Any
 
 from schemas import Limits
 from schemas.jobs import JobStatus
+from service import objects
 from service.assets import AssetStore
 from service.results import ResultStore
 
@@ -21,22 +21,24 @@ log = logging.getLogger("texgen.attempt")
 
 @dataclass(frozen=True)
 class Outcome:
-    status: JobStatus  # succeeded, cancelled or failed
+    status: JobStatus  # succeeded, cancelled or failed; queued: retry (the store failed)
     report: dict[str, Any] | None = None
     error: dict[str, Any] | None = None
 
 
-def digests(directory: Path) -> dict[str, str]:
-    """sha256 (hex) of each result file: the downloads' ETags."""
-    out = {}
-    for path in sorted(directory.iterdir()):
-        if path.is_file():
-            h = hashlib.sha256()
-            with path.open("rb") as f:
-                while block := f.read(1 << 20):
-                    h.update(block)
-            out[path.name] = h.hexdigest()
-    return out
+class StoreError(Exception):
+    """The result or asset store failed under an attempt: not the job's fault — retried."""
+
+
+def _lookup(assets: AssetStore, asset_id: str) -> Any:
+    """An asset's bytes; the store failing is a ``StoreError`` (retried), unlike an id that
+    is not there (``KeyError``: the scene's fault)."""
+    try:
+        return assets.lookup(asset_id)
+    except KeyError:
+        raise
+    except Exception as exc:
+        raise StoreError(objects.describe(exc)) from exc
 
 
 def run_attempt(
@@ -70,15 +72,22 @@ def run_attempt(
             cancelled=cancelled,
             png_compression=png_compression,
             encode_threads=encode_threads,
-            assets=assets.lookup,
+            assets=lambda asset_id: _lookup(assets, asset_id),
         )
-        report["files"] = digests(tmp)
+        try:
+            attempt, manifest = results.publish(tmp, job_id)
+        except Exception as exc:
+            raise StoreError(objects.describe(exc)) from exc
+        report["attempt"] = attempt  # downloads read this attempt's prefix (DESIGN §20)
+        report["files"] = {name: m["sha256"] for name, m in manifest.items()}
         # what the job stores: the stored-bytes quota counts it (DESIGN §18)
-        report["bytes"] = sum(p.stat().st_size for p in tmp.iterdir() if p.is_file())
-        results.publish(tmp, job_id)
+        report["bytes"] = sum(int(m["size"]) for m in manifest.values())
         return Outcome(JobStatus.succeeded, report=report)
     except reraise:
         raise
+    except StoreError as exc:
+        log.warning("store failed under an attempt: %s", exc, extra={"job_id": job_id})
+        return Outcome(JobStatus.queued, error={"kind": "store", "message": str(exc)})
     except RenderCancelledError:
         return Outcome(JobStatus.cancelled)
     except SceneError as exc:

@@ -58,8 +58,15 @@ class JobRow:
 
     @property
     def digests(self) -> dict[str, str]:
-        """The files its render wrote, each with its sha256 (from its report; none yet)."""
+        """The files its render wrote, each with its sha256: the manifest its attempt
+        published (DESIGN §20), as its report records it; none yet."""
         return dict((self.report or {}).get("files") or {})
+
+    @property
+    def attempt(self) -> str:
+        """The attempt whose prefix holds its files ("": a job from before attempts had
+        prefixes, its files directly in its directory)."""
+        return str((self.report or {}).get("attempt") or "")
 
 
 @dataclass(frozen=True)

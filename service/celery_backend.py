@@ -17,6 +17,7 @@ instead of looping. Delivery is at least once:
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import socket
@@ -40,6 +41,7 @@ from service.redis_store import RedisJobStore
 from service.results import ResultStore
 from service.retention import expire
 from service.settings import Settings
+from service.stores import Stores
 
 log = logging.getLogger("texgen.celery")
 QUEUE = "texgen"
@@ -91,7 +93,7 @@ def _results() -> ResultStore:
     results = _state.get("results")
     if results is None:
         s = _settings()
-        results = _state["results"] = ResultStore(s.results_location)
+        results = _state["results"] = ResultStore(s.results_location, s.s3_endpoint_url)
     return results
 
 
@@ -99,7 +101,7 @@ def _assets() -> AssetStore:
     assets = _state.get("assets")
     if assets is None:
         s = _settings()
-        assets = _state["assets"] = AssetStore(s.assets_path)
+        assets = _state["assets"] = AssetStore(s.assets_location, s.s3_endpoint_url)
     return assets
 
 
@@ -249,6 +251,14 @@ def _attempt(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRo
             return "failed"
         send(task.app, store, job_id)
         return "requeued"
+    if outcome.status == JobStatus.queued:  # the store failed under the attempt (DESIGN §20)
+        reason = (outcome.error or {}).get("message", "the store failed")
+        if retry_or_fail(
+            store, job_id, claimed.attempts, settings.max_attempts, kind="store", reason=reason
+        ):
+            return "failed"
+        send(task.app, store, job_id)
+        return "requeued"
     settle(store, _results(), job_id, outcome.status, report=outcome.report, error=outcome.error)
     return outcome.status.value
 
@@ -264,6 +274,21 @@ def send_ticket(app: Celery) -> None:
     app.send_task("texgen.render", args=["*"], task_id=f"ticket.{uuid.uuid4().hex}", queue=QUEUE)
 
 
+UNREADY = "texgen:unready:"  # + worker name: why it takes no jobs yet (DESIGN §20)
+
+
+def wait_for_stores(settings: Settings, store: RedisJobStore, name: str) -> None:
+    """Take no job before the result and asset stores answer: until then, say why in Redis
+    (``/readyz`` lists it for every API process), and check again every 5 s."""
+    stores = Stores.of(settings)
+    key = UNREADY + name
+    while (wrong := stores.check()) is not None:
+        logs.log(log, logging.ERROR, "worker not ready", error=wrong)
+        store.r.set(key, json.dumps({"pid": os.getpid(), "error": wrong}), ex=15)
+        time.sleep(5.0)
+    store.r.delete(key)  # each prefork child makes stores of its own (s3fs is not fork-safe)
+
+
 def run_worker(
     settings: Settings, concurrency: int, device_index: int | None, loglevel: str
 ) -> int:
@@ -274,6 +299,7 @@ def run_worker(
     _state["settings"] = settings
     app = make_app(settings)
     name = f"texgen-{socket.gethostname()}-{os.getpid()}@%h"
+    wait_for_stores(settings, RedisJobStore(settings.broker or ""), name)
     app.worker_main(
         [
             "worker",
@@ -348,10 +374,27 @@ class CeleryQueue:
         threading.Thread(target=later, daemon=True).start()
 
     def ready(self) -> bool:
-        return any(w.state in ("idle", "busy") for w in self.workers())
+        return any(w.state in ("idle", "busy") for w in self.seen)
 
     def workers(self) -> list[Worker]:
-        return list(self.seen)
+        """The workers Celery sees, and those that take no job yet, with the reason."""
+        unready: list[Worker] = []
+        for key in self.store.r.scan_iter(f"{UNREADY}*", count=100):
+            raw = self.store.r.get(key)
+            if raw:
+                info = json.loads(raw)
+                unready.append(
+                    Worker(
+                        index=len(self.seen) + len(unready),
+                        pid=info.get("pid"),
+                        state="starting",
+                        gl_renderer=key.removeprefix(UNREADY),
+                        job=None,
+                        restarts=0,
+                        error=info.get("error"),
+                    )
+                )
+        return [*self.seen, *unready]
 
     def depth(self) -> int:
         return self.store.queued()
@@ -408,4 +451,4 @@ class CeleryQueue:
                 send(self.app, self.store, job_id)
         if now - _state.get("cleaned", 0.0) > self.settings.cleanup_interval_s:
             _state["cleaned"] = now
-            expire(self.store, self.results, self.settings.retention_s)
+            expire(self.store, self.results, self.settings.retention_s, self.settings.stale_s())

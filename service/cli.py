@@ -29,6 +29,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         overrides["broker"] = args.broker
     if args.auth is not None:
         overrides["auth"] = args.auth
+    overrides.update(_store_options(args))
     settings = Settings(**overrides, host=args.host)
     logs.setup(args.log_level.upper())
     uvicorn.run(
@@ -52,12 +53,23 @@ def cmd_worker(args: argparse.Namespace) -> int:
         overrides["broker"] = args.broker
     if args.data_dir is not None:
         overrides["data_dir"] = Path(args.data_dir)
+    overrides.update(_store_options(args))
     settings = Settings(**overrides)
     if not settings.broker:
         print("error: texgen worker needs --broker redis://… (or TEXGEN_BROKER)", file=sys.stderr)
         return 2
     logs.setup(args.log_level.upper())
     return run_worker(settings, args.concurrency, args.device_index, args.log_level)
+
+
+def _store_options(args: argparse.Namespace) -> dict[str, Any]:
+    """--result-store and --asset-store: a directory or s3://bucket/prefix (DESIGN §20)."""
+    out: dict[str, Any] = {}
+    if args.result_store is not None:
+        out["result_store"] = args.result_store
+    if args.asset_store is not None:
+        out["asset_store"] = args.asset_store
+    return out
 
 
 def _key_store(args: argparse.Namespace) -> Any:
@@ -255,9 +267,19 @@ def parser() -> argparse.ArgumentParser:
     w.add_argument("--broker", default=None, help="redis://… (or TEXGEN_BROKER)")
     w.add_argument("--concurrency", type=int, default=1, help="prefork children (GL contexts)")
     w.add_argument("--device-index", type=int, default=None, help="EGL device (GPU) index")
-    w.add_argument("--data-dir", default=None, help="shared results and assets directory")
+    w.add_argument("--data-dir", default=None, help="scratch (and results/assets by default)")
     w.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
     w.set_defaults(func=cmd_worker)
+    for each in (s, w):
+        each.add_argument(
+            "--result-store",
+            default=None,
+            help="results: a directory or s3://bucket/prefix (TEXGEN_RESULT_STORE); endpoint"
+            " TEXGEN_S3_ENDPOINT_URL, credentials the AWS variables",
+        )
+        each.add_argument(
+            "--asset-store", default=None, help="assets: a directory or s3://bucket/prefix"
+        )
     m = sub.add_parser("submit", help="submit a scene to a server, follow it, download results")
     m.add_argument("scene", help="scene JSON file, or - for standard input")
     m.add_argument("--server", default="http://127.0.0.1:8000")

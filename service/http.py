@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from typing import Annotated, Any, TypeVar
 
 from fastapi import Query, Request, Response
-from fastapi.responses import FileResponse, StreamingResponse
+from fastapi.responses import FileResponse, RedirectResponse, StreamingResponse
 from pydantic import BaseModel, ValidationError
 from starlette.concurrency import run_in_threadpool
 
@@ -202,14 +202,30 @@ def file_response(
         inm = request.headers.get("if-none-match")
         if inm and _matches(inm, headers["ETag"]):
             return Response(status_code=304, headers=headers)
-    path = results.local_path(row.files, name)
+    if name not in row.digests and row.attempt:  # only what the manifest lists (DESIGN §20)
+        raise ProblemError(404, f"job {row.id} has no {name}")
+    path = results.local_path(row.files, row.attempt, name)
     if path is not None:
         return FileResponse(path, media_type=media, filename=filename, headers=headers)
-    if results.local or not results.exists(row.files, name):
+    if results.local:
         raise ProblemError(404, f"job {row.id} has no {name}")
+    presign = services.settings.presign_s
+    if presign:
+        url = results.presigned(row.files, row.attempt, name, presign)
+        if url is not None:
+            return RedirectResponse(url, status_code=307, headers={"Cache-Control": "no-store"})
+    return streamed(lambda: results.open(row.files, row.attempt, name), media, headers)
+
+
+def streamed(opener: Any, media: str, headers: dict[str, str]) -> Response:
+    """A file of a bucket, streamed in 1 MiB blocks; 404 when it is not there."""
+    try:
+        f = opener()
+    except FileNotFoundError:
+        raise ProblemError(404, "no such file") from None
 
     def chunks() -> Iterator[bytes]:
-        with results.open(row.files, name) as f:
+        with f:
             while block := f.read(1 << 20):
                 yield block
 
@@ -234,6 +250,11 @@ def downloaded(media: dict[str, Any]) -> dict[int | str, dict[str, Any]]:
         304: {
             "description": "If-None-Match matched: the copy you have is current",
             "headers": ImmutableHeaders,
+        },
+        307: {
+            "description": "results in a bucket and TEXGEN_PRESIGN_S set: the file is at a URL"
+            " presigned for that many seconds",
+            "headers": {"Location": {"schema": {"type": "string"}}},
         },
         **problems(404, 409),
     }

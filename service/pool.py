@@ -261,6 +261,18 @@ class EmbeddedPool:
             self.store.progress(job.id, msg.done, msg.total)
             return
         status = JobStatus(msg.status)
+        if status == JobStatus.queued:  # the store failed under the attempt (DESIGN §20)
+            reason = (msg.error or {}).get("message", "the store failed")
+            attempts = (self.store.get(job.id) or job).attempts
+            if retry_or_fail(
+                self.store, job.id, attempts, self.settings.max_attempts, kind="store",
+                reason=reason,
+            ):  # fmt: skip
+                self.metrics.job_finished("failed")
+            logs.log(log, logging.WARNING, "job retried", job_id=job.id, reason=reason)
+            slot.job, slot.state, slot.cancel_at = None, "idle", None
+            slot.cancel.clear()
+            return
         settle(self.store, self.results, job.id, status, report=msg.report, error=msg.error)
         if status == JobStatus.succeeded:
             queued = (job.started_at - job.created_at) if job.started_at else None
@@ -342,4 +354,4 @@ class EmbeddedPool:
 
     def cleanup(self) -> None:
         """Delete jobs (and their results) finished longer ago than the retention period."""
-        expire(self.store, self.results, self.settings.retention_s)
+        expire(self.store, self.results, self.settings.retention_s, self.settings.stale_s())

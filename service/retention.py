@@ -15,8 +15,11 @@ from service.results import ResultStore
 log = logging.getLogger("texgen.retention")
 
 
-def expire(store: Store, results: ResultStore, retention_s: float) -> list[str]:
-    """Delete what is past retention; returns the jobs' ids."""
+def expire(
+    store: Store, results: ResultStore, retention_s: float, stale_s: float | None = None
+) -> list[str]:
+    """Delete what is past retention, and (with ``stale_s``) the attempts that died before
+    publishing, older than that (DESIGN §20); returns the jobs' ids."""
     before = time.time() - retention_s
     gone = store.expired(before)
     for job_id in gone:
@@ -24,4 +27,7 @@ def expire(store: Store, results: ResultStore, retention_s: float) -> list[str]:
         logs.log(log, logging.INFO, "job expired", job_id=job_id)
     for sweep_id in sweeps.expire(results, before):
         logs.log(log, logging.INFO, "sweep expired", sweep_id=sweep_id)
+    if stale_s is not None:
+        for prefix in results.clean(stale_s):
+            logs.log(log, logging.INFO, "dead attempt removed", prefix=prefix)
     return gone

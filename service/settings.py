@@ -67,9 +67,23 @@ class Settings(BaseSettings):
         None, description="redis://…: the distributed back-end (Celery); unset: embedded"
     )
     result_store: str | None = Field(
-        None, description="results: a directory or fsspec URL shared with the workers"
+        None,
+        description="results: a directory or s3://bucket/prefix (DESIGN §20), the same for"
+        " the API and every worker; default data_dir/results",
     )
-    asset_dir: Path | None = Field(None, description="assets: a directory shared with workers")
+    asset_store: str | None = Field(
+        None, description="assets: a directory or s3://bucket/prefix; default data_dir/assets"
+    )
+    asset_dir: Path | None = Field(None, description="assets: a directory (asset_store's old name)")
+    s3_endpoint_url: str | None = Field(
+        None, description="the S3 API's endpoint (SeaweedFS, MinIO…); unset: AWS"
+    )
+    presign_s: int | None = Field(
+        None,
+        ge=1,
+        le=7 * 86400,
+        description="downloads from a bucket answer 307 to a URL presigned for this long",
+    )
     visibility_timeout_s: float | None = Field(
         None, gt=0, description="broker redelivery of an unacked job; default time limit + 60"
     )
@@ -110,9 +124,9 @@ class Settings(BaseSettings):
 
     @computed_field  # type: ignore[prop-decorator]
     @property
-    def assets_path(self) -> Path:
-        """Where assets go: ``asset_dir``, or ``data_dir/assets``."""
-        return self.asset_dir or self.data_dir / "assets"
+    def assets_location(self) -> str:
+        """Where assets go: ``asset_store``, ``asset_dir``, or ``data_dir/assets``."""
+        return self.asset_store or str(self.asset_dir or self.data_dir / "assets")
 
     @computed_field  # type: ignore[prop-decorator]
     @property
@@ -125,6 +139,11 @@ class Settings(BaseSettings):
     def jobs_db(self) -> Path:
         """The embedded back-end's job table."""
         return self.data_dir / "jobs.sqlite"
+
+    def stale_s(self) -> float:
+        """An attempt's prefix without a manifest older than this is dead (no attempt runs
+        longer than its hard time limit); the cleaner removes it."""
+        return self.time_limit_s + 600.0
 
     def visibility(self) -> float:
         return self.visibility_timeout_s or self.time_limit_s + 60.0

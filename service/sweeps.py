@@ -149,7 +149,7 @@ def sheet_png(services: Services, record: dict[str, Any]) -> bytes:
     if status != "succeeded":
         raise ProblemError(409, f"sweep {record['id']} is {status}: the sheet needs every cell")
     frames = [
-        io.BytesIO(services.results.open(row.files, frame_name(0, "png")).read())
+        io.BytesIO(services.results.open(row.files, row.attempt, frame_name(0, "png")).read())
         for row in rows
         if row is not None
     ]

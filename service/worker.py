@@ -19,6 +19,7 @@ from multiprocessing.synchronize import Event as MPEvent
 
 from service.messages import Broken, Finished, Progress, Ready, RunJob, WorkerStart
 from service.settings import Settings
+from service.stores import Stores
 
 log = logging.getLogger("texgen.worker")
 
@@ -41,10 +42,10 @@ def die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
-def run_job(conn: Connection, cancel: MPEvent, job: RunJob, settings: Settings) -> None:
-    from service.assets import AssetStore
+def run_job(
+    conn: Connection, cancel: MPEvent, job: RunJob, settings: Settings, stores: Stores
+) -> None:
     from service.attempt import run_attempt
-    from service.results import ResultStore
 
     def progress(done: int, total: int) -> None:
         conn.send(Progress(job.id, done, total))
@@ -59,8 +60,8 @@ def run_job(conn: Connection, cancel: MPEvent, job: RunJob, settings: Settings) 
         settings.scratch_dir / f"{job.id}-{job.attempt}-{os.getpid()}",
         limits=settings.limits,
         png_compression=settings.png_compression,
-        results=ResultStore(settings.results_location),
-        assets=AssetStore(settings.assets_path),
+        results=stores.results,
+        assets=stores.assets,
         progress=progress,
         cancelled=cancel.is_set,
         encode_threads=settings.encoders_per_worker(),
@@ -87,8 +88,15 @@ def main(
         conn.send(Broken(f"{type(exc).__name__}: {exc}"))
         return
     # ready means able to run a job: the renderer's modules are imported now (a second on a
-    # small machine), not inside the first job's time limit
+    # small machine), not inside the first job's time limit, and the stores answer (DESIGN
+    # §20: a wrong secret or a missing bucket shows in /readyz instead of failing jobs)
     import renderer.render  # noqa: F401
+
+    stores = Stores.of(settings)
+    wrong = stores.check()
+    if wrong is not None:
+        conn.send(Broken(wrong))
+        return
 
     conn.send(Ready(os.getpid(), renderer_string(ctx)))
     logs.log(log, logging.INFO, "worker ready", worker=index, pid=os.getpid())
@@ -101,6 +109,6 @@ def main(
             return
         token = logs.job_id.set(msg.id)
         try:
-            run_job(conn, cancel, msg, settings)
+            run_job(conn, cancel, msg, settings, stores)
         finally:
             logs.job_id.reset(token)

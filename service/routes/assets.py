@@ -19,7 +19,7 @@ from service import quotas
 from service.assets import ASSET_MEDIA, MESH_MEDIA, OTHER_MEDIA, sniff_image
 from service.auth import Reader, Uploader
 from service.deps import Svc
-from service.http import BINARY, problems
+from service.http import BINARY, problems, streamed
 from service.problems import ProblemError
 
 router = APIRouter(prefix="/v1/assets", tags=["assets"])
@@ -125,8 +125,11 @@ async def upload(
         **problems(404),
     },
 )
-def download(asset_id: AssetId, services: Svc, who: Reader) -> FileResponse:
-    info, path = services.assets.info(asset_id), services.assets.path(asset_id)
-    if info is None or path is None or not services.store.owns_asset(who.tenant, asset_id):
+def download(asset_id: AssetId, services: Svc, who: Reader) -> Response:
+    info = services.assets.info(asset_id)
+    if info is None or not services.store.owns_asset(who.tenant, asset_id):
         raise ProblemError(404, f"no asset {asset_id}")
-    return FileResponse(path, media_type=info.media_type)
+    path = services.assets.local_path(asset_id)
+    if path is not None:
+        return FileResponse(path, media_type=info.media_type)
+    return streamed(lambda: services.assets.open(asset_id), info.media_type, {})

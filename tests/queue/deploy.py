@@ -73,10 +73,14 @@ class CeleryDeployment(Deployment):
         self.n_workers, self.concurrency = workers, concurrency
         self.workers: list[Worker] = []
         self.extra: list[Server] = []
+        self.worker_dirs = False
 
     def env(self) -> dict[str, str]:
+        """A worker's environment: its own data directory when ``worker_dirs`` (DESIGN §20:
+        with the stores in a bucket, the API and each worker share no disk)."""
         env = {f"TEXGEN_{k.upper()}": str(v) for k, v in self.settings.items()}
-        env["TEXGEN_DATA_DIR"] = str(self.root / "data")
+        n = len(self.workers)
+        env["TEXGEN_DATA_DIR"] = str(self.root / (f"worker{n}" if self.worker_dirs else "data"))
         env["TEXGEN_BROKER"] = self.redis.url
         return env
 
