@@ -150,6 +150,27 @@ def install(app: FastAPI) -> None:
     except ImportError:  # redis is only needed by the distributed back-end
         pass
 
+    async def _store_away(request: Request, exc: Exception) -> JSONResponse:
+        from service.objects import describe
+
+        log.warning("result or asset store failed: %s", exc)
+        return problem_response(
+            503,
+            f"the result or asset store failed; retry ({describe(exc)})",
+            request,
+            headers={"Retry-After": "5"},
+        )
+
+    # a store (a bucket, DESIGN §20) that is away or refuses: the client may retry, a 503
+    app.add_exception_handler(OSError, _store_away)
+    try:
+        from botocore.exceptions import BotoCoreError, ClientError
+
+        app.add_exception_handler(BotoCoreError, _store_away)
+        app.add_exception_handler(ClientError, _store_away)
+    except ImportError:  # s3fs (and botocore) only matter for a bucket
+        pass
+
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
         log.exception("unhandled error")

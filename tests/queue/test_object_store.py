@@ -20,7 +20,7 @@ from tests.api.conftest import scene
 from tests.api.server import wait_for, wait_terminal
 from tests.queue.conftest import need_redis
 from tests.queue.deploy import CeleryDeployment, Deployment
-from tests.queue.test_conformance import SLOW, submit
+from tests.queue.test_conformance import SLOW, Deploy, submit
 
 pytestmark = pytest.mark.gl
 
@@ -158,31 +158,30 @@ def test_presigned_downloads(tmp_path: Path, s3: S3Server) -> None:
         srv.stop()
 
 
-def test_the_store_killed_mid_job(tmp_path: Path, s3: S3Server) -> None:
+def test_the_store_killed_mid_job(deploy: Deploy, s3: S3Server) -> None:
     """SIGKILL the store while a job renders: its attempt cannot publish, fails, is retried,
     and once the store is back the job succeeds with every frame; until then nothing of it can
-    be downloaded."""
-    d = Deployment(tmp_path, **bucket_settings(s3))
-    d.start()
-    try:
-        with d.client() as c:
-            job_id = submit(c, scene(frames={"count": 8, "fps": 8}), SLOW)  # 8 × 0.25 s
-            wait_for(lambda: c.get(f"/v1/jobs/{job_id}").json()["progress"]["frames_done"] >= 1)
-            s3.stop(hard=True)
+    be downloaded (both back-ends)."""
+    d = deploy(**bucket_settings(s3))
+    with d.client() as c:
+        job_id = submit(c, scene(frames={"count": 8, "fps": 8}), SLOW)  # 8 × 0.25 s
+        wait_for(lambda: c.get(f"/v1/jobs/{job_id}").json()["progress"]["frames_done"] >= 1)
+        s3.stop(hard=True)
 
-            # the first attempt could not publish: a second one runs (the store still away)
-            wait_for(lambda: c.get(f"/v1/jobs/{job_id}").json()["attempts"] >= 2, 120, 0.2)
-            assert c.get(f"/v1/jobs/{job_id}/frames/0.png").status_code == 409
-            s3.start()
-            job = wait_terminal(c, job_id, timeout=120)
-            assert job["status"] == "succeeded", job
-            assert job["attempts"] >= 2
-            magic = {"png": b"\x89PNG", "exr": b"\x76\x2f\x31\x01"}
-            for url in job["links"]["frames"]:
-                assert c.get(url).content.startswith(magic[url.rsplit(".", 1)[1]]), url
-            assert len(job["links"]["frames"]) == 8 * 2  # png and exr
-    finally:
-        d.stop()
+        # the first attempt could not publish: a second one runs (the store still away)
+        wait_for(lambda: c.get(f"/v1/jobs/{job_id}").json()["attempts"] >= 2, 120, 0.2)
+        assert c.get(f"/v1/jobs/{job_id}/frames/0.png").status_code == 409
+        # the API answers 503 (retry), never a 500, while the store is away
+        r = c.post("/v1/assets", content=png_bytes(), headers={"content-type": "image/png"})
+        assert r.status_code == 503 and r.headers["retry-after"], r.text
+        s3.start()
+        job = wait_terminal(c, job_id, timeout=120)
+        assert job["status"] == "succeeded", job
+        assert job["attempts"] >= 2
+        magic = {"png": b"\x89PNG", "exr": b"\x76\x2f\x31\x01"}
+        for url in job["links"]["frames"]:
+            assert c.get(url).content.startswith(magic[url.rsplit(".", 1)[1]]), url
+        assert len(job["links"]["frames"]) == 8 * 2  # png and exr
 
 
 @pytest.mark.parametrize("backend", ["embedded", "celery"])
