@@ -141,7 +141,11 @@ def cmd_submit(args: argparse.Namespace) -> int:
     key = args.key or os.environ.get("TEXGEN_KEY")
     headers = {"authorization": f"Bearer {key}"} if key else {}
     timeout = httpx.Timeout(30.0, read=None)
-    with httpx.Client(base_url=args.server, timeout=timeout, headers=headers) as client:
+    # downloads may answer 307 to a presigned URL (DESIGN §20); httpx drops the key on
+    # a redirect to another origin
+    with httpx.Client(
+        base_url=args.server, timeout=timeout, headers=headers, follow_redirects=True
+    ) as client:
         r = client.post("/v1/jobs", content=text, headers={"content-type": "application/json"})
         if r.status_code >= 400:
             _print_problem(r)

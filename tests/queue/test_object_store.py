@@ -6,7 +6,10 @@ secret that keeps workers from taking jobs — with the reason in /readyz."""
 from __future__ import annotations
 
 import io
+import json
 import os
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -154,6 +157,14 @@ def test_presigned_downloads(tmp_path: Path, s3: S3Server) -> None:
             url = r.headers["location"]
             assert url.startswith(s3.endpoint) and "Signature=" in url
             assert httpx.get(url).content.startswith(b"\x89PNG")  # no credentials sent
+        doc = tmp_path / "scene.json"
+        doc.write_text(json.dumps(scene(base_color=[1, 0.5, 0.5, 1])))
+        out = tmp_path / "out"
+        cmd = [sys.executable, "-m", "service.cli", "submit", str(doc), "--server", srv.url,
+               "-o", str(out), "-q"]  # fmt: skip
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        assert (out / "frame_0000.png").read_bytes().startswith(b"\x89PNG")  # through the 307
     finally:
         srv.stop()
 
