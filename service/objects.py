@@ -1,7 +1,7 @@
 """Where results and assets live (DESIGN §20): a local directory or an S3-compatible bucket,
 through fsspec (s3fs for ``s3://bucket/prefix``). The endpoint is ``TEXGEN_S3_ENDPOINT_URL``
 (unset: AWS), credentials the standard AWS variables (``AWS_ACCESS_KEY_ID``,
-``AWS_SECRET_ACCESS_KEY``, ``AWS_DEFAULT_REGION``, or a profile), read by botocore.
+``AWS_SECRET_ACCESS_KEY``, ``AWS_REGION`` or ``AWS_DEFAULT_REGION``, or a profile).
 
 Listings are never cached (``use_listings_cache=False``) and every store has its own
 filesystem object (``skip_instance_cache``): several processes write the same bucket, and a
@@ -25,9 +25,15 @@ def filesystem(url: str, endpoint: str | None = None) -> tuple[Any, str]:
     opts: dict[str, Any] = {}
     if url.startswith("s3://"):
         opts = {"skip_instance_cache": True, "use_listings_cache": False}
+        client: dict[str, Any] = {}
+        region = os.environ.get("AWS_REGION") or os.environ.get("AWS_DEFAULT_REGION")
+        if region:  # DESIGN §20 names AWS_REGION; botocore itself reads AWS_DEFAULT_REGION
+            client["region_name"] = region
         if endpoint:
-            opts["client_kwargs"] = {"endpoint_url": endpoint}
+            client["endpoint_url"] = endpoint
             opts["config_kwargs"] = {"s3": {"addressing_style": "path"}}
+        if client:
+            opts["client_kwargs"] = client
     fs, root = fsspec.core.url_to_fs(url, **opts)
     return fs, str(root).rstrip("/")
 

@@ -232,7 +232,7 @@ class S3Server:
             "TEXGEN_S3_ENDPOINT_URL": self.endpoint,
             "AWS_ACCESS_KEY_ID": self.ACCESS_KEY,
             "AWS_SECRET_ACCESS_KEY": secret or self.secret,
-            "AWS_DEFAULT_REGION": "us-east-1",
+            "AWS_REGION": "us-east-1",
         }
 
     def start(self) -> S3Server:
