@@ -67,9 +67,8 @@ class AssetStore:
             format=fmt,
             kind="mesh" if fmt else "image" if media_type in IMAGE_MEDIA else "other",
         )
-        known = self.info(asset_id)
-        if known is not None:
-            return known, False
+        if self.info(asset_id) is not None:  # the bytes are here; the answer is the caller's
+            return asset, False
         path = self._path(asset_id)
         sidecar = asset.model_dump_json().encode()
         if self.local:
@@ -103,6 +102,14 @@ class AssetStore:
     def open(self, asset_id: str) -> IO[bytes]:
         f: IO[bytes] = self.fs.open(self._path(asset_id), "rb")
         return f
+
+    def remove(self, asset_id: str) -> None:
+        """The bytes, once no tenant has them: the sidecar first (then it is no asset)."""
+        for path in (self._path(asset_id) + ".json", self._path(asset_id)):
+            try:
+                self.fs.rm_file(path)
+            except FileNotFoundError:
+                pass
 
     def lookup(self, asset_id: str) -> AssetData:
         """The renderer's ``AssetLookup``: raises ``KeyError`` for an unknown id."""

@@ -13,6 +13,7 @@ import logging
 import time
 from typing import Any
 
+from starlette.concurrency import run_in_threadpool
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from service import logs
@@ -26,6 +27,7 @@ ACTIONS = {
     ("POST", "/v1/render"): "render",
     ("POST", "/v1/sweeps"): "sweep.create",
     ("POST", "/v1/assets"): "asset.upload",
+    ("DELETE", "/v1/assets/{asset_id}"): "asset.delete",
     ("POST", "/v1/keys"): "key.create",
     ("DELETE", "/v1/keys/{key_id}"): "key.revoke",
     ("PUT", "/v1/tenants/{tenant}/quota"): "quota.set",
@@ -72,6 +74,6 @@ class Audit:
                 }
                 logs.log(log, logging.INFO, "audit", **entry)
                 try:
-                    self.record(entry)
+                    await run_in_threadpool(self.record, entry)
                 except Exception:  # the store is away: the log line above still has it
                     log.exception("audit record not stored")

@@ -85,6 +85,26 @@ class KeyRow:
         return self.revoked_at is None and (self.expires_at is None or now < self.expires_at)
 
 
+QUOTA_COLUMNS = ("running_jobs", "queued_jobs", "work_pixels_24h", "stored_bytes")
+
+
+JOB_CURSOR = r"^[0-9]{1,12}(\.[0-9]{1,20})?~[A-Za-z0-9_-]{1,64}$"
+"""A position in a job list: the last job's creation time and id (``1797521116.03~Ab_c``).
+Every string of this form is a position, so a cursor is never refused; a stale one just
+starts after that point."""
+AUDIT_CURSOR = r"^[0-9]{1,20}(-[0-9]{1,20})?$"
+"""A position in the audit: the last record's sequence number (SQLite) or stream id (Redis)."""
+
+
+def job_cursor(created_at: float, job_id: str) -> str:
+    return f"{created_at!r}~{job_id}"
+
+
+def parse_job_cursor(cursor: str) -> tuple[float, str]:
+    at, job_id = cursor.split("~", 1)
+    return float(at), job_id
+
+
 @dataclass(frozen=True)
 class TenantUsage:
     """What a tenant holds in the job store now: its active jobs and its results' bytes."""
@@ -131,6 +151,7 @@ class Store(Protocol):
         labels: dict[str, str] | None = None,
     ) -> tuple[JobRow, bool]: ...
     def get(self, job_id: str) -> JobRow | None: ...
+    def has_result(self, result_key: str) -> bool: ...
     def tenant_jobs(
         self,
         tenant: str,
@@ -171,8 +192,9 @@ class Store(Protocol):
     def audit_page(
         self, tenant: str | None, limit: int, cursor: str | None
     ) -> tuple[list[dict[str, Any]], str | None]: ...
-    def own_asset(self, tenant: str, asset_id: str, size: int, at: float) -> bool: ...
-    def owns_asset(self, tenant: str, asset_id: str) -> bool: ...
+    def own_asset(self, tenant: str, asset: dict[str, Any], at: float) -> bool: ...
+    def tenant_asset(self, tenant: str, asset_id: str) -> dict[str, Any] | None: ...
+    def disown_asset(self, tenant: str, asset_id: str) -> int | None: ...
     def asset_bytes(self, tenant: str) -> int: ...
     def add_work(self, tenant: str, pixels: int, at: float) -> None: ...
     def work_since(self, tenant: str, since: float) -> list[tuple[float, int]]: ...

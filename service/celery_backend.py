@@ -140,7 +140,16 @@ def _render_task(self: Any, job_id: str) -> str:
     task_id = str(self.request.id or job_id)
     ran = store.r.get(f"texgen:ticket:{task_id}")
     row = store.get(ran) if ran else None
-    if row is not None and row.status == JobStatus.running:
+    if (
+        row is not None
+        and row.status == JobStatus.running
+        and store.field(row.id, "task")
+        in (
+            task_id,
+            None,
+            "",
+        )
+    ):  # still this ticket's job (not requeued by the reaper and claimed by another)
         return _redelivered(self, store, settings, row, task_id)
     for _ in range(16):  # another worker may claim the pick first: pick again
         pick = store.next_fair()
@@ -340,6 +349,8 @@ class CeleryQueue:
 
     def start(self) -> None:
         self.store.publish_defaults(self.settings.quota_running_jobs)
+        if n := self.store.backfill_tenants():
+            logs.log(log, logging.INFO, "jobs from before tenants made local's", jobs=n)
         for target in (self._reap_loop, self._inspect_loop):
             t = threading.Thread(target=target, daemon=True, name=target.__name__)
             t.start()
@@ -444,11 +455,17 @@ class CeleryQueue:
                     self.store.finish(job_id, JobStatus.cancelled)
                 elif self.store.requeue(job_id, "its worker stopped sending heartbeats"):
                     send(self.app, self.store, job_id)
-        for job_id in self.store.ids("queued"):
+        queued = self.store.ids("queued")
+        for job_id in queued:
             sends = int(self.store.field(job_id, "sends") or 0)
             created = float(self.store.field(job_id, "created_at") or now)
             if sends == 0 and now - created > 5.0:
                 send(self.app, self.store, job_id)
+        # jobs wait but no ticket does (each was spent on a tenant then at its running quota,
+        # or a job ended where no ticket follows — cancelled, revoked, a quota raised): one
+        # spare ticket, so a free worker picks again; more are sent as jobs finish
+        if queued and not self.store.r.llen(QUEUE):
+            send_ticket(self.app)
         if now - _state.get("cleaned", 0.0) > self.settings.cleanup_interval_s:
             _state["cleaned"] = now
             expire(self.store, self.results, self.settings.retention_s, self.settings.stale_s())

@@ -92,6 +92,16 @@ def _key_store(args: argparse.Namespace) -> Any:
     return JobStore(settings.jobs_db)
 
 
+def _audit(store: Any, tenant: str, action: str, key_id: str, status: int) -> None:
+    """The audit record of a key change made here (DESIGN §18): no caller key, no request."""
+    import time
+
+    store.audit(
+        {"time": time.time(), "tenant": tenant, "key_id": None, "action": action,
+         "resource": f"key:{key_id}", "status": status, "request_id": None}
+    )  # fmt: skip
+
+
 def cmd_keys(args: argparse.Namespace) -> int:
     """``texgen keys create | list | revoke``: the same keys as POST/GET/DELETE /v1/keys."""
     import time
@@ -116,14 +126,17 @@ def cmd_keys(args: argparse.Namespace) -> int:
                 return 2
             row, key = new_key(body.tenant, list(body.scopes), body.expires_days)
             store.add_key(row)
+            _audit(store, row.tenant, "key.create", row.id, 201)
             print(key_created(row, key).model_dump_json())
         elif args.action == "list":
             for row in store.list_keys(args.tenant):
                 print(key_info(row).model_dump_json())
         else:
-            if store.revoke_key(args.id, time.time()) is None:
+            revoked = store.revoke_key(args.id, time.time())
+            if revoked is None:
                 print(f"error: no key {args.id}", file=sys.stderr)
                 return 1
+            _audit(store, revoked.tenant, "key.revoke", revoked.id, 204)
             print(key_info(store.get_key(args.id)).model_dump_json())
     finally:
         store.close()

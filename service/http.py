@@ -56,7 +56,8 @@ def check_scene(
             message=f"{where}no asset {asset_id}: upload it to /v1/assets first",
         )
         for ptr, asset_id in scene.asset_refs()
-        if services.assets.info(asset_id) is None or not services.store.owns_asset(tenant, asset_id)
+        if services.store.tenant_asset(tenant, asset_id) is None
+        or services.assets.info(asset_id) is None
     ]
     if missing:
         raise ProblemError(422, "the scene names assets that do not exist", errors=missing)
@@ -174,6 +175,7 @@ def use_cache(cache: bool, request: Request) -> bool:
 
 
 IMMUTABLE = "public, max-age=31536000, immutable"
+PRIVATE = "private, max-age=31536000, immutable"  # with keys (DESIGN §18): this client only
 
 
 def _matches(if_none_match: str, etag: str) -> bool:
@@ -196,7 +198,11 @@ def file_response(
     if OCTET in accept and media not in accept:  # the generic binary type, when asked for
         media = OCTET
     digest = row.digests.get(name)
-    headers = {"Cache-Control": IMMUTABLE}
+    # with keys a download is the tenant's: no shared cache (a proxy, a CDN) may keep it
+    keyed = services.settings.auth_mode == "keys"
+    headers = {"Cache-Control": PRIVATE if keyed else IMMUTABLE}
+    if keyed:
+        headers["Vary"] = "Authorization"
     if digest:
         headers["ETag"] = f'"{digest}"'
         inm = request.headers.get("if-none-match")

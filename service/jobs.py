@@ -91,8 +91,12 @@ def submit(
     quota: ProblemError | None = None
     try:
         quotas.check_submit(services, tenant, pixels)
-    except ProblemError as exc:  # a cache hit or a replay needs no quota: known after create
-        quota = exc
+    except ProblemError as exc:
+        # over a quota, only a cache hit goes on (it takes no work and no queue room): no
+        # job is made that a worker could claim before it is refused
+        if not (use_cache and services.store.has_result(key)):
+            raise
+        quota = exc  # ... unless its source went in between: then refused after create
     full = services.store.queued() >= services.settings.queue_capacity
     try:
         row, created = services.store.create(use_cache=use_cache, **fields)

@@ -151,14 +151,11 @@ def install(app: FastAPI) -> None:
         pass
 
     async def _store_away(request: Request, exc: Exception) -> JSONResponse:
-        from service.objects import describe
-
-        log.warning("result or asset store failed: %s", exc)
+        if isinstance(exc, FileNotFoundError):  # a file gone between a check and a read
+            return problem_response(404, "no such file", request)
+        log.warning("result or asset store failed: %s", exc)  # the detail: in the log only
         return problem_response(
-            503,
-            f"the result or asset store failed; retry ({describe(exc)})",
-            request,
-            headers={"Retry-After": "5"},
+            503, "the result or asset store failed; retry", request, headers={"Retry-After": "5"}
         )
 
     # a store (a bucket, DESIGN §20) that is away or refuses: the client may retry, a 503

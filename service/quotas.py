@@ -75,7 +75,7 @@ def check_submit(services: Services, tenant: str, pixels: int) -> None:
             raise exceeded(
                 "stored_bytes",
                 f"tenant {tenant} stores {stored} bytes, its quota is {cap.stored_bytes}:"
-                " delete jobs or assets",
+                " delete jobs (DELETE /v1/jobs/{id}) or assets (DELETE /v1/assets/{id})",
             )
     if cap.work_pixels_24h is not None:
         _check_work(services, tenant, pixels, cap.work_pixels_24h, now)

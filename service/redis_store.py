@@ -26,9 +26,10 @@ from service.backend import (
     JobRow,
     TenantUsage,
     cached_report,
+    job_cursor,
+    parse_job_cursor,
 )
 from service.tenant_redis import RedisTenants
-from service.tenant_sql import job_cursor, parse_job_cursor
 
 P = "texgen"
 
@@ -322,6 +323,31 @@ class RedisJobStore(RedisTenants):
 
         ok: bool = self.r.transaction(tx, skey, value_from_callable=True)
         return ok
+
+    def has_result(self, result_key: str) -> bool:
+        return bool(self.r.scard(_k("result", result_key)))
+
+    def backfill_tenants(self) -> int:
+        """Jobs stored before tenants existed (no ``tenant`` field) become tenant ``local``'s,
+        in its sets, so fair share, quotas and the job list see them; returns how many."""
+        done = 0
+        for status in ("queued", "running", "succeeded", "failed", "cancelled"):
+            for job_id in self.r.smembers(_k("status", status)):
+                key = _k("job", job_id)
+                if self.r.hexists(key, "tenant") or not self.r.exists(key):
+                    continue
+                created = float(self.r.hget(key, "created_at") or 0.0)
+                pipe = self.r.pipeline(transaction=True)
+                pipe.hset(key, mapping={"tenant": "local", "labels": "{}"})
+                pipe.sadd(_k("tenants"), "local")
+                pipe.zadd(_k("tjobs", "local"), {job_id: created})
+                if status == "queued":
+                    pipe.zadd(_k("tqueued", "local"), {job_id: created})
+                if status == "running":
+                    pipe.sadd(_k("trunning", "local"), job_id)
+                pipe.execute()
+                done += 1
+        return done
 
     def get(self, job_id: str) -> JobRow | None:
         h = self.r.hgetall(_k("job", job_id))

@@ -27,6 +27,7 @@ from typing import IO, Any
 from service import objects
 
 MANIFEST = "manifest.json"
+SWEEPS = "sweeps"  # the sweep records' folder (job ids are 16 characters: no job has this name)
 
 
 def manifest_of(directory: Path) -> dict[str, dict[str, Any]]:
@@ -137,7 +138,7 @@ class ResultStore:
             return []
         for job_dir in jobs:
             job_dir = str(job_dir).rstrip("/")
-            if job_dir.rsplit("/", 1)[-1] in ("sweeps",) or not self.fs.isdir(job_dir):
+            if job_dir.rsplit("/", 1)[-1] == SWEEPS or not self.fs.isdir(job_dir):
                 continue
             for entry in self.fs.ls(job_dir, detail=True):
                 if entry["type"] != "directory":

@@ -24,10 +24,12 @@ from service.backend import (
     JobRow,
     TenantUsage,
     cached_report,
+    job_cursor,
+    parse_job_cursor,
     retry_or_fail,
 )
 from service.notify import Notifier
-from service.tenant_sql import TenantTables, job_cursor, parse_job_cursor
+from service.tenant_sql import TenantTables
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -250,6 +252,11 @@ class JobStore(TenantTables):
              json.dumps(cached_report(source.report, frames_total)), job_id),
         )  # fmt: skip
         self._event(db, job_id, "succeeded", status="succeeded", cached_from=source.id)
+
+    def has_result(self, result_key: str) -> bool:
+        """Whether a succeeded job has this result key (a submit would be a cache hit)."""
+        with self.lock:
+            return self._cache_source(self.db, result_key) is not None
 
     def get(self, job_id: str) -> JobRow | None:
         with self.lock:

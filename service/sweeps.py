@@ -17,9 +17,9 @@ from service import jobs
 from service.deps import Services
 from service.problems import ProblemError, invalid
 from service.resources import iso, to_job
-from service.results import ResultStore
+from service.results import SWEEPS, ResultStore
 
-FOLDER = "sweeps"  # job ids are 16 characters of base64url: no job directory has this name
+FOLDER = SWEEPS
 
 
 def sweep_path(sweep_id: str) -> str:
@@ -62,7 +62,12 @@ def create(
         "columns": len(request.vary[-1].values),
         "cells": cells,
     }
-    save(services.results, record)
+    try:
+        save(services.results, record)
+    except Exception:  # the store failed: no sweep, so no cells either (the client retries)
+        for made in cells:
+            jobs.remove(services.store, services.results, made["job"])
+        raise
     return record
 
 

@@ -4,7 +4,8 @@ as ``tenant_sql.TenantTables``: every API process reads the same keys, quotas an
 - a key: hash ``texgen:key:ID`` (+ sorted set ``texgen:keys`` by creation time);
 - a quota override: hash ``texgen:quota:TENANT`` (read by the fair-share script too);
 - the audit: stream ``texgen:audit`` (every tenant's) and ``texgen:audit:TENANT``;
-- assets a tenant uploaded: hash ``texgen:assets:TENANT`` (asset id → size);
+- assets a tenant uploaded: hash ``texgen:assets:TENANT`` (asset id → the asset as it
+  described it), and who has an asset's bytes: set ``texgen:asset-owners:ID``;
 - work asked for: sorted set ``texgen:work:TENANT`` by time (member ``time:nonce:pixels``)."""
 
 from __future__ import annotations
@@ -13,8 +14,7 @@ import json
 import secrets
 from typing import Any
 
-from service.backend import KeyRow
-from service.tenant_sql import QUOTA_COLUMNS
+from service.backend import QUOTA_COLUMNS, KeyRow
 
 AUDIT_MAX = 1_000_000  # entries kept per stream (approximately: XADD MAXLEN ~)
 
@@ -101,14 +101,27 @@ class RedisTenants:
 
     # ------------------------------------------------------------------ assets and work
 
-    def own_asset(self, tenant: str, asset_id: str, size: int, at: float) -> bool:
-        return bool(self.r.hsetnx(f"texgen:assets:{tenant}", asset_id, size))
+    def own_asset(self, tenant: str, asset: dict[str, Any], at: float) -> bool:
+        pipe = self.r.pipeline(transaction=True)
+        pipe.hsetnx(f"texgen:assets:{tenant}", asset["id"], json.dumps(asset))
+        pipe.sadd(f"texgen:asset-owners:{asset['id']}", tenant)
+        new, _ = pipe.execute()
+        return bool(new)
 
-    def owns_asset(self, tenant: str, asset_id: str) -> bool:
-        return bool(self.r.hexists(f"texgen:assets:{tenant}", asset_id))
+    def tenant_asset(self, tenant: str, asset_id: str) -> dict[str, Any] | None:
+        raw = self.r.hget(f"texgen:assets:{tenant}", asset_id)
+        return json.loads(raw) if raw else None
+
+    def disown_asset(self, tenant: str, asset_id: str) -> int | None:
+        pipe = self.r.pipeline(transaction=True)
+        pipe.hdel(f"texgen:assets:{tenant}", asset_id)
+        pipe.srem(f"texgen:asset-owners:{asset_id}", tenant)
+        pipe.scard(f"texgen:asset-owners:{asset_id}")
+        gone, _, left = pipe.execute()
+        return int(left) if gone else None
 
     def asset_bytes(self, tenant: str) -> int:
-        return sum(int(v) for v in self.r.hvals(f"texgen:assets:{tenant}"))
+        return sum(int(json.loads(v)["size"]) for v in self.r.hvals(f"texgen:assets:{tenant}"))
 
     def add_work(self, tenant: str, pixels: int, at: float) -> None:
         key = f"texgen:work:{tenant}"

@@ -12,7 +12,7 @@ import threading
 from contextlib import AbstractContextManager
 from typing import Any
 
-from service.backend import KeyRow
+from service.backend import QUOTA_COLUMNS, KeyRow
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS api_keys (
@@ -42,13 +42,15 @@ CREATE TABLE IF NOT EXISTS audit (
     request_id TEXT
 );
 CREATE INDEX IF NOT EXISTS audit_tenant ON audit (tenant, seq);
-CREATE TABLE IF NOT EXISTS asset_owners (
+CREATE TABLE IF NOT EXISTS asset_owners (  -- each tenant's own record of what it uploaded
     tenant TEXT NOT NULL,
     asset_id TEXT NOT NULL,
     size INTEGER NOT NULL,
     created_at REAL NOT NULL,
+    info TEXT NOT NULL,                  -- the asset as this tenant uploaded it (its media type)
     PRIMARY KEY (tenant, asset_id)
 );
+CREATE INDEX IF NOT EXISTS asset_owners_id ON asset_owners (asset_id);
 CREATE TABLE IF NOT EXISTS work (
     tenant TEXT NOT NULL,
     at REAL NOT NULL,
@@ -60,24 +62,6 @@ CREATE TABLE IF NOT EXISTS turns (  -- when each tenant's last job started (fair
     last_start REAL NOT NULL
 );
 """
-QUOTA_COLUMNS = ("running_jobs", "queued_jobs", "work_pixels_24h", "stored_bytes")
-
-
-JOB_CURSOR = r"^[0-9]{1,12}(\.[0-9]{1,20})?~[A-Za-z0-9_-]{1,64}$"
-"""A position in a job list: the last job's creation time and id (``1797521116.03~Ab_c``).
-Every string of this form is a position, so a cursor is never refused; a stale one just
-starts after that point."""
-AUDIT_CURSOR = r"^[0-9]{1,20}(-[0-9]{1,20})?$"
-"""A position in the audit: the last record's sequence number (SQLite) or stream id (Redis)."""
-
-
-def job_cursor(created_at: float, job_id: str) -> str:
-    return f"{created_at!r}~{job_id}"
-
-
-def parse_job_cursor(cursor: str) -> tuple[float, str]:
-    at, job_id = cursor.split("~", 1)
-    return float(at), job_id
 
 
 def _key(r: sqlite3.Row) -> KeyRow:
@@ -178,21 +162,38 @@ class TenantTables:
 
     # ------------------------------------------------------------------ assets and work
 
-    def own_asset(self, tenant: str, asset_id: str, size: int, at: float) -> bool:
-        """Record that ``tenant`` uploaded these bytes; False when it had already."""
+    def own_asset(self, tenant: str, asset: dict[str, Any], at: float) -> bool:
+        """Record that ``tenant`` uploaded these bytes, as it described them (``asset``: id,
+        size, media type, format, kind); False when it had already."""
         with self.tx() as db:
             cur = db.execute(
-                "INSERT OR IGNORE INTO asset_owners VALUES (?, ?, ?, ?)",
-                (tenant, asset_id, size, at),
+                "INSERT OR IGNORE INTO asset_owners VALUES (?, ?, ?, ?, ?)",
+                (tenant, asset["id"], asset["size"], at, json.dumps(asset)),
             )
         return bool(cur.rowcount)
 
-    def owns_asset(self, tenant: str, asset_id: str) -> bool:
+    def tenant_asset(self, tenant: str, asset_id: str) -> dict[str, Any] | None:
+        """The asset as ``tenant`` uploaded it, or None: it did not."""
         with self.lock:
             r = self.db.execute(
-                "SELECT 1 FROM asset_owners WHERE tenant = ? AND asset_id = ?", (tenant, asset_id)
+                "SELECT info FROM asset_owners WHERE tenant = ? AND asset_id = ?",
+                (tenant, asset_id),
             ).fetchone()
-        return r is not None
+        return json.loads(r[0]) if r else None
+
+    def disown_asset(self, tenant: str, asset_id: str) -> int | None:
+        """Forget ``tenant``'s upload; how many tenants still have the bytes (None: this one
+        had not uploaded them)."""
+        with self.tx() as db:
+            cur = db.execute(
+                "DELETE FROM asset_owners WHERE tenant = ? AND asset_id = ?", (tenant, asset_id)
+            )
+            if not cur.rowcount:
+                return None
+            left = db.execute(
+                "SELECT COUNT(*) FROM asset_owners WHERE asset_id = ?", (asset_id,)
+            ).fetchone()
+        return int(left[0])
 
     def asset_bytes(self, tenant: str) -> int:
         with self.lock:

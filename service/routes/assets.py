@@ -18,7 +18,7 @@ from schemas.mesh import MESH_FORMATS
 from service import quotas
 from service.assets import ASSET_MEDIA, MESH_MEDIA, OTHER_MEDIA, sniff_image
 from service.auth import Reader, Uploader
-from service.deps import Svc
+from service.deps import Services, Svc
 from service.http import BINARY, problems, streamed
 from service.problems import ProblemError
 
@@ -102,15 +102,25 @@ async def upload(
             errors=[ProblemDetail(pointer="", message="0 bytes")],
         )
     media = MESH_MEDIA[fmt] if fmt is not None else sniff_image(data) or OTHER_MEDIA
-    asset_id = hashlib.sha256(data).hexdigest()
-    if not services.store.owns_asset(who.tenant, asset_id):
-        quotas.check_upload(services, who.tenant, len(data))
-    # bytes are stored once for every tenant; what a tenant sees is its own uploads (§18)
-    asset, _ = await run_in_threadpool(services.assets.put, data, media_type=media, fmt=fmt)
-    new = services.store.own_asset(who.tenant, asset.id, asset.size, time.time())
+    asset, new = await run_in_threadpool(_store, services, who.tenant, data, media, fmt)
     response.status_code = 201 if new else 200
     response.headers["Location"] = f"/v1/assets/{asset.id}"
     return asset
+
+
+def _store(
+    services: Services, tenant: str, data: bytes, media: str, fmt: str | None
+) -> tuple[Asset, bool]:
+    """Bytes are stored once for every tenant; what a tenant sees is its own upload, as it
+    described it (§18): another tenant's media type, or that it stored the bytes, never."""
+    asset_id = hashlib.sha256(data).hexdigest()
+    mine = services.store.tenant_asset(tenant, asset_id)
+    if mine is not None:
+        return Asset.model_validate(mine), False
+    quotas.check_upload(services, tenant, len(data))
+    asset, _ = services.assets.put(data, media_type=media, fmt=fmt)
+    new = services.store.own_asset(tenant, asset.model_dump(mode="json"), time.time())
+    return asset, new
 
 
 @router.get(
@@ -126,10 +136,28 @@ async def upload(
     },
 )
 def download(asset_id: AssetId, services: Svc, who: Reader) -> Response:
-    info = services.assets.info(asset_id)
-    if info is None or not services.store.owns_asset(who.tenant, asset_id):
+    mine = services.store.tenant_asset(who.tenant, asset_id)
+    if mine is None or services.assets.info(asset_id) is None:
         raise ProblemError(404, f"no asset {asset_id}")
+    media = str(mine["media_type"])  # as this tenant uploaded it
     path = services.assets.local_path(asset_id)
     if path is not None:
-        return FileResponse(path, media_type=info.media_type)
-    return streamed(lambda: services.assets.open(asset_id), info.media_type, {})
+        return FileResponse(path, media_type=media)
+    return streamed(lambda: services.assets.open(asset_id), media, {})
+
+
+@router.delete(
+    "/{asset_id}",
+    status_code=204,
+    operation_id="delete_asset",
+    summary="Forget the caller's upload (its stored bytes count no more); the bytes go when no"
+    " tenant has them. A scene naming it is then a 422",
+    responses={204: {"description": "deleted"}, **problems(404)},
+)
+def delete(asset_id: AssetId, services: Svc, who: Uploader) -> Response:
+    left = services.store.disown_asset(who.tenant, asset_id)
+    if left is None:
+        raise ProblemError(404, f"no asset {asset_id}")
+    if left == 0:
+        services.assets.remove(asset_id)
+    return Response(status_code=204)

@@ -28,7 +28,10 @@ def healthz(services: Svc) -> dict[str, str]:
 )
 def readyz(services: Svc) -> JSONResponse:
     ready = services.pool.ready() and not services.pool.draining
-    body = Ready(ready=ready, draining=services.pool.draining, workers=services.pool.workers())
+    workers = services.pool.workers()
+    if services.settings.auth_mode == "keys":  # no key is asked here: no tenant's job ids
+        workers = [w.model_copy(update={"job": None}) for w in workers]
+    body = Ready(ready=ready, draining=services.pool.draining, workers=workers)
     return JSONResponse(body.model_dump(), status_code=200 if ready else 503)
 
 

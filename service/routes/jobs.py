@@ -19,7 +19,7 @@ from schemas.output import GLB, bake_name
 from schemas.tenants import JobPage
 from service import jobs
 from service.auth import Principal, Reader, Writer
-from service.backend import JobRow
+from service.backend import JOB_CURSOR, JobRow
 from service.deps import Services, Svc
 from service.http import (
     CacheQuery,
@@ -34,7 +34,6 @@ from service.http import (
 from service.jobs import remove, submit
 from service.problems import ProblemError
 from service.resources import has_mask, job_path, to_job
-from service.tenant_sql import JOB_CURSOR
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]

@@ -7,6 +7,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi import Path as PathParam
+from starlette.concurrency import run_in_threadpool
 
 from schemas.tenants import KEY_ID_PATTERN, TENANT_PATTERN, KeyCreate, KeyCreated, KeyInfo, KeyList
 from service.auth import Admin, new_key
@@ -58,7 +59,7 @@ def key_created(row: KeyRow, key: str) -> KeyCreated:
 async def create_key(request: Request, services: Svc, who: Admin) -> KeyCreated:
     body = await read_model(request, KeyCreate)
     row, key = new_key(body.tenant, list(body.scopes), body.expires_days)
-    services.store.add_key(row)
+    await run_in_threadpool(services.store.add_key, row)
     request.state.resource = f"key:{row.id}"
     return key_created(row, key)
 

@@ -3,19 +3,20 @@ tenant's limits) and /v1/audit (the state-changing calls; admin: any tenant's)."
 
 from __future__ import annotations
 
-import datetime as dt
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Request
 from fastapi import Path as PathParam
+from starlette.concurrency import run_in_threadpool
 
 from schemas.tenants import TENANT_PATTERN, AuditPage, AuditRecord, Quota, QuotaLimits
 from service import quotas
 from service.auth import Admin, Anyone
+from service.backend import AUDIT_CURSOR
 from service.deps import Services, Svc
 from service.http import json_body, problems, read_model
 from service.problems import ProblemError
-from service.tenant_sql import AUDIT_CURSOR
+from service.resources import iso
 
 router = APIRouter(prefix="/v1", tags=["tenants"])
 Tenant = Annotated[str, PathParam(pattern=TENANT_PATTERN, description="a tenant")]
@@ -49,20 +50,16 @@ def get_quota(services: Svc, who: Anyone) -> Quota:
 )
 async def set_quota(tenant: Tenant, request: Request, services: Svc, who: Admin) -> Quota:
     body = await read_model(request, QuotaLimits)
-    services.store.set_quota(tenant, body.model_dump())
-    return quota(services, tenant)
-
-
-def _iso(ts: float) -> str:
-    return dt.datetime.fromtimestamp(ts, dt.UTC).isoformat(timespec="milliseconds")
+    await run_in_threadpool(services.store.set_quota, tenant, body.model_dump())
+    return await run_in_threadpool(quota, services, tenant)
 
 
 @router.get(
     "/audit",
     response_model=AuditPage,
     operation_id="list_audit",
-    summary="State-changing calls, newest first: the caller's tenant's (admin: `tenant`, or"
-    " every tenant's without it)",
+    summary="State-changing calls, newest first: the caller's tenant's (scope jobs:read; admin:"
+    " `tenant`, or every tenant's without it)",
     responses=problems(403, 422),
 )
 def list_audit(
@@ -74,9 +71,11 @@ def list_audit(
         str | None, Query(pattern=AUDIT_CURSOR, description="`next_cursor` of the page before")
     ] = None,
 ) -> AuditPage:
+    if not who.admin and "jobs:read" not in who.scopes:
+        raise ProblemError(403, "this key lacks the scope 'jobs:read'")
     if tenant is not None and tenant != who.tenant and not who.admin:
         raise ProblemError(403, "another tenant's audit needs the scope 'admin'")
     scope = tenant if tenant is not None else (None if who.admin else who.tenant)
     items, nxt = services.store.audit_page(scope, limit, cursor)
-    records = [AuditRecord(**{**r, "time": _iso(r["time"])}) for r in items]
+    records = [AuditRecord(**{**r, "time": iso(r["time"])}) for r in items]
     return AuditPage(items=records, next_cursor=nxt)

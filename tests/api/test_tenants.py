@@ -267,6 +267,9 @@ def test_cache_is_per_tenant(keyed: Server, keys: dict[str, dict[str, Any]]) -> 
     with client(keyed, keys["a"]) as a, client(keyed, keys["b"]) as b:
         first = wait_terminal(a, a.post("/v1/jobs", json=doc).json()["id"])
         assert first["status"] == "succeeded"
+        frame = a.get(first["links"]["frames"][0])  # a tenant's file: no shared cache keeps it
+        assert frame.headers["cache-control"].startswith("private,")
+        assert frame.headers["vary"] == "Authorization"
         again = a.post("/v1/jobs", json=doc)
         assert again.status_code == 201 and again.json()["cached_from"] == first["id"]
         theirs = b.post("/v1/jobs", json=doc)
@@ -290,10 +293,22 @@ def test_assets_are_per_tenant(
         r = b.post("/v1/jobs", json=doc)
         assert r.status_code == 422
         assert [e["pointer"] for e in r.json()["errors"]] == ["/textures/grid/asset"]
-        up = b.post("/v1/assets", content=png_bytes(), headers={"content-type": "image/png"})
+        # b uploads the same bytes as a mesh: its own description comes back, never a's
+        up = b.post("/v1/assets", params={"format": "obj"}, content=png_bytes(),
+                    headers={"content-type": "application/octet-stream"})  # fmt: skip
         assert up.status_code == 201  # b's first upload of those bytes, stored once below
-        assert up.json()["id"] == asset
+        assert up.json()["id"] == asset and up.json()["kind"] == "mesh"
+        assert b.get(f"/v1/assets/{asset}").headers["content-type"] == "model/obj"
+        with client(keyed, keys["a"]) as a:
+            assert a.get(f"/v1/assets/{asset}").headers["content-type"] == "image/png"
         assert b.post("/v1/jobs", json=doc).status_code == 202
+        # b forgets its upload: gone for b (404, and 422 in a scene), still a's
+        assert b.delete(f"/v1/assets/{asset}").status_code == 204
+        assert b.delete(f"/v1/assets/{asset}").status_code == 404
+        assert b.get(f"/v1/assets/{asset}").status_code == 404
+        assert b.post("/v1/jobs", json=doc).status_code == 422
+        with client(keyed, keys["a"]) as a:
+            assert a.get(f"/v1/assets/{asset}").content == png_bytes()
         empty = b.post("/v1/assets", content=b"", headers={"content-type": "image/png"})
         assert empty.status_code == 422
 
@@ -471,18 +486,28 @@ def test_audit(keyed: Server, keys: dict[str, dict[str, Any]]) -> None:
             ("job.delete", 204, aud["id"]),
             ("job.cancel", items[2]["status"], aud["id"]),
             ("job.submit", 202, aud["id"]),
+            ("key.create", 201, None),  # texgen keys create: the reader's key, then aud's
+            ("key.create", 201, None),
         ]
         assert items[3]["resource"] == f"/v1/jobs/{job_id}" and items[3]["request_id"] == "rid-1"
+        assert [i["resource"] for i in items[4:]] == [f"key:{reader['id']}", f"key:{aud['id']}"]
         assert {i["tenant"] for i in items} == {"aud"}
-        first = c.get("/v1/audit", params={"limit": 3}).json()
-        rest = c.get("/v1/audit", params={"limit": 3, "cursor": first["next_cursor"]}).json()
+        first = c.get("/v1/audit", params={"limit": 4}).json()
+        rest = c.get("/v1/audit", params={"limit": 4, "cursor": first["next_cursor"]}).json()
         assert [i["action"] for i in first["items"] + rest["items"]] == [a for a, _, _ in got]
+        assert rest["next_cursor"] is None
         assert c.get("/v1/audit", params={"tenant": "a"}).status_code == 403
+    with client(keyed, create_key(store_of(keyed), "aud", "assets:write")) as up:
+        r = up.get("/v1/audit")  # reading the audit is reading
+        assert r.status_code == 403 and "jobs:read" in r.json()["detail"]
     with client(keyed, keys["admin"]) as admin:
         every = admin.get("/v1/audit", params={"limit": 500}).json()["items"]
         assert {"aud", "ops"} <= {i["tenant"] for i in every}
+        made = [i for i in every if i["action"] == "key.create" and i["key_id"] is None]
+        assert f"key:{aud['id']}" in {i["resource"] for i in made}  # texgen keys create
         theirs = admin.get("/v1/audit", params={"tenant": "aud"}).json()["items"]
-        assert len(theirs) == 4
+        # the assets:write key's creation (the newest), then what aud's own list showed
+        assert [i["action"] for i in theirs] == ["key.create", *[a for a, _, _ in got]]
 
 
 def test_openapi_declares_bearer(keyed: Server, keys: dict[str, dict[str, Any]]) -> None:

@@ -85,11 +85,19 @@ def test_quotas_audit_assets_work(store: Any) -> None:
     assert [r["action"] for r in page] == ["a1", "a0"] and cursor is None
     everyone, _ = store.audit_page(None, 10, None)
     assert [r["action"] for r in everyone] == ["a4", "a3", "a2", "a1", "a0"]
-    assert store.own_asset("t", "x" * 64, 10, 1.0) is True
-    assert store.own_asset("t", "x" * 64, 10, 2.0) is False  # once per tenant
-    assert store.own_asset("u", "x" * 64, 10, 2.0) is True
-    assert store.owns_asset("t", "x" * 64) and not store.owns_asset("v", "x" * 64)
+    mesh = {"id": "x" * 64, "size": 10, "media_type": "model/obj", "format": "obj"}
+    other = {**mesh, "media_type": "application/octet-stream", "format": None}
+    assert store.own_asset("t", mesh, 1.0) is True
+    assert store.own_asset("t", other, 2.0) is False  # once per tenant: the first stays
+    assert store.own_asset("u", other, 2.0) is True
+    assert store.tenant_asset("t", "x" * 64) == mesh
+    assert store.tenant_asset("u", "x" * 64) == other  # each tenant's own description
+    assert store.tenant_asset("v", "x" * 64) is None
     assert store.asset_bytes("t") == 10 and store.asset_bytes("v") == 0
+    assert store.disown_asset("v", "x" * 64) is None
+    assert store.disown_asset("t", "x" * 64) == 1  # u still has the bytes
+    assert store.disown_asset("u", "x" * 64) == 0
+    assert store.asset_bytes("t") == 0 and store.tenant_asset("u", "x" * 64) is None
     now = time.time()
     store.add_work("t", 100, now - 90000)  # older than a day
     store.add_work("t", 7, now - 10)

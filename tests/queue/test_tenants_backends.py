@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -88,3 +89,21 @@ def test_one_rate_budget_and_revocation_across_api_processes(tmp_path: Path) -> 
             assert k.split("_", 2)[2] not in stored
     finally:
         d.stop()
+
+
+@pytest.mark.gl
+def test_jobs_held_by_a_quota_run_once_it_is_raised(deploy: Deploy) -> None:
+    """A tenant whose running-jobs quota is 0 queues jobs that no worker takes; raised, they
+    run — on Celery too, where the tickets were spent while the quota held them back."""
+    d = deploy(auth="keys", rate_per_s=1000, rate_burst=2000)
+    key, admin = d.key("held", *RW), d.key("ops", "admin")
+    with d.client(key) as c, d.client(admin) as a:
+        assert a.put("/v1/tenants/held/quota", json={"running_jobs": 0}).status_code == 200
+        ids = [submit(c, scene(base_color=[1, 1, 1, k / 4])) for k in range(2)]
+        time.sleep(3.0)
+        assert [c.get(f"/v1/jobs/{i}").json()["status"] for i in ids] == ["queued"] * 2
+        assert a.put("/v1/tenants/held/quota", json={"running_jobs": 1}).status_code == 200
+        done = [wait_terminal(c, i, timeout=60) for i in ids]
+        assert [j["status"] for j in done] == ["succeeded"] * 2
+        spans = sorted((j["started_at"], j["finished_at"]) for j in done)
+        assert spans[0][1] <= spans[1][0]  # one at a time, as the quota says
