@@ -56,11 +56,11 @@ def free_ports(offsets: list[int]) -> int:
 @dataclass
 class Stack:
     project: str
-    env: dict[str, str]
+    env: dict[str, str] = field(repr=False)
     api: str
+    flower: str
     s3_port: int
-    secret: str
-    started: float = field(default_factory=time.monotonic)
+    secret: str = field(repr=False)
 
     def compose(self, *args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
         cmd = [str(COMPOSE), "-p", self.project, "-f", str(ROOT / "docker" / "compose.yaml")]
@@ -91,28 +91,35 @@ class Stack:
 def stack(images: dict[str, float]) -> Iterator[Stack]:
     """compose.yaml up (the images built by ``images``) until /readyz answers 200; down -v
     after the module, whatever happened."""
-    api_port, s3_port = free_port(), free_ports([*range(9), 10008])
+    api_port, flower_port, s3_port = free_port(), free_port(), free_ports([*range(9), 10008])
     secret = "s3cret-" + secrets.token_hex(8)
     env = {
         **os.environ,
         "TEXGEN_TAG": TAG,
         "TEXGEN_PORT": str(api_port),
         "TEXGEN_REDIS_PORT": str(free_port()),
-        "TEXGEN_FLOWER_PORT": str(free_port()),
+        "TEXGEN_FLOWER_PORT": str(flower_port),
         "TEXGEN_S3_PORT": str(s3_port),
         "TEXGEN_HOST": "127.0.0.1",
         "AWS_ACCESS_KEY_ID": "texgen",
         "AWS_SECRET_ACCESS_KEY": secret,
     }
-    s = Stack(f"texgen-test-{secrets.token_hex(3)}", env, f"http://127.0.0.1:{api_port}",
-              s3_port, secret)  # fmt: skip
+    s = Stack(
+        f"texgen-test-{secrets.token_hex(3)}",
+        env,
+        api=f"http://127.0.0.1:{api_port}",
+        flower=f"http://127.0.0.1:{flower_port}",
+        s3_port=s3_port,
+        secret=secret,
+    )
     try:
         r = s.compose("up", "-d", "--no-build", "--scale", f"worker={WORKERS}")
         assert r.returncode == 0, f"compose up failed:\n{r.stdout}{r.stderr}\n{s.logs()}"
         deadline = time.monotonic() + 300
         last = ""
         while time.monotonic() < deadline:
-            assert not s.exited(), f"exited: {s.exited()}\n{s.logs()}"
+            exited = s.exited()
+            assert not exited, f"exited: {exited}\n{s.logs()}"
             try:
                 ready = httpx.get(f"{s.api}/readyz", timeout=5)
                 if ready.status_code == 200:
@@ -149,9 +156,10 @@ def test_the_api_and_the_workers_share_no_volume(stack: Stack) -> None:
         assert e["TEXGEN_ASSET_STORE"].startswith("s3://")
 
 
-def test_readyz_sees_every_worker(stack: Stack) -> None:
+def test_readyz_sees_every_worker_and_flower_answers(stack: Stack) -> None:
     ready = httpx.get(f"{stack.api}/readyz", timeout=10).json()
-    assert len(ready["workers"]) == WORKERS, ready
+    assert len(ready["workers"]) == WORKERS, ready  # distinct names, though one host name
+    assert httpx.get(f"{stack.flower}/healthcheck", timeout=10).text == "OK"
 
 
 def test_a_job_renders_in_a_worker_container_and_downloads_through_the_bucket(

@@ -1,5 +1,6 @@
-"""docker/: Docker cannot run here, so the compose file is parsed and every image's entry
-point (with its compose command) is parsed by the real CLI."""
+"""docker/: the files, checked without Docker (tests/docker builds the images and runs
+compose.yaml): compose's services, settings and volumes, and every image's entry point (with
+its compose command) parsed by the real CLI."""
 
 from __future__ import annotations
 
@@ -39,40 +40,120 @@ def compose() -> dict[str, Any]:
     return doc
 
 
-def test_compose_describes_redis_with_aof_api_workers_and_flower() -> None:
-    services = compose()["services"]
-    assert set(services) == {"redis", "api", "worker", "flower"}
-    assert "--appendonly" in services["redis"]["command"]
-    assert (
-        services["redis"]["command"][services["redis"]["command"].index("--appendonly") + 1]
-        == "yes"
-    )
-    assert services["worker"]["deploy"]["replicas"] >= 2
+def interpolate(value: Any, env: dict[str, str] | None = None) -> Any:
+    """``value`` with compose's ``${NAME:-default}`` / ``${NAME:?error}`` filled in from
+    ``env``, else the default (what a user who sets nothing gets)."""
+    env = env or {}
+
+    def one(m: re.Match[str]) -> str:
+        name, op, word = m.group(1), m.group(2), m.group(3)
+        if name in env:
+            return env[name]
+        assert op == ":-", f"${{{name}}} has no default"
+        return word
+
+    if isinstance(value, str):
+        return re.sub(r"\$\{(\w+)(:-|:\?)?([^}]*)\}", one, value)
+    if isinstance(value, list):
+        return [interpolate(v, env) for v in value]
+    if isinstance(value, dict):
+        return {k: interpolate(v, env) for k, v in value.items()}
+    return value
+
+
+SECRET = {"AWS_SECRET_ACCESS_KEY": "s"}
+"""compose.yaml has no default secret: a user sets one."""
+
+
+def service(name: str) -> dict[str, Any]:
+    spec: dict[str, Any] = interpolate(compose()["services"][name], SECRET)
+    return spec
+
+
+def test_compose_describes_redis_with_aof_s3_api_workers_and_flower() -> None:
+    assert set(compose()["services"]) == {"redis", "s3", "api", "worker", "flower"}
+    redis = service("redis")["command"]
+    assert redis[redis.index("--appendonly") + 1] == "yes"
+    assert redis[redis.index("--bind") + 1] == "127.0.0.1"
+    assert service("worker")["deploy"]["replicas"] >= 2
     for name in ("api", "worker"):
-        assert services[name]["depends_on"]["redis"]["condition"] == "service_healthy"
-        assert "results:/data" in services[name]["volumes"]  # one shared result store
-    assert "redis://redis:6379/0" in " ".join(services["flower"]["command"])
+        for needed in ("redis", "s3"):
+            assert service(name)["depends_on"][needed]["condition"] == "service_healthy"
+    flower = " ".join(service("flower")["entrypoint"])
+    assert "--broker=redis://127.0.0.1:6379/0" in flower and "--address=127.0.0.1" in flower
+    assert service("flower")["image"] == service("api")["image"]  # Flower is installed there
+
+
+def test_compose_keeps_every_packet_on_loopback_and_builds_on_one_base() -> None:
+    for name, spec in compose()["services"].items():
+        spec = interpolate(spec, SECRET)
+        assert spec["network_mode"] == "host", name
+        assert spec["build"]["network"] == "host", name
+        assert spec["build"]["args"]["BASE_IMAGE"] == "python:3.11-slim-bookworm", name
+        assert (ROOT / spec["build"]["dockerfile"]).exists(), name
+    api = service("api")["command"]
+    assert api[api.index("--host") + 1] == "127.0.0.1"
+    # ports come from the environment, so a test (or a second stack) can choose them
+    ports = {"TEXGEN_PORT": "1", "TEXGEN_REDIS_PORT": "2", "TEXGEN_S3_PORT": "3"}
+    env = interpolate(compose()["services"]["worker"]["environment"], {**SECRET, **ports})
+    assert env["TEXGEN_BROKER"] == "redis://127.0.0.1:2/0"
+    assert env["TEXGEN_S3_ENDPOINT_URL"] == "http://127.0.0.1:3"
+    s3_env = interpolate(compose()["services"]["s3"]["environment"], {**SECRET, **ports})
+    assert s3_env["S3_PORT"] == "3"
+    assert "1" in interpolate(compose()["services"]["api"]["command"], ports)
+
+
+def test_compose_shares_no_volume_between_the_api_and_the_workers() -> None:
+    """DESIGN §20: results and assets go to the bucket; each has its own scratch directory."""
+    for name in ("api", "worker", "flower"):
+        spec = service(name)
+        assert not spec.get("volumes"), f"{name} mounts {spec.get('volumes')}"
+        assert not spec.get("volumes_from"), name
+        env = spec["environment"] if name != "flower" else service("api")["environment"]
+        assert env["TEXGEN_RESULT_STORE"].startswith("s3://"), name
+        assert env["TEXGEN_ASSET_STORE"].startswith("s3://"), name
+        assert env["TEXGEN_S3_ENDPOINT_URL"].startswith("http://"), name
+    assert service("api")["environment"]["TEXGEN_DATA_DIR"] == "/data"  # in its own layer
+    for name in ("Dockerfile.api", "Dockerfile.worker", "Dockerfile.worker-nvidia"):
+        assert not re.search(r"^VOLUME", dockerfile(name), re.M), name
+    # what the S3 store and Redis keep is theirs alone
+    assert service("s3")["volumes"] == ["s3-data:/data"]
+    assert service("redis")["volumes"] == ["redis-data:/data"]
 
 
 @pytest.mark.parametrize(
-    ("service", "dockerfile_name", "func"),
+    ("service_name", "dockerfile_name", "func"),
     [
         ("api", "Dockerfile.api", cmd_serve),
         ("worker", "Dockerfile.worker", cmd_worker),
         ("worker", "Dockerfile.worker-nvidia", cmd_worker),
     ],
 )
-def test_entry_points_are_real_cli_commands(service: str, dockerfile_name: str, func: Any) -> None:
-    spec = compose()["services"][service]
-    argv = entrypoint(dockerfile(dockerfile_name)) + spec["command"]
+def test_entry_points_are_real_cli_commands(
+    service_name: str, dockerfile_name: str, func: Any
+) -> None:
+    spec = service(service_name)
+    argv = entrypoint(dockerfile(dockerfile_name)) + spec.get("command", [])
     assert argv[0] == "texgen"
     args = parser().parse_args(argv[1:])
     assert args.func is func
-    assert args.broker == "redis://redis:6379/0"
+    assert spec["environment"]["TEXGEN_BROKER"] == "redis://127.0.0.1:6379/0"
+
+
+def test_the_s3_entry_point_runs_weed_with_the_identity_and_the_bucket() -> None:
+    text = (DOCKER / "s3-entrypoint.sh").read_text()
+    assert "exec weed mini" in text and "-s3.config=" in text and "-bucket=" in text
+    assert "-master.telemetry=false" in text  # nothing leaves the machine
+    assert entrypoint(dockerfile("Dockerfile.s3")) == ["texgen-s3"]
+    assert "COPY docker/s3-entrypoint.sh /usr/local/bin/texgen-s3" in dockerfile("Dockerfile.s3")
+    for name in ("Dockerfile.api", "Dockerfile.worker", "Dockerfile.s3"):
+        text = dockerfile(name)
+        assert "ARG BASE_IMAGE=python:3.11-slim-bookworm\nFROM ${BASE_IMAGE}\n" in text, name
+        assert "RUN texgen-image-setup" in text and "PATH=/opt/venv/bin:$PATH" in text, name
 
 
 def test_dockerfiles_copy_what_exists_and_nvidia_has_its_vendor_file() -> None:
-    for name in ("Dockerfile.api", "Dockerfile.worker", "Dockerfile.worker-nvidia"):
+    for name in sorted(p.name for p in DOCKER.glob("Dockerfile.*")):
         for src in re.findall(r"^COPY (\S+)", dockerfile(name), re.M):
             assert (ROOT / src).exists(), f"{name}: COPY {src}"
     nvidia = dockerfile("Dockerfile.worker-nvidia")
