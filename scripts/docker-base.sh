@@ -36,7 +36,8 @@ deb ${mirror%/debian}/debian-security $suite-security main
 EOF
   $sudo cp /etc/resolv.conf "$work/rootfs/etc/resolv.conf"
   $sudo chroot "$work/rootfs" sh -c 'apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
-    apt-get upgrade -y -qq >/dev/null && apt-get clean' >&2
+    apt-get upgrade -y -qq && apt-get clean' >>"$work/debootstrap.log" 2>&1 \
+    || { tail -30 "$work/debootstrap.log" >&2; exit 1; }
   # as slim images do: no package lists or caches; Docker provides resolv.conf and hostname
   $sudo sh -c "rm -rf '$work/rootfs'/var/lib/apt/lists/* '$work/rootfs'/var/cache/apt/*.bin \
     '$work/rootfs'/var/log/*.log '$work/rootfs'/tmp/* && : > '$work/rootfs/etc/resolv.conf'"

@@ -74,15 +74,25 @@ def context_tar() -> bytes:
 
 def build(name: str, base: str, log: Path) -> None:
     env = dict(os.environ)
-    if subprocess.run([DOCKER, "buildx", "version"], capture_output=True).returncode != 0:
+    if subprocess.run([str(DOCKER), "buildx", "version"], capture_output=True).returncode != 0:
         env["DOCKER_BUILDKIT"] = "0"  # no buildx (Debian's docker.io): the classic builder
-    cmd = [DOCKER, "build", "--network", "host", "-f", f"docker/Dockerfile.{name}"]
+    cmd = [str(DOCKER), "build", "--network", "host", "-f", f"docker/Dockerfile.{name}"]
     cmd += ["--build-arg", f"BASE_IMAGE={base}", "--build-arg", f"EXTRA_CA_CERT={extra_ca()}"]
     cmd += ["-t", f"texgen-{name}:{TAG}", "-"]
+    before = image_id(f"texgen-{name}:{TAG}")
     with log.open("wb") as out:
         r = subprocess.run(cmd, input=context_tar(), stdout=out, stderr=subprocess.STDOUT, env=env)
     if r.returncode != 0:
         pytest.fail(f"docker build {name} failed:\n{log.read_text()[-4000:]}")
+    if before and before != image_id(f"texgen-{name}:{TAG}"):
+        # the image this tag named before, now untagged: no pile of them session after session
+        subprocess.run([str(DOCKER), "rmi", before], capture_output=True)
+
+
+def image_id(ref: str) -> str | None:
+    cmd = [str(DOCKER), "image", "inspect", "--format", "{{.Id}}", ref]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    return r.stdout.strip() if r.returncode == 0 else None
 
 
 @pytest.fixture(scope="session")
