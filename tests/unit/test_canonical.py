@@ -34,6 +34,33 @@ def plain(scene: Scene) -> Any:
     return json.loads(canonical(scene))
 
 
+def missing(given: Any, stored: Any, at: str = "") -> list[str]:
+    """The JSON pointers where ``stored`` lacks a key of ``given`` or holds another value
+    (numbers compare by value: 1 and 1.0 are the same JSON number). Both sides must not come
+    from ``canonical()``: ``given`` is the document as a client sent it."""
+    if isinstance(given, dict):
+        if not isinstance(stored, dict):
+            return [at or "/"]
+        return [
+            p
+            for key, value in given.items()
+            for p in (
+                missing(value, stored[key], f"{at}/{key}") if key in stored else [f"{at}/{key}"]
+            )
+        ]
+    if isinstance(given, list):
+        if not isinstance(stored, list) or len(stored) != len(given):
+            return [at]
+        return [
+            p
+            for k, (g, s) in enumerate(zip(given, stored, strict=True))
+            for p in missing(g, s, f"{at}/{k}")
+        ]
+    if isinstance(given, bool) or isinstance(stored, bool):
+        return [] if given is stored else [at]
+    return [] if given == stored else [at]
+
+
 def round_trips(doc: Any, limits: Limits = SMALL) -> bool:
     """The property for one draw; False when the draw is not a valid scene."""
     try:
@@ -41,7 +68,9 @@ def round_trips(doc: Any, limits: Limits = SMALL) -> bool:
     except SceneError:
         return False  # not a valid x: the property is about valid ones
     text = canonical(first)
+    assert missing(doc, json.loads(text)) == []  # nothing the client gave is dropped
     again = parse_scene_json(text, limits)
+    assert again == first
     assert plain(again) == plain(first)
     assert canonical(again) == text
     assert [type(a) for a in again.layers] == [type(a) for a in first.layers]
@@ -113,9 +142,13 @@ def test_the_round_trip_sees_valid_scenes() -> None:
 
 @pytest.mark.parametrize("effect", sorted(LAYERS))
 def test_every_optional_field_given_is_valid_and_survives(effect: str) -> None:
-    scene = parse_scene(full(effect))
+    """Every key and value of the client's document is in the stored form (compared with the
+    input, not with another ``canonical()``), and the stored form parses to the same scene."""
+    doc = full(effect)
+    scene = parse_scene(doc)
+    assert missing(doc, json.loads(canonical(scene))) == []
     back = parse_scene_json(canonical(scene))
-    assert plain(back) == plain(scene)
+    assert back == scene
 
 
 def test_explicit_matrix_with_defaults_in_the_stored_form() -> None:
