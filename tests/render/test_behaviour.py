@@ -264,10 +264,23 @@ def test_hard_case_masks() -> None:
 
 
 def test_huge_time_keeps_precision() -> None:
-    scene = parse_scene({"textures": {"t": {"builtin": "checker"}}} | HARD["scroll_1e6_seconds"])
+    """At t = 1e6 s the coordinates are reduced modulo the period (not 1e5), and two frames
+    0.5 s apart differ by exactly Δt × scroll modulo 1 at every vertex: the scroll keeps
+    float64's precision (float32 time or offset would be off by ~1e-2 there)."""
+    case = HARD["scroll_1e6_seconds"]
+    scene = parse_scene({"textures": {"t": {"builtin": "checker"}}} | case)
     inputs = load_inputs(scene)
     (lc,) = export.compute(list(scene.layers), inputs.env, scene.times(), "f64")
     assert np.abs(lc.coords).max() < 4  # reduced modulo the period, not 1e5
+    scroll_only = {**case["layers"][0], "rotate_deg_per_s": 0.0}  # a pure translation
+    scene = parse_scene(
+        {"textures": {"t": {"builtin": "checker"}}} | case | {"layers": [scroll_only]}
+    )
+    (t0, t1) = scene.times()
+    (lc,) = export.compute(list(scene.layers), load_inputs(scene).env, [t0, t1], "f64")
+    step = lc.coords[1] - lc.coords[0] - (t1 - t0) * np.array(scroll_only["scroll_per_s"])
+    step -= np.round(step)  # equal modulo 1
+    assert np.abs(step).max() <= 1e-9, np.abs(step).max()
 
 
 # -- only what the scene calls for -------------------------------------------------------
