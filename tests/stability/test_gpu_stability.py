@@ -21,10 +21,12 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from renderer import texgen
+from renderer import export, texgen
+from renderer.constants import EPS_Q
 from renderer.effects.matrix import matrix_k, matrix_source
 from renderer.effects.projector import projector_matrices
 from renderer.encode import read_image
+from renderer.inputs import load_inputs
 from renderer.render import render_scene
 from schemas import parse_scene
 from tests.helpers import gl_job
@@ -83,7 +85,9 @@ def base(mesh: dict[str, Any], layer: dict[str, Any], **over: Any) -> dict[str, 
 def test_vertices_within_1e7_of_the_projector_plane(delta: float, side: float) -> None:
     """A projector in the plane of the grid, looking along +x: its q = 0 plane is x = 0, and
     grid columns sit at x = ±delta. Frames stay finite; q matches float64 within its bound,
-    and a vertex whose float64 q clears EPS_Q by more than that bound is valid on the GPU."""
+    and where float64's q clears EPS_Q by more than that bound the GPU's validity is the
+    float64 export's: valid above, not valid below (the GPU's own test, q > EPS_Q, read back
+    per vertex from the per-vertex-divide program, whose ``ok`` is that test's result)."""
     mesh = grid(5, 1.0)
     for v in mesh["positions"]:
         if abs(v[0]) < 1e-12:
@@ -102,11 +106,19 @@ def test_vertices_within_1e7_of_the_projector_plane(delta: float, side: float) -
     with gl_job(doc) as (job, inputs, scene):
         got = job.capture(0.0)["v_stq0"].astype(np.float64)
         texmat, _, _ = projector_matrices(scene.layers[0], inputs.env)
+        (coords,) = export.compute(list(scene.layers), inputs.env, [0.0], "f64")
     x = texgen.homogeneous(inputs.env.centred)
     want = x @ texmat.T
     bound = 16 * U32 * (np.abs(x) @ np.abs(texmat).T) + 1e-12
     assert np.isfinite(got).all()
     assert (np.abs(got - want) <= bound).all()
+    valid64 = coords.valid[0]
+    clear = np.abs(want[:, 3] - EPS_Q) > bound[:, 3]  # float32 cannot flip the decision
+    assert valid64[clear].any() and not valid64[clear].all()  # both sides are tested
+    divide = base(mesh, layer, quality={"msaa": 0, "projective_divide": "vertex"})
+    with gl_job(divide) as (job, _, _):
+        ok = job.capture(0.0)["v_ok0"][:, 0] > 0.5
+    np.testing.assert_array_equal(ok[clear], valid64[clear])
 
 
 @GPU
@@ -170,29 +182,34 @@ def test_scroll_times_up_to_1e7_seconds_on_the_gpu(t: float, speed: float) -> No
 @example(offset=1e7, yaw=45.0)
 def test_meshes_1e7_from_the_origin(offset: float, yaw: float) -> None:
     """Positions are centred in float64 before the float32 upload, and the offset is folded
-    into the float64 matrices: a grid 1e7 away projects as precisely as one at the origin."""
-    mesh = grid(4, 1.0, offset=(offset, offset / 2, 0.0))
-    layer = {
-        "effect": "projector",
-        "texture": "t",
-        "eye": [offset + 0.5, offset / 2 + 0.3, 3.0],
-        "target": [offset, offset / 2, 0.0],
-        "fov_y_deg": 60,
-        "backface": "normal",
-    }
-    camera = {
-        "eye": [offset, offset / 2 - 3.0, 2.5],
-        "target": [offset, offset / 2, 0.0],
-        "up": [0, 0, 1],
-    }
-    doc = base(mesh, layer, camera=camera, model={"rotate_deg": [0, 0, 0]})
+    into the float64 matrices: a grid 1e7 away projects as precisely as one at the origin.
+    The GPU's (s, t, r, q) of the far grid are compared with float64's of the same grid, the
+    projector and the camera moved with it, at the origin: within float32's bound there
+    (plus 1e-8 for float64's rounding of the 1e7 offsets that cancel)."""
+
+    def doc_at(o: float) -> dict[str, Any]:
+        mesh = grid(4, 1.0, offset=(o, o / 2, 0.0))
+        layer = {
+            "effect": "projector",
+            "texture": "t",
+            "eye": [o + 0.5, o / 2 + 0.3, 3.0],
+            "target": [o, o / 2, 0.0],
+            "fov_y_deg": 60,
+            "backface": "normal",
+        }
+        camera = {"eye": [o, o / 2 - 3.0, 2.5], "target": [o, o / 2, 0.0], "up": [0, 0, 1]}
+        return base(mesh, layer, camera=camera, model={"rotate_deg": [0, 0, 0]})
+
+    doc = doc_at(offset)
     frame_is_finite(doc)
-    with gl_job(doc) as (job, inputs, scene):
+    with gl_job(doc) as (job, _, _):
         got = job.capture(0.0)["v_stq0"].astype(np.float64)
-        texmat, _, _ = projector_matrices(scene.layers[0], inputs.env)
+    scene = parse_scene(doc_at(0.0))
+    inputs = load_inputs(scene)
+    texmat, _, _ = projector_matrices(scene.layers[0], inputs.env)
     x = texgen.homogeneous(inputs.env.centred)
-    want = x @ texmat.T
-    assert (np.abs(got - want) <= 16 * U32 * (np.abs(x) @ np.abs(texmat).T) + 1e-9).all()
+    want = x @ texmat.T  # the grid at the origin, in float64
+    assert (np.abs(got - want) <= 16 * U32 * (np.abs(x) @ np.abs(texmat).T) + 1e-8).all()
     q = want[:, 3]
     assert (q > 0).all()
     st_ = want[:, :2] / q[:, None]
