@@ -7,15 +7,18 @@ import io
 import json
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from prometheus_client.parser import text_string_to_metric_families
 
 from renderer.encode import write_png
+from renderer.gl.context import renderer_string
 from renderer.render import texcoords_only
 from schemas import parse_scene
 from tests.api.conftest import scene
-from tests.api.server import Server, wait_terminal
+from tests.api.server import Server, wait_for, wait_terminal
 
 pytestmark = pytest.mark.gl
 
@@ -175,7 +178,23 @@ def _tetra_obj() -> bytes:
     return b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
 
 
-def test_health_ready_metrics(server: Server) -> None:
+Samples = dict[tuple[str, tuple[tuple[str, str], ...]], float]
+
+
+def metric_samples(text: str) -> Samples:
+    """Every sample of a Prometheus text exposition, by (name, sorted labels)."""
+    return {
+        (sample.name, tuple(sorted(sample.labels.items()))): sample.value
+        for family in text_string_to_metric_families(text)
+        for sample in family.samples
+    }
+
+
+def test_health_ready_metrics(server: Server, gl: Any) -> None:
+    """/readyz lists both workers with the GL renderer this machine's EGL gives; /metrics
+    parses as Prometheus text, and its counters move with the jobs run here: two more jobs
+    succeeded (the store's gauge and the finished counter), two more observations of each
+    phase, no worker restart, an empty queue after."""
     with server.client() as c:
         assert c.get("/healthz").json() == {"status": "ok"}
         ready = c.get("/readyz")
@@ -184,20 +203,43 @@ def test_health_ready_metrics(server: Server) -> None:
         assert len(workers) == 2
         for w in workers:
             assert w["state"] in ("idle", "busy") and w["pid"]
-            assert "llvmpipe" in w["gl_renderer"] or w["gl_renderer"]
-        wait_terminal(c, c.post("/v1/jobs", json=scene()).json()["id"])
-        m = c.get("/metrics")
-        assert m.headers["content-type"].startswith("text/plain")
-        text = m.text
-        for needle in (
-            'texgen_jobs{state="succeeded"}',
-            "texgen_queue_depth",
-            "texgen_worker_restarts_total",
-            'texgen_job_phase_seconds_count{phase="render"}',
-            'texgen_job_phase_seconds_count{phase="queued"}',
-            'texgen_workers{state="idle"}',
-        ):
-            assert needle in text, needle
+            assert w["gl_renderer"] == renderer_string(gl)  # the same driver as this process
+
+        def idle() -> Samples | None:
+            now = metric_samples(c.get("/metrics").text)
+            busy = sum(
+                now.get(("texgen_jobs", (("state", s),)), 0.0) for s in ("queued", "running")
+            )
+            return now if busy == 0 and now[("texgen_queue_depth", ())] == 0 else None
+
+        before = wait_for(idle)  # jobs that earlier tests left going have finished
+        ids = [
+            c.post("/v1/jobs", json=scene(base_color=[1, 1, 1, a])).json()["id"] for a in (0.3, 0.7)
+        ]
+        for job_id in ids:
+            assert wait_terminal(c, job_id)["status"] == "succeeded"
+        finished = ("texgen_jobs_finished_total", (("outcome", "succeeded"),))
+
+        def settled() -> Samples | None:  # the pool counts a job just after it stores it
+            m = c.get("/metrics")
+            assert m.headers["content-type"].startswith("text/plain")
+            now = metric_samples(m.text)
+            return now if now.get(finished, 0.0) - before.get(finished, 0.0) >= 2 else None
+
+        after = wait_for(settled)
+
+        def moved(key: tuple[str, tuple[tuple[str, str], ...]]) -> float:
+            return after.get(key, 0.0) - before.get(key, 0.0)
+
+        assert moved(finished) == 2
+        assert moved(("texgen_jobs", (("state", "succeeded"),))) == 2
+        for phase in ("queued", "render", "encode", "total"):
+            assert moved(("texgen_job_phase_seconds_count", (("phase", phase),))) == 2, phase
+            assert moved(("texgen_job_phase_seconds_sum", (("phase", phase),))) > 0, phase
+        assert moved(("texgen_worker_restarts_total", ())) == 0
+        assert after[("texgen_queue_depth", ())] == 0
+        states = {"idle", "busy"}
+        assert sum(after.get(("texgen_workers", (("state", s),)), 0.0) for s in states) == 2
         assert c.get("/openapi.json").json()["paths"]["/v1/jobs"]["post"]["requestBody"]
 
 
