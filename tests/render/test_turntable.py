@@ -92,18 +92,26 @@ def test_animated_files_hold_every_frame(tmp_path: Path) -> None:
 
 
 def test_a_static_scene_animates_its_one_frame(tmp_path: Path) -> None:
-    """Rendered once and reused: no per-frame files were asked for, the animation has it."""
+    """Rendered once and reused: no per-frame files were asked for, the animation has it —
+    every frame of it is, pixel for pixel, the PNG of a one-frame render of the scene."""
     d = doc()
     d["frames"] = {"times": [0, 1, 2]}
     d["output"]["formats"] = ["webp"]
-    report = render_scene(parse_scene(d), tmp_path)
+    report = render_scene(parse_scene(d), tmp_path / "anim")
     assert report["frames"]["rendered"] == 1
     assert not any(name.startswith("frame_") for name in report["files"])
-    with Image.open(tmp_path / "frames.webp") as webp:
+    one = doc()
+    one["output"]["formats"] = ["png"]
+    render_scene(parse_scene(one), tmp_path / "one")
+    still = pixels(tmp_path / "one" / "frame_0000.png")
+    assert still[..., 3].any() and len(np.unique(still.reshape(-1, 4), axis=0)) > 8  # drawn
+    with Image.open(tmp_path / "anim" / "frames.webp") as webp:
         # identical frames are stored once, lasting their summed duration (libwebp's
         # animation encoder does this): the first frame is the rendered one
         assert webp.n_frames in (1, 3)
-        assert np.asarray(webp.convert("RGBA")).shape == (32, 40, 4)
+        for k in range(webp.n_frames):
+            webp.seek(k)
+            assert np.array_equal(np.asarray(webp.convert("RGBA")), still), k  # lossless
 
 
 @pytest.mark.parametrize(
