@@ -1,9 +1,10 @@
 """Golden images on llvmpipe, compared with a per-case tolerance (never byte equality).
 
-A pixel is bad where any channel differs by more than ``pixel_tol`` (8-bit sRGB steps); a
-case fails where more than ``bad_frac`` of its pixels are bad or any differs by more than
-``max_tol``. On failure the diff image is written to tests/render/failures/. Regenerate with
-``pytest tests/render --regenerate-golden``.
+A pixel is bad where any channel differs by more than ``PIXEL_TOL`` (8-bit sRGB steps); a
+case fails where more than ``BAD_FRAC`` of its pixels are bad, any differs by more than
+``MAX_TOL``, or the mean signed difference of the RGB over the pixels either image covers
+exceeds ``SHIFT_TOL`` (a uniform shift of one step). On failure the diff image is written to
+tests/render/failures/. Regenerate with ``pytest tests/render --regenerate-golden``.
 """
 
 from __future__ import annotations
@@ -39,7 +40,16 @@ CASES: dict[str, tuple[Callable[[Path], dict[str, Any]], int]] = {
         1,
     ),
 }
-PIXEL_TOL, BAD_FRAC, MAX_TOL = 6, 0.005, 96
+# Measured (2026-12-17, llvmpipe, LLVM 15.0.6, Mesa 22.3.6, 2 cores): every case rendered with
+# LP_NUM_THREADS=1, LP_NUM_THREADS=2, the default, and LP_NATIVE_VECTOR_WIDTH=128 (the SSE
+# path, against AVX2's 256) gives byte-identical PNGs: llvmpipe's output does not depend on
+# its threads or vector width, so the variance between runs and llvmpipe configurations is 0
+# steps. PIXEL_TOL allows one step for rounding that another LLVM or Mesa build may change
+# (not measurable here); a uniform shift of one step is caught by SHIFT_TOL (measured mean
+# shift: 0). Before these goldens were regenerated the code of 3030876 (float64 environment
+# conversions) had moved the sphere-map cases by up to 5 steps on 6.5% of the pixels and
+# `combined` by up to 12: the former PIXEL_TOL of 6 let that pass unseen.
+PIXEL_TOL, BAD_FRAC, MAX_TOL, SHIFT_TOL = 1, 0.005, 96, 0.05
 
 
 def compare(name: str, got: np.ndarray, regenerate: bool) -> None:
@@ -52,17 +62,20 @@ def compare(name: str, got: np.ndarray, regenerate: bool) -> None:
         return
     want = np.asarray(Image.open(path))
     assert want.shape == got.shape
-    diff = np.abs(want.astype(int) - got.astype(int)).max(axis=-1)
+    signed = got.astype(int) - want.astype(int)
+    diff = np.abs(signed).max(axis=-1)
     bad = diff > PIXEL_TOL
-    if bad.mean() > BAD_FRAC or diff.max() > MAX_TOL:
+    covered = (want[..., 3] > 0) | (got[..., 3] > 0)
+    shift = float(signed[covered][:, :3].mean()) if covered.any() else 0.0
+    if bad.mean() > BAD_FRAC or diff.max() > MAX_TOL or abs(shift) > SHIFT_TOL:
         FAILURES.mkdir(exist_ok=True)
         Image.fromarray(got).save(FAILURES / f"{name}.got.png")
         Image.fromarray(np.minimum(diff * 8, 255).astype(np.uint8)).save(
             FAILURES / f"{name}.diff.png"
         )
         pytest.fail(
-            f"{name}: {bad.sum()} bad pixels ({bad.mean():.2%}), max diff {diff.max()}; "
-            f"see {FAILURES}"
+            f"{name}: {bad.sum()} bad pixels ({bad.mean():.2%}), max diff {diff.max()}, mean"
+            f" shift {shift:+.3f} steps; see {FAILURES}"
         )
 
 
