@@ -90,6 +90,39 @@ def scene(
     }
 
 
+TRUTH = {"effect": "environment", "texture": "pano", "mapping": "equirect"}
+
+
+def map_cases(
+    pano: dict[str, Any], mtexel: float
+) -> list[tuple[str, dict[str, Any], dict[str, Any], str]]:
+    """(name, layer, its texture, texgen stage) of every parameterisation at ``mtexel``."""
+    cases: list[tuple[str, dict[str, Any], dict[str, Any], str]] = []
+    for mapping in MAPPINGS:
+        n = size_for(mapping, mtexel)
+        tex = {"convert": "pano", "from": "equirect", "to": mapping, "size": n}
+        layer = {"effect": "environment", "texture": "map", "mapping": mapping}
+        cases.append((mapping, layer, tex, "fragment"))
+    sm = {"sphere_map_from": pano, "size": size_for("sphere", mtexel)}
+    for stage in ("vertex", "fragment"):
+        layer = {"effect": "sphere_map", "texture": "map", "mode": "reflection"}
+        cases.append((f"sphere map, per {stage}", layer, sm, stage))
+    return cases
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    mesh = {"data": b64(assets / "meshes" / "teapot.obj"), "format": "obj"}
+    pano = {"data": b64(assets / "textures" / "pisa.jpg")}
+    model = fit(mesh)
+    eye = CAMERAS["A"]
+    out = [("truth", scene(mesh, model, pano, eye, TRUTH, None, 16), None)]
+    for name, layer, tex, stage in map_cases(pano, 0.01):
+        out.append((name, scene(mesh, model, pano, eye, layer, tex, 16, stage), None))
+    return out
+
+
 def frame(doc: dict[str, Any], runs: int) -> tuple[np.ndarray, float, float]:
     """(linear RGBA frame, median GL ms per frame, ms to load the inputs: the conversion)."""
     parsed = parse_scene(doc)
@@ -155,23 +188,11 @@ def main(argv: list[str] | None = None) -> int:
         for pano_name, pano in panos.items():
             refs = {}
             for cam, eye in CAMERAS.items():
-                truth = {"effect": "environment", "texture": "pano", "mapping": "equirect"}
-                doc = scene(mesh, model, pano, eye, truth, None, args.size)
+                doc = scene(mesh, model, pano, eye, TRUTH, None, args.size)
                 parsed = parse_scene(doc)
                 refs[cam] = render_reference(parsed, load_inputs(parsed).env, 0.0, samples=1)
             for mtexel in budgets:
-                cases: list[tuple[str, dict[str, Any], dict[str, Any], str]] = []
-                for mapping in MAPPINGS:
-                    n = size_for(mapping, mtexel)
-                    tex = {"convert": "pano", "from": "equirect", "to": mapping, "size": n}
-                    layer = {"effect": "environment", "texture": "map", "mapping": mapping}
-                    cases.append((mapping, layer, tex, "fragment"))
-                n = size_for("sphere", mtexel)
-                sm = {"sphere_map_from": pano, "size": n}
-                for stage in ("vertex", "fragment"):
-                    layer = {"effect": "sphere_map", "texture": "map", "mode": "reflection"}
-                    cases.append((f"sphere map, per {stage}", layer, sm, stage))
-                for name, layer, tex, stage in cases:
+                for name, layer, tex, stage in map_cases(pano, mtexel):
                     cams = CAMERAS if mtexel == middle else {"A": CAMERAS["A"]}
                     for cam, eye in cams.items():
                         doc = scene(mesh, model, pano, eye, layer, tex, args.size, stage)

@@ -16,6 +16,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
@@ -33,6 +34,12 @@ def scene(subdivisions: int) -> dict[str, object]:
         ],
         "output": {"texcoords": "npz"},
     }
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    return [("three layers", scene(4), None)]
 
 
 # The peer: what a user would write by hand with numpy alone (the same sphere, camera at

@@ -13,6 +13,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
@@ -33,6 +34,12 @@ def scene(subdivisions: int, frames: int) -> dict[str, object]:
         "frames": {"count": frames, "fps": 24},
         "output": {"formats": ["glb"], "texcoords": "npz"},
     }
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, object], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    return [(f"{frames} frames", scene(4, frames), None) for frames in (1, 24)]
 
 
 def measure(subdivisions: int, frames: int, runs: int) -> tuple[int, float, list[float]]:

@@ -43,6 +43,12 @@ def scene(i: int) -> dict[str, Any]:
     }
 
 
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    return [(LAYERS[i]["effect"], scene(i), None) for i in range(len(LAYERS))]
+
+
 async def one(client: httpx.AsyncClient, i: int, start: asyncio.Event) -> tuple[int, float]:
     await start.wait()
     t0 = time.perf_counter()

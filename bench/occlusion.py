@@ -105,6 +105,26 @@ def cases(assets: Path, size: int) -> list[tuple[str, dict[str, Any]]]:
     ]
 
 
+def with_occlusion(doc: dict[str, Any], occlusion: Any) -> dict[str, Any]:
+    """The case's scene with its projector's ``occlusion`` set."""
+    return {**doc, "layers": [{**doc["layers"][0], "occlusion": occlusion}]}
+
+
+def knob_occlusion(knob: dict[str, Any] | None) -> Any:
+    return "none" if knob is None else {**BASE, **knob}
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``measure`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    out = []
+    for name, doc in cases(assets, 16):
+        out.append((f"{name}, reference", with_occlusion(doc, {"mode": "depth"}), None))
+        out += [(f"{name}, {label}", with_occlusion(doc, knob_occlusion(knob)), None)
+                for label, knob in KNOBS]  # fmt: skip
+    return out
+
+
 def job_costs(scene: Any, env: Any, runs: int, repeats: int = 3) -> tuple[float, float, Any]:
     """(ms per frame: the median over ``repeats`` fresh jobs of ``time_frames``'s median of
     ``runs`` frames; ms to set a job up, its depth passes included, median; the last frame)."""
@@ -134,21 +154,19 @@ def measure(doc: dict[str, Any], runs: int, log: Any) -> tuple[list[list[str]], 
     from renderer.reference import render_reference
     from schemas import parse_scene
 
-    ref_doc = {**doc, "layers": [{**doc["layers"][0], "occlusion": {"mode": "depth"}}]}
-    scene = parse_scene(ref_doc)
+    scene = parse_scene(with_occlusion(doc, {"mode": "depth"}))
     inputs = load_inputs(scene)
     start = time.perf_counter()
     ref = render_reference(scene, inputs.env, 0.0, samples=1)
     ref_ms = (time.perf_counter() - start) * 1e3
     # the frustum's footprint: lit with occlusion off (the reference without it)
-    open_scene = parse_scene({**doc, "layers": [{**doc["layers"][0], "occlusion": "none"}]})
+    open_scene = parse_scene(with_occlusion(doc, "none"))
     frustum = render_reference(open_scene, inputs.env, 0.0, samples=1).image[..., 0] > 0.5
     pixels = (ref.coverage > 0.99) & frustum
     ref_lit = ref.image[..., 0] > 0.5
     rows = []
     for label, knob in KNOBS:
-        occ = "none" if knob is None else {**BASE, **knob}
-        s = parse_scene({**doc, "layers": [{**doc["layers"][0], "occlusion": occ}]})
+        s = parse_scene(with_occlusion(doc, knob_occlusion(knob)))
         ms, setup, frame = job_costs(s, inputs.env, runs)
         lit = frame[..., 0] >= 0.5
         acne = float((pixels & ref_lit & ~lit).sum() / pixels.sum() * 100)

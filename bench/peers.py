@@ -27,6 +27,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
@@ -66,7 +67,9 @@ renderer.delete()
 """
 
 
-def make_inputs(root: Path) -> tuple[Path, Path, Path]:
+def make_inputs(
+    root: Path, subdivisions: int = SUBDIVISIONS, side: int = SIDE, texture: int = 1024
+) -> tuple[Path, Path, dict[str, Any]]:
     """The OBJ of the sphere, the texture PNG, and Texgen's scene naming both."""
     import trimesh
 
@@ -76,14 +79,14 @@ def make_inputs(root: Path) -> tuple[Path, Path, Path]:
     from schemas.mesh import BuiltinMesh
     from schemas.texture import BuiltinTexture
 
-    m = builtin_mesh(BuiltinMesh(builtin="sphere", subdivisions=SUBDIVISIONS))
+    m = builtin_mesh(BuiltinMesh(builtin="sphere", subdivisions=subdivisions))
     visual = trimesh.visual.TextureVisuals(uv=m.uvs)
     tm = trimesh.Trimesh(
         m.positions, m.indices, vertex_normals=m.normals, visual=visual, process=False
     )
     obj = root / "sphere.obj"
     obj.write_text(trimesh.exchange.obj.export_obj(tm, include_normals=True, include_texture=True))
-    tex = builtin_texture(BuiltinTexture(builtin="uv-grid", size=1024))
+    tex = builtin_texture(BuiltinTexture(builtin="uv-grid", size=texture))
     png = root / "grid.png"
     encode.write_png(png, tex.pixels[::-1].astype("float32"), bits=8, compression=6)
     scene = {
@@ -98,10 +101,18 @@ def make_inputs(root: Path) -> tuple[Path, Path, Path]:
                 "combine": "replace",
             }
         ],
-        "output": {"width": SIDE, "height": SIDE, "formats": ["png"], "texcoords": "none"},
+        "output": {"width": side, "height": side, "formats": ["png"], "texcoords": "none"},
         "quality": {"msaa": 4},
     }
     return obj, png, scene
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    with tempfile.TemporaryDirectory() as tmp:
+        _, _, scene = make_inputs(Path(tmp), subdivisions=2, side=16, texture=16)
+    return [("texgen's job", {**scene, "frames": {"count": 4, "fps": 24}}, None)]
 
 
 def run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
@@ -133,8 +144,14 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=24)
     ap.add_argument("--short", type=int, default=4, help="frames of the marginal-cost run")
     ap.add_argument("--venv", type=Path, default=Path.home() / ".cache/texgen/pyrender-venv")
+    ap.add_argument(
+        "--without-pyrender",
+        action="store_true",
+        help="texgen and the moderngl floor only (no pyrender venv is made: a machine without"
+        " the package index)",
+    )
     args = ap.parse_args()
-    py = pyrender_python(args.venv)
+    py = None if args.without_pyrender else pyrender_python(args.venv)
     texgen = str(Path(sys.executable).with_name("texgen"))
     floor = str(Path(__file__).with_name("peers_floor.py"))
     with tempfile.TemporaryDirectory() as tmp:
@@ -150,15 +167,21 @@ def main() -> None:
             doc.write_text(json.dumps({**scene, "frames": {"count": n, "fps": 24}}))
             return {
                 "texgen render": [texgen, "render", str(doc), "-o", str(out), "--quiet"],
-                "pyrender script": [
-                    str(py),
-                    str(peer),
-                    str(obj),
-                    str(png),
-                    str(out),
-                    str(n),
-                    str(SIDE),
-                ],
+                **(
+                    {}
+                    if py is None
+                    else {
+                        "pyrender script": [
+                            str(py),
+                            str(peer),
+                            str(obj),
+                            str(png),
+                            str(out),
+                            str(n),
+                            str(SIDE),
+                        ]
+                    }
+                ),
                 "bare moderngl floor": [
                     sys.executable,
                     floor,
@@ -193,8 +216,14 @@ def main() -> None:
     print("| job | wall s | CPU s | ms per extra frame |\n|---|---|---|---|")
     for name, (wall, cpu, marginal) in rows.items():
         print(f"| {name} | {wall:.2f} | {cpu:.2f} | {marginal:.0f} |")
-    t, p = rows["texgen render"], rows["pyrender script"]
-    f = rows["bare moderngl floor"]
+    t, f = rows["texgen render"], rows["bare moderngl floor"]
+    print(
+        f"texgen vs the bare moderngl floor: {t[0] / f[0]:.2f}× its wall,"
+        f" {t[1] / f[1]:.2f}× its CPU"
+    )
+    if "pyrender script" not in rows:
+        return
+    p = rows["pyrender script"]
     print(
         f"texgen vs pyrender: {p[0] / t[0]:.2f}× as fast (wall; target ≥ 1.5×),"
         f" {t[1] / p[1]:.2f}× its CPU seconds (target ≤ 0.8×)"

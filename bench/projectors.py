@@ -61,6 +61,53 @@ def doc(mesh: dict[str, Any], layer: dict[str, Any], size: int, **out: Any) -> d
     }
 
 
+FRAME_OCCLUSIONS: list[tuple[str, Any]] = [
+    ("none", "none"),
+    ("depth 2048², nearest", {"mode": "depth", "filter": "nearest"}),
+    ("depth 2048², pcf3", {"mode": "depth", "filter": "pcf3"}),
+    ("depth 2048², pcf5", {"mode": "depth", "filter": "pcf5"}),
+    ("depth 4096², pcf3", {"mode": "depth", "resolution": 4096}),
+]
+RAY_OCCLUSIONS: list[Any] = ["none", {"mode": "depth"}]
+BAKES = ((1024, "png"), (4096, "png"), (4096, "exr"))
+
+
+def ray_meshes(assets: Path) -> dict[str, dict[str, Any]]:
+    return {
+        **meshes(assets),
+        "sphere (1.0M vertices)": {"mesh": {"builtin": "sphere", "subdivisions": 177}},
+    }
+
+
+def bake_meshes(assets: Path) -> dict[str, dict[str, Any]]:
+    spot = base64.b64encode((assets / "meshes" / "spot.obj").read_bytes()).decode()
+    return {
+        "spot (uvs of its own, 5.9k triangles)": {"mesh": {"data": spot, "format": "obj"}},
+        "sphere (102k triangles)": meshes(assets)["sphere (102k triangles)"],
+    }
+
+
+def bake_doc(mesh: dict[str, Any], size: int, fmt: str) -> dict[str, Any]:
+    bake = [{"layer": 0, "size": size, "format": fmt}]
+    return doc(mesh, projector({"mode": "depth"}), 64, formats=[], bake=bake)
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Limits | None]]:
+    """Every scene this benchmark builds, at a small size, by the builders the tables use:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    out: list[tuple[str, dict[str, Any], Limits | None]] = []
+    for name, mesh in meshes(assets).items():
+        out += [(f"{name}, {label}", doc(mesh, projector(occ), 16), LIMITS)
+                for label, occ in FRAME_OCCLUSIONS]  # fmt: skip
+    for name, mesh in ray_meshes(assets).items():
+        out += [(f"{name}, ray cast", doc(mesh, projector(occ), 64), LIMITS)
+                for occ in RAY_OCCLUSIONS]  # fmt: skip
+    for name, mesh in bake_meshes(assets).items():
+        out += [(f"{name}, bake {size}² {fmt}", bake_doc(mesh, size, fmt), LIMITS)
+                for size, fmt in BAKES]  # fmt: skip
+    return out
+
+
 def frame_costs(assets: Path, size: int, runs: int) -> list[str]:
     rows = [
         "| mesh | occlusion | ms / frame | × without | depth pass + set-up ms |",
@@ -68,13 +115,7 @@ def frame_costs(assets: Path, size: int, runs: int) -> list[str]:
     ]
     for name, mesh in meshes(assets).items():
         base_ms = None
-        for label, occ in [
-            ("none", "none"),
-            ("depth 2048², nearest", {"mode": "depth", "filter": "nearest"}),
-            ("depth 2048², pcf3", {"mode": "depth", "filter": "pcf3"}),
-            ("depth 2048², pcf5", {"mode": "depth", "filter": "pcf5"}),
-            ("depth 4096², pcf3", {"mode": "depth", "resolution": 4096}),
-        ]:
+        for label, occ in FRAME_OCCLUSIONS:
             scene = parse_scene(doc(mesh, projector(occ), size), LIMITS)
             inputs = load_inputs(scene, LIMITS)
             ms, setup, _ = job_costs(scene, inputs.env, runs)
@@ -91,14 +132,10 @@ def ray_casts(assets: Path) -> list[str]:
         "| mesh | vertices | export without occlusion ms | with (ray cast) ms | occluded |",
         "|---|---|---|---|---|",
     ]
-    cases = {
-        **meshes(assets),
-        "sphere (1.0M vertices)": {"mesh": {"builtin": "sphere", "subdivisions": 177}},
-    }
-    for name, mesh in cases.items():
+    for name, mesh in ray_meshes(assets).items():
         times = {}
         hidden = 0.0
-        for occ in ("none", {"mode": "depth"}):
+        for occ in RAY_OCCLUSIONS:
             scene = parse_scene(doc(mesh, projector(occ), 64), LIMITS)
             inputs = load_inputs(scene, LIMITS)
             runs = []
@@ -123,15 +160,9 @@ def bakes(assets: Path) -> list[str]:
         "| mesh | bake | bake ms (draw, read-back, fill, file) | bake file bytes |",
         "|---|---|---|---|",
     ]
-    cases = meshes(assets)
-    spot = base64.b64encode((assets / "meshes" / "spot.obj").read_bytes()).decode()
-    cases = {"spot (uvs of its own, 5.9k triangles)": {"mesh": {"data": spot, "format": "obj"}},
-             "sphere (102k triangles)": cases["sphere (102k triangles)"]}  # fmt: skip
-    for name, mesh in cases.items():
-        for size, fmt in ((1024, "png"), (4096, "png"), (4096, "exr")):
-            bake = [{"layer": 0, "size": size, "format": fmt}]
-            occ = {"mode": "depth"}
-            scene = parse_scene(doc(mesh, projector(occ), 64, formats=[], bake=bake), LIMITS)
+    for name, mesh in bake_meshes(assets).items():
+        for size, fmt in BAKES:
+            scene = parse_scene(bake_doc(mesh, size, fmt), LIMITS)
             runs = []
             for _ in range(3):
                 with tempfile.TemporaryDirectory() as tmp:

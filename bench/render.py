@@ -57,15 +57,24 @@ def median_ms(fn: Any, runs: int) -> float:
     return statistics.median(times)
 
 
-def ours(effect: str, size: int, subdivisions: int, msaa: int, runs: int) -> dict[str, float]:
-    doc = {
+def doc(effect: str, size: int, subdivisions: int, msaa: int) -> dict[str, Any]:
+    return {
         "mesh": {"builtin": "sphere", "subdivisions": subdivisions},
         "textures": {"t": {"builtin": "checker", "size": 512}},
         "layers": [LAYERS[effect]],
         "output": {"width": size, "height": size},
         "quality": {"msaa": msaa},
     }
-    scene = parse_scene(doc)
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    return [(f"{e}, msaa {m}", doc(e, 16, 2, m), None) for e in LAYERS for m in (0, 4)]
+
+
+def ours(effect: str, size: int, subdivisions: int, msaa: int, runs: int) -> dict[str, float]:
+    scene = parse_scene(doc(effect, size, subdivisions, msaa))
     inputs = load_inputs(scene)
     ctx = get_context()
     job = JobGL(

@@ -169,6 +169,25 @@ def bench_throughput(
 FRAME_SCENE = {"subdivisions": 40, "size": 1024}
 
 
+def frames_doc(frames: int, side: int = FRAME_SCENE["size"]) -> dict[str, Any]:
+    """The frame-rate job: ``frames`` frames of the 102k-triangle sphere, PNG."""
+    doc = tiny()
+    doc["mesh"] = {"builtin": "sphere", "subdivisions": FRAME_SCENE["subdivisions"]}
+    doc["frames"] = {"count": frames, "fps": 24}
+    doc["output"] = {"width": side, "height": side, "formats": ["png"], "texcoords": "none"}
+    return doc
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    return [
+        ("tiny", tiny(1), None),
+        ("medium", medium(2), None),
+        ("frames", frames_doc(2, 16), None),
+    ]
+
+
 def isolated(level: int, runs: int = 7) -> dict[str, float]:
     """Render + read-back alone and encode alone (one thread), per 1024² frame, in this
     process with the worker's llvmpipe thread count: the two terms of the bound."""
@@ -179,10 +198,8 @@ def isolated(level: int, runs: int = 7) -> dict[str, float]:
     from renderer.inputs import load_inputs
     from schemas import parse_scene
 
-    doc = tiny()
-    doc["mesh"] = {"builtin": "sphere", "subdivisions": FRAME_SCENE["subdivisions"]}
     side = FRAME_SCENE["size"]
-    scene = parse_scene({**doc, "output": {"width": side, "height": side}})
+    scene = parse_scene({**frames_doc(1), "output": {"width": side, "height": side}})
     inputs = load_inputs(scene)
     ctx = get_context()
     job = JobGL.for_scene(ctx, program_cache(ctx), scene, inputs.env)
@@ -208,10 +225,7 @@ def isolated(level: int, runs: int = 7) -> dict[str, float]:
 
 def bench_frames(data: Path, frames: int, level: int) -> dict[str, float]:
     srv = Server(data, workers=1, png_compression=level).start()
-    doc = tiny()
-    doc["mesh"] = {"builtin": "sphere", "subdivisions": FRAME_SCENE["subdivisions"]}
-    doc["frames"] = {"count": frames, "fps": 24}
-    doc["output"] = {"width": 1024, "height": 1024, "formats": ["png"], "texcoords": "none"}
+    doc = frames_doc(frames)
     try:
         with srv.client() as c:
             wait_done(c, post(c, {**doc, "base_color": [1, 1, 1, 0.5]})["id"])

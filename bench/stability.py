@@ -32,7 +32,7 @@ from renderer.encode import read_image, write_exr
 from renderer.inputs import load_inputs
 from renderer.reference import reference_coords
 from renderer.render import render_scene
-from schemas import SceneError, parse_scene
+from schemas import Limits, SceneError, parse_scene
 
 RAMP = 256
 
@@ -175,6 +175,24 @@ def cases(size: int) -> list[dict[str, Any]]:
     ]
 
 
+STAGES = ("vertex", "fragment")
+
+
+def staged(doc: dict[str, Any], stage: str) -> dict[str, Any]:
+    """The case's scene with texgen computed at ``stage``."""
+    return {**doc, "quality": {"msaa": 0, "texgen_stage": stage}}
+
+
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Limits | None]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    out: list[tuple[str, dict[str, Any], Limits | None]] = []
+    for case in cases(16):
+        out.append((case["name"], case["doc"], None))
+        out += [(f"{case['name']}, {s} stage", staged(case["doc"], s), None) for s in STAGES]
+    return out
+
+
 def ff_inputs(case: dict[str, Any], size: int) -> dict[str, Any]:
     scene = parse_scene(case["doc"])
     inputs = load_inputs(scene)
@@ -306,10 +324,9 @@ def main() -> int:
         periodic = case["mode"]
         ff = run_ff(ff_inputs(case, args.size)).astype(np.float64)
         got = [("fixed-function (Mesa)", metrics(ff, truth, ids, periodic))]
-        for stage in ("vertex", "fragment"):
-            staged = parse_scene({**case["doc"], "quality": {"msaa": 0, "texgen_stage": stage}})
+        for stage in STAGES:
             with tempfile.TemporaryDirectory() as tmp:
-                render_scene(staged, Path(tmp))
+                render_scene(parse_scene(staged(case["doc"], stage)), Path(tmp))
                 ours = read_image(Path(tmp) / "frame_0000.exr").astype(np.float64)
             got.append((f"Texgen, {stage} stage", metrics(ours, truth, ids, periodic)))
         rows.append((case["name"], got))

@@ -1,0 +1,44 @@
+"""The benchmarks' scenes stay valid: every ``bench/*.py`` that builds scenes offers them, at
+small sizes and made by the builders its tables use, as ``scenes(assets)`` → ``[(name, doc,
+limits)]``, and each passes ``parse_scene`` — validated from its JSON text as a request is.
+A builder that rots (numpy arrays in a scene, a renamed or removed field) fails here instead
+of killing the benchmark on its first case the next time someone reproduces a table."""
+
+from __future__ import annotations
+
+import importlib
+import re
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from schemas import SceneError, parse_scene
+
+ROOT = Path(__file__).resolve().parents[2]
+BENCH = ROOT / "bench"
+BUILDS_SCENES = re.compile(r'"mesh": ')  # a scene document's mesh field, written out
+HELPERS = {"accuracy_cases": "accuracy"}  # a module whose scenes another bench offers
+NEEDS_ASSETS = {"accuracy", "environment", "occlusion", "projectors"}
+OFFERING = sorted(p.stem for p in BENCH.glob("*.py") if "\ndef scenes(" in p.read_text())
+
+
+def test_every_bench_that_builds_scenes_offers_them() -> None:
+    builders = {p.stem for p in BENCH.glob("*.py") if BUILDS_SCENES.search(p.read_text())}
+    assert builders, "no benchmark builds a scene?"
+    assert sorted({HELPERS.get(b, b) for b in builders} - set(OFFERING)) == []
+
+
+@pytest.mark.parametrize("name", OFFERING)
+def test_bench_scenes_are_valid(name: str, request: pytest.FixtureRequest) -> None:
+    assets: Any = request.getfixturevalue("assets") if name in NEEDS_ASSETS else None
+    module = importlib.import_module(f"bench.{name}")
+    made = module.scenes(assets)
+    assert made
+    bad = []
+    for label, doc, limits in made:
+        try:
+            parse_scene(doc, limits)
+        except SceneError as exc:
+            bad.append(f"{label}: {exc.errors[0].pointer or '/'}: {exc.errors[0].message}")
+    assert bad == []
