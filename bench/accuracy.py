@@ -1,7 +1,7 @@
 """Accuracy against its cost (DESIGN §7): measure every knob on the real assets and write
 docs/accuracy-cost.md and docs/accuracy-cost.png (``texgen bench accuracy`` runs this file).
 
-    .venv/bin/python bench/accuracy.py [--size 256] [--runs 7] [--samples 4]
+    .venv/bin/python bench/accuracy.py [--size 256] [--runs 3] [--rounds 7] [--samples 4]
 """
 
 from __future__ import annotations
@@ -10,29 +10,56 @@ import argparse
 import datetime as dt
 import os
 import sys
+import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from bench import occlusion
-from bench.accuracy_cases import KNOBS, Row, cases, export_precision, measure, pareto, write_plot
+from bench.accuracy_cases import (
+    KNOBS,
+    Row,
+    cases,
+    export_precision,
+    knob_quality,
+    measure,
+    pareto,
+    write_plot,
+)
 from schemas.quality import PRESETS
 
 DEFAULT_ASSETS = Path(__file__).resolve().parent.parent.parent / "shared" / "assets"
 
 
+def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
+    """Every scene this benchmark builds, at a small size, by the builders ``measure`` uses
+    (each knob on each coarse case, one fine case: subdividing the others takes long; the
+    occlusion section's scenes are bench/occlusion.py's):
+    tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    fine = cases(assets, 16, ("fine",), ("teapot, sphere map (normal)",))
+    out = [(f"{c.effect} — {c.tessellation}", c.doc, None) for c in fine]
+    for c in cases(assets, 16, ("coarse",)):
+        out += [(f"{c.effect}, {label}", {**c.doc, "quality": knob_quality(knob)}, None)
+                for label, knob in KNOBS]  # fmt: skip
+    return out
+
+
 def table(rows: list[Row]) -> list[str]:
     out = [
-        "| knob | samples | ms / frame | texel err max | texel err mean | RMSE | RMSE interior"
-        " | PSNR dB | px off > 1/255 |",
+        "| knob | samples | ms / frame (spread) | texel err max | texel err mean | RMSE"
+        " | RMSE interior | PSNR dB | px off > 1/255 |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    front = set(pareto([(r.ms, r.rmse) for r in rows]))
+    front = set(pareto([(r.ms_lo, r.ms_hi, r.rmse) for r in rows]))
     for i, r in enumerate(rows):
         name = f"**{r.knob}**" if i in front else r.knob
+        if r.same_as:
+            name += f" (≡ {r.same_as})"
         interior = "n/a" if r.rmse_interior != r.rmse_interior else f"{r.rmse_interior:.5f}"
+        ms = f"{r.ms:.1f} ({r.ms_lo:.1f}–{r.ms_hi:.1f})"
         out.append(
-            f"| {name} | {r.samples} | {r.ms:.2f} | {r.texel_max:.4f} | {r.texel_mean:.4f}"
+            f"| {name} | {r.samples} | {ms} | {r.texel_max:.4f} | {r.texel_mean:.4f}"
             f" | {r.rmse:.5f} | {interior} | {r.psnr:.1f} | {r.off_pct:.1f}% |"
         )
     return out
@@ -42,11 +69,20 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="texgen bench accuracy", description=__doc__)
     ap.add_argument("--assets", type=Path, default=DEFAULT_ASSETS)
     ap.add_argument("--size", type=int, default=256, help="output side in pixels")
-    ap.add_argument("--runs", type=int, default=7, help="timed frames per knob (median)")
+    ap.add_argument("--runs", type=int, default=3, help="timed frames per knob per round")
+    ap.add_argument(
+        "--rounds", type=int, default=7, help="rounds over every knob of a case (interleaved)"
+    )
     ap.add_argument("--samples", type=int, default=4, help="reference samples per pixel side")
     ap.add_argument("--out", type=Path, default=Path("docs"))
     ap.add_argument("-q", "--quiet", action="store_true")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="a smoke run: the first case only, no occlusion section; writes nothing",
+    )
     args = ap.parse_args(argv)
+    began = time.perf_counter()
     if not args.assets.is_dir():
         print(f"error: no assets at {args.assets} (--assets DIR)", file=sys.stderr)
         return 2
@@ -61,9 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     all_rows: list[Row] = []
     sections: list[str] = []
     precision: list[str] = []
-    for case in cases(args.assets, args.size):
+    for case in cases(args.assets, args.size)[: 1 if args.quick else None]:
         log(f"{case.effect} — {case.tessellation}")
-        rows, ref_ms = measure(case, args.runs, args.samples, log)
+        rows, ref_ms = measure(case, args.runs, args.samples, log, args.rounds)
         all_rows += rows
         verts = len(case.doc["mesh"]["positions"]) if "positions" in case.doc["mesh"] else None
         sections += [
@@ -80,22 +116,32 @@ def main(argv: list[str] | None = None) -> int:
             f"| {case.effect} — {case.tessellation} | {int(p['vertices'])} | {p['f64_ms']:.2f}"
             f" | {p['f32_ms']:.2f} | {p['f32_texel_max']:.2e} |"
         )
+    if args.quick:
+        return 0
     args.out.mkdir(parents=True, exist_ok=True)
     plotted = write_plot(all_rows, args.out / "accuracy-cost.png")
+    occluded = occlusion.section(args.assets, args.size, args.runs * args.rounds // 3, log)
     knobs = ", ".join(f"`{k}`" for k, _ in KNOBS)
     doc = [
         "# What accuracy costs",
         "",
         f"Measured on {gl}, {os.cpu_count()} cores, {dt.date.today().isoformat()},"
-        f" {args.size}² frames, median of {args.runs} frames per knob. Reproduce:"
+        f" {args.size}² frames, {args.rounds} rounds × {args.runs} frames per knob. Reproduce:"
         f" `.venv/bin/texgen bench accuracy --size {args.size} --runs {args.runs}"
-        f" --samples {args.samples}` (or `python bench/accuracy.py`), with `../shared/assets`.",
+        f" --rounds {args.rounds} --samples {args.samples}` (or `python bench/accuracy.py`),"
+        f" with `../shared/assets`; it took {(time.perf_counter() - began) / 60:.0f} min here."
+        " The machine is shared: another process may have loaded it during the run, which the"
+        " spreads show.",
         "",
         "Each row changes one knob from `balanced` (4× MSAA, per-vertex texgen, each layer's"
         f" own filter: trilinear here), then the presets. Knobs: {knobs}.",
         "",
         "- **ms / frame**: draw + finish + read-back of one frame (supersampling's downsample"
-        " included), median.",
+        " included). The knobs of a case are timed interleaved: every knob's job is set up,"
+        f" then {args.rounds} rounds each time {args.runs} frames of every knob in turn (the"
+        " order rotated each round), so a load from outside falls on every knob alike. The"
+        " figure is the median of all its frames; **(spread)** is the lowest and the highest"
+        " of its round medians. Two knobs whose spreads overlap are not told apart by time.",
         "- **texel err**: per-pixel (s, t) the GPU sampled (a probe program writes them) against"
         " the reference's, in texels of the layer's texture, on pixels where both drew the same"
         " triangle and the layer applies (a projector's q > ε, front-facing); along an axis"
@@ -114,10 +160,14 @@ def main(argv: list[str] | None = None) -> int:
         " output pixel), averaging the samples. It is isotropic and filters at the output"
         " pixel's scale, so anisotropy and supersampling (which select finer mip levels)"
         " read as *further* from it: they are sharper, not closer to this reference.",
-        "- Bold rows are on the Pareto front of their case (nothing is both faster and closer).",
+        "- Bold rows are on the Pareto front of their case: no other knob is as close and"
+        " faster beyond its spread, or closer and not slower beyond its spread (so knobs whose"
+        " time differs by noise alone are not ranked by it).",
+        "- **(≡ knob)**: the frame is bit-identical to that knob's (read back as float).",
         "- **samples** is what the driver gave (GL_SAMPLES of the target), not what was asked:"
         " llvmpipe offers 4 at most and turns a request for 2 into 4, so on this machine"
-        " `msaa=2` and `msaa=8` render exactly as `balanced` does.",
+        " `msaa=2` and `msaa=8` render exactly as `balanced` does (≡): their ms differ from"
+        " `balanced`'s by noise alone, and their spreads overlap it.",
         "",
         "Presets (rows `draft` and `exact` below; `balanced` is the baseline row):",
         "",
@@ -142,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         "|---|---|---|---|---|",
         *precision,
         "",
-        *occlusion.section(args.assets, args.size, args.runs, log),
+        *occluded,
         "",
     ]
     (args.out / "accuracy-cost.md").write_text("\n".join(doc))

@@ -1,6 +1,12 @@
 """What accuracy costs: each quality knob's median milliseconds per frame against its error
 from the reference renderer (``renderer.reference``), on real assets.
 
+The knobs of a case are timed interleaved: every knob's job is set up first, then ``rounds``
+rounds each draw ``runs`` frames of every knob in turn (the order rotated each round), so a
+load from outside the benchmark falls on every knob alike; each knob reports the median of
+all its frames and the lowest and highest of its round medians (the spread a reader needs to
+tell a difference from noise).
+
 Used by ``texgen bench accuracy`` / ``bench/accuracy.py``, which write
 ``docs/accuracy-cost.md`` and ``docs/accuracy-cost.png``.
 """
@@ -8,6 +14,7 @@ Used by ``texgen bench accuracy`` / ``bench/accuracy.py``, which write
 from __future__ import annotations
 
 import base64
+import functools
 import statistics
 import time
 from collections.abc import Callable
@@ -66,6 +73,9 @@ class Row:
     psnr: float
     off_pct: float
     samples: int = 0
+    ms_lo: float = 0.0  # the lowest and highest round median
+    ms_hi: float = 0.0
+    same_as: str | None = None  # an earlier knob whose frame is bit-identical to this one's
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -98,7 +108,14 @@ def subdivided(doc_mesh: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def cases(assets: Path, size: int) -> list[Case]:
+def cases(
+    assets: Path,
+    size: int,
+    tessellations: tuple[str, ...] = ("coarse", "fine"),
+    effects: tuple[str, ...] | None = None,
+) -> list[Case]:
+    """Every case, or those of ``effects`` (names such as "spot, scrolling UVs") at
+    ``tessellations``."""
     m, t = assets / "meshes", assets / "textures"
     output = {"width": size, "height": size, "formats": ["exr"], "texcoords": "none"}
     camera = {"eye": [0.0, 0.4, 2.6], "target": [0, 0, 0], "fov_y_deg": 40}
@@ -165,7 +182,9 @@ def cases(assets: Path, size: int) -> list[Case]:
     ]
     out = []
     for name, mesh, textures, layer, model, at in specs:
-        for tess in ("coarse", "fine"):
+        if effects is not None and name not in effects:
+            continue
+        for tess in tessellations:
             doc = {
                 "mesh": mesh if tess == "coarse" else subdivided(mesh),
                 "model": model,
@@ -198,8 +217,44 @@ def time_frames(job: Any, t: float, runs: int) -> float:
     return statistics.median(times)
 
 
+def interleaved_ms(
+    makers: list[Callable[[], Any]], t: float, runs: int, rounds: int
+) -> list[tuple[float, float, float]]:
+    """Per job maker: (median ms over all ``rounds × runs`` frames, lowest round median,
+    highest round median). Each round makes every job in turn (starting one later each
+    round), draws one untimed frame, times ``runs`` frames (draw + finish + read-back) and
+    releases it: a job binds its textures and samplers to the units once, when it is made,
+    so two jobs alive at once would draw with the later one's samplers."""
+    frames: list[list[float]] = [[] for _ in makers]
+    medians: list[list[float]] = [[] for _ in makers]
+    for r in range(rounds):
+        for k in range(len(makers)):
+            i = (k + r) % len(makers)
+            job = makers[i]()
+            try:
+                job.draw(t)
+                job.finish()
+                job.read()
+                times = []
+                for _ in range(runs):
+                    start = time.perf_counter()
+                    job.draw(t)
+                    job.finish()
+                    job.read()
+                    times.append((time.perf_counter() - start) * 1e3)
+            finally:
+                job.release()
+            frames[i] += times
+            medians[i].append(statistics.median(times))
+    return [(statistics.median(f), min(m), max(m)) for f, m in zip(frames, medians, strict=True)]
+
+
 def measure(
-    case: Case, runs: int, samples: int, log: Callable[[str], None] = lambda _: None
+    case: Case,
+    runs: int,
+    samples: int,
+    log: Callable[[str], None] = lambda _: None,
+    rounds: int = 5,
 ) -> tuple[list[Row], float]:
     from renderer.effects.registry import effect_of
     from renderer.gl.context import get_context
@@ -215,19 +270,35 @@ def measure(
     ref_ms = (time.perf_counter() - start) * 1e3
     tex = inputs.env.textures[base.layers[0].texture]
     size = np.array([tex.width, tex.height], dtype=np.float64)
-    rows = []
-    for label, knob in KNOBS:
-        if "projective_divide" in knob and base.layers[0].effect != "projector":
-            continue
-        scene: Scene = parse_scene({**case.doc, "quality": knob_quality(knob)})
-        job = JobGL.for_scene(ctx, program_cache(ctx), scene, inputs.env)
+    knobs = [
+        (label, knob)
+        for label, knob in KNOBS
+        if "projective_divide" not in knob or base.layers[0].effect == "projector"
+    ]
+    scenes: list[Scene] = [
+        parse_scene({**case.doc, "quality": knob_quality(knob)}) for _, knob in knobs
+    ]
+    makers = [
+        functools.partial(JobGL.for_scene, ctx, program_cache(ctx), scene, inputs.env)
+        for scene in scenes
+    ]
+    timings = interleaved_ms(makers, case.t, runs, rounds)
+    outputs = []
+    for make in makers:
+        job = make()
         try:
-            ms = time_frames(job, case.t, runs)
+            job.draw(case.t)
+            job.finish()
             frame = job.read().astype(np.float64)
             st, gl_ids = job.probe(case.t, 0)
-            used = job.samples_used
+            outputs.append((frame, st, gl_ids, job.samples_used))
         finally:
             job.release()
+    rows = []
+    for k, ((label, _), (ms, lo, hi), (frame, st, gl_ids, used)) in enumerate(
+        zip(knobs, timings, outputs, strict=True)
+    ):
+        same = next((knobs[j][0] for j in range(k) if np.array_equal(outputs[j][0], frame)), None)
         # same triangle at the pixel centre, and the layer applies there
         keep = (gl_ids == ref_ids) & (ref_ids >= 0) & np.isfinite(ref_st).all(axis=-1)
         step = st - ref_st
@@ -254,24 +325,33 @@ def measure(
                 psnr(rmse),
                 off,
                 used,
+                ms_lo=lo,
+                ms_hi=hi,
+                same_as=same,
             )
         )
-        log(f"  {label:26s} {ms:8.2f} ms  rmse {rmse:.5f}  texels {rows[-1].texel_mean:.4f}")
+        log(
+            f"  {label:26s} {ms:8.2f} ms ({lo:.2f}–{hi:.2f})  rmse {rmse:.5f}"
+            f"  texels {rows[-1].texel_mean:.4f}" + (f"  ≡ {same}" if same else "")
+        )
     return rows, ref_ms
 
 
 # --------------------------------------------------------------------------- report
 
 
-def pareto(points: list[tuple[float, float]]) -> list[int]:
-    """Indices of the points no other point beats on both time and error."""
-    order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1]))
-    front, best = [], float("inf")
-    for i in order:
-        if points[i][1] < best:
-            front.append(i)
-            best = points[i][1]
-    return front
+def pareto(points: list[tuple[float, float, float]]) -> list[int]:
+    """Indices of the points (lowest ms, highest ms, error) that no other point beats: j
+    beats i where it is no worse in error and faster beyond doubt (its highest ms below i's
+    lowest), or lower in error and not slower beyond doubt (its lowest ms not above i's
+    highest). Two knobs whose spreads overlap are not told apart by time."""
+
+    def beats(j: int, i: int) -> bool:
+        (lo_j, hi_j, e_j), (lo_i, hi_i, e_i) = points[j], points[i]
+        return (e_j <= e_i and hi_j < lo_i) or (e_j < e_i and lo_j <= hi_i)
+
+    n = len(points)
+    return [i for i in range(n) if not any(beats(j, i) for j in range(n) if j != i)]
 
 
 def export_precision(case: Case, runs: int) -> dict[str, float]:
@@ -321,10 +401,19 @@ def write_plot(rows: list[Row], path: Path) -> bool:
         mine = [r for r in rows if r.case.split(" — ")[0] == effect]
         colour = f"C{k}"
         pts = [(r.ms, r.rmse) for r in mine]
-        ax.scatter(
-            [p[0] for p in pts], [p[1] for p in pts], color=colour, s=18, alpha=0.6, label=effect
+        ax.errorbar(
+            [p[0] for p in pts],
+            [p[1] for p in pts],
+            xerr=[[r.ms - r.ms_lo for r in mine], [r.ms_hi - r.ms for r in mine]],
+            fmt="o",
+            ms=4,
+            color=colour,
+            alpha=0.6,
+            elinewidth=0.8,
+            label=effect,
         )
-        front = sorted(pareto(pts), key=lambda i: pts[i][0])
+        spans = [(r.ms_lo, r.ms_hi, r.rmse) for r in mine]
+        front = sorted(pareto(spans), key=lambda i: pts[i][0])
         ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], color=colour, lw=1.5)
         for i in front:
             ax.annotate(
