@@ -22,9 +22,9 @@ from bench.accuracy_cases import (
     Row,
     cases,
     export_precision,
+    front,
     knob_quality,
     measure,
-    pareto,
     write_plot,
 )
 from schemas.quality import PRESETS
@@ -51,9 +51,9 @@ def table(rows: list[Row]) -> list[str]:
         " | RMSE interior | PSNR dB | px off > 1/255 |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    front = set(pareto([(r.ms_lo, r.ms_hi, r.rmse) for r in rows]))
+    bold = front(rows)
     for i, r in enumerate(rows):
-        name = f"**{r.knob}**" if i in front else r.knob
+        name = f"**{r.knob}**" if i in bold else r.knob
         if r.same_as:
             name += f" (≡ {r.same_as})"
         interior = "n/a" if r.rmse_interior != r.rmse_interior else f"{r.rmse_interior:.5f}"
@@ -162,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         " read as *further* from it: they are sharper, not closer to this reference.",
         "- Bold rows are on the Pareto front of their case: no other knob is as close and"
         " faster beyond its spread, or closer and not slower beyond its spread (so knobs whose"
-        " time differs by noise alone are not ranked by it).",
+        " time differs by noise alone are not ranked by it); RMSEs equal to the five decimals"
+        " shown count as equal, and a row ≡ another is ranked as that one.",
         "- **(≡ knob)**: the frame is bit-identical to that knob's (read back as float).",
         "- **samples** is what the driver gave (GL_SAMPLES of the target), not what was asked:"
         " llvmpipe offers 4 at most and turns a request for 2 into 4, so on this machine"

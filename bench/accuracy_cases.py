@@ -354,6 +354,20 @@ def pareto(points: list[tuple[float, float, float]]) -> list[int]:
     return [i for i in range(n) if not any(beats(j, i) for j in range(n) if j != i)]
 
 
+RMSE_DIGITS = 5  # as the table prints it: errors equal to that precision are equal
+
+
+def front(rows: list[Row]) -> set[int]:
+    """Indices of the rows on the Pareto front (``pareto`` of their spreads and RMSE to
+    ``RMSE_DIGITS``). A row whose frame is bit-identical to an earlier knob's is the same
+    point: it is ranked as that one, not on its own timing."""
+    first = {(r.case, r.knob): i for i, r in enumerate(rows)}
+    distinct = [i for i, r in enumerate(rows) if r.same_as is None]
+    points = [(rows[i].ms_lo, rows[i].ms_hi, round(rows[i].rmse, RMSE_DIGITS)) for i in distinct]
+    on = {distinct[k] for k in pareto(points)}
+    return {i for i, r in enumerate(rows) if (first[(r.case, r.same_as)] if r.same_as else i) in on}
+
+
 def export_precision(case: Case, runs: int) -> dict[str, float]:
     """``coords_precision``: the export's time and its largest error (texels) in f32."""
     from renderer import export
@@ -412,10 +426,9 @@ def write_plot(rows: list[Row], path: Path) -> bool:
             elinewidth=0.8,
             label=effect,
         )
-        spans = [(r.ms_lo, r.ms_hi, r.rmse) for r in mine]
-        front = sorted(pareto(spans), key=lambda i: pts[i][0])
-        ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], color=colour, lw=1.5)
-        for i in front:
+        on = sorted(front(mine), key=lambda i: pts[i][0])
+        ax.plot([pts[i][0] for i in on], [pts[i][1] for i in on], color=colour, lw=1.5)
+        for i in on:
             ax.annotate(
                 mine[i].knob,
                 pts[i],

@@ -42,3 +42,20 @@ def test_bench_scenes_are_valid(name: str, request: pytest.FixtureRequest) -> No
         except SceneError as exc:
             bad.append(f"{label}: {exc.errors[0].pointer or '/'}: {exc.errors[0].message}")
     assert bad == []
+
+
+def test_the_accuracy_front_ranks_by_time_only_beyond_the_spreads() -> None:
+    from bench.accuracy_cases import Row, front
+
+    def row(knob: str, lo: float, hi: float, rmse: float, same: str | None = None) -> Row:
+        return Row("c", knob, (lo + hi) / 2, 0, 0, rmse, rmse, 0, 0, 4, lo, hi, same)
+
+    rows = [
+        row("balanced", 10, 30, 0.007),  # a wide spread: a loaded round
+        row("same frame", 9, 12, 0.007, same="balanced"),  # ranked as balanced, not alone
+        row("a hair closer", 20, 25, 0.0070001),  # equal to five decimals: not closer
+        row("closer, slower beyond doubt", 40, 50, 0.005),
+        row("faster beyond doubt", 2, 3, 0.02),
+        row("worse and slower", 60, 70, 0.03),
+    ]
+    assert sorted(front(rows)) == [0, 1, 2, 3, 4]
