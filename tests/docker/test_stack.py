@@ -17,6 +17,7 @@ from typing import Any
 
 import httpx
 import pytest
+import s3fs
 
 from testing.launch import free_port
 from tests.docker.conftest import COMPOSE, DOCKER, ROOT, TAG
@@ -180,7 +181,6 @@ def test_a_job_renders_in_a_worker_container_and_downloads_through_the_bucket(
         assert frame.status_code == 200, frame.text
         assert frame.content.startswith(PNG)
     # and the frame is an object in the bucket, under the result store's prefix
-    s3fs = pytest.importorskip("s3fs")
     fs = s3fs.S3FileSystem(
         key="texgen",
         secret=stack.secret,
