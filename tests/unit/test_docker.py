@@ -179,9 +179,7 @@ def test_dockerfiles_copy_what_exists_and_nvidia_has_its_vendor_file() -> None:
     assert "libegl-mesa0" in mesa and "libgl1-mesa-dri" in mesa
 
 
-@pytest.mark.parametrize(
-    "name", ["Dockerfile.api", "Dockerfile.worker", "Dockerfile.worker-nvidia"]
-)
+@pytest.mark.parametrize("name", sorted(p.name for p in DOCKER.glob("Dockerfile.*")))
 def test_hadolint(name: str) -> None:
     r = subprocess.run(
         [need_hadolint(), "--ignore", "DL3008", "--ignore", "DL3013", str(DOCKER / name)],
