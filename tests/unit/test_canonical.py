@@ -8,9 +8,11 @@ import copy
 import json
 from typing import Any
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
+from pydantic import BaseModel
 
 from schemas import Limits, Scene, SceneError, canonical, parse_scene, parse_scene_json
 from schemas.scene import scene_json_schema
@@ -61,6 +63,26 @@ def missing(given: Any, stored: Any, at: str = "") -> list[str]:
     return [] if given == stored else [at]
 
 
+def same(a: Any, b: Any) -> bool:
+    """Equal as parsed values, field by field, without canonical(): models of one type with
+    equal fields, arrays of one dtype and shape with equal elements (pydantic's ``==`` cannot
+    compare a model holding numpy arrays)."""
+    if isinstance(a, BaseModel) or isinstance(b, BaseModel):
+        return type(a) is type(b) and all(
+            same(getattr(a, f), getattr(b, f)) for f in type(a).model_fields
+        )
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (
+            isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.dtype == b.dtype
+            and a.shape == b.shape and bool(np.array_equal(a, b))
+        )  # fmt: skip
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return type(a) is type(b) and len(a) == len(b) and all(map(same, a, b))
+    return type(a) is type(b) and bool(a == b)
+
+
 def round_trips(doc: Any, limits: Limits = SMALL) -> bool:
     """The property for one draw; False when the draw is not a valid scene."""
     try:
@@ -68,9 +90,12 @@ def round_trips(doc: Any, limits: Limits = SMALL) -> bool:
     except SceneError:
         return False  # not a valid x: the property is about valid ones
     text = canonical(first)
-    assert missing(doc, json.loads(text)) == []  # nothing the client gave is dropped
+    # nothing the client gave is dropped — but empty labels, which canonical() leaves out by
+    # design (a scene without labels reads as it did before labels existed)
+    given = {k: v for k, v in doc.items() if not (k == "labels" and v == {})}
+    assert missing(given, json.loads(text)) == []
     again = parse_scene_json(text, limits)
-    assert again == first
+    assert same(again, first)
     assert plain(again) == plain(first)
     assert canonical(again) == text
     assert [type(a) for a in again.layers] == [type(a) for a in first.layers]
