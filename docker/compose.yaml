@@ -2,13 +2,14 @@
 # store of results and assets, the stateless API, N GL workers (Mesa llvmpipe; see
 # Dockerfile.worker-nvidia for GPUs) and Flower to watch the queue. The API and the workers
 # share nothing but Redis and the bucket: no volume, each its own scratch TEXGEN_DATA_DIR.
-#   AWS_SECRET_ACCESS_KEY=… docker-compose -f docker/compose.yaml up -d --build --scale worker=4
+#   AWS_SECRET_ACCESS_KEY=… docker-compose -p texgen -f docker/compose.yaml up -d --build
+# (-p: Debian's docker-compose, v1, knows no top-level `name`; `docker compose` works too).
 # Without Docker Hub: scripts/docker-base.sh, then BASE_IMAGE=texgen-base:bookworm.
 # Every service uses the host's network and binds 127.0.0.1 (the ports below, from the
 # environment), so nothing leaves loopback; on a real deployment switch to a bridge network:
-# drop network_mode, bind 0.0.0.0 (TEXGEN_HOST, S3_BIND, redis --bind), name the services
-# instead of 127.0.0.1 (redis://redis:6379/0, http://s3:8333) and publish the API's port; an
-# API that binds a public address requires keys (DESIGN §18).
+# drop network_mode (and the workers' pid), bind 0.0.0.0 (TEXGEN_HOST, S3_BIND, redis --bind),
+# name the services instead of 127.0.0.1 (redis://redis:6379/0, http://s3:8333) and publish
+# the API's port; an API that binds a public address requires keys (DESIGN §18).
 # SeaweedFS takes TEXGEN_S3_PORT, the eight ports after it and TEXGEN_S3_PORT + 10008.
 x-texgen-env: &texgen-env
   TEXGEN_BROKER: redis://127.0.0.1:${TEXGEN_REDIS_PORT:-6379}/0

@@ -2,9 +2,9 @@
 # SeaweedFS for Texgen: `weed mini` with its data under /data, the S3 gateway on S3_PORT
 # (8333) and SeaweedFS's own servers on the eight ports after it and on S3_PORT + 10008 (the
 # admin server's gRPC: weed's plugin worker dials admin.port + 10000, whatever
-# -admin.port.grpc says), all bound to S3_BIND (127.0.0.1;
-# 0.0.0.0 on a bridge network), one identity (AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY), the
-# bucket S3_BUCKET (texgen) made at start; no telemetry, no admin UI, WebDAV or Iceberg.
+# -admin.port.grpc says), all bound to S3_BIND (127.0.0.1; 0.0.0.0 on a bridge network), one
+# identity (AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY), the bucket S3_BUCKET (texgen) made at
+# start; no telemetry, no admin UI, WebDAV, Iceberg or Lance.
 set -eu
 p="${S3_PORT:-8333}"
 : "${AWS_ACCESS_KEY_ID:?}" "${AWS_SECRET_ACCESS_KEY:?}"
