@@ -9,6 +9,8 @@
 set -euo pipefail
 missing=()
 ldconfig -p | grep -q 'libEGL.so.1 ' || missing+=(libegl1)
+# glcontext looks up libGL.so.1 too (glvnd's, beside libEGL)
+ldconfig -p | grep -q 'libGL.so.1 ' || missing+=(libgl1)
 ldconfig -p | grep -q 'libEGL_mesa.so.0 ' || missing+=(libegl-mesa0)
 compgen -G "/usr/lib/*/dri/swrast_dri.so" >/dev/null || compgen -G /usr/lib/dri/swrast_dri.so >/dev/null || missing+=(libgl1-mesa-dri)
 # the distributed back-end's tests start their own private redis-server

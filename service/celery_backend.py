@@ -168,7 +168,7 @@ def _render_task(self: Any, job_id: str) -> str:
 def _claim(
     store: RedisJobStore, settings: Settings, job_id: str, task_id: str, *, queued_only: bool
 ) -> JobRow | None:
-    hostname = f"{socket.gethostname()}:{os.getpid()}"
+    hostname = f"{socket.gethostname()}:{os.getpid()}"  # tests read the pid after the last ':'
     deadline = time.time() + settings.time_limit_s + 5.0
     claimed = store.claim(job_id, hostname, deadline, task=task_id, queued_only=queued_only)
     if claimed is not None:
@@ -307,7 +307,8 @@ def run_worker(
     os.environ["TEXGEN_WORKER_CONCURRENCY"] = str(concurrency)
     _state["settings"] = settings
     app = make_app(settings)
-    name = f"texgen-{socket.gethostname()}-{os.getpid()}@%h"
+    # unique even where every container has the host's name and pid 1 (host networking)
+    name = f"texgen-{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}@%h"
     wait_for_stores(settings, RedisJobStore(settings.broker or ""), name)
     app.worker_main(
         [

@@ -217,6 +217,7 @@ class S3Server:
         self.ports = {f"{n}.port": free_port() for n in names}
         self.ports.update({f"{n}.port.grpc": free_port() for n in ("master", "volume", "filer")})
         self.ports["s3.port.iceberg"] = free_port()
+        self.ports["admin.port"] = free_port()  # not used (admin.ui off), but bound
         self.proc: subprocess.Popen[bytes] | None = None
         self.log = root / "weed.log"
 
@@ -251,7 +252,9 @@ class S3Server:
         config.write_text(json.dumps(identities))
         cmd = [WEED, "mini", f"-dir={self.root / 'data'}", "-ip=127.0.0.1", "-ip.bind=127.0.0.1"]
         cmd += [f"-{name}={port}" for name, port in self.ports.items()]
+        # everything on loopback: no telemetry to seaweedfs.com, no Lance server on 9101
         cmd += [f"-s3.config={config}", "-admin.ui=false", "-webdav=false"]
+        cmd += ["-master.telemetry=false", "-s3.port.lance=0"]
         with self.log.open("ab") as log:
             self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
         deadline = time.monotonic() + 60
