@@ -70,7 +70,8 @@ def round_trips(doc: Any, limits: Limits = SMALL) -> bool:
     text = canonical(first)
     assert missing(doc, json.loads(text)) == []  # nothing the client gave is dropped
     again = parse_scene_json(text, limits)
-    assert plain(again) == plain(first)  # not ``==``: inline mesh arrays make that ambiguous
+    assert again == first
+    assert plain(again) == plain(first)
     assert canonical(again) == text
     assert [type(a) for a in again.layers] == [type(a) for a in first.layers]
     assert type(again.mesh) is type(first.mesh) and type(again.quality) is type(first.quality)
