@@ -223,3 +223,14 @@ def test_a_wrong_secret_keeps_workers_unready(
             assert r.status_code == 503 and r.json()["ready"] is False
     finally:
         d.stop()
+
+
+def test_retention_removes_the_objects(deploy: Deploy, s3: S3Server) -> None:
+    """A job past retention goes with its objects (both back-ends)."""
+    d = deploy(retention_s=2, cleanup_interval_s=0.2, **bucket_settings(s3))
+    with d.client() as c:
+        job = wait_terminal(c, submit(c, scene()), timeout=120)
+        assert job["status"] == "succeeded", job
+        assert objects_under(s3, f"texgen/results/{job['id']}") != []
+        wait_for(lambda: c.get(f"/v1/jobs/{job['id']}").status_code == 404, timeout=30)
+        wait_for(lambda: objects_under(s3, f"texgen/results/{job['id']}") == [], timeout=10)
