@@ -310,6 +310,9 @@ def test_full_option_scenes(effect: str, tmp_path: Path, validate: Validate) -> 
     assert g.texgen["layers"][0]["effect"] == full(effect)["layers"][0]["effect"]
 
 
+ENOUGH = 40  # valid scenes written and validated, at most
+
+
 def test_scenes_drawn_from_the_schema(tmp_path: Path, validate: Validate) -> None:
     """Any valid scene gives a valid glb: scenes drawn from the JSON Schema (odd matrices,
     cameras, projectors, times; numbers within ±1e30, so that the float64 export itself
@@ -323,6 +326,11 @@ def test_scenes_drawn_from_the_schema(tmp_path: Path, validate: Validate) -> Non
     )
     @given(scenes_from_schema(bound=1e30))
     def draw(doc: Any) -> None:
+        if len(paths) >= ENOUGH:
+            return  # bounded: the draws are valid often now (names follow propertyNames)
+        mesh = doc.get("mesh") if isinstance(doc, dict) else None
+        if isinstance(mesh, dict) and mesh.get("uvs") == "generate":
+            del mesh["uvs"]  # no xatlas unwrap per draw (tests/render/test_bake unwraps)
         try:
             scene = parse_scene(doc, SMALL)
             inputs = load_inputs(scene, SMALL)
