@@ -140,16 +140,9 @@ def _render_task(self: Any, job_id: str) -> str:
     task_id = str(self.request.id or job_id)
     ran = store.r.get(f"texgen:ticket:{task_id}")
     row = store.get(ran) if ran else None
-    if (
-        row is not None
-        and row.status == JobStatus.running
-        and store.field(row.id, "task")
-        in (
-            task_id,
-            None,
-            "",
-        )
-    ):  # still this ticket's job (not requeued by the reaper and claimed by another)
+    mine = store.field(row.id, "task") in (task_id, None, "") if row is not None else False
+    if row is not None and row.status == JobStatus.running and mine:
+        # still this ticket's job (not requeued by the reaper and claimed by another)
         return _redelivered(self, store, settings, row, task_id)
     for _ in range(16):  # another worker may claim the pick first: pick again
         pick = store.next_fair()
@@ -159,6 +152,8 @@ def _render_task(self: Any, job_id: str) -> str:
         if picked is not None and picked.cancel_requested:
             store.finish(pick, JobStatus.cancelled)
             continue
+        if picked is not None and _used_up(store, settings, picked):
+            continue  # requeued by the reaper after its last attempt: failed, not run again
         claimed = _claim(store, settings, pick, task_id, queued_only=True)
         if claimed is not None:
             return _run_claimed(self, store, settings, claimed)
@@ -176,6 +171,21 @@ def _claim(
     return claimed
 
 
+def _used_up(store: RedisJobStore, settings: Settings, row: JobRow) -> bool:
+    """Every attempt of ``row`` died (its worker, or over the time limit): failed, with the
+    reason, instead of a run beyond the maximum. True when it was."""
+    if row.attempts < settings.max_attempts:
+        return False
+    deadline = float(store.field(row.id, "deadline") or 0)
+    timed_out = deadline and time.time() >= deadline - 1.0
+    reason = (
+        f"over the time limit of {settings.time_limit_s:g} s" if timed_out else "the worker died"
+    )
+    kind = "timeout" if timed_out else "crashed"
+    retry_or_fail(store, row.id, row.attempts, settings.max_attempts, kind=kind, reason=reason)
+    return True
+
+
 def _redelivered(
     task: Any, store: RedisJobStore, settings: Settings, row: JobRow, task_id: str
 ) -> str:
@@ -184,16 +194,7 @@ def _redelivered(
     if row.cancel_requested:
         store.finish(row.id, JobStatus.cancelled)
         return "cancelled"
-    if row.attempts >= settings.max_attempts:  # every attempt died: do not loop
-        deadline = float(store.field(row.id, "deadline") or 0)
-        timed_out = deadline and time.time() >= deadline - 1.0
-        reason = (
-            f"over the time limit of {settings.time_limit_s:g} s"
-            if timed_out
-            else "the worker died"
-        )
-        kind = "timeout" if timed_out else "crashed"
-        retry_or_fail(store, row.id, row.attempts, settings.max_attempts, kind=kind, reason=reason)
+    if _used_up(store, settings, row):
         return "failed"
     claimed = _claim(store, settings, row.id, task_id, queued_only=False)
     return "gone" if claimed is None else _run_claimed(task, store, settings, claimed)

@@ -130,7 +130,9 @@ def test_chaos_every_job_ends_terminal_none_lost(tmp_path: Path) -> None:
                     kills += 1
             jobs = [wait_terminal(c, i, timeout=180) for i in ids]
         assert kills >= 3, kills
-        assert all(j["status"] in ("succeeded", "failed") for j in jobs)
+        assert all(j["status"] in ("succeeded", "failed") for j in jobs), [
+            (j["status"], j["attempts"], j["error"]) for j in jobs if j["status"] not in ("succeeded", "failed")
+        ]
         assert all(1 <= j["attempts"] <= 3 for j in jobs)
         assert sum(j["status"] == "succeeded" for j in jobs) >= 20
     finally:
