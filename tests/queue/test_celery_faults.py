@@ -130,8 +130,9 @@ def test_chaos_every_job_ends_terminal_none_lost(tmp_path: Path) -> None:
                     kills += 1
             jobs = [wait_terminal(c, i, timeout=180) for i in ids]
         assert kills >= 3, kills
-        assert all(j["status"] in ("succeeded", "failed") for j in jobs), [
-            (j["status"], j["attempts"], j["error"]) for j in jobs if j["status"] not in ("succeeded", "failed")
+        ended = ("succeeded", "failed")
+        assert all(j["status"] in ended for j in jobs), [
+            (j["status"], j["attempts"], j["error"]) for j in jobs if j["status"] not in ended
         ]
         assert all(1 <= j["attempts"] <= 3 for j in jobs)
         assert sum(j["status"] == "succeeded" for j in jobs) >= 20
