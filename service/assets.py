@@ -38,21 +38,11 @@ def sniff_image(data: bytes) -> str | None:
     return None
 
 
-class AssetStore:
+class AssetStore(objects.Location):
     """Assets in a directory or a bucket (DESIGN §20): ``<id[:2]>/<id>`` holds the bytes and
     ``<id[:2]>/<id>.json`` the sidecar, written after the bytes — an asset exists once its
     sidecar does, so a half-written upload is never seen. Which tenant uploaded what is the
     job store's business (§18); bytes are stored once for everyone."""
-
-    def __init__(self, url: str | Path, endpoint: str | None = None) -> None:
-        self.url = str(url)
-        self.fs, self.root = objects.filesystem(self.url, endpoint)
-        self.local = objects.is_local(self.fs)
-        if self.local:
-            Path(self.root).mkdir(parents=True, exist_ok=True)
-
-    def check(self) -> str | None:
-        return objects.check(self.fs, self.root)
 
     def _path(self, asset_id: str) -> str:
         return f"{self.root}/{asset_id[:2]}/{asset_id}"

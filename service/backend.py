@@ -100,6 +100,15 @@ def job_cursor(created_at: float, job_id: str) -> str:
     return f"{created_at!r}~{job_id}"
 
 
+def job_page(rows: list[JobRow], limit: int) -> tuple[list[JobRow], str | None]:
+    """A page of ``limit`` from ``limit + 1`` rows read, and the cursor after it (None: the
+    last page)."""
+    if len(rows) <= limit:
+        return rows, None
+    last = rows[limit - 1]
+    return rows[:limit], job_cursor(last.created_at, last.id)
+
+
 def parse_job_cursor(cursor: str) -> tuple[float, str]:
     at, job_id = cursor.split("~", 1)
     return float(at), job_id

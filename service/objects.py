@@ -55,6 +55,22 @@ def describe(exc: BaseException) -> str:
     return text
 
 
+class Location:
+    """A store's place: its URL, filesystem and root; made once, checked at a worker's start.
+    ``ResultStore`` and ``AssetStore`` build on it."""
+
+    def __init__(self, url: str | os.PathLike[str], endpoint: str | None = None) -> None:
+        self.url = str(url)
+        self.fs, self.root = filesystem(self.url, endpoint)
+        self.local = is_local(self.fs)
+        if self.local:
+            os.makedirs(self.root, exist_ok=True)
+
+    def check(self) -> str | None:
+        """What is wrong with the store (None: nothing)."""
+        return check(self.fs, self.root)
+
+
 def check(fs: Any, root: str) -> str | None:
     """None when ``root`` can be written, read and deleted; else what is wrong."""
     probe = f"{root}/.probe-{socket.gethostname()}-{os.getpid()}-{secrets.token_hex(4)}"

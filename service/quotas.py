@@ -15,6 +15,7 @@ import time
 
 from schemas import Scene
 from schemas.tenants import QUOTAS, QuotaLimits, QuotaUsage
+from service.backend import TenantUsage
 from service.deps import Services
 from service.problems import ProblemError
 
@@ -29,17 +30,19 @@ def work_pixels(scene: Scene) -> int:
 
 
 def limits_for(services: Services, tenant: str) -> QuotaLimits:
-    s = services.settings
-    defaults = {
-        "running_jobs": s.quota_running_jobs,
-        "queued_jobs": s.quota_queued_jobs,
-        "work_pixels_24h": s.quota_work_pixels_24h,
-        "stored_bytes": s.quota_stored_bytes,
-    }
+    """The tenant's override where it has one, else the setting ``quota_<name>``."""
     override = services.store.get_quota(tenant)
     return QuotaLimits(
-        **{q: override[q] if override[q] is not None else defaults[q] for q in QUOTAS}
+        **{
+            q: override[q] if override[q] is not None else getattr(services.settings, f"quota_{q}")
+            for q in QUOTAS
+        }
     )
+
+
+def stored_bytes(services: Services, tenant: str, jobs: TenantUsage) -> int:
+    """What the tenant stores: its jobs' results and its assets."""
+    return jobs.result_bytes + services.store.asset_bytes(tenant)
 
 
 def usage(services: Services, tenant: str, now: float | None = None) -> QuotaUsage:
@@ -50,7 +53,7 @@ def usage(services: Services, tenant: str, now: float | None = None) -> QuotaUsa
         running_jobs=jobs.running,
         queued_jobs=jobs.queued,
         work_pixels_24h=work,
-        stored_bytes=jobs.result_bytes + services.store.asset_bytes(tenant),
+        stored_bytes=stored_bytes(services, tenant, jobs),
     )
 
 
@@ -70,7 +73,7 @@ def check_submit(services: Services, tenant: str, pixels: int) -> None:
             "queued_jobs", f"tenant {tenant} has {jobs.queued} queued jobs, its quota", wait
         )
     if cap.stored_bytes is not None:
-        stored = jobs.result_bytes + services.store.asset_bytes(tenant)
+        stored = stored_bytes(services, tenant, jobs)
         if stored >= cap.stored_bytes:
             raise exceeded(
                 "stored_bytes",
@@ -92,20 +95,20 @@ def _check_work(services: Services, tenant: str, pixels: int, cap: int, now: flo
     )
     if pixels > cap:  # waiting cannot help
         raise exceeded("work_pixels_24h", detail + " on its own")
+    # the oldest work rolls out of the window first: wait until enough of it has (the loop
+    # always finds that point, the job alone being within the quota)
     left = used
-    for at, p in window:  # the oldest work rolls out of the window first
+    for at, p in window:
         left -= p
         if left + pixels <= cap:
             raise exceeded("work_pixels_24h", detail, at + DAY_S - now)
-    raise exceeded("work_pixels_24h", detail, DAY_S)  # pragma: no cover - the loop ends it
 
 
 def check_upload(services: Services, tenant: str, size: int) -> None:
     cap = limits_for(services, tenant).stored_bytes
     if cap is None:
         return
-    jobs = services.store.tenant_usage(tenant)
-    stored = jobs.result_bytes + services.store.asset_bytes(tenant)
+    stored = stored_bytes(services, tenant, services.store.tenant_usage(tenant))
     if stored + size > cap:
         raise exceeded(
             "stored_bytes",

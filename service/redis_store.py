@@ -26,7 +26,7 @@ from service.backend import (
     JobRow,
     TenantUsage,
     cached_report,
-    job_cursor,
+    job_page,
     parse_job_cursor,
 )
 from service.tenant_redis import RedisTenants
@@ -561,10 +561,7 @@ class RedisJobStore(RedisTenants):
                 out.append(row)
                 if len(out) > limit:
                     break
-        if len(out) <= limit:
-            return out, None
-        last = out[limit - 1]
-        return out[:limit], job_cursor(last.created_at, last.id)
+        return job_page(out, limit)
 
     def tenant_usage(self, tenant: str) -> TenantUsage:
         pipe = self.r.pipeline()

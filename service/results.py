@@ -43,18 +43,7 @@ def manifest_of(directory: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-class ResultStore:
-    def __init__(self, url: str | Path, endpoint: str | None = None) -> None:
-        self.url = str(url)
-        self.fs, self.root = objects.filesystem(self.url, endpoint)
-        self.local = objects.is_local(self.fs)
-        if self.local:
-            Path(self.root).mkdir(parents=True, exist_ok=True)
-
-    def check(self) -> str | None:
-        """What is wrong with the store (None: nothing): a worker asks at start."""
-        return objects.check(self.fs, self.root)
-
+class ResultStore(objects.Location):
     def _path(self, files: str, attempt: str = "", name: str | None = None) -> str:
         base = f"{self.root}/{files}/{attempt}" if attempt else f"{self.root}/{files}"
         return f"{base}/{name}" if name else base

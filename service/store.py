@@ -24,7 +24,7 @@ from service.backend import (
     JobRow,
     TenantUsage,
     cached_report,
-    job_cursor,
+    job_page,
     parse_job_cursor,
     retry_or_fail,
 )
@@ -444,10 +444,7 @@ class JobStore(TenantTables):
         sql += " ORDER BY created_at DESC, id DESC LIMIT ?"
         with self.lock:
             rows = [row_of(r) for r in self.db.execute(sql, (*args, limit + 1)).fetchall()]
-        if len(rows) <= limit:
-            return rows, None
-        last = rows[limit - 1]
-        return rows[:limit], job_cursor(last.created_at, last.id)
+        return job_page(rows, limit)
 
     def tenant_usage(self, tenant: str) -> TenantUsage:
         with self.lock:

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import io
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -53,6 +54,15 @@ def scene(**over: object) -> dict[str, object]:
     }
     doc.update(over)
     return doc
+
+
+def png_bytes() -> bytes:
+    """A small PNG (8×8, one colour): an image asset to upload."""
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.new("RGB", (8, 8), (200, 40, 40)).save(out, format="PNG")
+    return out.getvalue()
 
 
 def data_dir_of(srv: Server) -> Path:

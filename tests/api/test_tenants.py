@@ -5,7 +5,6 @@ every log, metric, row and record."""
 
 from __future__ import annotations
 
-import io
 import json
 import re
 import secrets
@@ -21,7 +20,7 @@ import pytest
 
 from schemas.tenants import SCOPES
 from service.settings import Settings
-from tests.api.conftest import scene
+from tests.api.conftest import png_bytes, scene
 from tests.api.server import Server, free_port, wait_for, wait_terminal
 from tests.keys import ALL, bearer, create_key
 
@@ -62,14 +61,6 @@ def keys(keyed: Server) -> dict[str, dict[str, Any]]:
 def client(srv: Server, key: dict[str, Any] | str | None) -> httpx.Client:
     token = key["key"] if isinstance(key, dict) else key
     return srv.client(headers=bearer(token) if token else {})
-
-
-def png_bytes() -> bytes:
-    from PIL import Image
-
-    out = io.BytesIO()
-    Image.new("RGB", (8, 8), (200, 40, 40)).save(out, format="PNG")
-    return out.getvalue()
 
 
 # ---------------------------------------------------------------------------- modes and keys

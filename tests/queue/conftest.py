@@ -2,11 +2,15 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from service.redis_store import RedisJobStore
+from service.store import JobStore
+from testing.launch import RedisServer
 from tests.queue.deploy import REDIS, CeleryDeployment, Deployment
 
 BACKENDS = ["embedded", "celery"]
@@ -20,6 +24,22 @@ def need_redis() -> None:
     if os.environ.get("TEXGEN_REQUIRE_REDIS"):
         pytest.fail("redis-server is not installed")
     pytest.skip("redis-server is not installed")
+
+
+@contextmanager
+def job_store(kind: str, root: Path) -> Iterator[Any]:
+    """A fresh job store of ``kind`` (``sqlite``, or ``redis``: a private redis-server)."""
+    if kind == "sqlite":
+        sqlite = JobStore(root / "jobs.sqlite")
+        yield sqlite
+        sqlite.close()
+        return
+    need_redis()
+    server = RedisServer(root / "redis").start()
+    redis_store = RedisJobStore(server.url)
+    yield redis_store
+    redis_store.close()
+    server.stop()
 
 
 @pytest.fixture(params=BACKENDS)

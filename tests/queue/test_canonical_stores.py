@@ -15,10 +15,7 @@ from hypothesis import HealthCheck, given, settings
 
 from schemas import SceneError, canonical, parse_scene, parse_scene_json
 from service.backend import Store
-from service.redis_store import RedisJobStore
-from service.store import JobStore
-from testing.launch import RedisServer
-from tests.queue.conftest import need_redis
+from tests.queue.conftest import job_store
 from tests.scenes import LAYERS, full
 from tests.unit.test_canonical import SMALL, plain, scenes_from_schema
 
@@ -27,18 +24,8 @@ from tests.unit.test_canonical import SMALL, plain, scenes_from_schema
 def store(
     request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
 ) -> Iterator[Store]:
-    root = tmp_path_factory.mktemp(request.param)
-    if request.param == "sqlite":
-        sqlite = JobStore(root / "jobs.sqlite")
-        yield sqlite
-        sqlite.close()
-        return
-    need_redis()
-    server = RedisServer(root / "redis").start()
-    redis_store = RedisJobStore(server.url)
-    yield redis_store
-    redis_store.close()
-    server.stop()
+    with job_store(request.param, tmp_path_factory.mktemp(request.param)) as store:
+        yield store
 
 
 def stored_round_trip(store: Store, doc: Any) -> bool:

@@ -5,7 +5,6 @@ secret that keeps workers from taking jobs — with the reason in /readyz."""
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import subprocess
@@ -19,21 +18,13 @@ import pytest
 
 from service.results import MANIFEST, ResultStore
 from testing.launch import WEED, S3Server, Server
-from tests.api.conftest import scene
+from tests.api.conftest import png_bytes, scene
 from tests.api.server import wait_for, wait_terminal
 from tests.queue.conftest import need_redis
 from tests.queue.deploy import CeleryDeployment, Deployment
 from tests.queue.test_conformance import SLOW, Deploy, submit
 
 pytestmark = pytest.mark.gl
-
-
-def png_bytes() -> bytes:
-    from PIL import Image
-
-    out = io.BytesIO()
-    Image.new("RGB", (8, 8), (200, 40, 40)).save(out, format="PNG")
-    return out.getvalue()
 
 
 def need_weed() -> None:

@@ -13,25 +13,14 @@ import pytest
 
 from schemas.jobs import JobStatus
 from service.auth import new_key
-from service.redis_store import RedisJobStore
 from service.store import JobStore
-from testing.launch import RedisServer
-from tests.queue.conftest import need_redis
+from tests.queue.conftest import job_store
 
 
 @pytest.fixture(params=["sqlite", "redis"])
 def store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Any]:
-    if request.param == "sqlite":
-        sqlite = JobStore(tmp_path / "jobs.sqlite")
-        yield sqlite
-        sqlite.close()
-        return
-    need_redis()
-    server = RedisServer(tmp_path / "redis").start()
-    redis_store = RedisJobStore(server.url)
-    yield redis_store
-    redis_store.close()
-    server.stop()
+    with job_store(request.param, tmp_path) as made:
+        yield made
 
 
 def job(store: Any, tenant: str, **labels: str) -> Any:
