@@ -15,6 +15,7 @@ from schemas import scene_json_schema
 from schemas.jobs import Problem, Texcoords
 from schemas.sweeps import SweepRequest
 from schemas.tenants import KeyCreate, QuotaLimits
+from schemas.webhooks import WebhookCreate, WebhookPatch
 from service import logs, problems
 from service.assets import AssetStore
 from service.audit import Audit
@@ -25,9 +26,10 @@ from service.middleware import BodyLimit, RequestLog
 from service.pool import EmbeddedPool
 from service.ratelimit import RateLimit
 from service.results import ResultStore
-from service.routes import assets, health, jobs, keys, render, sweeps, tenants
+from service.routes import assets, health, jobs, keys, render, sweeps, tenants, webhooks
 from service.settings import Settings
 from service.store import JobStore
+from service.webhook_sender import Sender
 
 log = logging.getLogger("texgen.app")
 PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
@@ -94,6 +96,8 @@ def _openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
         ("SweepRequest", SweepRequest),
         ("KeyCreate", KeyCreate),
         ("QuotaLimits", QuotaLimits),
+        ("WebhookCreate", WebhookCreate),
+        ("WebhookPatch", WebhookPatch),
     ):
         schema = model.model_json_schema(ref_template=ref)
         comps.update(schema.pop("$defs", {}))
@@ -207,7 +211,12 @@ def build_services(settings: Settings) -> Services:
         states: dict[str, int] = {}
         for w in pool.workers():
             states[w.state] = states.get(w.state, 0) + 1
-        return {"jobs": store.counts(), "queue_depth": pool.depth(), "workers": states}
+        return {
+            "jobs": store.counts(),
+            "queue_depth": pool.depth(),
+            "workers": states,
+            "webhooks_pending": store.pending_deliveries(),
+        }
 
     metrics.watch(live)
     # one rate budget per key however many API processes run: Redis when there is a broker
@@ -222,6 +231,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         services = app.state.services = build_services(settings)
         services.pool.start()
+        sender = Sender(services)
+        sender.start()
         logs.log(
             log,
             logging.INFO,
@@ -235,6 +246,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             services.closing = True
+            await sender.stop()
             services.pool.drain()
             services.store.close()
             logs.log(log, logging.INFO, "service stopped")
@@ -250,7 +262,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
     )
     problems.install(app)
-    routers = (jobs, render, sweeps, assets, keys, tenants, health)
+    routers = (jobs, render, sweeps, assets, keys, tenants, webhooks, health)
     for r in routers:
         app.include_router(r.router)
 

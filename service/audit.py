@@ -1,5 +1,5 @@
 """The audit (DESIGN §18): every state-changing call a caller made — submit, cancel, delete,
-render, sweep, upload, key, quota — one record ``{time, tenant, key_id, action, resource,
+render, sweep, upload, key, quota, webhook — one record ``{time, tenant, key_id, action, resource,
 status, request_id}`` in the job store and one JSON log line, whatever its status (a 403 or
 a 429 is recorded too; a 401 has no caller to name).
 
@@ -31,6 +31,12 @@ ACTIONS = {
     ("POST", "/v1/keys"): "key.create",
     ("DELETE", "/v1/keys/{key_id}"): "key.revoke",
     ("PUT", "/v1/tenants/{tenant}/quota"): "quota.set",
+    ("POST", "/v1/webhooks"): "webhook.create",
+    ("PATCH", "/v1/webhooks/{webhook_id}"): "webhook.update",
+    ("DELETE", "/v1/webhooks/{webhook_id}"): "webhook.delete",
+    ("POST", "/v1/webhooks/{webhook_id}/rotate"): "webhook.rotate",
+    ("POST", "/v1/webhooks/{webhook_id}/ping"): "webhook.ping",
+    ("POST", "/v1/webhooks/{webhook_id}/deliveries/{delivery_id}/retry"): "webhook.retry",
 }
 """The state-changing operations by (method, route template); tests/api checks that every
 POST, PUT, PATCH and DELETE of the OpenAPI document that changes state is named here."""

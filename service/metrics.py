@@ -32,6 +32,12 @@ class _Live(Collector):
         for state, n in now.get("workers", {}).items():
             workers.add_metric([state], n)
         yield workers
+        if "webhooks_pending" in now:
+            yield GaugeMetricFamily(
+                "texgen_webhook_deliveries_pending",
+                "Webhook deliveries waiting for an attempt or in one",
+                value=now["webhooks_pending"],
+            )
 
 
 class Metrics:
@@ -59,6 +65,26 @@ class Metrics:
             "texgen_http_requests",
             "HTTP requests by route and status",
             ["method", "route", "status"],
+            registry=self.registry,
+        )
+
+        self.webhook_deliveries = Counter(
+            "texgen_webhook_deliveries",
+            "Webhook delivery attempts by event and outcome (delivered, retry, failed, disabled)",
+            ["event", "outcome"],
+            registry=self.registry,
+        )
+        self.webhook_latency = Histogram(
+            "texgen_webhook_delivery_latency_seconds",
+            "From the event to its delivery (the receiver's 2xx), retries included",
+            ["event"],
+            buckets=BUCKETS,
+            registry=self.registry,
+        )
+        self.webhook_attempt = Histogram(
+            "texgen_webhook_attempt_seconds",
+            "One delivery attempt, resolution to the answer",
+            buckets=BUCKETS,
             registry=self.registry,
         )
 

@@ -19,6 +19,7 @@ from typing import Any
 import redis
 
 from schemas.jobs import JobStatus
+from service import webhooks
 from service.backend import (
     ACTIVE,
     Event,
@@ -29,7 +30,9 @@ from service.backend import (
     job_page,
     parse_job_cursor,
 )
+from service.resources import job_path
 from service.tenant_redis import RedisTenants
+from service.webhook_redis import RedisWebhooks
 
 P = "texgen"
 
@@ -125,12 +128,13 @@ def _row(job_id: str, h: dict[str, str]) -> JobRow:
     )
 
 
-class RedisJobStore(RedisTenants):
+class RedisJobStore(RedisTenants, RedisWebhooks):
     def __init__(self, url: str) -> None:
         self.url = url
         self.r: Any = redis.Redis.from_url(url, decode_responses=True)  # str in, str out
         self.notifier = PollingNotifier()
         self.fair_pick = self.r.register_script(FAIR_PICK)
+        self._webhook_scripts()
 
     def close(self) -> None:
         self.r.close()
@@ -152,11 +156,15 @@ class RedisJobStore(RedisTenants):
                 pipe.multi()
                 return False
             out = decide(h)
+            made = self._job_hook(pipe, job_id, {**h, **out[0]}, out[1]) if out else []
             pipe.multi()
             if out is None:
                 return False
             fields, event, data = out
+            if made and made[0]["type"] == "job.progress":
+                fields = {**fields, "hook_progress_at": repr(made[0]["created_at"])}
             pipe.hset(key, mapping=fields)
+            self._write_deliveries(pipe, made)
             new = fields.get("status")
             if new and new != h["status"]:
                 pipe.srem(_k("status", h["status"]), job_id)
@@ -172,6 +180,23 @@ class RedisJobStore(RedisTenants):
 
         result: bool = self.r.transaction(tx, key, value_from_callable=True)
         return result
+
+    def _job_hook(self, pipe: Any, job_id: str, h: dict[str, str], event: str) -> list[Any]:
+        """The deliveries a job's event makes for its tenant's endpoints (DESIGN §19), read
+        under the change's WATCH and written in its MULTI; ``h``: the job as it is after."""
+        if event not in webhooks.JOB_EVENTS:
+            return []
+        endpoints = self._endpoints(pipe, h.get("tenant") or "local")
+        if not endpoints:
+            return []
+        now = time.time()
+        progress_at = float(h["hook_progress_at"]) if h.get("hook_progress_at") else None
+        row = _row(job_id, h)
+        kind = webhooks.job_event(event, row, progress_at, now)
+        if kind is None:
+            return []
+        text = webhooks.body(kind, webhooks.job_data(row), now)
+        return webhooks.fan_out(endpoints, kind, job_path(job_id), text, now)
 
     @staticmethod
     def _tenant_moved(
@@ -303,8 +328,10 @@ class RedisJobStore(RedisTenants):
                 "cached_from": source_id,
                 "report": json.dumps(cached_report(report, int(fields["frames_total"]))),
             }
+            made = self._job_hook(pipe, job_id, done, "succeeded")
             pipe.multi()
             pipe.hset(_k("job", job_id), mapping=done)
+            self._write_deliveries(pipe, made)
             pipe.sadd(_k("status", "succeeded"), job_id)
             pipe.sadd(_k("tenants"), fields["tenant"])
             pipe.zadd(_k("tjobs", fields["tenant"]), {job_id: now})

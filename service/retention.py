@@ -27,6 +27,8 @@ def expire(
         logs.log(log, logging.INFO, "job expired", job_id=job_id)
     for sweep_id in sweeps.expire(results, before):
         logs.log(log, logging.INFO, "sweep expired", sweep_id=sweep_id)
+    if n := store.expire_deliveries(before):
+        logs.log(log, logging.INFO, "webhook deliveries expired", deliveries=n)
     if stale_s is not None:
         for prefix in results.clean(stale_s):
             logs.log(log, logging.INFO, "dead attempt removed", prefix=prefix)

@@ -7,10 +7,11 @@ import os
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, computed_field
+from pydantic import Field, computed_field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from schemas import Limits
+from service.ssrf import IPNetwork, networks
 
 
 def is_loopback(host: str) -> bool:
@@ -107,6 +108,44 @@ class Settings(BaseSettings):
     quota_stored_bytes: int | None = Field(
         None, ge=0, description="result and asset bytes per tenant; unset: none"
     )
+    webhook_timeout_s: float = Field(
+        15.0, gt=0, le=300, description="one delivery attempt, connect to last byte"
+    )
+    webhook_retry_s: str = Field(
+        "5,300,1800,7200,18000,36000,36000",
+        description="seconds before each retry of a failed delivery (±20 % jitter);"
+        " then it has failed",
+    )
+    webhook_allow_http: bool = Field(False, description="let endpoints be http:// (tests)")
+    webhook_allow_cidrs: str = Field(
+        "",
+        description="comma-separated ranges receivers may be in although the SSRF guard"
+        " refuses them (a private deployment, tests: 127.0.0.0/8,::1/128)",
+    )
+    webhook_concurrency: int = Field(16, ge=1, le=256, description="attempts at once per API")
+
+    @field_validator("webhook_retry_s")
+    @classmethod
+    def _delays(cls, value: str) -> str:
+        try:
+            delays = [float(p) for p in value.split(",")]
+        except ValueError:
+            raise ValueError("a comma-separated list of seconds") from None
+        if not delays or any(not (0 < d <= 7 * 86400) for d in delays):
+            raise ValueError("each delay more than 0 and at most 7 days")
+        return value
+
+    @field_validator("webhook_allow_cidrs")
+    @classmethod
+    def _cidrs(cls, value: str) -> str:
+        networks(value)
+        return value
+
+    def retry_delays(self) -> list[float]:
+        return [float(p) for p in self.webhook_retry_s.split(",")]
+
+    def allow_networks(self) -> list[IPNetwork]:
+        return networks(self.webhook_allow_cidrs)
 
     @computed_field  # type: ignore[prop-decorator]
     @property

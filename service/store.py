@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from schemas.jobs import JobStatus
+from service import webhooks
 from service.backend import (
     ACTIVE,
     Event,
@@ -29,7 +30,9 @@ from service.backend import (
     retry_or_fail,
 )
 from service.notify import Notifier
+from service.resources import job_path
 from service.tenant_sql import TenantTables
+from service.webhook_sql import WebhookTables
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -127,7 +130,7 @@ def row_of(r: sqlite3.Row) -> JobRow:
     )
 
 
-class JobStore(TenantTables):
+class JobStore(TenantTables, WebhookTables):
     def __init__(self, path: Path, notifier: Notifier | None = None) -> None:
         self.notifier = notifier or Notifier()
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -142,6 +145,7 @@ class JobStore(TenantTables):
                 self.db.execute(f"ALTER TABLE jobs ADD COLUMN {name} {decl}")
         self.db.executescript(INDEXES)
         self._tenant_schema()
+        self._webhook_schema()
         self.lock = threading.RLock()
 
     def close(self) -> None:
@@ -175,6 +179,26 @@ class JobStore(TenantTables):
             (job_id, row[0] + 1, event, json.dumps(data)),
         )
         self.pending.append(job_id)
+        if event in webhooks.JOB_EVENTS:
+            self._hook(db, job_id, event)
+
+    def _hook(self, db: sqlite3.Connection, job_id: str, event: str) -> None:
+        """The deliveries a job's event makes for its tenant's endpoints (DESIGN §19), in
+        the transaction of the state change: the body is the job as it is now."""
+        r = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
+        endpoints = self._tenant_endpoints(db, r["tenant"])
+        if not endpoints:
+            return
+        now = time.time()
+        progress_at = self._progress_at(db, job_id) if event == "progress" else None
+        kind = webhooks.job_event(event, row_of(r), progress_at, now)
+        if kind is None:
+            return
+        text = webhooks.body(kind, webhooks.job_data(row_of(r)), now)
+        made = webhooks.fan_out(endpoints, kind, job_path(job_id), text, now)
+        self._insert_deliveries(db, made)
+        if made and kind == "job.progress":
+            self._progress_sent(db, job_id, now)
 
     def events_after(self, job_id: str, seq: int) -> list[Event]:
         with self.lock:
@@ -403,6 +427,7 @@ class JobStore(TenantTables):
             row = db.execute("SELECT id, files FROM jobs WHERE id = ?", (job_id,)).fetchone()
             db.execute("DELETE FROM jobs WHERE id = ?", (job_id,))
             db.execute("DELETE FROM events WHERE job_id = ?", (job_id,))
+            db.execute("DELETE FROM hook_progress WHERE job_id = ?", (job_id,))
             if row is None:
                 return None
             files = row["files"] or row["id"]

@@ -55,15 +55,17 @@ def create(
         for made in cells:
             jobs.remove(services.store, services.results, made["job"])
         raise
+    sweep_id, now = secrets.token_urlsafe(12), time.time()
     record = {
-        "id": secrets.token_urlsafe(12),
+        "id": sweep_id,
         "tenant": tenant,
-        "created_at": time.time(),
+        "created_at": now,
         "columns": len(request.vary[-1].values),
         "cells": cells,
     }
     try:
         save(services.results, record)
+        services.store.open_sweep(sweep_id, tenant, now)  # its sweep.completed to come
     except Exception:  # the store failed: no sweep, so no cells either (the client retries)
         for made in cells:
             jobs.remove(services.store, services.results, made["job"])
