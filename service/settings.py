@@ -122,6 +122,12 @@ class Settings(BaseSettings):
         description="comma-separated ranges receivers may be in although the SSRF guard"
         " refuses them (a private deployment, tests: 127.0.0.0/8,::1/128)",
     )
+    webhook_egress: Literal["public", "allowed"] = Field(
+        "public",
+        description="public: receivers at any public address (the SSRF guard); allowed: only"
+        " in webhook_allow_cidrs, hosts written as addresses, no name resolved (a private"
+        " deployment with known receivers; the tests)",
+    )
     webhook_concurrency: int = Field(16, ge=1, le=256, description="attempts at once per API")
 
     @field_validator("webhook_retry_s")

@@ -35,7 +35,7 @@ NAMED = {  # the ranges DESIGN §19 names, with the reason a refusal gives
 }
 RANGES = [(ipaddress.ip_network(net), reason) for reason, nets in NAMED.items() for net in nets]
 NAT64 = ipaddress.ip_network("64:ff9b::/96")
-NUMERIC_HOST = re.compile(r"^(0x[0-9a-f]+|[0-9]+)(\.(0x[0-9a-f]+|[0-9]+)){0,3}$")
+NUMERIC_HOST = re.compile(r"^(0x[0-9a-f]*|[0-9]+)(\.(0x[0-9a-f]*|[0-9]+))*$")
 
 
 class RefusedError(ValueError):
@@ -88,7 +88,7 @@ def parse(url: str, *, allow_http: bool = False) -> Target:
     if not host:
         raise RefusedError("the URL has no host")
     try:
-        port = parts.port or (443 if scheme == "https" else 80)
+        port = parts.port if parts.port is not None else (443 if scheme == "https" else 80)
     except ValueError:
         raise RefusedError("the URL's port is not a number from 1 to 65535") from None
     if not 0 < port < 65536:
@@ -164,12 +164,19 @@ def pin(
     *,
     allow: Sequence[IPNetwork] = (),
     allow_http: bool = False,
+    only_allowed: bool = False,
 ) -> Pinned:
     """The address a delivery to ``url`` connects to, given what its host resolved to (for a
     host that is an address, ``resolved`` is not consulted); ``RefusedError`` when any
-    address is refused."""
+    address is refused. ``only_allowed``: nothing but ``allow``'s ranges, and the host must
+    be an address (no name is resolved)."""
     target = parse(url, allow_http=allow_http)
     own = literal(target.host)
+    if only_allowed:
+        if own is None:
+            raise RefusedError("the host must be an address: names are not resolved here")
+        if not allowed(own, allow):
+            raise RefusedError(f"{own} is not in the ranges receivers may be in")
     addresses = [own] if own is not None else [ipaddress.ip_address(a) for a in resolved]
     check(addresses, allow)
     return Pinned(target, addresses[0])

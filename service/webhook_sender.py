@@ -49,14 +49,16 @@ async def pin(url: str, settings: Settings, resolve: Resolver = system_resolve) 
     """The address a delivery to ``url`` connects to now: its host resolved (a host that is
     an address is not) and every address checked; ``RefusedError`` otherwise."""
     allow_http = settings.webhook_allow_http
+    only_allowed = settings.webhook_egress == "allowed"
     target = ssrf.parse(url, allow_http=allow_http)
     resolved: list[str] = []
-    if ssrf.literal(target.host) is None:
+    if ssrf.literal(target.host) is None and not only_allowed:
         try:
             resolved = await resolve(target.host, target.port)
         except OSError as exc:
             raise ssrf.RefusedError(f"the host does not resolve ({exc})") from None
-    return ssrf.pin(url, resolved, allow=settings.allow_networks(), allow_http=allow_http)
+    allow = settings.allow_networks()
+    return ssrf.pin(url, resolved, allow=allow, allow_http=allow_http, only_allowed=only_allowed)
 
 
 class Sender:

@@ -23,10 +23,16 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+LOOPBACK = "127.0.0.0/8,::1/128"
+
+
 class Server:
     def __init__(self, data_dir: Path, workers: int = 2, **env: Any) -> None:
         self.data_dir = data_dir
         self.workers = workers
+        # webhooks go to loopback receivers only, and no name is looked up: a test never
+        # sends a packet elsewhere, whatever URL a test (or schemathesis) registers
+        env = {"webhook_egress": "allowed", "webhook_allow_cidrs": LOOPBACK, **env}
         self.env = {f"TEXGEN_{k.upper()}": str(v) for k, v in env.items()}
         self.proc: subprocess.Popen[bytes] | None = None
         self.port = 0

@@ -27,4 +27,4 @@ def bearer(key: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {key}"}
 
 
-ALL = ("jobs:read", "jobs:write", "assets:write")
+ALL = ("jobs:read", "jobs:write", "assets:write", "webhooks")

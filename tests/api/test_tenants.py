@@ -34,6 +34,7 @@ def keyed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         tmp_path_factory.mktemp("keyed"),
         workers=2,
         auth="keys",
+        webhook_allow_http=1,
         rate_per_s=1000,
         rate_burst=2000,
         queue_capacity=64,
@@ -166,6 +167,8 @@ ID_PARAMS = {  # every path parameter of the API: A's value, and an unknown one 
     "asset_id": ("asset", lambda: secrets.token_hex(32)),
     "key_id": ("key", lambda: secrets.token_hex(6)),
     "tenant": ("tenant", lambda: "zz-" + secrets.token_hex(4)),
+    "webhook_id": ("webhook", lambda: "wh_" + secrets.token_urlsafe(12)),
+    "delivery_id": ("delivery", lambda: "msg_" + secrets.token_urlsafe(16)),
 }
 INDEX_PARAMS = {"n": "0", "i": "0"}  # a frame, a layer: the same for both calls
 
@@ -191,7 +194,15 @@ def owned(keyed: Server, keys: dict[str, dict[str, Any]]) -> dict[str, str]:
             json={"scene": scene(), "vary": [{"pointer": "/base_color", "values": [[1, 1, 1, 1]]}]},
         )
         assert sweep.status_code == 201, sweep.text
+        # an endpoint on a loopback port nothing listens on: its ping waits to be retried
+        hook = c.post("/v1/webhooks", json={"url": f"http://127.0.0.1:{free_port()}/h",
+                                            "events": ["job.succeeded"]})  # fmt: skip
+        assert hook.status_code == 201, hook.text
+        ping = c.post(f"/v1/webhooks/{hook.json()['id']}/ping")
+        assert ping.status_code == 202, ping.text
     return {
+        "webhook": hook.json()["id"],
+        "delivery": ping.json()["id"],
         "job": job["id"],
         "sweep": sweep.json()["id"],
         "asset": asset.json()["id"],
@@ -250,6 +261,10 @@ def test_cross_tenant_matrix(
         assert a.get(f"/v1/jobs/{owned['job']}/frames/0.png").status_code == 200
         assert a.get(f"/v1/sweeps/{owned['sweep']}").status_code == 200
         assert a.get(f"/v1/assets/{owned['asset']}").status_code == 200
+        hook = a.get(f"/v1/webhooks/{owned['webhook']}")
+        assert hook.status_code == 200 and hook.json()["enabled"]
+        log = a.get(f"/v1/webhooks/{owned['webhook']}/deliveries").json()["items"]
+        assert owned["delivery"] in [d["id"] for d in log]
     assert len(ops) == len({(m, t) for m, t, _ in ops})
 
 
