@@ -6,6 +6,7 @@ sweep closed once, deletion and retention."""
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -54,8 +55,6 @@ def test_state_changes_fan_out_to_subscribed_endpoints(store: Any) -> None:
         "job.succeeded", "job.progress", "job.started"]  # fmt: skip
     assert [d["type"] for d in logged(store, done)] == ["job.succeeded"]
     assert logged(store, theirs) == [] and logged(store, off) == []
-    import json
-
     body = json.loads(logged(store, done)[0]["body"])
     assert body["type"] == "job.succeeded" and body["data"]["id"] == j.id
     assert body["data"]["status"] == "succeeded" and body["data"]["links"]["self"] == (
@@ -76,7 +75,7 @@ def test_state_changes_fan_out_to_subscribed_endpoints(store: Any) -> None:
 def test_a_claim_is_a_lease(store: Any) -> None:
     row = endpoint(store, "a", "job.succeeded")
     now = time.time()
-    made = [webhooks.new_delivery(row, "webhook.ping", "/x", "{}", now + k * 1e-3) for k in range(3)]
+    made = [webhooks.new_delivery(row, "webhook.ping", "/x", "{}", now + k / 1e3) for k in range(3)]
     store.add_deliveries(made)
     first = store.claim_deliveries(now + 1, 30.0, 2, "one")
     assert [d["id"] for d in first] == [made[0]["id"], made[1]["id"]]  # oldest due first
