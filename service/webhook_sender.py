@@ -107,14 +107,20 @@ class Sender:
             try:
                 free = self.settings.webhook_concurrency - len(self.inflight)
                 claimed = await self.claim(free) if free > 0 else []
+                endpoints = await asyncio.to_thread(self.endpoints, claimed) if claimed else {}
                 for row in claimed:
-                    task = asyncio.create_task(self.attempt(row))
+                    task = asyncio.create_task(self.attempt(row, endpoints.get(row["webhook"])))
                     self.inflight.add(task)
                     task.add_done_callback(self.inflight.discard)
                 if time.monotonic() - last_sweeps > SWEEP_CHECK_S:
                     last_sweeps = time.monotonic()
                     await asyncio.to_thread(self.sweeps)
-                if not claimed:
+                if len(self.inflight) >= self.settings.webhook_concurrency:
+                    # full: claim again as soon as an attempt ends
+                    await asyncio.wait(
+                        self.inflight, timeout=POLL_S, return_when=asyncio.FIRST_COMPLETED
+                    )
+                elif not claimed:
                     await asyncio.sleep(POLL_S)
             except asyncio.CancelledError:
                 raise
@@ -130,9 +136,13 @@ class Sender:
 
     # ------------------------------------------------------------------ one attempt
 
-    async def attempt(self, row: dict[str, Any]) -> None:
+    def endpoints(self, claimed: list[dict[str, Any]]) -> dict[str, dict[str, Any] | None]:
+        """The endpoint of each claimed delivery, read once per endpoint."""
+        ids = {row["webhook"] for row in claimed}
+        return {i: self.store.get_webhook(None, i) for i in ids}
+
+    async def attempt(self, row: dict[str, Any], endpoint: dict[str, Any] | None) -> None:
         try:
-            endpoint = await asyncio.to_thread(self.store.get_webhook, None, row["webhook"])
             if endpoint is None:  # deleted meanwhile, with its deliveries
                 return
             started = time.time()
