@@ -25,8 +25,8 @@ import httpx
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from testing.launch import REDIS, RedisServer, Server, Worker, free_port  # noqa: E402
-from testing.receiver import Receiver  # noqa: E402
+from testing.launch import REDIS, RedisServer, Server, Worker, free_port
+from testing.receiver import Receiver
 
 SCENE = {
     "mesh": {"builtin": "cube"},
