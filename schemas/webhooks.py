@@ -32,6 +32,7 @@ WEBHOOK_ID_PATTERN = r"^wh_[A-Za-z0-9_-]{16}$"
 DELIVERY_ID_PATTERN = r"^msg_[A-Za-z0-9_-]{22}$"
 SECRET_PATTERN = r"^whsec_[A-Za-z0-9+/]{43}=$"
 URL_MAX = 2048
+URL_PATTERN = r"^[Hh][Tt][Tt][Pp][Ss]?://"
 
 DeliveryStatus = Literal["pending", "delivering", "delivered", "failed"]
 DELIVERY_STATUSES: tuple[DeliveryStatus, ...] = ("pending", "delivering", "delivered", "failed")
@@ -51,10 +52,13 @@ class WebhookCreate(BaseModel):
     url: str = Field(
         min_length=1,
         max_length=URL_MAX,
+        pattern=URL_PATTERN,
         description="https://host[:port]/path; no user or password; the host must resolve to"
         " public addresses only (DESIGN §19)",
     )
-    events: list[EventType] = Field(min_length=1, max_length=len(EVENTS))
+    events: list[EventType] = Field(
+        min_length=1, max_length=len(EVENTS), json_schema_extra={"uniqueItems": True}
+    )
     description: str = Field("", max_length=256)
 
     _unique = field_validator("events")(_events)
@@ -66,8 +70,10 @@ class WebhookPatch(BaseModel):
 
     model_config = ConfigDict(extra="forbid", strict=True)
 
-    url: str | None = Field(None, min_length=1, max_length=URL_MAX)
-    events: list[EventType] | None = Field(None, min_length=1, max_length=len(EVENTS))
+    url: str | None = Field(None, min_length=1, max_length=URL_MAX, pattern=URL_PATTERN)
+    events: list[EventType] | None = Field(
+        None, min_length=1, max_length=len(EVENTS), json_schema_extra={"uniqueItems": True}
+    )
     description: str | None = Field(None, max_length=256)
     enabled: bool | None = None
 

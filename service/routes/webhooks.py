@@ -39,6 +39,8 @@ DeliveryId = Annotated[
 CURSOR = r"^[0-9]{1,12}(\.[0-9]{1,20})?~msg_[A-Za-z0-9_-]{22}$"
 LOCATION = {"Location": {"schema": {"type": "string"}, "description": "the endpoint's path"}}
 RESOLVE_S = 5.0
+MAX_ENDPOINTS = 32
+"""A tenant's endpoints at most (each event fans out to every one)."""
 
 
 async def check_url(services: Services, url: str, pointer: str = "/url") -> None:
@@ -80,12 +82,15 @@ def created(row: dict[str, Any], secret: str) -> WebhookCreated:
     operation_id="create_webhook",
     summary="A new endpoint for the caller's events: `secret` is in this answer only",
     openapi_extra=json_body("WebhookCreate"),
-    responses={201: {"headers": LOCATION}, **problems(413, 415, 422)},
+    responses={201: {"headers": LOCATION}, **problems(409, 413, 415, 422)},
 )
 async def create_webhook(
     request: Request, response: Response, services: Svc, who: Hooks
 ) -> WebhookCreated:
     body = await read_model(request, WebhookCreate)
+    have = await run_in_threadpool(services.store.list_webhooks, who.tenant)
+    if len(have) >= MAX_ENDPOINTS:
+        raise ProblemError(409, f"a tenant has at most {MAX_ENDPOINTS} webhook endpoints")
     await check_url(services, body.url)
     row, secret = webhooks.new_endpoint(who.tenant, body, time.time())
     await run_in_threadpool(services.store.put_webhook, row)
