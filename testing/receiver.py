@@ -69,6 +69,12 @@ class Receiver:
                 self.end_headers()
                 self.wfile.write(reply)
 
+            def do_GET(self) -> None:  # a followed redirect would arrive as this
+                outer.record(Received(self.path, dict(self.headers), b"", time.time()))
+                self.send_response(200)
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+
             def log_message(self, *args: Any) -> None:
                 pass
 
