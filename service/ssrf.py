@@ -32,6 +32,8 @@ NAMED = {  # the ranges DESIGN §19 names, with the reason a refusal gives
     "shared (CGNAT)": ("100.64.0.0/10",),
     "multicast": ("224.0.0.0/4", "ff00::/8"),
     "unspecified": ("0.0.0.0/8", "::/128"),
+    # deprecated or translating IPv6 forms: site-local, IPv4-translated, IPv4-compatible
+    "reserved": ("fec0::/10", "::ffff:0:0:0/96", "::/96"),
 }
 RANGES = [(ipaddress.ip_network(net), reason) for reason, nets in NAMED.items() for net in nets]
 NAT64 = ipaddress.ip_network("64:ff9b::/96")
@@ -75,16 +77,27 @@ class Pinned:
 
 def parse(url: str, *, allow_http: bool = False) -> Target:
     """The URL's parts, or ``RefusedError``: a scheme other than https (http with
-    ``allow_http``), a user or password, no host, a bad port, spaces or control characters."""
-    if any(c.isspace() or ord(c) < 0x20 or c == "\\" for c in url):
-        raise RefusedError("the URL has spaces, control characters or backslashes")
-    parts = urlsplit(url)
+    ``allow_http``), a user or password, no host, a bad port, anything but printable ASCII
+    (an international name in its punycode form, ``xn--…``; other characters
+    percent-encoded), backslashes."""
+    if any(not 0x21 <= ord(c) <= 0x7E for c in url):
+        raise RefusedError(
+            "the URL must be printable ASCII without spaces (a name as punycode, xn--…;"
+            " other characters percent-encoded)"
+        )
+    if "\\" in url:
+        raise RefusedError("the URL has backslashes")
+    try:
+        parts = urlsplit(url)
+        hostname = parts.hostname
+    except ValueError as exc:  # "Invalid IPv6 URL" and the like
+        raise RefusedError(f"the URL does not parse: {exc}") from None
     scheme = parts.scheme.lower()
     if scheme != "https" and not (scheme == "http" and allow_http):
         raise RefusedError("the URL must be https" + (" or http" if allow_http else ""))
     if "@" in parts.netloc or parts.username is not None or parts.password is not None:
         raise RefusedError("the URL may not name a user or password")
-    host = (parts.hostname or "").rstrip(".")
+    host = (hostname or "").rstrip(".")
     if not host:
         raise RefusedError("the URL has no host")
     try:
@@ -135,9 +148,9 @@ def forbidden(ip: IPAddress) -> str | None:
         if inner is not None:
             why = forbidden(inner)
             if why is not None:
-                return f"{why} (as IPv6 {ip})"
+                return f"{why} (in an IPv6 form)"
     if not ip.is_global:
-        return "not a public address"
+        return "not public"
     return None
 
 
@@ -155,7 +168,7 @@ def check(addresses: Sequence[IPAddress], allow: Sequence[IPNetwork] = ()) -> No
     for ip in addresses:
         why = forbidden(ip)
         if why is not None and not allowed(ip, allow):
-            raise RefusedError(f"the host resolves to {ip}: {why}")
+            raise RefusedError(f"the host resolves to an address that is {why}")
 
 
 def pin(

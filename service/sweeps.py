@@ -65,7 +65,8 @@ def create(
     }
     try:
         save(services.results, record)
-        services.store.open_sweep(sweep_id, tenant, now)  # its sweep.completed to come
+        if any("sweep.completed" in e["events"] for e in services.store.endpoints_of(tenant)):
+            services.store.open_sweep(sweep_id, tenant, now)  # its sweep.completed to come
     except Exception:  # the store failed: no sweep, so no cells either (the client retries)
         for made in cells:
             jobs.remove(services.store, services.results, made["job"])

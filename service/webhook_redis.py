@@ -14,6 +14,7 @@ and the deliveries a job's state change makes are written in that change's MULTI
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from typing import Any
 
 DUE = "texgen:dldue"
@@ -84,6 +85,27 @@ class RedisWebhooks:
         pipe.zadd(f"texgen:twh:{row['tenant']}", {row["id"]: row["created_at"]})
         pipe.execute()
 
+    def update_webhook(
+        self,
+        tenant: str | None,
+        webhook_id: str,
+        change: Callable[[dict[str, Any]], dict[str, Any]],
+    ) -> dict[str, Any] | None:
+        key = _wh(webhook_id)
+
+        def tx(pipe: Any) -> dict[str, Any] | None:
+            raw = pipe.get(key)
+            row = json.loads(raw) if raw else None
+            pipe.multi()
+            if row is None or (tenant is not None and row["tenant"] != tenant):
+                return None
+            new = change(row)
+            pipe.set(key, json.dumps(new))
+            return new
+
+        out: dict[str, Any] | None = self.r.transaction(tx, key, value_from_callable=True)
+        return out
+
     def get_webhook(self, tenant: str | None, webhook_id: str) -> dict[str, Any] | None:
         raw = self.r.get(_wh(webhook_id))
         if raw is None:
@@ -108,16 +130,23 @@ class RedisWebhooks:
         return self._endpoints(self.r, tenant)
 
     def delete_webhook(self, tenant: str, webhook_id: str) -> bool:
-        if self.get_webhook(tenant, webhook_id) is None:
-            return False
-        ids = self.r.zrange(f"texgen:whdl:{webhook_id}", 0, -1)
-        pipe = self.r.pipeline(transaction=True)
-        pipe.delete(_wh(webhook_id), f"texgen:whdl:{webhook_id}", *[_dl(i) for i in ids])
-        pipe.zrem(f"texgen:twh:{tenant}", webhook_id)
-        if ids:
-            pipe.zrem(DUE, *ids)
-        pipe.execute()
-        return True
+        listing = f"texgen:whdl:{webhook_id}"
+
+        def tx(pipe: Any) -> bool:
+            raw = pipe.get(_wh(webhook_id))
+            if raw is None or json.loads(raw)["tenant"] != tenant:
+                pipe.multi()
+                return False
+            ids = pipe.zrange(listing, 0, -1)
+            pipe.multi()
+            pipe.delete(_wh(webhook_id), listing, *[_dl(i) for i in ids])
+            pipe.zrem(f"texgen:twh:{tenant}", webhook_id)
+            if ids:
+                pipe.zrem(DUE, *ids)
+            return True
+
+        out: bool = self.r.transaction(tx, _wh(webhook_id), listing, value_from_callable=True)
+        return out
 
     # ------------------------------------------------------------------ deliveries
 
@@ -211,6 +240,15 @@ class RedisWebhooks:
 
         out: dict[str, Any] | None = self.r.transaction(tx, key, value_from_callable=True)
         return out
+
+    def drop_delivery(self, delivery_id: str) -> None:
+        raw = self.r.hget(_dl(delivery_id), "record")
+        pipe = self.r.pipeline(transaction=True)
+        pipe.delete(_dl(delivery_id))
+        pipe.zrem(DUE, delivery_id)
+        if raw:
+            pipe.zrem(f"texgen:whdl:{json.loads(raw)['webhook']}", delivery_id)
+        pipe.execute()
 
     def pending_deliveries(self) -> int:
         return int(self.r.zcard(DUE))

@@ -16,13 +16,15 @@ certificate check), no redirect followed, the whole attempt bounded by
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import random
 import secrets
 import socket
 import time
 from collections.abc import Awaitable, Callable
-from typing import Any
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, TypeVar
 
 import httpx
 
@@ -33,15 +35,24 @@ from service.settings import Settings
 log = logging.getLogger("texgen.webhooks")
 
 Resolver = Callable[[str, int], Awaitable[list[str]]]
+T = TypeVar("T")
 POLL_S = 0.05
 """How often an idle sender looks for due deliveries."""
 SWEEP_CHECK_S = 1.0
 """How often it looks for sweeps that completed."""
 
 
+PER_ENDPOINT = 4
+"""Attempts at once to one endpoint, per API process: a slow receiver cannot take every slot."""
+DNS = ThreadPoolExecutor(8, thread_name_prefix="webhook-dns")
+"""Lookups have threads of their own: a hung resolver never holds up a claim or a settle."""
+
+
 async def system_resolve(host: str, port: int) -> list[str]:
     """Every address ``host`` resolves to (the system resolver, as the connection would)."""
-    infos = await asyncio.get_running_loop().getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    infos = await asyncio.get_running_loop().run_in_executor(
+        DNS, functools.partial(socket.getaddrinfo, host, port, type=socket.SOCK_STREAM)
+    )
     return list(dict.fromkeys(str(info[4][0]) for info in infos))
 
 
@@ -78,7 +89,9 @@ class Sender:
         self.delays = self.settings.retry_delays()
         self.allow = self.settings.allow_networks()
         self.inflight: set[asyncio.Task[None]] = set()
+        self.per_endpoint: dict[str, int] = {}
         self.task: asyncio.Task[None] | None = None
+        self.io = ThreadPoolExecutor(4, thread_name_prefix="webhook-store")
         self.client = httpx.AsyncClient(
             follow_redirects=False,
             trust_env=False,  # never through a proxy: the guard checked the address itself
@@ -100,6 +113,11 @@ class Sender:
         if self.inflight:
             await asyncio.wait(self.inflight, timeout=self.settings.webhook_timeout_s + 1)
         await self.client.aclose()
+        self.io.shutdown(wait=False)
+
+    async def call(self, fn: Callable[..., T], *args: Any) -> T:
+        """A store call on the sender's own threads (never on the loop)."""
+        return await asyncio.get_running_loop().run_in_executor(self.io, fn, *args)
 
     async def run(self) -> None:
         last_sweeps = 0.0
@@ -107,14 +125,12 @@ class Sender:
             try:
                 free = self.settings.webhook_concurrency - len(self.inflight)
                 claimed = await self.claim(free) if free > 0 else []
-                endpoints = await asyncio.to_thread(self.endpoints, claimed) if claimed else {}
-                for row in claimed:
-                    task = asyncio.create_task(self.attempt(row, endpoints.get(row["webhook"])))
-                    self.inflight.add(task)
-                    task.add_done_callback(self.inflight.discard)
+                endpoints = await self.call(self.endpoints, claimed) if claimed else {}
+                for row in await self.spread(claimed):
+                    self.spawn(row, endpoints.get(row["webhook"]))
                 if time.monotonic() - last_sweeps > SWEEP_CHECK_S:
                     last_sweeps = time.monotonic()
-                    await asyncio.to_thread(self.sweeps)
+                    await self.call(self.sweeps)
                 if len(self.inflight) >= self.settings.webhook_concurrency:
                     # full: claim again as soon as an attempt ends
                     await asyncio.wait(
@@ -129,10 +145,42 @@ class Sender:
                 await asyncio.sleep(1.0)
 
     async def claim(self, limit: int) -> list[dict[str, Any]]:
-        rows: list[dict[str, Any]] = await asyncio.to_thread(
+        rows: list[dict[str, Any]] = await self.call(
             self.store.claim_deliveries, time.time(), self.lease_s, limit, self.token
         )
         return rows
+
+    async def spread(self, claimed: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        """The claimed deliveries this process attempts now: at most ``PER_ENDPOINT`` to an
+        endpoint at once; the rest go back, due in a second (their attempts unchanged)."""
+        now, take, back = time.time(), [], []
+        count = dict(self.per_endpoint)
+        for row in claimed:
+            n = count.get(row["webhook"], 0)
+            if n < PER_ENDPOINT:
+                count[row["webhook"]] = n + 1
+                take.append(row)
+            else:
+                back.append({**row, "status": "pending", "next_at": now + 1.0})
+        for row in back:
+            await self.call(self.store.settle_delivery, row, self.token)
+        return take
+
+    def spawn(self, row: dict[str, Any], endpoint: dict[str, Any] | None) -> None:
+        hook = row["webhook"]
+        self.per_endpoint[hook] = self.per_endpoint.get(hook, 0) + 1
+
+        def done(task: asyncio.Task[None]) -> None:
+            self.inflight.discard(task)
+            left = self.per_endpoint.get(hook, 1) - 1
+            if left:
+                self.per_endpoint[hook] = left
+            else:
+                self.per_endpoint.pop(hook, None)
+
+        task = asyncio.create_task(self.attempt(row, endpoint))
+        self.inflight.add(task)
+        task.add_done_callback(done)
 
     # ------------------------------------------------------------------ one attempt
 
@@ -142,17 +190,22 @@ class Sender:
         return {i: self.store.get_webhook(None, i) for i in ids}
 
     async def attempt(self, row: dict[str, Any], endpoint: dict[str, Any] | None) -> None:
+        if endpoint is None:  # deleted meanwhile (its deliveries with it, or this one after)
+            await self.call(self.store.drop_delivery, row["id"])
+            return
+        started = time.time()
         try:
-            if endpoint is None:  # deleted meanwhile, with its deliveries
-                return
-            started = time.time()
             if endpoint["enabled"]:
                 code, error, text = await self.post(endpoint, row, int(started))
             else:
                 code, error, text = None, "the endpoint is disabled", None
-            await asyncio.to_thread(self.settle, endpoint, row, code, error, text, started)
-        except Exception:
-            log.exception("webhook attempt", extra={"delivery": row.get("id")})
+        except Exception as exc:  # a bug of ours must not leave the delivery leased forever
+            log.exception("webhook attempt", extra={"delivery": row["id"]})
+            code, error, text = None, f"the attempt failed in Texgen ({type(exc).__name__})", None
+        try:
+            await self.call(self.settle, endpoint, row, code, error, text, started)
+        except Exception:  # the store is away: the lease lapses and the attempt is made again
+            log.exception("webhook settle", extra={"delivery": row["id"]})
 
     async def post(
         self, endpoint: dict[str, Any], row: dict[str, Any], timestamp: int
@@ -164,6 +217,7 @@ class Sender:
                 pinned = await self.pin(endpoint["url"])
                 head = webhooks.headers(endpoint, row, timestamp)
                 head["host"] = pinned.target.host_header
+                head["accept-encoding"] = "identity"  # the kept bytes are the answer's own
                 ext = (
                     {"sni_hostname": pinned.target.host} if pinned.target.scheme == "https" else {}
                 )
@@ -244,35 +298,42 @@ class Sender:
         )
 
     def disable(self, webhook_id: str, reason: str) -> None:
-        row = self.store.get_webhook(None, webhook_id)
-        if row is not None and row["enabled"]:
-            self.store.put_webhook({**row, "enabled": False, "disabled_reason": reason})
+        def off(row: dict[str, Any]) -> dict[str, Any]:
+            return {**row, "enabled": False, "disabled_reason": reason}
+
+        self.store.update_webhook(None, webhook_id, off)  # nothing if it was deleted
 
     # ------------------------------------------------------------------ sweeps
 
     def sweeps(self) -> None:
         """``sweep.completed`` for each open sweep whose cells are all done (once: the store
         closes a sweep for one sender only)."""
+        for sweep_id, tenant in self.store.open_sweeps():
+            try:
+                self.sweep(sweep_id, tenant)
+            except Exception:  # this one's store is away: the others go on, it is seen again
+                log.exception("sweep.completed", extra={"sweep": sweep_id})
+
+    def sweep(self, sweep_id: str, tenant: str) -> None:
         from service import sweeps
         from service.problems import ProblemError
 
-        for sweep_id, tenant in self.store.open_sweeps():
-            try:
-                record = sweeps.load(self.services.results, sweep_id)
-            except ProblemError:  # expired
-                self.store.close_sweep(sweep_id, [])
-                continue
-            resource = sweeps.resource(self.services, record)
-            if resource.status not in ("succeeded", "failed", "expired"):
-                continue
-            now = time.time()
-            data = resource.model_dump(mode="json", by_alias=True)
-            text = webhooks.body("sweep.completed", data, now)
-            made = webhooks.fan_out(
-                self.store.endpoints_of(tenant),
-                "sweep.completed",
-                sweeps.sweep_path(sweep_id),
-                text,
-                now,
-            )
-            self.store.close_sweep(sweep_id, made)
+        try:
+            record = sweeps.load(self.services.results, sweep_id)
+        except ProblemError:  # expired
+            self.store.close_sweep(sweep_id, [])
+            return
+        resource = sweeps.resource(self.services, record)
+        if resource.status not in ("succeeded", "failed", "expired"):
+            return
+        now = time.time()
+        data = resource.model_dump(mode="json", by_alias=True)
+        text = webhooks.body("sweep.completed", data, now)
+        made = webhooks.fan_out(
+            self.store.endpoints_of(tenant),
+            "sweep.completed",
+            sweeps.sweep_path(sweep_id),
+            text,
+            now,
+        )
+        self.store.close_sweep(sweep_id, made)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import sqlite3
 import threading
+from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
 
@@ -72,6 +73,25 @@ class WebhookTables:
                 (row["id"], row["tenant"], row["created_at"], int(row["enabled"]),
                  json.dumps(row)),
             )  # fmt: skip
+
+    def update_webhook(
+        self,
+        tenant: str | None,
+        webhook_id: str,
+        change: Callable[[dict[str, Any]], dict[str, Any]],
+    ) -> dict[str, Any] | None:
+        """Read, change and write an endpoint in one transaction (``tenant``'s, when given);
+        None: there is no such endpoint (nothing is written)."""
+        with self.tx() as db:
+            r = db.execute("SELECT * FROM webhooks WHERE id = ?", (webhook_id,)).fetchone()
+            if r is None or (tenant is not None and r["tenant"] != tenant):
+                return None
+            row = change(_load(r))
+            db.execute(
+                "UPDATE webhooks SET enabled = ?, record = ? WHERE id = ?",
+                (int(row["enabled"]), json.dumps(row), webhook_id),
+            )
+        return row
 
     def get_webhook(self, tenant: str | None, webhook_id: str) -> dict[str, Any] | None:
         """The endpoint (``tenant``'s, when given), or None."""
@@ -205,6 +225,11 @@ class WebhookTables:
                 )
             r = db.execute("SELECT * FROM deliveries WHERE id = ?", (delivery_id,)).fetchone()
         return self._with_state(r)
+
+    def drop_delivery(self, delivery_id: str) -> None:
+        """Forget a delivery whose endpoint is gone."""
+        with self.tx() as db:
+            db.execute("DELETE FROM deliveries WHERE id = ?", (delivery_id,))
 
     def pending_deliveries(self) -> int:
         with self.lock:

@@ -100,7 +100,8 @@ def headers(row: dict[str, Any], delivery: dict[str, Any], timestamp: int) -> di
 
 def body(event: str, data: dict[str, Any], at: float) -> str:
     """``{"type", "timestamp", "data"}``, compact, under ``BODY_MAX``: the resource as its GET
-    returns it, less its per-file links when they would not fit (``links.self`` has them)."""
+    returns it, less its per-file links when they would not fit (``links.self`` has them),
+    and only its id, status and link if even that is too big."""
     doc = {"type": event, "timestamp": iso(at), "data": data}
     text = json.dumps(doc, separators=(",", ":"))
     if len(text) >= BODY_MAX:
@@ -111,6 +112,11 @@ def body(event: str, data: dict[str, Any], at: float) -> str:
         for cell in data.get("cells", []):  # a sweep: each cell's job by its link alone
             if cell.get("job"):
                 cell["job"] = {"id": cell["job"]["id"], "status": cell["job"]["status"]}
+        text = json.dumps(doc, separators=(",", ":"))
+    if len(text) >= BODY_MAX:  # still (a sweep of many long cells): its id, status and link
+        links = data.get("links", {})
+        doc["data"] = {k: data[k] for k in ("id", "status") if k in data}
+        doc["data"]["links"] = {"self": links.get("self")}
         text = json.dumps(doc, separators=(",", ":"))
     return text
 

@@ -134,16 +134,21 @@ async def update_webhook(
 ) -> Webhook:
     request.state.resource = f"webhook:{webhook_id}"
     body = await read_model(request, WebhookPatch)
-    row = await run_in_threadpool(owned, services, who.tenant, webhook_id)
     change = body.model_dump(exclude_none=True)
     if "url" in change:
         await check_url(services, change["url"])
-    row = {**row, **change}
-    if change.get("enabled") is True:
-        row["disabled_reason"] = None
-    elif change.get("enabled") is False:
-        row["disabled_reason"] = "turned off by the tenant"
-    await run_in_threadpool(services.store.put_webhook, row)
+
+    def patched(row: dict[str, Any]) -> dict[str, Any]:
+        new = {**row, **change}
+        if change.get("enabled") is True:
+            new["disabled_reason"] = None
+        elif change.get("enabled") is False:
+            new["disabled_reason"] = "turned off by the tenant"
+        return new
+
+    row = await run_in_threadpool(services.store.update_webhook, who.tenant, webhook_id, patched)
+    if row is None:
+        raise ProblemError(404, f"no webhook {webhook_id}")
     return webhooks.endpoint(row)
 
 
@@ -173,8 +178,16 @@ def rotate_webhook_secret(
     webhook_id: WebhookId, request: Request, services: Svc, who: Hooks
 ) -> WebhookCreated:
     request.state.resource = f"webhook:{webhook_id}"
-    row, secret = webhooks.rotated(owned(services, who.tenant, webhook_id), time.time())
-    services.store.put_webhook(row)
+    secret = ""
+
+    def rotate(row: dict[str, Any]) -> dict[str, Any]:
+        nonlocal secret
+        new, secret = webhooks.rotated(row, time.time())
+        return new
+
+    row = services.store.update_webhook(who.tenant, webhook_id, rotate)
+    if row is None:
+        raise ProblemError(404, f"no webhook {webhook_id}")
     return created(row, secret)
 
 

@@ -150,3 +150,19 @@ def test_a_sweep_closes_once(store: Any) -> None:
     assert store.get_webhook(None, row["id"])["id"] == row["id"]
     assert store.get_webhook("b", row["id"]) is None
     assert [w["id"] for w in store.list_webhooks("a")] == [row["id"]]
+
+
+def test_updates_are_one_write_and_orphans_go(store: Any) -> None:
+    row = endpoint(store, "a", "job.succeeded")
+    assert store.update_webhook("b", row["id"], lambda r: {**r, "url": "x"}) is None
+    off = store.update_webhook("a", row["id"], lambda r: {**r, "enabled": False})
+    assert off["enabled"] is False and store.get_webhook("a", row["id"])["enabled"] is False
+    assert store.endpoints_of("a") == []  # a disabled endpoint takes no events
+    gone = "wh_" + "0" * 16
+    assert store.update_webhook(None, gone, lambda r: r) is None
+    assert store.get_webhook(None, gone) is None  # an update never makes one
+    d = webhooks.new_delivery(row, "webhook.ping", "/x", "{}", time.time())
+    store.add_deliveries([d])
+    assert store.pending_deliveries() == 1
+    store.drop_delivery(d["id"])
+    assert logged(store, row) == [] and store.pending_deliveries() == 0

@@ -24,7 +24,7 @@ REFUSED_LITERALS = [
     ("https://[fe80::1]/hook", "link-local"),
     ("https://[::ffff:10.0.0.1]/hook", "private"),
     ("https://[::ffff:127.0.0.1]/hook", "loopback"),
-    ("https://[::10.0.0.1]/hook", "private"),  # IPv4-compatible
+    ("https://[::10.0.0.1]/hook", "reserved"),  # IPv4-compatible
     ("https://[64:ff9b::a9fe:a9fe]/hook", "link-local"),  # NAT64 of 169.254.169.254
     ("https://[2002:a00:1::]/hook", "private"),  # 6to4 of 10.0.0.1
     ("https://0.0.0.0/hook", "unspecified"),
@@ -38,7 +38,10 @@ REFUSED_LITERALS = [
     ("https://017700000001/hook", "loopback"),  # octal
     ("https://224.0.0.1/hook", "multicast"),
     ("https://[ff02::1]/hook", "multicast"),
-    ("https://198.18.0.1/hook", "not a public address"),  # benchmarking range
+    ("https://198.18.0.1/hook", "not public"),  # benchmarking range
+    ("https://[fec0::1]/hook", "reserved"),  # site-local
+    ("https://[::ffff:0:7f00:1]/hook", "reserved"),  # IPv4-translated
+    ("https://[::8.8.8.8]/hook", "reserved"),  # IPv4-compatible, even of a public address
 ]
 
 
@@ -83,8 +86,11 @@ def test_public_addresses_pass_and_the_first_is_pinned() -> None:
         ("https:///x", "no host"),
         ("https://hooks.example.com:99999/x", "port"),
         ("https://hooks.example.com:0/x", "port"),
-        ("https://hooks.example.com/a b", "spaces"),
+        ("https://hooks.example.com/a b", "without spaces"),
         ("https://hooks.example.com\\@10.0.0.1/", "backslashes"),
+        ("https://hooks.example.com/\x7f", "printable ASCII"),
+        ("https://bücher.example/x", "punycode"),
+        ("https://[::1/x", "does not parse"),
         ("https://999.1.1.1.1/x", "not an address"),
     ],
 )

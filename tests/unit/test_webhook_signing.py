@@ -120,3 +120,11 @@ def job_row() -> object:
         texcoords="none", created_at=1.0, started_at=2.0, finished_at=None, worker=0,
         cancel_requested=False, report=None, error=None,
     )  # fmt: skip
+
+
+def test_a_body_too_big_even_without_links_keeps_id_status_and_link() -> None:
+    cells = [{"index": k, "label": "x" * 400, "job": {"id": f"j{k}", "status": "succeeded"}}
+             for k in range(64)]  # fmt: skip
+    data = {"id": "s", "status": "succeeded", "cells": cells, "links": {"self": "/v1/sweeps/s"}}
+    doc = json.loads(webhooks.body("sweep.completed", data, time.time()))
+    assert doc["data"] == {"id": "s", "status": "succeeded", "links": {"self": "/v1/sweeps/s"}}
