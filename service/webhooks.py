@@ -114,9 +114,9 @@ def body(event: str, data: dict[str, Any], at: float) -> str:
                 cell["job"] = {"id": cell["job"]["id"], "status": cell["job"]["status"]}
         text = json.dumps(doc, separators=(",", ":"))
     if len(text) >= BODY_MAX:  # still (a sweep of many long cells): its id, status and link
-        links = data.get("links", {})
-        doc["data"] = {k: data[k] for k in ("id", "status") if k in data}
-        doc["data"]["links"] = {"self": links.get("self")}
+        least: dict[str, Any] = {k: data[k] for k in ("id", "status") if k in data}
+        least["links"] = {"self": data.get("links", {}).get("self")}
+        doc["data"] = least
         text = json.dumps(doc, separators=(",", ":"))
     return text
 
