@@ -36,6 +36,11 @@ SCENE = {
 }
 
 
+def scenes(assets: Path | None) -> list[tuple[str, dict[str, Any], Any]]:
+    """The scene this benchmark submits (tests/unit/test_bench_scenes.py validates it)."""
+    return [("latency job", {**SCENE, "base_color": [1, 1, 1, 0.5]}, None)]
+
+
 def pct(values: list[float], q: float) -> float:
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
