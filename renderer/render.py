@@ -137,6 +137,7 @@ def _draw(
 ) -> tuple[Frames, report.GLFacts, Any, dict[str, Any] | None, Bakes | None]:
     """The GL part of a job: upload, the frame pipeline, the QA mask, the accuracy check and
     the bakes; every GL object released before it returns."""
+    from renderer.coherence import frame_coherent
     from renderer.gl.context import encoder_threads, get_context, renderer_string
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
@@ -148,7 +149,8 @@ def _draw(
     job: JobGL | None = None
     try:
         with timings.phase("upload"):  # compilation is timed inside, and moved out below
-            job = JobGL.for_scene(ctx, programs, scene, inputs.env)
+            coherent = frame_coherent(scene.knobs(), scene.layers, inputs.env_at, unique)
+            job = JobGL.for_scene(ctx, programs, scene, inputs.env, coherent=coherent)
         timings.ms["compile"] = job.compile_ms
         timings.ms["upload"] -= job.compile_ms
         stride = report.accuracy_stride(out.width, out.height, scene.report.accuracy_samples)
@@ -185,6 +187,8 @@ def _draw(
             upload_bytes=job.upload_bytes,
             programs_compiled=programs.compiled - compiled0,
             program_cache_hits=programs.hits - hits0,
+            visibility_passes=job.visibility_passes,
+            frames_reshaded=job.frames_reshaded,
         )
         return frames, gl, qa_mask, accuracy, baked
     finally:

@@ -32,6 +32,8 @@ class GLFacts:
     upload_bytes: int
     programs_compiled: int
     program_cache_hits: int
+    visibility_passes: int = 0  # frame coherence (DESIGN §21): visibility buffers rasterised
+    frames_reshaded: int = 0  # and frames shaded from one
 
 
 def build(
@@ -57,6 +59,8 @@ def build(
             "upload_bytes": gl.upload_bytes,
             "frames_rendered": rendered,
             "frames_reused": requested - rendered,
+            "visibility_passes": gl.visibility_passes,
+            "frames_reshaded": gl.frames_reshaded,
             "msaa_samples": gl.msaa_samples,
             "quality": scene.knobs().model_dump(),
             "nonfinite_pixels": frames.nonfinite,

@@ -23,6 +23,10 @@ class QualityKnobs(Strict):
     - ``filter``: ``layer`` keeps each layer's own filter; otherwise overrides every layer's.
     - ``anisotropy``: overrides every layer's maximum anisotropy (``null`` keeps theirs).
     - ``coords_precision``: of the exported coordinates.
+    - ``frame_coherence``: ``auto`` draws a static view (mesh, model, camera, viewport and
+      every projector's pose the same at all frame times) with more than one distinct frame
+      time from a visibility buffer rasterised once: each frame is a full-screen re-shade
+      (DESIGN §21); ``off`` draws every frame forward.
     """
 
     texgen_stage: Literal["vertex", "fragment"] = "vertex"
@@ -32,6 +36,7 @@ class QualityKnobs(Strict):
     filter: Literal["layer", "nearest", "linear", "trilinear"] = "layer"
     anisotropy: int | None = Field(None, ge=1, le=16)
     coords_precision: Literal["f32", "f64"] = "f64"
+    frame_coherence: Literal["auto", "off"] = "auto"
 
 
 PRESETS: dict[str, QualityKnobs] = {

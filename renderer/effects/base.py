@@ -161,6 +161,11 @@ class Effect(ABC, Generic[L, O]):
         n = len(surface)
         return Fragment(st, np.ones(n, dtype=bool), np.ones(n))
 
+    def pose(self, layer: L, env: Env, t: float) -> F64 | None:
+        """The layer's own pose at ``t`` where it has one (a projector's), for the static-view
+        test of frame coherence (DESIGN §21): default none."""
+        return None
+
     def depth_view(self, layer: L, env: Env) -> DepthView | None:
         """The depth pass the layer needs before its frames are drawn (default: none)."""
         return None

@@ -144,6 +144,10 @@ class ProjectorEffect(Effect[ProjectorLayer, ProjectorOptions]):
             u["projector_view"] = projview
         return u
 
+    def pose(self, layer: ProjectorLayer, env: Env, t: float) -> F64:
+        """B · P · L · M_c: the projector's frustum on the mesh (it does not move today)."""
+        return projector_matrices(layer, env)[0]
+
     def sample_uniforms(self, layer: ProjectorLayer) -> dict[str, Any]:
         u: dict[str, Any] = {"border_color": np.array(layer.border_color)}
         if layer.falloff != "none":

@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 
 from renderer.effects.registry import effect_of
 from renderer.env import Env
-from renderer.gl import probes, raw
+from renderer.gl import coherence, probes, raw
+from renderer.gl.coherence import Coherence
 from renderer.gl.context import idle_framebuffer
 from renderer.gl.programs import ProgramCache, Signature
 from renderer.gl.raw import set_wrap
@@ -68,9 +69,13 @@ class JobGL:
         knobs: QualityKnobs,
         *,
         bake: bool = False,
+        coherent: bool = False,
     ) -> None:
         """``bake``: a job that bakes its one layer into UV space (``renderer.bake``): no
-        frame targets, and no camera matrix (the triangles are placed at their uvs)."""
+        frame targets, and no camera matrix (the triangles are placed at their uvs).
+        ``coherent``: a static view whose frames are re-shaded from a visibility buffer
+        (``renderer.gl.coherence``, DESIGN §21) where the GL can; ``reshading`` says whether
+        it does."""
         self.ctx = ctx
         self.programs = programs
         self.layers = layers
@@ -83,6 +88,7 @@ class JobGL:
         self.upload_bytes = 0
         self.textures: dict[str, Any] = {}  # moderngl.Texture or TextureCube
         self.qa_fbo: moderngl.Framebuffer | None = None
+        self.coherence: Coherence | None = None
         self.depth_units: dict[int, int] = {}  # layer → texture unit of its depth map
         self.depth_views = {  # the depth passes the layers ask for, by layer
             i: view
@@ -106,19 +112,57 @@ class JobGL:
             if not bake:
                 self.targets = Targets(ctx, self.size, samples, knobs.supersample, self._own)
             self.write_static(self.program, frame.base_color)
+            if coherent and not bake and coherence.supported(ctx, self.targets.samples_used):
+                self._coherence()
         except BaseException:
             self.release()
             raise
 
     @classmethod
     def for_scene(
-        cls, ctx: moderngl.Context, programs: ProgramCache, scene: Scene, env: Env
+        cls,
+        ctx: moderngl.Context,
+        programs: ProgramCache,
+        scene: Scene,
+        env: Env,
+        *,
+        coherent: bool = False,
     ) -> JobGL:
         """The job for a scene: its layers, output size and background, base colour and
         quality knobs."""
         out = scene.output
         frame = FrameSpec(out.width, out.height, out.background, scene.base_color)
-        return cls(ctx, programs, list(scene.layers), env, frame, scene.knobs())
+        knobs = scene.knobs()
+        return cls(ctx, programs, list(scene.layers), env, frame, knobs, coherent=coherent)
+
+    def _coherence(self) -> None:
+        """The visibility buffer and re-shade program (rasterised on the first frame)."""
+        start = time.perf_counter()
+        self.coherence = co = Coherence(
+            self.ctx, self.programs, self.sig, self.size, self.knobs.supersample,
+            self.targets.samples_used, self.frame.background, self.vertex_array, self._own,
+        )  # fmt: skip
+        self.compile_ms += (time.perf_counter() - start) * 1e3
+        mesh = self.env.mesh
+        attributes = {"position": self.env.centred.astype("f4")}
+        if "normal" in self.sig.attributes:
+            attributes["normal"] = mesh.normals.astype("f4")
+        if "uv" in self.sig.attributes and mesh.uvs is not None:
+            attributes["uv"] = mesh.uvs.astype("f4")
+        self.upload_bytes += co.upload(mesh.indices, attributes)
+        self.write_static(co.program, self.frame.base_color)
+
+    @property
+    def reshading(self) -> bool:
+        return self.coherence is not None
+
+    @property
+    def visibility_passes(self) -> int:
+        return self.coherence.visibility_passes if self.coherence is not None else 0
+
+    @property
+    def frames_reshaded(self) -> int:
+        return self.coherence.frames_reshaded if self.coherence is not None else 0
 
     @property
     def samples_used(self) -> int:
@@ -229,8 +273,12 @@ class JobGL:
         """Draw with these matrices from now on (a turntable's next frame: the same mesh,
         another view)."""
         if env is not self.env:
+            moved = not np.array_equal(env.mvp, self.env.mvp)
             self.env = env
             write_uniform(self.program, "u_mvp", env.mvp)
+            if self.coherence is not None and moved:
+                write_uniform(self.coherence.program, "u_mvp", env.mvp)
+                self.coherence.invalidate()
 
     def write_texgen(self, program: moderngl.Program, t: float) -> None:
         """Each layer's texgen uniforms at time ``t``."""
@@ -240,6 +288,12 @@ class JobGL:
     # -- frames ---------------------------------------------------------------------------
 
     def draw(self, t: float, fbo: moderngl.Framebuffer | None = None) -> None:
+        """Frame ``t`` into ``fbo`` (forward), or into the frame target: re-shaded where the
+        job is coherent, else forward."""
+        if fbo is None and self.coherence is not None:
+            self.write_texgen(self.coherence.program, t)
+            self.coherence.draw(self.env.mvp)
+            return
         self.write_texgen(self.program, t)
         target = fbo or self.targets.fbo
         target.use()
@@ -252,6 +306,8 @@ class JobGL:
 
     def read(self) -> NDArray[np.float32]:
         """The last frame, linear RGBA float32, top row first."""
+        if self.coherence is not None:
+            return self.coherence.targets.read()
         return self.targets.read()
 
     def probe(self, t: float, index: int) -> tuple[NDArray[np.float32], NDArray[np.int64]]:

@@ -9,7 +9,7 @@ fails loudly); each effect's in ``glsl/effects/`` (see ``renderer.effects.base``
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from typing import Any
 
@@ -21,6 +21,8 @@ from renderer.effects.base import Varying
 from renderer.effects.registry import attributes_read, effect_of
 from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
+
+CORNER_WIDTH = 4096  # texels a row of the re-shade's per-corner mesh textures
 
 
 @dataclass(frozen=True)
@@ -69,16 +71,23 @@ class Signature:
     attributes: frozenset[str]
     probe: int | None = None  # a layer whose per-pixel (s, t) the program also writes
     bake: bool = False  # draw in UV space the one layer's colour × strength (DESIGN §14)
+    # a full-screen re-shade from a visibility buffer with this many 4-entry lists per pixel
+    # (DESIGN §21, ``renderer.gl.coherence``); 0: the forward program
+    reshade: int = 0
 
     def probing(self, index: int) -> Signature:
-        return Signature(self.layers, self.attributes, index, self.bake)
+        return replace(self, probe=index)
+
+    def reshading(self, lists: int) -> Signature:
+        """The re-shade program of the same layers (``lists`` ≥ 1)."""
+        return replace(self, reshade=lists)
 
     def baking(self) -> Signature:
         """The program that bakes its one layer: triangles placed at their uvs (which it
         therefore reads), the layer's colour × strength where it applies, 0 elsewhere."""
         if len(self.layers) != 1:
             raise ValueError("a bake program holds exactly one layer")
-        return Signature(self.layers, self.attributes | {"uv"}, self.probe, True)
+        return replace(self, attributes=self.attributes | {"uv"}, bake=True)
 
     @staticmethod
     def of(layers: Sequence[LayerBase], knobs: QualityKnobs | None = None) -> Signature:
@@ -137,24 +146,35 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "eps_m": f"{EPS_M:.9e}",
         "eps_n2": f"{EPS_N2_GLSL:.9e}",
         "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
+        "lists": sig.reshade,
+        "corner_width": CORNER_WIDTH,
     }
+    if sig.reshade:
+        return (
+            env.get_template("downsample.vert.glsl").render(),
+            env.get_template("reshade.frag.glsl").render(values),
+        )
     return (
         env.get_template("base.vert.glsl").render(values),
         env.get_template("base.frag.glsl").render(values),
     )
 
 
-def utility_program(ctx: moderngl.Context, name: str) -> moderngl.Program:
-    """A fixed helper program (``downsample``), compiled once per context."""
+def utility_program(
+    ctx: moderngl.Context, name: str, *, vertex: str | None = None, **values: int
+) -> moderngl.Program:
+    """A fixed helper program (``downsample``), compiled once per context and template
+    ``values``; ``vertex`` names its vertex template when it is not ``name``'s."""
     cache = program_cache(ctx)
-    program = cache.utilities.get(name)
+    key = (name, vertex, *sorted(values.items()))
+    program = cache.utilities.get(key)
     if program is None:
         env = _env()
         program = ctx.program(
-            vertex_shader=env.get_template(f"{name}.vert.glsl").render(),
-            fragment_shader=env.get_template(f"{name}.frag.glsl").render(),
+            vertex_shader=env.get_template(f"{vertex or name}.vert.glsl").render(values),
+            fragment_shader=env.get_template(f"{name}.frag.glsl").render(values),
         )
-        cache.utilities[name] = program
+        cache.utilities[key] = program
     return program
 
 
@@ -172,7 +192,7 @@ class ProgramCache:
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
         self._programs: dict[tuple[Signature, bool], moderngl.Program] = {}
-        self.utilities: dict[str, moderngl.Program] = {}
+        self.utilities: dict[tuple[Any, ...], moderngl.Program] = {}
         self.compiled = 0
         self.hits = 0
 

@@ -27,17 +27,7 @@ uniform float u_strength{{ layer.index }};
 {% include "effects/" ~ layer.effect ~ ".fn.glsl" %}
 {% endif %}
 {% include "effects/" ~ layer.effect ~ ".frag.glsl" %}
-vec4 layer{{ layer.index }}(inout uint mask) {
-{% if layer.stage == "fragment" %}
-{% for v in layer.outputs %}
-    {{ v.type }} {{ v.name }};
-{% endfor %}
-    texgen{{ layer.index }}({{ layer.varyings_of(layer.inputs) }}, {{ layer.names(layer.outputs) }});
-    return sample{{ layer.index }}({{ layer.names(layer.outputs) }}, mask);
-{% else %}
-    return sample{{ layer.index }}({{ layer.varyings_of(layer.outputs) }}, mask);
-{% endif %}
-}
+{% include "layer.glsl" %}
 {% endfor %}
 
 void main() {

@@ -1,0 +1,153 @@
+"""Frame coherence (DESIGN §21): a static view's frames re-shaded from a visibility buffer.
+
+Once per job (on the first frame): the mesh rasterised into a triangle id per sample (the
+forward path's depth test, draw order and sample count, so the same triangle wins every
+sample), then a classify pass that lists, per pixel, the triangles visible at any sample of
+its 2×2 quad with the number of its own samples each holds (``glsl/classify.frag.glsl``).
+Each frame: one full-screen pass (``glsl/reshade.frag.glsl``) that shades every listed
+triangle at the pixel centre from its three vertices' attributes (uploaded once per job per
+triangle corner, as textures: helper lanes must read them, and llvmpipe masks a helper's
+storage-buffer loads) and weights the colours by their counts — the resolve, done.
+
+Why per quad: the forward path's texture LOD and ``dFdx``/``dFdy`` are differences across a
+2×2 quad of one triangle, helper lanes extrapolating it. Shading each of a quad's triangles
+in all four of its pixels reproduces exactly that, so the effects' GLSL (implicit-LOD
+``texture()``, derivatives of their own values) runs unchanged and never mixes triangles.
+Interior quads (one triangle) shade once per pixel; only quads on an edge shade more.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import moderngl
+import numpy as np
+from numpy.typing import NDArray
+
+from renderer.gl.programs import CORNER_WIDTH, ProgramCache, Signature, utility_program
+from renderer.gl.targets import Targets
+from renderer.gl.uniforms import write_uniform
+
+LIST_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
+CORNER_UNIT = 17  # and of the per-corner mesh: position, normal, uv
+ID_UNIT = 15
+GL_VERSION_NEEDED = 420  # image load/store
+
+
+def lists_for(samples: int) -> int:
+    """4-entry lists a pixel needs: a quad's 4 pixels × ``samples`` (0: one) triangles."""
+    return max(samples, 1)
+
+
+def supported(ctx: moderngl.Context, samples: int) -> bool:
+    """Whether this GL can re-shade: image stores (the classify pass) and the texture
+    units."""
+    units = int(ctx.info.get("GL_MAX_TEXTURE_IMAGE_UNITS", 16))
+    return ctx.version_code >= GL_VERSION_NEEDED and units > CORNER_UNIT + 2
+
+
+class Coherence:
+    """A job's visibility buffer and re-shade program; every GL object made through ``own``
+    (the job's: it releases them)."""
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        programs: ProgramCache,
+        sig: Signature,
+        size: tuple[int, int],
+        supersample: int,
+        samples: int,
+        background: tuple[float, float, float, float],
+        vertex_array: Callable[[moderngl.Program], Any],
+        own: Callable[[Any], Any],
+    ) -> None:
+        self.ctx = ctx
+        self.own = own
+        self.vertex_array = vertex_array
+        self.samples = samples
+        self.lists = lists_for(samples)
+        self.big = (size[0] * supersample, size[1] * supersample)
+        self.program = programs.get(sig.reshading(self.lists))
+        self.targets = Targets(ctx, size, 0, supersample, own)
+        self.quad = own(ctx.vertex_array(self.program, []))
+        self.corners: list[tuple[moderngl.Texture, int]] = []
+        self.lists_tex: moderngl.Texture | None = None
+        self.ready = False
+        self.visibility_passes = 0
+        self.frames_reshaded = 0
+        write_uniform(self.program, "u_background", np.array(background))
+        write_uniform(self.program, "u_ndc_scale", 2.0 / np.array(self.big, dtype=np.float64))
+        write_uniform(self.program, "u_sample_weight", 1.0 / max(samples, 1))
+        write_uniform(self.program, "u_lists", LIST_UNIT)
+        write_uniform(self.program, "u_height", self.big[1])
+
+    def upload(self, indices: NDArray[Any], attributes: dict[str, NDArray[Any]]) -> int:
+        """The mesh per triangle corner, one texture per attribute the re-shade reads
+        (``position``, ``normal``, ``uv``: float32 (V, C)); the bytes uploaded."""
+        corners = indices.reshape(-1)
+        rows = -(-len(corners) // CORNER_WIDTH)
+        sent = 0
+        for unit, name in enumerate(("position", "normal", "uv")):
+            values = attributes.get(name)
+            if values is None:
+                continue
+            comps = values.shape[1]
+            data = np.zeros((rows * CORNER_WIDTH, comps), dtype=np.float32)
+            data[: len(corners)] = values[corners]
+            tex = self.own(self.ctx.texture((CORNER_WIDTH, rows), comps, data, dtype="f4"))
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self.corners.append((tex, CORNER_UNIT + unit))
+            write_uniform(self.program, f"u_corner_{name}", CORNER_UNIT + unit)
+            sent += data.nbytes
+        return sent
+
+    def invalidate(self) -> None:
+        """The view changed: rasterise the visibility buffer again before the next frame."""
+        self.ready = False
+
+    def visibility_pass(self, mvp: NDArray[np.float64]) -> None:
+        """Triangle ids per sample, then the per-pixel lists, bound for the re-shade."""
+        ctx, own, big = self.ctx, self.own, self.big
+        program = utility_program(ctx, "visibility")
+        write_uniform(program, "u_mvp", mvp)
+        vao = self.vertex_array(program)
+        ids = own(ctx.texture(big, 1, dtype="u4", samples=self.samples))
+        depth = own(ctx.depth_renderbuffer(big, samples=self.samples))
+        fbo = own(ctx.framebuffer([ids], depth))
+        fbo.use()
+        ctx.enable(moderngl.DEPTH_TEST)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        vao.render(moderngl.TRIANGLES)
+        classify = utility_program(
+            ctx, "classify", vertex="downsample", samples=max(self.samples, 1), lists=self.lists
+        )
+        lists = own(ctx.texture((big[0], big[1] * self.lists), 4, dtype="u4"))
+        lists.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        lists.bind_to_image(0, read=False, write=True)
+        write_uniform(classify, "u_lists", 0)
+        if not self.samples:
+            ids.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        ids.use(ID_UNIT)
+        write_uniform(classify, "u_ids", ID_UNIT)
+        self.targets.fbo.use()  # the classify pass writes only its image: any target of the size
+        ctx.disable(moderngl.DEPTH_TEST)
+        own(ctx.vertex_array(classify, [])).render(moderngl.TRIANGLES, vertices=3)
+        ctx.memory_barrier()
+        self.lists_tex = lists
+        self.ready = True
+        self.visibility_passes += 1
+
+    def draw(self, mvp: NDArray[np.float64]) -> None:
+        """One frame (its texgen uniforms already written into ``program``)."""
+        if not self.ready:
+            self.visibility_pass(mvp)
+        for tex, unit in self.corners:
+            tex.use(unit)
+        assert self.lists_tex is not None
+        self.lists_tex.use(LIST_UNIT)
+        self.targets.fbo.use()
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        self.quad.render(moderngl.TRIANGLES, vertices=3)
+        self.frames_reshaded += 1

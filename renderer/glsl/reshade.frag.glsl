@@ -1,0 +1,142 @@
+#version 330 core
+// A frame of a static view re-shaded from its visibility buffer (DESIGN §21;
+// renderer/gl/coherence.py). The classify pass listed, per pixel, the triangles visible at
+// any sample of the pixel's 2×2 quad — the same sequence in the quad's four pixels, so the
+// loop below and every derivative in it are quad-uniform — each with the number of this
+// pixel's samples it holds. Each triangle is shaded at the pixel centre from its three
+// vertices' attributes with perspective-correct barycentrics, as the forward path's quad
+// of that triangle (helper lanes included) would be; the colours weighted by their counts
+// are the resolve. The layers' GLSL is the forward path's: inputs{i}() reads the globals
+// in_position, in_normal, in_uv (one vertex's, set before each call); where texgen runs
+// per vertex it runs here for the three vertices and its outputs are interpolated.
+layout(location = 0) out vec4 f_color;
+uniform mat4 u_mvp;
+uniform vec4 u_base_color;
+uniform vec4 u_background;
+uniform vec2 u_ndc_scale;  // 2 / the target's size in pixels
+uniform float u_sample_weight;  // 1 / samples per pixel
+// entries 4k…4k+3 of the pixel (x, y) at (x, y + k·height): triangle + 1 | count << 28;
+// 0 ends the list
+uniform usampler2D u_lists;
+uniform int u_height;
+// the mesh per triangle corner (3 × triangle + k), {{ corner_width }} texels a row: a texture,
+// not a storage buffer, so that helper lanes read it too (llvmpipe masks their buffer loads,
+// and it splits a large triangle into halves whose seam crosses quads)
+uniform sampler2D u_corner_position;
+vec3 in_position;
+{% if "normal" in attributes %}
+uniform sampler2D u_corner_normal;
+vec3 in_normal;
+{% endif %}
+{% if "uv" in attributes %}
+uniform sampler2D u_corner_uv;
+vec2 in_uv;
+{% endif %}
+{% include "common.glsl" %}
+{% for mode in combines %}
+{% include "combine_" ~ mode ~ ".glsl" %}
+{% endfor %}
+{% for layer in layers %}
+
+// ---- layer {{ layer.index }}: {{ layer.effect }}, texgen per {{ layer.stage }}
+{% include "effects/" ~ layer.effect ~ ".vert.glsl" %}
+{% include "effects/" ~ layer.effect ~ ".fn.glsl" %}
+{% for v in layer.varyings %}
+{{ v.type }} {{ layer.varying(v) }};  // interpolated by shade()
+{% endfor %}
+vec2 g_st{{ layer.index }} = vec2(0.0);
+uniform {{ layer.sampler }} u_texture{{ layer.index }};
+uniform float u_strength{{ layer.index }};
+{% include "effects/" ~ layer.effect ~ ".frag.glsl" %}
+{% include "layer.glsl" %}
+{% endfor %}
+
+ivec2 corner(uint tri, int k) {
+    int c = 3 * int(tri) + k;
+    return ivec2(c % {{ corner_width }}, c / {{ corner_width }});
+}
+
+// Perspective-correct barycentrics of the pixel at ``ndc`` on the triangle whose clip-space
+// (x, y, w) are c0, c1, c2: the point Σ bᵢ cᵢ lies on the pixel's ray, (ndc, 1) · s, so
+// b ∝ adj(c0 c1 c2) · (ndc, 1), normalised to sum 1 (no division by w: a vertex behind the
+// eye is fine). Where the triangle is seen edge-on (sum 0) it is its centroid: never NaN.
+vec3 barycentrics(vec3 c0, vec3 c1, vec3 c2, vec2 ndc) {
+    vec3 p = vec3(ndc, 1.0);
+    vec3 b = vec3(dot(cross(c1, c2), p), dot(cross(c2, c0), p), dot(cross(c0, c1), p));
+    float sum = b.x + b.y + b.z;
+    vec3 q = b / sum;
+    return abs(sum) > 1e-30 && all(lessThan(abs(q), vec3(1e30))) ? q : vec3(1.0 / 3.0);
+}
+
+vec4 shade(uint tri, vec2 ndc) {
+    vec3 P[3];
+    vec3 c[3];
+    for (int k = 0; k < 3; ++k) {
+        P[k] = texelFetch(u_corner_position, corner(tri, k), 0).xyz;
+        c[k] = (u_mvp * vec4(P[k], 1.0)).xyw;
+    }
+    vec3 b = barycentrics(c[0], c[1], c[2], ndc);
+{% if "normal" in attributes %}
+    vec3 N[3];
+    for (int k = 0; k < 3; ++k) N[k] = texelFetch(u_corner_normal, corner(tri, k), 0).xyz;
+{% endif %}
+{% if "uv" in attributes %}
+    vec2 UV[3];
+    for (int k = 0; k < 3; ++k) UV[k] = texelFetch(u_corner_uv, corner(tri, k), 0).xy;
+{% endif %}
+{% for layer in layers %}
+{% for v in layer.varyings %}
+    {{ layer.varying(v) }} = {{ v.type }}(0.0);
+{% endfor %}
+    for (int k = 0; k < 3; ++k) {
+        in_position = P[k];
+{% if "normal" in attributes %}
+        in_normal = N[k];
+{% endif %}
+{% if "uv" in attributes %}
+        in_uv = UV[k];
+{% endif %}
+{% for v in layer.inputs %}
+        {{ v.type }} {{ v.name }};
+{% endfor %}
+        inputs{{ layer.index }}({{ layer.names(layer.inputs) }});
+{% if layer.stage == "vertex" %}
+{% for v in layer.outputs %}
+        {{ v.type }} out_{{ v.name }};
+{% endfor %}
+        texgen{{ layer.index }}({{ layer.names(layer.inputs) }}, {% for v in layer.outputs %}out_{{ v.name }}{{ ", " if not loop.last }}{% endfor %});
+{% for v in layer.outputs %}
+        {{ layer.varying(v) }} += b[k] * out_{{ v.name }};
+{% endfor %}
+{% else %}
+{% for v in layer.inputs %}
+        {{ layer.varying(v) }} += b[k] * {{ v.name }};
+{% endfor %}
+{% endif %}
+    }
+{% endfor %}
+    vec4 color = u_base_color;
+    uint mask = 0x80000000u;
+{% for layer in layers %}
+    color = combine_{{ layer.combine }}(color, layer{{ layer.index }}(mask), u_strength{{ layer.index }});
+{% endfor %}
+    return color;
+}
+
+void main() {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
+    vec4 sum = vec4(0.0);
+    float covered = 0.0;
+    // a loop, not unrolled code: llvmpipe runs a branch's code masked in every lane, but
+    // leaves a loop once no lane goes on (interior quads: one pass)
+    for (int j = 0; j < {{ 4 * lists }}; ++j) {
+        uint e = texelFetch(u_lists, ivec2(px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
+        if (e == 0u) break;
+        float w = float(e >> 28) * u_sample_weight;
+        vec4 color = shade((e & 0x0FFFFFFFu) - 1u, ndc);
+        sum += w > 0.0 ? w * color : vec4(0.0);  // a helper's colour may be anything
+        covered += w;
+    }
+    f_color = sum + (1.0 - covered) * u_background;
+}
