@@ -30,7 +30,8 @@ from renderer.gl.targets import Targets
 from renderer.gl.uniforms import write_uniform
 
 LIST_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
-CORNER_UNIT = 17  # and of the per-corner mesh: position, normal, uv
+BARY_UNIT = 17  # of the first entries' barycentrics
+CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
 ID_UNIT = 15
 GL_VERSION_NEEDED = 420  # image load/store
 
@@ -70,17 +71,25 @@ class Coherence:
         self.lists = lists_for(samples)
         self.big = (size[0] * supersample, size[1] * supersample)
         self.program = programs.get(sig.reshading(self.lists))
+        # the re-shade reads the MVP and the corners' positions only where it computes
+        # barycentrics (past a pixel's fourth entry: MSAA) or a layer reads positions
+        self.reads_mvp = isinstance(self.program.get("u_mvp", None), moderngl.Uniform)
         self.targets = Targets(ctx, size, 0, supersample, own)
         self.quad = own(ctx.vertex_array(self.program, []))
         self.corners: list[tuple[moderngl.Texture, int]] = []
         self.lists_tex: moderngl.Texture | None = None
+        self.bary_tex: moderngl.Texture | None = None
         self.ready = False
+        self.background = background
         self.visibility_passes = 0
         self.frames_reshaded = 0
         write_uniform(self.program, "u_background", np.array(background))
-        write_uniform(self.program, "u_ndc_scale", 2.0 / np.array(self.big, dtype=np.float64))
+        if self.lists > 1:  # the entries past the first four (none without MSAA)
+            write_uniform(self.program, "u_ndc_scale", 2.0 / np.array(self.big, dtype=np.float64))
         write_uniform(self.program, "u_sample_weight", 1.0 / max(samples, 1))
         write_uniform(self.program, "u_lists", LIST_UNIT)
+        write_uniform(self.program, "u_bary", BARY_UNIT)
+        write_uniform(self.program, "u_first", 4)
         write_uniform(self.program, "u_height", self.big[1])
 
     def upload(self, indices: NDArray[Any], attributes: dict[str, NDArray[Any]]) -> int:
@@ -99,7 +108,9 @@ class Coherence:
             tex = self.own(self.ctx.texture((CORNER_WIDTH, rows), comps, data, dtype="f4"))
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self.corners.append((tex, CORNER_UNIT + unit))
-            write_uniform(self.program, f"u_corner_{name}", CORNER_UNIT + unit)
+            uniform = f"u_corner_{name}"
+            if name != "position" or isinstance(self.program.get(uniform, None), moderngl.Uniform):
+                write_uniform(self.program, uniform, CORNER_UNIT + unit)  # (see reads_mvp)
             sent += data.nbytes
         return sent
 
@@ -121,8 +132,18 @@ class Coherence:
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         vao.render(moderngl.TRIANGLES)
         classify = utility_program(
-            ctx, "classify", vertex="downsample", samples=max(self.samples, 1), lists=self.lists
-        )
+            ctx, "classify", vertex="downsample", samples=max(self.samples, 1),
+            lists=self.lists, corner_width=CORNER_WIDTH,
+        )  # fmt: skip
+        write_uniform(classify, "u_mvp", mvp)
+        write_uniform(classify, "u_ndc_scale", 2.0 / np.array(big, dtype=np.float64))
+        write_uniform(classify, "u_corner_position", CORNER_UNIT)
+        bary = own(ctx.texture((big[0], big[1] * 2), 4, dtype="f4"))
+        bary.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        bary.bind_to_image(1, read=False, write=True)
+        write_uniform(classify, "u_bary", 1)
+        for tex, unit in self.corners:
+            tex.use(unit)
         lists = own(ctx.texture((big[0], big[1] * self.lists), 4, dtype="u4"))
         lists.filter = (moderngl.NEAREST, moderngl.NEAREST)
         lists.bind_to_image(0, read=False, write=True)
@@ -131,11 +152,17 @@ class Coherence:
             ids.filter = (moderngl.NEAREST, moderngl.NEAREST)
         ids.use(ID_UNIT)
         write_uniform(classify, "u_ids", ID_UNIT)
-        self.targets.fbo.use()  # the classify pass writes only its image: any target of the size
-        ctx.disable(moderngl.DEPTH_TEST)
+        fbo = self.targets.fbo  # the classify pass writes its images and this depth buffer
+        fbo.use()
+        fbo.depth_mask = True
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "1"  # always
         own(ctx.vertex_array(classify, [])).render(moderngl.TRIANGLES, vertices=3)
+        ctx.depth_func = "<"
+        fbo.depth_mask = False  # kept: the re-shade tests against it
         ctx.memory_barrier()
         self.lists_tex = lists
+        self.bary_tex = bary
         self.ready = True
         self.visibility_passes += 1
 
@@ -145,9 +172,14 @@ class Coherence:
             self.visibility_pass(mvp)
         for tex, unit in self.corners:
             tex.use(unit)
-        assert self.lists_tex is not None
+        assert self.lists_tex is not None and self.bary_tex is not None
         self.lists_tex.use(LIST_UNIT)
-        self.targets.fbo.use()
-        self.ctx.disable(moderngl.DEPTH_TEST)
+        self.bary_tex.use(BARY_UNIT)
+        fbo, ctx = self.targets.fbo, self.ctx
+        fbo.use()
+        fbo.clear(*self.background)  # (its depth mask is off: the depth stays)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = ">"  # the full-screen triangle at depth 0.5: where a triangle is
         self.quad.render(moderngl.TRIANGLES, vertices=3)
+        ctx.depth_func = "<"
         self.frames_reshaded += 1

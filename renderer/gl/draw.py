@@ -150,7 +150,7 @@ class JobGL:
         if "uv" in self.sig.attributes and mesh.uvs is not None:
             attributes["uv"] = mesh.uvs.astype("f4")
         self.upload_bytes += co.upload(mesh.indices, attributes)
-        self.write_static(co.program, self.frame.base_color)
+        self.write_static(co.program, self.frame.base_color, mvp=co.reads_mvp)
 
     @property
     def reshading(self) -> bool:
@@ -256,12 +256,15 @@ class JobGL:
 
     # -- uniforms -------------------------------------------------------------------------
 
-    def write_static(self, program: moderngl.Program, base_color: Color) -> None:
-        """What does not change between frames: the base colour, the MVP, each layer's
-        texture unit, strength and sampling uniforms."""
+    def write_static(
+        self, program: moderngl.Program, base_color: Color, *, mvp: bool = True
+    ) -> None:
+        """What does not change between frames: the base colour, the MVP (``mvp``), each
+        layer's texture unit, strength and sampling uniforms."""
         if not self.sig.bake:
             write_uniform(program, "u_base_color", np.array(base_color))
-            write_uniform(program, "u_mvp", self.env.mvp)
+            if mvp:
+                write_uniform(program, "u_mvp", self.env.mvp)
         for i, layer in enumerate(self.layers):
             write_uniform(program, f"u_texture{i}", i)
             write_uniform(program, f"u_strength{i}", layer.strength)
@@ -277,7 +280,8 @@ class JobGL:
             self.env = env
             write_uniform(self.program, "u_mvp", env.mvp)
             if self.coherence is not None and moved:
-                write_uniform(self.coherence.program, "u_mvp", env.mvp)
+                if self.coherence.reads_mvp:
+                    write_uniform(self.coherence.program, "u_mvp", env.mvp)
                 self.coherence.invalidate()
 
     def write_texgen(self, program: moderngl.Program, t: float) -> None:

@@ -10,19 +10,21 @@
 // in_position, in_normal, in_uv (one vertex's, set before each call); where texgen runs
 // per vertex it runs here for the three vertices and its outputs are interpolated.
 layout(location = 0) out vec4 f_color;
-uniform mat4 u_mvp;
 uniform vec4 u_base_color;
 uniform vec4 u_background;
 uniform vec2 u_ndc_scale;  // 2 / the target's size in pixels
 uniform float u_sample_weight;  // 1 / samples per pixel
 // entries 4k…4k+3 of the pixel (x, y) at (x, y + k·height): triangle + 1 | count << 28;
-// 0 ends the list
+// 0 ends the list; the barycentrics of entries 0…3 at the pixel centre, made by the classify
+// pass, two a texel at (x, y) and (x, y + height)
 uniform usampler2D u_lists;
+uniform sampler2D u_bary;
 uniform int u_height;
+uniform int u_first;  // 4: a uniform, so that no compiler unrolls the loop over the entries
 // the mesh per triangle corner (3 × triangle + k), {{ corner_width }} texels a row: a texture,
 // not a storage buffer, so that helper lanes read it too (llvmpipe masks their buffer loads,
 // and it splits a large triangle into halves whose seam crosses quads)
-uniform sampler2D u_corner_position;
+{% include "barycentric.glsl" %}
 vec3 in_position;
 {% if "normal" in attributes %}
 uniform sampler2D u_corner_normal;
@@ -51,31 +53,9 @@ uniform float u_strength{{ layer.index }};
 {% include "layer.glsl" %}
 {% endfor %}
 
-ivec2 corner(uint tri, int k) {
-    int c = 3 * int(tri) + k;
-    return ivec2(c % {{ corner_width }}, c / {{ corner_width }});
-}
-
-// Perspective-correct barycentrics of the pixel at ``ndc`` on the triangle whose clip-space
-// (x, y, w) are c0, c1, c2: the point Σ bᵢ cᵢ lies on the pixel's ray, (ndc, 1) · s, so
-// b ∝ adj(c0 c1 c2) · (ndc, 1), normalised to sum 1 (no division by w: a vertex behind the
-// eye is fine). Where the triangle is seen edge-on (sum 0) it is its centroid: never NaN.
-vec3 barycentrics(vec3 c0, vec3 c1, vec3 c2, vec2 ndc) {
-    vec3 p = vec3(ndc, 1.0);
-    vec3 b = vec3(dot(cross(c1, c2), p), dot(cross(c2, c0), p), dot(cross(c0, c1), p));
-    float sum = b.x + b.y + b.z;
-    vec3 q = b / sum;
-    return abs(sum) > 1e-30 && all(lessThan(abs(q), vec3(1e30))) ? q : vec3(1.0 / 3.0);
-}
-
-vec4 shade(uint tri, vec2 ndc) {
+vec4 shade(uint tri, vec3 b) {
     vec3 P[3];
-    vec3 c[3];
-    for (int k = 0; k < 3; ++k) {
-        P[k] = texelFetch(u_corner_position, corner(tri, k), 0).xyz;
-        c[k] = (u_mvp * vec4(P[k], 1.0)).xyw;
-    }
-    vec3 b = barycentrics(c[0], c[1], c[2], ndc);
+    for (int k = 0; k < 3; ++k) P[k] = texelFetch(u_corner_position, corner(tri, k), 0).xyz;
 {% if "normal" in attributes %}
     vec3 N[3];
     for (int k = 0; k < 3; ++k) N[k] = texelFetch(u_corner_normal, corner(tri, k), 0).xyz;
@@ -125,17 +105,29 @@ vec4 shade(uint tri, vec2 ndc) {
 
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
-    vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
     vec4 sum = vec4(0.0);
     float covered = 0.0;
-    // a loop, not unrolled code: llvmpipe runs a branch's code masked in every lane, but
-    // leaves a loop once no lane goes on (interior quads: one pass)
-    for (int j = 0; j < {{ 4 * lists }}; ++j) {
+    // loops, not unrolled code: llvmpipe runs a branch's code masked in every lane, but
+    // leaves a loop once no lane goes on (an interior quad: one pass)
+    uvec4 first = texelFetch(u_lists, px, 0);
+    for (int j = 0; j < u_first; ++j) {
+        uint e = first[j];
+        if (e == 0u) break;
+        vec4 two = texelFetch(u_bary, ivec2(px.x, px.y + (j >> 1) * u_height), 0);
+        vec2 b = (j & 1) == 0 ? two.xy : two.zw;
+        float w = float(e >> 28) * u_sample_weight;
+        vec4 color = shade((e & 0x0FFFFFFFu) - 1u, vec3(b, 1.0 - b.x - b.y));
+        sum += w > 0.0 ? w * color : vec4(0.0);  // a helper's colour may be anything
+        covered += w;
+    }
+    // the rest (a quad of more than four triangles: MSAA at small triangles)
+    vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
+    for (int j = first.w == 0u ? {{ 4 * lists }} : 4; j < {{ 4 * lists }}; ++j) {
         uint e = texelFetch(u_lists, ivec2(px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
         if (e == 0u) break;
         float w = float(e >> 28) * u_sample_weight;
-        vec4 color = shade((e & 0x0FFFFFFFu) - 1u, ndc);
-        sum += w > 0.0 ? w * color : vec4(0.0);  // a helper's colour may be anything
+        vec4 color = shade((e & 0x0FFFFFFFu) - 1u, triangle_barycentrics((e & 0x0FFFFFFFu) - 1u, ndc));
+        sum += w > 0.0 ? w * color : vec4(0.0);
         covered += w;
     }
     f_color = sum + (1.0 - covered) * u_background;

@@ -1,0 +1,29 @@
+// The mesh per triangle corner (3 × triangle + k, {{ corner_width }} texels a row) and the
+// barycentrics of a pixel on a triangle: the visibility buffer's (renderer/gl/coherence.py).
+uniform sampler2D u_corner_position;
+uniform mat4 u_mvp;
+
+ivec2 corner(uint tri, int k) {
+    int c = 3 * int(tri) + k;
+    return ivec2(c % {{ corner_width }}, c / {{ corner_width }});
+}
+
+// Perspective-correct barycentrics of the pixel at ``ndc`` on the triangle whose clip-space
+// (x, y, w) are c0, c1, c2: the point Σ bᵢ cᵢ lies on the pixel's ray, (ndc, 1) · s, so
+// b ∝ adj(c0 c1 c2) · (ndc, 1), normalised to sum 1 (no division by w: a vertex behind the
+// eye is fine). Where the triangle is seen edge-on (sum 0) it is its centroid: never NaN.
+vec3 barycentrics(vec3 c0, vec3 c1, vec3 c2, vec2 ndc) {
+    vec3 p = vec3(ndc, 1.0);
+    vec3 b = vec3(dot(cross(c1, c2), p), dot(cross(c2, c0), p), dot(cross(c0, c1), p));
+    float sum = b.x + b.y + b.z;
+    vec3 q = b / sum;
+    return abs(sum) > 1e-30 && all(lessThan(abs(q), vec3(1e30))) ? q : vec3(1.0 / 3.0);
+}
+
+vec3 triangle_barycentrics(uint tri, vec2 ndc) {
+    vec3 c[3];
+    for (int k = 0; k < 3; ++k) {
+        c[k] = (u_mvp * vec4(texelFetch(u_corner_position, corner(tri, k), 0).xyz, 1.0)).xyw;
+    }
+    return barycentrics(c[0], c[1], c[2], ndc);
+}
