@@ -269,8 +269,19 @@ def slivers(k: int) -> dict[str, Any]:
     return inline(pos, idx, uv)
 
 
+def ground(n: int) -> dict[str, Any]:
+    """A plane 2000 wide seen at a grazing angle: its horizon crosses the image, where a
+    triangle's barycentrics a pixel beyond it have no finite value."""
+    mesh = grid_mesh(n)
+    pos = np.array(mesh["positions"])
+    mesh["positions"] = np.stack([pos[:, 0] * 1000, -0.5 + 0 * pos[:, 0], pos[:, 1] * 1000], -1)
+    mesh["positions"] = mesh["positions"].tolist()
+    return mesh
+
+
 HARD = {
     "subpixel": (grid_mesh(96, jitter=0.02), 0.0),  # 18k triangles on 40² pixels
+    "horizon": (ground(40), 0.0),
     "slivers": (slivers(720), 0.0),
     "far_from_origin": (grid_mesh(6, offset=1e6, jitter=0.05), 1e6),
 }
