@@ -1,20 +1,54 @@
 """Draws that look inside a job's program rather than making a frame: the per-pixel (s, t)
 probe (accuracy runs), the QA mask (per-layer validity bits) and the transform-feedback
-capture of the vertex stage (tests)."""
+capture of the vertex stage (tests).
+
+They take any job that has what ``ProbeJob`` names (``renderer.gl.draw.JobGL`` has): this
+module sits below ``draw`` and never imports it back."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any, Protocol, TypeVar
 
 import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:
-    from renderer.gl.draw import JobGL
+from renderer.env import Env
+from renderer.gl.programs import ProgramCache, Signature
+from renderer.gl.targets import Targets
+
+T = TypeVar("T")
 
 
-def mask_target(job: JobGL, *extra: str) -> moderngl.Framebuffer:
+class ProbeJob(Protocol):
+    """What the probes use of a job."""
+
+    ctx: moderngl.Context
+    size: tuple[int, int]
+    programs: ProgramCache
+    sig: Signature
+    env: Env
+    targets: Targets
+    qa_fbo: moderngl.Framebuffer | None
+
+    def _own(self, obj: T) -> T: ...
+
+    def vertex_array(self, program: moderngl.Program, *, indexed: bool = True) -> Any: ...
+
+    def write_static(
+        self,
+        program: moderngl.Program,
+        base_color: tuple[float, float, float, float],
+        *,
+        mvp: bool = True,
+    ) -> None: ...
+
+    def write_texgen(self, program: moderngl.Program, t: float) -> None: ...
+
+    def draw(self, t: float, fbo: moderngl.Framebuffer | None = None) -> None: ...
+
+
+def mask_target(job: ProbeJob, *extra: str) -> moderngl.Framebuffer:
     """Single-sample colour + mask (+ extra float RGBA) attachments with depth, job-owned."""
     ctx, size = job.ctx, job.size
     color = job._own(ctx.renderbuffer(size, 4, dtype="f4"))
@@ -25,7 +59,7 @@ def mask_target(job: JobGL, *extra: str) -> moderngl.Framebuffer:
     return fbo
 
 
-def probe(job: JobGL, t: float, index: int) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+def probe(job: ProbeJob, t: float, index: int) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
     """Layer ``index``'s (s, t) at each pixel centre (single-sample) and the triangle drawn
     there (−1: none); top row first. A program variant that also writes them."""
     program = job.programs.get(job.sig.probing(index))
@@ -46,7 +80,7 @@ def probe(job: JobGL, t: float, index: int) -> tuple[NDArray[np.float32], NDArra
     return st[::-1, :, :2].copy(), ids[::-1].copy()
 
 
-def qa_mask(job: JobGL, t: float) -> NDArray[np.uint32]:
+def qa_mask(job: ProbeJob, t: float) -> NDArray[np.uint32]:
     """Per-pixel validity bits of each layer (bit i) and coverage (bit 31), single-sample,
     top row first."""
     if job.qa_fbo is None:
@@ -55,14 +89,14 @@ def qa_mask(job: JobGL, t: float) -> NDArray[np.uint32]:
     return mask_bits(job, job.qa_fbo)
 
 
-def mask_bits(job: JobGL, fbo: moderngl.Framebuffer) -> NDArray[np.uint32]:
+def mask_bits(job: ProbeJob, fbo: moderngl.Framebuffer) -> NDArray[np.uint32]:
     """The mask attachment of a ``mask_target``, top row first."""
     w, h = job.size
     raw = fbo.read(components=1, dtype="u4", attachment=1)
     return np.frombuffer(raw, dtype=np.uint32).reshape(h, w)[::-1]
 
 
-def capture(job: JobGL, t: float) -> dict[str, NDArray[np.float32]]:
+def capture(job: ProbeJob, t: float) -> dict[str, NDArray[np.float32]]:
     """The vertex stage's outputs per vertex, by transform feedback (for tests).
 
     The capture program has no fragment stage, so it has no sampling uniforms and no
