@@ -1,7 +1,9 @@
 """The whole job against a peer (DESIGN §17): 24 frames of a 100k-triangle sphere (an OBJ
 given in the scene) with a scrolling-UV layer, 1024², 4× MSAA, PNG frames on disk —
 
-- ``texgen render`` (a whole process, as a user runs it);
+- ``texgen render`` (a whole process, as a user runs it), twice: with the default
+  ``quality.frame_coherence: auto`` (this static view re-shades its frames from a visibility
+  buffer, DESIGN §21) and with ``off`` (every frame drawn forward);
 - a plain pyrender 0.1.45 script doing the same job: the UVs transformed in numpy each
   frame, the mesh rebuilt, a FLAT | RGBA render at its built-in 4× MSAA, Pillow PNG at
   level 1 (pyrender lives in a virtual environment this benchmark creates, once);
@@ -35,6 +37,9 @@ SIDE = 1024
 SUBDIVISIONS = 40  # 64 s² = 102400 triangles
 SCROLL = (0.1, 0.0)
 EYE = (0.0, 0.6, 3.0)
+
+TEXGEN = "texgen render (frame_coherence auto)"
+TEXGEN_OFF = "texgen render (frame_coherence off)"
 
 PYRENDER = r"""
 import math, os, sys
@@ -160,13 +165,19 @@ def main() -> None:
         peer = root / "peer.py"
         peer.write_text(PYRENDER)
         results: dict[str, dict[int, list[tuple[float, float]]]] = {}
-        phases: dict[str, float] = {}
+        phases: dict[str, dict[str, float]] = {}
 
         def cmds(n: int, out: Path) -> dict[str, list[str]]:
-            doc = root / f"scene{n}.json"
-            doc.write_text(json.dumps({**scene, "frames": {"count": n, "fps": 24}}))
+            docs = {}
+            for mode in ("auto", "off"):
+                docs[mode] = doc = root / f"scene{n}_{mode}.json"
+                quality = {**scene["quality"], "frame_coherence": mode}
+                doc.write_text(
+                    json.dumps({**scene, "quality": quality, "frames": {"count": n, "fps": 24}})
+                )
             return {
-                "texgen render": [texgen, "render", str(doc), "-o", str(out), "--quiet"],
+                TEXGEN: [texgen, "render", str(docs["auto"]), "-o", str(out), "--quiet"],
+                TEXGEN_OFF: [texgen, "render", str(docs["off"]), "-o", str(out), "--quiet"],
                 **(
                     {}
                     if py is None
@@ -199,8 +210,8 @@ def main() -> None:
                     (root / "out").mkdir(exist_ok=True)
                     results.setdefault(name, {}).setdefault(n, []).append(run(cmd))
                     report = root / "out" / "report.json"
-                    if name == "texgen render" and n == args.frames and report.exists():
-                        phases = json.loads(report.read_text())["timings_ms"]
+                    if name in (TEXGEN, TEXGEN_OFF) and n == args.frames and report.exists():
+                        phases[name] = json.loads(report.read_text())["timings_ms"]
                     for f in (root / "out").iterdir():
                         f.unlink()
     rows = {}
@@ -216,25 +227,35 @@ def main() -> None:
     print("| job | wall s | CPU s | ms per extra frame |\n|---|---|---|---|")
     for name, (wall, cpu, marginal) in rows.items():
         print(f"| {name} | {wall:.2f} | {cpu:.2f} | {marginal:.0f} |")
-    t, f = rows["texgen render"], rows["bare moderngl floor"]
+    f = rows["bare moderngl floor"]
+    for name in (TEXGEN, TEXGEN_OFF):
+        t = rows[name]
+        print(
+            f"{name} vs the bare moderngl floor: {t[0] / f[0]:.2f}× its wall,"
+            f" {t[1] / f[1]:.2f}× its CPU"
+        )
+    on, off = rows[TEXGEN], rows[TEXGEN_OFF]
     print(
-        f"texgen vs the bare moderngl floor: {t[0] / f[0]:.2f}× its wall,"
-        f" {t[1] / f[1]:.2f}× its CPU"
+        f"an extra frame re-shaded vs drawn forward: {on[2]:.0f} / {off[2]:.0f} ms ="
+        f" {on[2] / off[2]:.2f} (target ≤ 0.25)"
     )
+    for name in (TEXGEN, TEXGEN_OFF):
+        print(
+            f"{name}'s phases, last full run (ms; encode overlaps render): "
+            + ", ".join(f"{k} {v:.0f}" for k, v in phases.get(name, {}).items())
+        )
     if "pyrender script" not in rows:
         return
     p = rows["pyrender script"]
-    print(
-        f"texgen vs pyrender: {p[0] / t[0]:.2f}× as fast (wall; target ≥ 1.5×),"
-        f" {t[1] / p[1]:.2f}× its CPU seconds (target ≤ 0.8×)"
-    )
+    for name in (TEXGEN, TEXGEN_OFF):
+        t = rows[name]
+        print(
+            f"{name} vs pyrender: {p[0] / t[0]:.2f}× as fast, wall ratio {t[0] / p[0]:.2f}"
+            f" (target ≥ 1.5×, ≤ 0.67), {t[1] / p[1]:.2f}× its CPU seconds (target ≤ 0.8×)"
+        )
     print(
         f"the bare moderngl floor (the same draws, no texgen) vs pyrender: {p[0] / f[0]:.2f}× as"
         f" fast, {f[1] / p[1]:.2f}× its CPU: the most a moderngl renderer gets here"
-    )
-    print(
-        "texgen's own phases, last full run (ms; encode overlaps render): "
-        + ", ".join(f"{k} {v:.0f}" for k, v in phases.items())
     )
 
 
