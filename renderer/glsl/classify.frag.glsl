@@ -15,9 +15,11 @@ layout(rgba32ui) uniform writeonly uimage2D u_lists;
 layout(rgba32f) uniform writeonly image2D u_bary;  // entries 0…3's barycentrics, two a texel
 uniform vec2 u_ndc_scale;  // 2 / the size in pixels
 {% include "barycentric.glsl" %}
-const int N = {{ samples }};
-const int M = {{ 4 * lists }};  // 4 pixels × N samples: the most a quad can hold
-
+vec4 g_b01 = vec4(0.0);
+vec4 g_b23 = vec4(0.0);
+{% set m = 4 * samples %}
+// Unrolled, every index a constant: llvmpipe keeps a dynamically indexed local array in
+// memory, gathered lane by lane ({{ m }} candidates: the quad's samples in a fixed order).
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     ivec2 quad = px & ~1;
@@ -26,39 +28,43 @@ void main() {
 {% else %}
     ivec2 size = textureSize(u_ids, 0);
 {% endif %}
-    uint ids[M];
-    uint counts[M];
-    for (int j = 0; j < M; ++j) {
-        ids[j] = 0u;
-        counts[j] = 0u;
+    bvec2 odd = notEqual(px & 1, ivec2(0));
+{% for p in range(4) %}
+    ivec2 at{{ p }} = min(quad + ivec2({{ p % 2 }}, {{ p // 2 }}), size - 1);
+    bool in{{ p }} = all(lessThan(quad + ivec2({{ p % 2 }}, {{ p // 2 }}), size));
+    bool mine{{ p }} = odd == bvec2({{ "true" if p % 2 else "false" }}, {{ "true" if p // 2 else "false" }});
+{% for s in range(samples) %}
+    uint c{{ samples * p + s }} = in{{ p }} ? texelFetch(u_ids, at{{ p }}, {{ s }}).r : 0u;
+{% endfor %}
+{% endfor %}
+    // first sight of each triangle, and this pixel's samples of it
+{% for i in range(m) %}
+    bool new{{ i }} = c{{ i }} != 0u{% for j in range(i) %} && c{{ i }} != c{{ j }}{% endfor %};
+    uint count{{ i }} = 0u{% for p in range(4) %}{% for s in range(samples) %} + (mine{{ p }} && c{{ samples * p + s }} == c{{ i }} ? 1u : 0u){% endfor %}{% endfor %};
+    uint v{{ i }} = new{{ i }} ? c{{ i }} | (count{{ i }} << 28) : 0u;
+    int rank{{ i }} = {% if i == 0 %}0{% else %}rank{{ i - 1 }} + (new{{ i - 1 }} ? 1 : 0){% endif %};
+{% endfor %}
+    int n = rank{{ m - 1 }} + (new{{ m - 1 }} ? 1 : 0);
+    // the list: the k-th first sight in slot k
+{% for k in range(m) %}
+    uint e{{ k }} = {% for i in range(k, m) %}(rank{{ i }} == {{ k }} && new{{ i }} ? v{{ i }} : 0u){{ " | " if not loop.last }}{% endfor %};
+{% endfor %}
+{% for k in range(lists) %}
+    if (4 * {{ k }} <= n) {
+        imageStore(u_lists, ivec2(px.x, px.y + {{ k }} * size.y), uvec4(e{{ 4 * k }}, e{{ 4 * k + 1 }}, e{{ 4 * k + 2 }}, e{{ 4 * k + 3 }}));
     }
-    int n = 0;
-    for (int p = 0; p < 4; ++p) {
-        ivec2 at = quad + ivec2(p & 1, p >> 1);
-        if (any(greaterThanEqual(at, size))) continue;
-        bool mine = at == px;
-        for (int s = 0; s < N; ++s) {
-            uint id = texelFetch(u_ids, at, s).r;
-            if (id == 0u) continue;
-            int j = 0;
-            while (j < n && ids[j] != id) ++j;
-            if (j == n) {
-                ids[n] = id;
-                ++n;
-            }
-            if (mine) counts[j] += 1u;
-        }
-    }
-    for (int k = 0; k < {{ lists }} && 4 * k <= n; ++k) {
-        uvec4 e;
-        for (int c = 0; c < 4; ++c) e[c] = ids[4 * k + c] | (counts[4 * k + c] << 28);
-        imageStore(u_lists, ivec2(px.x, px.y + k * size.y), e);
-    }
+{% endfor %}
     gl_FragDepth = n > 0 ? 0.0 : 1.0;
     vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
-    for (int k = 0; k < 2 && 2 * k < n; ++k) {
-        vec3 b0 = triangle_barycentrics(ids[2 * k] - 1u, ndc);
-        vec3 b1 = 2 * k + 1 < n ? triangle_barycentrics(ids[2 * k + 1] - 1u, ndc) : vec3(0.0);
-        imageStore(u_bary, ivec2(px.x, px.y + k * size.y), vec4(b0.xy, b1.xy));
+    // the first entries' barycentrics (a loop: left once no lane needs the next)
+    for (int k = 0; k < 4 && k < n; ++k) {
+        uint e = k == 0 ? e0 : k == 1 ? e1 : k == 2 ? e2 : e3;
+        vec3 b = triangle_barycentrics((e & 0x0FFFFFFFu) - 1u, ndc);
+        if (k == 0) g_b01.xy = b.xy;
+        else if (k == 1) g_b01.zw = b.xy;
+        else if (k == 2) g_b23.xy = b.xy;
+        else g_b23.zw = b.xy;
     }
+    imageStore(u_bary, px, g_b01);
+    if (n > 2) imageStore(u_bary, ivec2(px.x, px.y + size.y), g_b23);
 }
