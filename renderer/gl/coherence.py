@@ -70,12 +70,12 @@ class Coherence:
         self.samples = samples
         self.lists = lists_for(samples)
         self.big = (size[0] * supersample, size[1] * supersample)
+        # the first four entries of every pixel, then the rest of those that have more
         self.program = programs.get(sig.reshading(self.lists))
-        # the re-shade reads the MVP and the corners' positions only where it computes
-        # barycentrics (past a pixel's fourth entry: MSAA) or a layer reads positions
-        self.reads_mvp = isinstance(self.program.get("u_mvp", None), moderngl.Uniform)
+        self.rest = programs.get(sig.reshading(self.lists, rest=True)) if self.lists > 1 else None
+        self.programs = [self.program] + ([self.rest] if self.rest is not None else [])
         self.targets = Targets(ctx, size, 0, supersample, own)
-        self.quad = own(ctx.vertex_array(self.program, []))
+        self.quads = [own(ctx.vertex_array(p, [])) for p in self.programs]
         self.corners: list[tuple[moderngl.Texture, int]] = []
         self.lists_tex: moderngl.Texture | None = None
         self.bary_tex: moderngl.Texture | None = None
@@ -83,14 +83,20 @@ class Coherence:
         self.background = background
         self.visibility_passes = 0
         self.frames_reshaded = 0
-        write_uniform(self.program, "u_background", np.array(background))
-        if self.lists > 1:  # the entries past the first four (none without MSAA)
-            write_uniform(self.program, "u_ndc_scale", 2.0 / np.array(self.big, dtype=np.float64))
-        write_uniform(self.program, "u_sample_weight", 1.0 / max(samples, 1))
-        write_uniform(self.program, "u_lists", LIST_UNIT)
+        for p in self.programs:
+            write_uniform(p, "u_background", np.array(background))
+            write_uniform(p, "u_sample_weight", 1.0 / max(samples, 1))
+            write_uniform(p, "u_lists", LIST_UNIT)
+            write_uniform(p, "u_first", 4)
+            write_uniform(p, "u_height", self.big[1])
         write_uniform(self.program, "u_bary", BARY_UNIT)
-        write_uniform(self.program, "u_first", 4)
-        write_uniform(self.program, "u_height", self.big[1])
+        if self.rest is not None:
+            write_uniform(self.rest, "u_ndc_scale", 2.0 / np.array(self.big, dtype=np.float64))
+
+    @staticmethod
+    def reads_mvp(program: moderngl.Program) -> bool:
+        """Whether a pass reads the MVP: where it computes barycentrics (the second pass)."""
+        return isinstance(program.get("u_mvp", None), moderngl.Uniform)
 
     def upload(self, indices: NDArray[Any], attributes: dict[str, NDArray[Any]]) -> int:
         """The mesh per triangle corner, one texture per attribute the re-shade reads
@@ -108,9 +114,10 @@ class Coherence:
             tex = self.own(self.ctx.texture((CORNER_WIDTH, rows), comps, data, dtype="f4"))
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self.corners.append((tex, CORNER_UNIT + unit))
-            uniform = f"u_corner_{name}"
-            if name != "position" or isinstance(self.program.get(uniform, None), moderngl.Uniform):
-                write_uniform(self.program, uniform, CORNER_UNIT + unit)  # (see reads_mvp)
+            for p in self.programs:  # positions: only where a pass reads them
+                uniform = f"u_corner_{name}"
+                if name != "position" or isinstance(p.get(uniform, None), moderngl.Uniform):
+                    write_uniform(p, uniform, CORNER_UNIT + unit)
             sent += data.nbytes
         return sent
 
@@ -167,7 +174,7 @@ class Coherence:
         self.visibility_passes += 1
 
     def draw(self, mvp: NDArray[np.float64]) -> None:
-        """One frame (its texgen uniforms already written into ``program``)."""
+        """One frame (its texgen uniforms already written into ``programs``)."""
         if not self.ready:
             self.visibility_pass(mvp)
         for tex, unit in self.corners:
@@ -179,7 +186,14 @@ class Coherence:
         fbo.use()
         fbo.clear(*self.background)  # (its depth mask is off: the depth stays)
         ctx.enable(moderngl.DEPTH_TEST)
-        ctx.depth_func = ">"  # the full-screen triangle at depth 0.5: where a triangle is
-        self.quad.render(moderngl.TRIANGLES, vertices=3)
+        ctx.depth_func = ">"  # each pass's triangle lies in front of the quads it shades
+        self.quads[0].render(moderngl.TRIANGLES, vertices=3)
+        if len(self.quads) > 1:
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = moderngl.ONE, moderngl.ONE
+            ctx.blend_equation = moderngl.FUNC_ADD
+            self.quads[1].render(moderngl.TRIANGLES, vertices=3)
+            ctx.disable(moderngl.BLEND)
+            ctx.blend_func = moderngl.DEFAULT_BLENDING
         ctx.depth_func = "<"
         self.frames_reshaded += 1

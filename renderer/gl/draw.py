@@ -150,7 +150,8 @@ class JobGL:
         if "uv" in self.sig.attributes and mesh.uvs is not None:
             attributes["uv"] = mesh.uvs.astype("f4")
         self.upload_bytes += co.upload(mesh.indices, attributes)
-        self.write_static(co.program, self.frame.base_color, mvp=co.reads_mvp)
+        for program in co.programs:
+            self.write_static(program, self.frame.base_color, mvp=co.reads_mvp(program))
 
     @property
     def reshading(self) -> bool:
@@ -280,8 +281,9 @@ class JobGL:
             self.env = env
             write_uniform(self.program, "u_mvp", env.mvp)
             if self.coherence is not None and moved:
-                if self.coherence.reads_mvp:
-                    write_uniform(self.coherence.program, "u_mvp", env.mvp)
+                for program in self.coherence.programs:
+                    if self.coherence.reads_mvp(program):
+                        write_uniform(program, "u_mvp", env.mvp)
                 self.coherence.invalidate()
 
     def write_texgen(self, program: moderngl.Program, t: float) -> None:
@@ -295,7 +297,8 @@ class JobGL:
         """Frame ``t`` into ``fbo`` (forward), or into the frame target: re-shaded where the
         job is coherent, else forward."""
         if fbo is None and self.coherence is not None:
-            self.write_texgen(self.coherence.program, t)
+            for program in self.coherence.programs:
+                self.write_texgen(program, t)
             self.coherence.draw(self.env.mvp)
             return
         self.write_texgen(self.program, t)

@@ -23,6 +23,7 @@ from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
 
 CORNER_WIDTH = 4096  # texels a row of the re-shade's per-corner mesh textures
+MAIN_DEPTH, REST_DEPTH = 0.5, -0.5  # NDC depths of the re-shade's two passes (window 0.75, 0.25)
 
 
 @dataclass(frozen=True)
@@ -74,13 +75,14 @@ class Signature:
     # a full-screen re-shade from a visibility buffer with this many 4-entry lists per pixel
     # (DESIGN §21, ``renderer.gl.coherence``); 0: the forward program
     reshade: int = 0
+    reshade_rest: bool = False  # its second pass: the entries past a pixel's fourth
 
     def probing(self, index: int) -> Signature:
         return replace(self, probe=index)
 
-    def reshading(self, lists: int) -> Signature:
-        """The re-shade program of the same layers (``lists`` ≥ 1)."""
-        return replace(self, reshade=lists)
+    def reshading(self, lists: int, *, rest: bool = False) -> Signature:
+        """The re-shade program of the same layers (``lists`` ≥ 1), or of its second pass."""
+        return replace(self, reshade=lists, reshade_rest=rest)
 
     def baking(self) -> Signature:
         """The program that bakes its one layer: triangles placed at their uvs (which it
@@ -147,11 +149,14 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "eps_n2": f"{EPS_N2_GLSL:.9e}",
         "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
         "lists": sig.reshade,
+        "rest": sig.reshade_rest,
         "corner_width": CORNER_WIDTH,
     }
     if sig.reshade:
         return (
-            env.get_template("downsample.vert.glsl").render(),
+            env.get_template("fullscreen.vert.glsl").render(
+                depth=REST_DEPTH if sig.reshade_rest else MAIN_DEPTH
+            ),
             env.get_template("reshade.frag.glsl").render(values),
         )
     return (

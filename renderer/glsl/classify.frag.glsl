@@ -4,8 +4,10 @@
 // 2×2 quad, in one order for the whole quad (the re-shade's loop over them is quad-uniform),
 // each packed as triangle + 1 | (this pixel's samples it holds) << 28; 0 ends the list.
 // Entries 4k…4k+3 go to row y + k·height of u_lists (stored up to the one that ends it);
-// the depth is 0 where the quad holds a triangle, else 1: the re-shade's depth test skips
-// the quads of background alone (a whole quad, never a lane of it: the derivatives).
+// the depth is 1 where the quad holds no triangle, 0.5 where at most four, else 0: the
+// re-shade's passes test against it, so the first skips quads of background alone and the
+// second all but those of more than four triangles (whole quads, never a lane of one: the
+// derivatives).
 {% if samples > 1 %}
 uniform usampler2DMS u_ids;  // triangle + 1 per sample; 0 = background
 {% else %}
@@ -54,7 +56,7 @@ void main() {
         imageStore(u_lists, ivec2(px.x, px.y + {{ k }} * size.y), uvec4(e{{ 4 * k }}, e{{ 4 * k + 1 }}, e{{ 4 * k + 2 }}, e{{ 4 * k + 3 }}));
     }
 {% endfor %}
-    gl_FragDepth = n > 0 ? 0.0 : 1.0;
+    gl_FragDepth = n == 0 ? 1.0 : n <= 4 ? 0.5 : 0.0;  // see renderer/gl/coherence.py
     vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
     // the first entries' barycentrics (a loop: left once no lane needs the next)
     for (int k = 0; k < 4 && k < n; ++k) {

@@ -12,13 +12,17 @@
 layout(location = 0) out vec4 f_color;
 uniform vec4 u_base_color;
 uniform vec4 u_background;
+{% if rest %}
 uniform vec2 u_ndc_scale;  // 2 / the target's size in pixels
+{% endif %}
 uniform float u_sample_weight;  // 1 / samples per pixel
 // entries 4k…4k+3 of the pixel (x, y) at (x, y + k·height): triangle + 1 | count << 28;
 // 0 ends the list; the barycentrics of entries 0…3 at the pixel centre, made by the classify
 // pass, two a texel at (x, y) and (x, y + height)
 uniform usampler2D u_lists;
+{% if not rest %}
 uniform sampler2D u_bary;
+{% endif %}
 uniform int u_height;
 uniform int u_first;  // 4: a uniform, so that no compiler unrolls the loop over the entries
 // the mesh per triangle corner (3 × triangle + k), {{ corner_width }} texels a row: a texture,
@@ -103,11 +107,12 @@ vec4 shade(uint tri, vec3 b) {
     return color;
 }
 
+{% if not rest %}
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     vec4 sum = vec4(0.0);
     float covered = 0.0;
-    // loops, not unrolled code: llvmpipe runs a branch's code masked in every lane, but
+    // a loop, not unrolled code: llvmpipe runs a branch's code masked in every lane, but
     // leaves a loop once no lane goes on (an interior quad: one pass)
     uvec4 first = texelFetch(u_lists, px, 0);
     for (int j = 0; j < u_first; ++j) {
@@ -120,15 +125,23 @@ void main() {
         sum += w > 0.0 ? w * color : vec4(0.0);  // a helper's colour may be anything
         covered += w;
     }
-    // the rest (a quad of more than four triangles: MSAA at small triangles)
-    vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
-    for (int j = first.w == 0u ? {{ 4 * lists }} : 4; j < {{ 4 * lists }}; ++j) {
-        uint e = texelFetch(u_lists, ivec2(px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
-        if (e == 0u) break;
-        float w = float(e >> 28) * u_sample_weight;
-        vec4 color = shade((e & 0x0FFFFFFFu) - 1u, triangle_barycentrics((e & 0x0FFFFFFFu) - 1u, ndc));
-        sum += w > 0.0 ? w * color : vec4(0.0);
-        covered += w;
-    }
     f_color = sum + (1.0 - covered) * u_background;
 }
+{% else %}
+// The entries past the fourth (a quad of more than four triangles: MSAA at small ones), in
+// a second pass over those quads alone, added onto the first: Σ w · (colour − background).
+void main() {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
+    vec4 sum = vec4(0.0);
+    for (int j = u_first; j < {{ 4 * lists }}; ++j) {
+        uint e = texelFetch(u_lists, ivec2(px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
+        if (e == 0u) break;
+        uint tri = (e & 0x0FFFFFFFu) - 1u;
+        float w = float(e >> 28) * u_sample_weight;
+        vec4 color = shade(tri, triangle_barycentrics(tri, ndc));
+        sum += w > 0.0 ? w * (color - u_background) : vec4(0.0);
+    }
+    f_color = sum;
+}
+{% endif %}
