@@ -190,10 +190,9 @@ class Coherence:
         self.quads[0].render(moderngl.TRIANGLES, vertices=3)
         if len(self.quads) > 1:
             ctx.enable(moderngl.BLEND)
-            ctx.blend_func = moderngl.ONE, moderngl.ONE
-            ctx.blend_equation = moderngl.FUNC_ADD
+            ctx.blend_func = moderngl.ONE, moderngl.ONE  # (the equation: GL's default, add)
             self.quads[1].render(moderngl.TRIANGLES, vertices=3)
             ctx.disable(moderngl.BLEND)
-            ctx.blend_func = moderngl.DEFAULT_BLENDING
+            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA  # moderngl's
         ctx.depth_func = "<"
         self.frames_reshaded += 1
