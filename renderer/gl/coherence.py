@@ -167,6 +167,9 @@ class Coherence:
         own(ctx.vertex_array(classify, [])).render(moderngl.TRIANGLES, vertices=3)
         ctx.depth_func = "<"
         fbo.depth_mask = False  # kept: the re-shade tests against it
+        # the background, once: a frame writes every pixel of the quads it shades and never
+        # one of a quad of background alone (the classify pass left the colour undefined)
+        fbo.clear(*self.background)
         ctx.memory_barrier()
         self.lists_tex = lists
         self.bary_tex = bary
@@ -184,7 +187,6 @@ class Coherence:
         self.bary_tex.use(BARY_UNIT)
         fbo, ctx = self.targets.fbo, self.ctx
         fbo.use()
-        fbo.clear(*self.background)  # (its depth mask is off: the depth stays)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = ">"  # each pass's triangle lies in front of the quads it shades
         self.quads[0].render(moderngl.TRIANGLES, vertices=3)
