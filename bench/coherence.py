@@ -7,13 +7,17 @@ frame (its visibility pass and classify pass, then the re-shade) is timed alone,
 frame time, so a load from outside falls on both alike. Medians; the error is the PSNR of
 every re-shaded frame against the forward one (linear RGBA, float), its lowest shown.
 
-    .venv/bin/python bench/coherence.py [--size 1024] [--rounds 12]
+    .venv/bin/python bench/coherence.py [--size 1024] [--rounds 12] [--write]
+
+``--write`` rewrites its section of docs/accuracy-cost.md in place (between the markers
+``BEGIN`` and ``END``; appended when they are missing).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
@@ -24,6 +28,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+DOC = Path(__file__).resolve().parent.parent / "docs" / "accuracy-cost.md"
+BEGIN, END = "<!-- coherence: bench/coherence.py -->", "<!-- /coherence -->"
 SCROLL = {"effect": "matrix", "texture": "grid", "scroll_per_s": [0.1, 0.0]}
 
 
@@ -102,22 +108,60 @@ def measure(doc: dict[str, Any], rounds: int) -> dict[str, float]:
     return {"off": off, "auto": on, "first": first, "psnr": worst}
 
 
+def section(size: int, rounds: int) -> list[str]:
+    from renderer.gl.context import get_context, renderer_string
+
+    lines = [
+        BEGIN,
+        "## frame_coherence (a static view re-shaded from a visibility buffer, DESIGN §21)",
+        "",
+        f"Measured on {renderer_string(get_context())}, {os.cpu_count()} cores,"
+        f" {time.strftime('%Y-%m-%d')}, {size}² frames, median of {rounds} interleaved frames"
+        " per job. Reproduce: `.venv/bin/python bench/coherence.py --size"
+        f" {size} --rounds {rounds} --write` (rewrites this section in place).",
+        "",
+        "`frame_coherence=auto` (the default) against `off` on the same scene: **ms / frame** is"
+        " draw + finish + read-back of a frame after the first (the first adds the visibility"
+        " and classify passes, once per job: **first frame ms**); the error is the lowest PSNR"
+        " of a re-shaded frame against the forward one (linear RGBA, float; the forward path's"
+        " own error against the reference is in the tables above). The QA mask and the"
+        " exported coordinates are identical (tests/render/test_coherence.py checks every"
+        " effect × MSAA 0/4 × texgen stage, each at ≥ 100 dB there).",
+        "",
+        "| case | ms / frame off | ms / frame auto | auto / off | auto's first frame ms"
+        " | PSNR dB auto vs off (lowest) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, doc in cases(size).items():
+        r = measure(doc, rounds)
+        lines.append(
+            f"| {name} | {r['off']:.1f} | {r['auto']:.1f} | {r['auto'] / r['off']:.2f}"
+            f" | {r['first']:.0f} | {r['psnr']:.1f} |"
+        )
+    return [*lines, "", END]
+
+
+def write(lines: list[str]) -> None:
+    text = DOC.read_text()
+    block = "\n".join(lines)
+    if BEGIN in text and END in text:
+        head, rest = text.split(BEGIN, 1)
+        text = head + block + rest.split(END, 1)[1]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    DOC.write_text(text)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--rounds", type=int, default=12)
+    ap.add_argument("--write", action="store_true", help="rewrite docs/accuracy-cost.md's section")
     args = ap.parse_args()
-    print(f"{args.size}², median of {args.rounds} interleaved frames per job")
-    print(
-        "| case | ms / frame off | ms / frame auto | auto / off | auto's first frame ms"
-        " | PSNR dB auto vs off (lowest) |\n|---|---|---|---|---|---|"
-    )
-    for name, doc in cases(args.size).items():
-        r = measure(doc, args.rounds)
-        print(
-            f"| {name} | {r['off']:.1f} | {r['auto']:.1f} | {r['auto'] / r['off']:.2f}"
-            f" | {r['first']:.0f} | {r['psnr']:.1f} |"
-        )
+    lines = section(args.size, args.rounds)
+    print("\n".join(lines))
+    if args.write:
+        write(lines)
 
 
 if __name__ == "__main__":
