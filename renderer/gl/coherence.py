@@ -32,6 +32,7 @@ from renderer.gl.uniforms import write_uniform
 LIST_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
 BARY_UNIT = 17  # of the first entries' barycentrics
 CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
+PACK_UNIT = 21  # and of each frame's varyings per corner (up to 8 textures)
 ID_UNIT = 15
 GL_VERSION_NEEDED = 420  # image load/store
 
@@ -41,11 +42,13 @@ def lists_for(samples: int) -> int:
     return max(samples, 1)
 
 
-def supported(ctx: moderngl.Context, samples: int) -> bool:
-    """Whether this GL can re-shade: image stores (the classify pass) and the texture
-    units."""
+def supported(ctx: moderngl.Context, sig: Signature) -> bool:
+    """Whether this GL can re-shade these layers: image stores (the classify pass), the
+    texture units, and an attachment per texel of a corner's varyings (at most 8)."""
     units = int(ctx.info.get("GL_MAX_TEXTURE_IMAGE_UNITS", 16))
-    return ctx.version_code >= GL_VERSION_NEEDED and units > CORNER_UNIT + 2
+    packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
+    buffers = min(int(ctx.info.get("GL_MAX_DRAW_BUFFERS", 8)), 8)
+    return ctx.version_code >= GL_VERSION_NEEDED and units >= PACK_UNIT + 8 and packs <= buffers
 
 
 class Coherence:
@@ -70,12 +73,18 @@ class Coherence:
         self.samples = samples
         self.lists = lists_for(samples)
         self.big = (size[0] * supersample, size[1] * supersample)
-        # the first four entries of every pixel, then the rest of those that have more
+        # each frame: the varyings per corner, then the first four entries of every pixel,
+        # then the rest of those that have more
+        self.corner_program = programs.get(sig.reshading(self.lists, "corners"))
         self.program = programs.get(sig.reshading(self.lists))
-        self.rest = programs.get(sig.reshading(self.lists, rest=True)) if self.lists > 1 else None
-        self.programs = [self.program] + ([self.rest] if self.rest is not None else [])
+        self.rest = programs.get(sig.reshading(self.lists, "rest")) if self.lists > 1 else None
+        self.shading = [self.program] + ([self.rest] if self.rest is not None else [])
+        self.programs = [self.corner_program, *self.shading]
+        self.packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
         self.targets = Targets(ctx, size, 0, supersample, own)
         self.quads = [own(ctx.vertex_array(p, [])) for p in self.programs]
+        self.pack_fbo: moderngl.Framebuffer | None = None
+        self.pack_tex: list[moderngl.Texture] = []
         self.corners: list[tuple[moderngl.Texture, int]] = []
         self.lists_tex: moderngl.Texture | None = None
         self.bary_tex: moderngl.Texture | None = None
@@ -83,7 +92,10 @@ class Coherence:
         self.background = background
         self.visibility_passes = 0
         self.frames_reshaded = 0
-        for p in self.programs:
+        for k in range(self.packs):
+            for p in self.shading:
+                write_uniform(p, f"u_pack{k}", PACK_UNIT + k)
+        for p in self.shading:
             write_uniform(p, "u_background", np.array(background))
             write_uniform(p, "u_sample_weight", 1.0 / max(samples, 1))
             write_uniform(p, "u_lists", LIST_UNIT)
@@ -95,7 +107,7 @@ class Coherence:
 
     @staticmethod
     def reads_mvp(program: moderngl.Program) -> bool:
-        """Whether a pass reads the MVP: where it computes barycentrics (the second pass)."""
+        """Whether a pass reads the MVP: where it computes barycentrics (the "rest" pass)."""
         return isinstance(program.get("u_mvp", None), moderngl.Uniform)
 
     def upload(self, indices: NDArray[Any], attributes: dict[str, NDArray[Any]]) -> int:
@@ -114,11 +126,22 @@ class Coherence:
             tex = self.own(self.ctx.texture((CORNER_WIDTH, rows), comps, data, dtype="f4"))
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self.corners.append((tex, CORNER_UNIT + unit))
-            for p in self.programs:  # positions: only where a pass reads them
-                uniform = f"u_corner_{name}"
-                if name != "position" or isinstance(p.get(uniform, None), moderngl.Uniform):
-                    write_uniform(p, uniform, CORNER_UNIT + unit)
+            uniform = f"u_corner_{name}"
+            # positions are uploaded for the classify pass; the corner pass reads them only
+            # where a layer does
+            if name != "position" or isinstance(
+                self.corner_program.get(uniform, None), moderngl.Uniform
+            ):
+                write_uniform(self.corner_program, uniform, CORNER_UNIT + unit)
+            if self.rest is not None and name == "position":  # its barycentrics
+                write_uniform(self.rest, uniform, CORNER_UNIT + unit)
             sent += data.nbytes
+        self.pack_tex = []
+        for _ in range(self.packs):
+            tex = self.own(self.ctx.texture((CORNER_WIDTH, rows), 4, dtype="f4"))
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self.pack_tex.append(tex)
+        self.pack_fbo = self.own(self.ctx.framebuffer(self.pack_tex))
         return sent
 
     def invalidate(self) -> None:
@@ -182,6 +205,12 @@ class Coherence:
             self.visibility_pass(mvp)
         for tex, unit in self.corners:
             tex.use(unit)
+        assert self.pack_fbo is not None
+        self.pack_fbo.use()
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        self.quads[0].render(moderngl.TRIANGLES, vertices=3)  # the varyings per corner
+        for k, tex in enumerate(self.pack_tex):
+            tex.use(PACK_UNIT + k)
         assert self.lists_tex is not None and self.bary_tex is not None
         self.lists_tex.use(LIST_UNIT)
         self.bary_tex.use(BARY_UNIT)
@@ -189,11 +218,11 @@ class Coherence:
         fbo.use()
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = ">"  # each pass's triangle lies in front of the quads it shades
-        self.quads[0].render(moderngl.TRIANGLES, vertices=3)
-        if len(self.quads) > 1:
+        self.quads[1].render(moderngl.TRIANGLES, vertices=3)
+        if len(self.quads) > 2:
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = moderngl.ONE, moderngl.ONE  # (the equation: GL's default, add)
-            self.quads[1].render(moderngl.TRIANGLES, vertices=3)
+            self.quads[2].render(moderngl.TRIANGLES, vertices=3)
             ctx.disable(moderngl.BLEND)
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA  # moderngl's
         ctx.depth_func = "<"

@@ -24,7 +24,7 @@ from renderer.gl.context import idle_framebuffer
 from renderer.gl.programs import ProgramCache, Signature
 from renderer.gl.raw import set_wrap
 from renderer.gl.targets import Targets
-from renderer.gl.uniforms import write_uniform, write_uniforms
+from renderer.gl.uniforms import MissingUniformError, write_uniform, write_uniforms
 from renderer.textures import Texture
 from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
@@ -112,7 +112,7 @@ class JobGL:
             if not bake:
                 self.targets = Targets(ctx, self.size, samples, knobs.supersample, self._own)
             self.write_static(self.program, frame.base_color)
-            if coherent and not bake and coherence.supported(ctx, self.targets.samples_used):
+            if coherent and not bake and coherence.supported(ctx, self.sig):
                 self._coherence()
         except BaseException:
             self.release()
@@ -150,7 +150,7 @@ class JobGL:
         if "uv" in self.sig.attributes and mesh.uvs is not None:
             attributes["uv"] = mesh.uvs.astype("f4")
         self.upload_bytes += co.upload(mesh.indices, attributes)
-        for program in co.programs:
+        for program in co.shading:
             self.write_static(program, self.frame.base_color, mvp=co.reads_mvp(program))
 
     @property
@@ -291,14 +291,26 @@ class JobGL:
         for i, layer in enumerate(self.layers):
             write_uniforms(program, effect_of(layer).uniforms(layer, self.env, t), str(i))
 
+    def write_texgen_split(self, programs: Sequence[moderngl.Program], t: float) -> None:
+        """Each layer's texgen uniforms at ``t`` into the programs that hold them (the
+        re-shade splits a layer's GLSL between its corner pass and its shading passes): each
+        into every one that has it, and none that no program has."""
+        for i, layer in enumerate(self.layers):
+            for name, value in effect_of(layer).uniforms(layer, self.env, t).items():
+                full = f"u_{name}{i}"
+                holders = [p for p in programs if isinstance(p.get(full, None), moderngl.Uniform)]
+                if not holders:
+                    raise MissingUniformError(f"no re-shade program has the uniform {full!r}")
+                for program in holders:
+                    write_uniform(program, full, value)
+
     # -- frames ---------------------------------------------------------------------------
 
     def draw(self, t: float, fbo: moderngl.Framebuffer | None = None) -> None:
         """Frame ``t`` into ``fbo`` (forward), or into the frame target: re-shaded where the
         job is coherent, else forward."""
         if fbo is None and self.coherence is not None:
-            for program in self.coherence.programs:
-                self.write_texgen(program, t)
+            self.write_texgen_split(self.coherence.programs, t)
             self.coherence.draw(self.env.mvp)
             return
         self.write_texgen(self.program, t)

@@ -62,6 +62,17 @@ class LayerSig:
 
 
 @dataclass(frozen=True)
+class Slot:
+    """A varying's place in the corner pass's output: ``texel`` (an attachment) and its
+    components there (``swizzle``)."""
+
+    name: str
+    type: str
+    texel: int
+    swizzle: str
+
+
+@dataclass(frozen=True)
 class Signature:
     """What a program is compiled from: the layers' parts and the attributes read.
     The knobs that change shader code (``texgen_stage``, ``projective_divide``) reach it
@@ -75,14 +86,29 @@ class Signature:
     # a full-screen re-shade from a visibility buffer with this many 4-entry lists per pixel
     # (DESIGN §21, ``renderer.gl.coherence``); 0: the forward program
     reshade: int = 0
-    reshade_rest: bool = False  # its second pass: the entries past a pixel's fourth
+    # which of its programs: "main" (a pixel's first four entries), "rest" (those past),
+    # "corners" (each frame's varyings per triangle corner, which both interpolate)
+    reshade_pass: str = "main"
 
     def probing(self, index: int) -> Signature:
         return replace(self, probe=index)
 
-    def reshading(self, lists: int, *, rest: bool = False) -> Signature:
-        """The re-shade program of the same layers (``lists`` ≥ 1), or of its second pass."""
-        return replace(self, reshade=lists, reshade_rest=rest)
+    def reshading(self, lists: int, step: str = "main") -> Signature:
+        """A re-shade program of the same layers (``lists`` ≥ 1; ``step``: see
+        ``reshade_pass``)."""
+        return replace(self, reshade=lists, reshade_pass=step)
+
+    def packing(self) -> list[Slot]:
+        """Where each layer's varyings lie in the corner pass's RGBA texels: in order, none
+        across two texels."""
+        slots, texel, used = [], 0, 0
+        for lay in self.layers:
+            for v in lay.varyings:
+                if used + v.floats > 4:
+                    texel, used = texel + 1, 0
+                slots.append(Slot(lay.varying(v), v.type, texel, "xyzw"[used : used + v.floats]))
+                used += v.floats
+        return slots
 
     def baking(self) -> Signature:
         """The program that bakes its one layer: triangles placed at their uvs (which it
@@ -149,15 +175,19 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "eps_n2": f"{EPS_N2_GLSL:.9e}",
         "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
         "lists": sig.reshade,
-        "rest": sig.reshade_rest,
+        "rest": sig.reshade_pass == "rest",
+        "packing": sig.packing() if sig.reshade else [],
+        "packs": max((slot.texel for slot in sig.packing()), default=-1) + 1,
         "corner_width": CORNER_WIDTH,
     }
     if sig.reshade:
         return (
             env.get_template("fullscreen.vert.glsl").render(
-                depth=REST_DEPTH if sig.reshade_rest else MAIN_DEPTH
+                depth=REST_DEPTH if sig.reshade_pass == "rest" else MAIN_DEPTH
             ),
-            env.get_template("reshade.frag.glsl").render(values),
+            env.get_template(
+                "corners.frag.glsl" if sig.reshade_pass == "corners" else "reshade.frag.glsl"
+            ).render(values),
         )
     return (
         env.get_template("base.vert.glsl").render(values),

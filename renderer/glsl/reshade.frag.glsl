@@ -6,9 +6,9 @@
 // pixel's samples it holds. Each triangle is shaded at the pixel centre from its three
 // vertices' attributes with perspective-correct barycentrics, as the forward path's quad
 // of that triangle (helper lanes included) would be; the colours weighted by their counts
-// are the resolve. The layers' GLSL is the forward path's: inputs{i}() reads the globals
-// in_position, in_normal, in_uv (one vertex's, set before each call); where texgen runs
-// per vertex it runs here for the three vertices and its outputs are interpolated.
+// are the resolve. The layers' GLSL is the forward path's: this frame's varyings of each
+// corner (what the forward vertex program passes on, made by corners.frag.glsl) are
+// interpolated; where texgen runs per fragment it runs here.
 layout(location = 0) out vec4 f_color;
 uniform vec4 u_base_color;
 uniform vec4 u_background;
@@ -25,19 +25,10 @@ uniform sampler2D u_bary;
 {% endif %}
 uniform int u_height;
 uniform int u_first;  // 4: a uniform, so that no compiler unrolls the loop over the entries
-// the mesh per triangle corner (3 × triangle + k), {{ corner_width }} texels a row: a texture,
-// not a storage buffer, so that helper lanes read it too (llvmpipe masks their buffer loads,
-// and it splits a large triangle into halves whose seam crosses quads)
 {% include "barycentric.glsl" %}
-vec3 in_position;
-{% if "normal" in attributes %}
-uniform sampler2D u_corner_normal;
-vec3 in_normal;
-{% endif %}
-{% if "uv" in attributes %}
-uniform sampler2D u_corner_uv;
-vec2 in_uv;
-{% endif %}
+{% for p in range(packs) %}
+uniform sampler2D u_pack{{ p }};  // this frame's varyings per corner
+{% endfor %}
 {% include "common.glsl" %}
 {% for mode in combines %}
 {% include "combine_" ~ mode ~ ".glsl" %}
@@ -45,8 +36,9 @@ vec2 in_uv;
 {% for layer in layers %}
 
 // ---- layer {{ layer.index }}: {{ layer.effect }}, texgen per {{ layer.stage }}
-{% include "effects/" ~ layer.effect ~ ".vert.glsl" %}
+{% if layer.stage == "fragment" %}
 {% include "effects/" ~ layer.effect ~ ".fn.glsl" %}
+{% endif %}
 {% for v in layer.varyings %}
 {{ v.type }} {{ layer.varying(v) }};  // interpolated by shade()
 {% endfor %}
@@ -58,47 +50,18 @@ uniform float u_strength{{ layer.index }};
 {% endfor %}
 
 vec4 shade(uint tri, vec3 b) {
-    vec3 P[3];
-    for (int k = 0; k < 3; ++k) P[k] = texelFetch(u_corner_position, corner(tri, k), 0).xyz;
-{% if "normal" in attributes %}
-    vec3 N[3];
-    for (int k = 0; k < 3; ++k) N[k] = texelFetch(u_corner_normal, corner(tri, k), 0).xyz;
-{% endif %}
-{% if "uv" in attributes %}
-    vec2 UV[3];
-    for (int k = 0; k < 3; ++k) UV[k] = texelFetch(u_corner_uv, corner(tri, k), 0).xy;
-{% endif %}
-{% for layer in layers %}
-{% for v in layer.varyings %}
-    {{ layer.varying(v) }} = {{ v.type }}(0.0);
+{% for slot in packing %}
+    {{ slot.name }} = {{ slot.type }}(0.0);
 {% endfor %}
     for (int k = 0; k < 3; ++k) {
-        in_position = P[k];
-{% if "normal" in attributes %}
-        in_normal = N[k];
-{% endif %}
-{% if "uv" in attributes %}
-        in_uv = UV[k];
-{% endif %}
-{% for v in layer.inputs %}
-        {{ v.type }} {{ v.name }};
+        ivec2 at = corner(tri, k);
+{% for p in range(packs) %}
+        vec4 pack{{ p }} = texelFetch(u_pack{{ p }}, at, 0);
 {% endfor %}
-        inputs{{ layer.index }}({{ layer.names(layer.inputs) }});
-{% if layer.stage == "vertex" %}
-{% for v in layer.outputs %}
-        {{ v.type }} out_{{ v.name }};
+{% for slot in packing %}
+        {{ slot.name }} += b[k] * pack{{ slot.texel }}.{{ slot.swizzle }};
 {% endfor %}
-        texgen{{ layer.index }}({{ layer.names(layer.inputs) }}, {% for v in layer.outputs %}out_{{ v.name }}{{ ", " if not loop.last }}{% endfor %});
-{% for v in layer.outputs %}
-        {{ layer.varying(v) }} += b[k] * out_{{ v.name }};
-{% endfor %}
-{% else %}
-{% for v in layer.inputs %}
-        {{ layer.varying(v) }} += b[k] * {{ v.name }};
-{% endfor %}
-{% endif %}
     }
-{% endfor %}
     vec4 color = u_base_color;
     uint mask = 0x80000000u;
 {% for layer in layers %}
