@@ -361,8 +361,11 @@ def test_animated_scene_renders_every_frame_and_caches_program(tmp_path: Path) -
     first = render_scene(parse_scene(doc), tmp_path / "a")
     second = render_scene(parse_scene(doc), tmp_path / "b")
     assert first["work"]["frames_rendered"] == 3
-    # one job asks the cache once: compiled or hit, never both
-    assert first["work"]["programs_compiled"] + first["work"]["program_cache_hits"] == 1
+    # one job asks the cache once per program: compiled or hit, never both. The forward
+    # program, and a re-shaded job's corner, shading and (with MSAA) second shading pass
+    w = first["work"]
+    programs = 1 + ((3 if w["msaa_samples"] else 2) if w["frames_reshaded"] else 0)
+    assert w["programs_compiled"] + w["program_cache_hits"] == programs
     assert second["work"]["programs_compiled"] == 0 and second["work"]["program_cache_hits"] >= 1
     frames = [np.asarray(Image.open(tmp_path / "a" / f"frame_{k:04d}.png")) for k in range(3)]
     assert not np.array_equal(frames[0], frames[1])
