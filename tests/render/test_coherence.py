@@ -50,6 +50,10 @@ EFFECTS: dict[str, list[dict[str, Any]]] = {
         {"effect": "matrix", "texture": "grid", "source": "normal_eye", "scale": [0.5, 0.5]},
         SCROLL,
     ],
+    "matrix_position_eye": [
+        {"effect": "matrix", "texture": "grid", "source": "position_eye", "rotate_deg": 20},
+        SCROLL,
+    ],
     "projector": [PROJECTOR, SCROLL],
     "projector_lighting_ortho": [
         {**PROJECTOR, "backface": "lighting", "projection": "orthographic", "occlusion": "none"},
@@ -67,6 +71,10 @@ EFFECTS: dict[str, list[dict[str, Any]]] = {
         ]
         for m in ("equirect", "cube", "dual_paraboloid")
     },
+    "environment_normal": [
+        {"effect": "environment", "texture": "env", "mapping": "equirect", "vector": "normal"},
+        SCROLL,
+    ],
 }
 
 
@@ -146,6 +154,15 @@ def agree(doc: dict[str, Any], tmp_path: Path, n: int = 2) -> list[float]:
 @pytest.mark.parametrize("effect", sorted(EFFECTS))
 def test_agreement(effect: str, msaa: int, stage: str, tmp_path: Path) -> None:
     doc = scene_doc(EFFECTS[effect], msaa=msaa, texgen_stage=stage)
+    for k, db in enumerate(agree(doc, tmp_path)):
+        assert db >= PSNR_MIN, f"frame {k}: {db:.1f} dB"
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("msaa", [0, 4])
+def test_agreement_projective_divide_vertex(msaa: int, tmp_path: Path) -> None:
+    """The per-vertex divide (the affine artifact) forces the projector's texgen per vertex."""
+    doc = scene_doc(EFFECTS["projector"], msaa=msaa, projective_divide="vertex")
     for k, db in enumerate(agree(doc, tmp_path)):
         assert db >= PSNR_MIN, f"frame {k}: {db:.1f} dB"
 
