@@ -2,12 +2,20 @@
 
 Once per job (on the first frame): the mesh rasterised into a triangle id per sample (the
 forward path's depth test, draw order and sample count, so the same triangle wins every
-sample), then a classify pass that lists, per pixel, the triangles visible at any sample of
-its 2×2 quad with the number of its own samples each holds (``glsl/classify.frag.glsl``).
-Each frame: one full-screen pass (``glsl/reshade.frag.glsl``) that shades every listed
-triangle at the pixel centre from its three vertices' attributes (uploaded once per job per
-triangle corner, as textures: helper lanes must read them, and llvmpipe masks a helper's
-storage-buffer loads) and weights the colours by their counts — the resolve, done.
+sample), then a classify pass (``glsl/classify.frag.glsl``) that lists, per pixel, the
+triangles visible at any sample of its 2×2 quad with the number of its own samples each
+holds, stores the perspective-correct barycentrics of the pixel centre on the first four,
+and writes a depth that tells quads of background alone (1), of at most four triangles
+(0.5) and of more (0).
+
+Each frame: a corner pass (``glsl/corners.frag.glsl``) computes the varyings of every
+triangle corner, what the forward vertex program passes on (texgen where it runs per
+vertex); then full-screen shading passes (``glsl/reshade.frag.glsl``), depth-tested so that
+they run on whole quads only: the first shades a pixel's first four entries, the second
+(MSAA only, blended on) the rest of the quads that hold more. Each entry is shaded at the
+pixel centre from its corners' varyings, interpolated, and weighted by its count: the
+resolve, done. The mesh and the varyings are textures, never storage buffers: helper lanes
+must read them, and llvmpipe masks a helper's buffer loads.
 
 Why per quad: the forward path's texture LOD and ``dFdx``/``dFdy`` are differences across a
 2×2 quad of one triangle, helper lanes extrapolating it. Shading each of a quad's triangles
@@ -33,7 +41,7 @@ LIST_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use
 BARY_UNIT = 17  # of the first entries' barycentrics
 CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
 PACK_UNIT = 21  # and of each frame's varyings per corner (up to 8 textures)
-ID_UNIT = 15
+ID_UNIT = 29  # and of the triangle ids, read by the classify pass
 GL_VERSION_NEEDED = 420  # image load/store
 
 
@@ -48,12 +56,12 @@ def supported(ctx: moderngl.Context, sig: Signature) -> bool:
     units = int(ctx.info.get("GL_MAX_TEXTURE_IMAGE_UNITS", 16))
     packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
     buffers = min(int(ctx.info.get("GL_MAX_DRAW_BUFFERS", 8)), 8)
-    return ctx.version_code >= GL_VERSION_NEEDED and units >= PACK_UNIT + 8 and packs <= buffers
+    return ctx.version_code >= GL_VERSION_NEEDED and units > ID_UNIT and packs <= buffers
 
 
 class Coherence:
-    """A job's visibility buffer and re-shade program; every GL object made through ``own``
-    (the job's: it releases them)."""
+    """A job's visibility buffer and re-shade programs; every GL object made through
+    ``own`` (the job's: it releases them)."""
 
     def __init__(
         self,
