@@ -90,7 +90,8 @@ class Coherence:
         self.programs = [self.corner_program, *self.shading]
         self.packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
         self.targets = Targets(ctx, size, 0, supersample, own)
-        self.quads = [own(ctx.vertex_array(p, [])) for p in self.programs]
+        self.quads = [own(ctx.vertex_array(p, [])) for p in self.programs[:2]]
+        self.rest_points: Any = None  # the rest pass's quads, a 2-pixel point each
         self.pack_fbo: moderngl.Framebuffer | None = None
         self.pack_tex: list[moderngl.Texture] = []
         self.corners: list[tuple[moderngl.Texture, int]] = []
@@ -202,10 +203,29 @@ class Coherence:
         # one of a quad of background alone (the classify pass left the colour undefined)
         fbo.clear(*self.background)
         ctx.memory_barrier()
+        if self.rest is not None:
+            self._rest_points(fbo)
         self.lists_tex = lists
         self.bary_tex = bary
         self.ready = True
         self.visibility_passes += 1
+
+    def _rest_points(self, fbo: moderngl.Framebuffer) -> None:
+        """The quads of more than four triangles (depth 0), read back once, as points the
+        rest pass draws 2 pixels wide at each quad's centre: it shades them alone (a
+        full-screen pass would test every other quad too, ~10 ms at 1024² on llvmpipe)."""
+        assert self.rest is not None
+        w, h = self.big
+        depth = np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), np.float32).reshape(h, w)
+        qy, qx = np.nonzero(depth[::2, ::2] == 0.0)
+        if self.rest_points is not None:
+            self.rest_points.release()
+            self.rest_points = None
+        if not len(qx):
+            return
+        ndc = np.stack([(4.0 * qx + 2.0) / w - 1.0, (4.0 * qy + 2.0) / h - 1.0], axis=-1)
+        buf = self.own(self.ctx.buffer(ndc.astype("f4").tobytes()))
+        self.rest_points = self.own(self.ctx.vertex_array(self.rest, [(buf, "2f", "in_quad")]))
 
     def draw(self, mvp: NDArray[np.float64]) -> None:
         """One frame (its texgen uniforms already written into ``programs``)."""
@@ -225,13 +245,15 @@ class Coherence:
         fbo, ctx = self.targets.fbo, self.ctx
         fbo.use()
         ctx.enable(moderngl.DEPTH_TEST)
-        ctx.depth_func = ">"  # each pass's triangle lies in front of the quads it shades
+        ctx.depth_func = ">"  # the triangle lies in front of the quads with a triangle
         self.quads[1].render(moderngl.TRIANGLES, vertices=3)
-        if len(self.quads) > 2:
+        ctx.depth_func = "<"
+        if self.rest_points is not None:
+            ctx.disable(moderngl.DEPTH_TEST)
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = moderngl.ONE, moderngl.ONE  # (the equation: GL's default, add)
-            self.quads[2].render(moderngl.TRIANGLES, vertices=3)
+            ctx.point_size = 2.0
+            self.rest_points.render(moderngl.POINTS)
             ctx.disable(moderngl.BLEND)
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA  # moderngl's
-        ctx.depth_func = "<"
         self.frames_reshaded += 1

@@ -23,7 +23,7 @@ from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
 
 CORNER_WIDTH = 4096  # texels a row of the re-shade's per-corner mesh textures
-MAIN_DEPTH, REST_DEPTH = 0.5, -0.5  # NDC depths of the re-shade's two passes (window 0.75, 0.25)
+MAIN_DEPTH = 0.5  # NDC depth of the re-shade's full-screen pass (window 0.75)
 
 
 @dataclass(frozen=True)
@@ -182,9 +182,9 @@ def assemble(sig: Signature) -> tuple[str, str]:
     }
     if sig.reshade:
         return (
-            env.get_template("fullscreen.vert.glsl").render(
-                depth=REST_DEPTH if sig.reshade_pass == "rest" else MAIN_DEPTH
-            ),
+            env.get_template(
+                "points.vert.glsl" if sig.reshade_pass == "rest" else "fullscreen.vert.glsl"
+            ).render(depth=MAIN_DEPTH),
             env.get_template(
                 "corners.frag.glsl" if sig.reshade_pass == "corners" else "reshade.frag.glsl"
             ).render(values),
