@@ -216,7 +216,8 @@ class Coherence:
         full-screen pass would test every other quad too, ~10 ms at 1024² on llvmpipe)."""
         assert self.rest is not None
         w, h = self.big
-        depth = np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), np.float32).reshape(h, w)
+        raw = fbo.read(components=1, attachment=-1, dtype="f4")
+        depth = np.frombuffer(raw, np.float32).reshape(h, w)
         qy, qx = np.nonzero(depth[::2, ::2] == 0.0)
         if self.rest_points is not None:
             self.rest_points.release()
