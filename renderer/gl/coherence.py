@@ -43,6 +43,7 @@ CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
 PACK_UNIT = 21  # and of each frame's varyings per corner (up to 8 textures)
 ID_UNIT = 29  # and of the triangle ids, read by the classify pass
 GL_VERSION_NEEDED = 420  # image load/store
+MAX_BYTES = 1 << 29  # a job's lists and barycentrics (1024², 4× MSAA: 96 MiB; beyond: forward)
 
 
 def lists_for(samples: int) -> int:
@@ -50,13 +51,20 @@ def lists_for(samples: int) -> int:
     return max(samples, 1)
 
 
-def supported(ctx: moderngl.Context, sig: Signature) -> bool:
-    """Whether this GL can re-shade these layers: image stores (the classify pass), the
-    texture units, and an attachment per texel of a corner's varyings (at most 8)."""
-    units = int(ctx.info.get("GL_MAX_TEXTURE_IMAGE_UNITS", 16))
+def supported(ctx: moderngl.Context, sig: Signature, size: tuple[int, int], samples: int) -> bool:
+    """Whether this GL can re-shade these layers at ``size`` (the drawn size,
+    supersampling included) with ``samples``: image stores (the classify pass), the texture
+    units, an attachment per texel of a corner's varyings (at most 8), and the per-pixel
+    lists within the largest texture and ``MAX_BYTES``."""
+    info = ctx.info
+    units = int(info.get("GL_MAX_TEXTURE_IMAGE_UNITS", 16))
     packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
-    buffers = min(int(ctx.info.get("GL_MAX_DRAW_BUFFERS", 8)), 8)
-    return ctx.version_code >= GL_VERSION_NEEDED and units > ID_UNIT and packs <= buffers
+    buffers = min(int(info.get("GL_MAX_DRAW_BUFFERS", 8)), 8)
+    lists = lists_for(samples)
+    side = int(info.get("GL_MAX_TEXTURE_SIZE", 8192))
+    w, h = size
+    fits = max(w, h * lists, h * 2) <= side and w * h * 16 * (lists + 2) <= MAX_BYTES
+    return ctx.version_code >= GL_VERSION_NEEDED and units > ID_UNIT and packs <= buffers and fits
 
 
 class Coherence:

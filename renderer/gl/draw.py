@@ -112,7 +112,9 @@ class JobGL:
             if not bake:
                 self.targets = Targets(ctx, self.size, samples, knobs.supersample, self._own)
             self.write_static(self.program, frame.base_color)
-            if coherent and not bake and coherence.supported(ctx, self.sig):
+            big = (self.size[0] * knobs.supersample, self.size[1] * knobs.supersample)
+            samples_used = self.targets.samples_used if not bake else 0
+            if coherent and not bake and coherence.supported(ctx, self.sig, big, samples_used):
                 self._coherence()
         except BaseException:
             self.release()

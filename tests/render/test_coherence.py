@@ -195,6 +195,20 @@ def test_golden_unchanged_with_off(assets: Path, tmp_path: Path) -> None:
             compare(f"spot_scroll_{k}", got, regenerate=False)
 
 
+@pytest.mark.gl
+def test_too_big_for_the_lists_draws_forward(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Where the per-pixel lists would pass the memory bound the job draws forward."""
+    from renderer.gl import coherence
+
+    monkeypatch.setattr(coherence, "MAX_BYTES", SIZE * SIZE * 16 * 5)  # under 4 lists + 2
+    report = render(scene_doc(EFFECTS["matrix_uv"], msaa=4), tmp_path, "auto")
+    assert report["work"]["visibility_passes"] == 0 and report["work"]["frames_reshaded"] == 0
+    report = render(scene_doc(EFFECTS["matrix_uv"], msaa=0), tmp_path / "one", "auto")
+    assert report["work"]["frames_reshaded"] == 2  # 1 list + 2 fits
+
+
 # -- static-view detection (no GL) -----------------------------------------------------------
 
 
