@@ -132,12 +132,20 @@ def section(size: int, rounds: int) -> list[str]:
         " | PSNR dB auto vs off (lowest) |",
         "|---|---|---|---|---|---|",
     ]
+    before = os.getloadavg()[0]
     for name, doc in cases(size).items():
         r = measure(doc, rounds)
         lines.append(
             f"| {name} | {r['off']:.1f} | {r['auto']:.1f} | {r['auto'] / r['off']:.2f}"
             f" | {r['first']:.0f} | {r['psnr']:.1f} |"
         )
+    after = os.getloadavg()[0]
+    lines += [
+        "",
+        f"The machine is shared: its 1-minute load average was {before:.1f} before the run and"
+        f" {after:.1f} after it ({os.cpu_count()} cores); the two jobs of a case are timed"
+        " interleaved, so their ratio is steadier than their milliseconds.",
+    ]
     return [*lines, "", END]
 
 
