@@ -263,6 +263,7 @@ class Coherence:
             ctx.blend_func = moderngl.ONE, moderngl.ONE  # (the equation: GL's default, add)
             ctx.point_size = 2.0
             self.rest_points.render(moderngl.POINTS)
+            ctx.point_size = 1.0
             ctx.disable(moderngl.BLEND)
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA  # moderngl's
         self.frames_reshaded += 1
