@@ -9,7 +9,7 @@ fails loudly); each effect's in ``glsl/effects/`` (see ``renderer.effects.base``
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from typing import Any
 
@@ -21,6 +21,9 @@ from renderer.effects.base import Varying
 from renderer.effects.registry import attributes_read, effect_of
 from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
+
+CORNER_WIDTH = 4096  # texels a row of the re-shade's per-corner mesh textures
+MAIN_DEPTH = 0.5  # NDC depth of the re-shade's full-screen pass (window 0.75)
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,17 @@ class LayerSig:
 
 
 @dataclass(frozen=True)
+class Slot:
+    """A varying's place in the corner pass's output: ``texel`` (an attachment) and its
+    components there (``swizzle``)."""
+
+    name: str
+    type: str
+    texel: int
+    swizzle: str
+
+
+@dataclass(frozen=True)
 class Signature:
     """What a program is compiled from: the layers' parts and the attributes read.
     The knobs that change shader code (``texgen_stage``, ``projective_divide``) reach it
@@ -69,16 +83,39 @@ class Signature:
     attributes: frozenset[str]
     probe: int | None = None  # a layer whose per-pixel (s, t) the program also writes
     bake: bool = False  # draw in UV space the one layer's colour × strength (DESIGN §14)
+    # a full-screen re-shade from a visibility buffer with this many 4-entry lists per pixel
+    # (DESIGN §21, ``renderer.gl.coherence``); 0: the forward program
+    reshade: int = 0
+    # which of its programs: "main" (a pixel's first four entries), "rest" (those past),
+    # "corners" (each frame's varyings per triangle corner, which both interpolate)
+    reshade_pass: str = "main"
 
     def probing(self, index: int) -> Signature:
-        return Signature(self.layers, self.attributes, index, self.bake)
+        return replace(self, probe=index)
+
+    def reshading(self, lists: int, step: str = "main") -> Signature:
+        """A re-shade program of the same layers (``lists`` ≥ 1; ``step``: see
+        ``reshade_pass``)."""
+        return replace(self, reshade=lists, reshade_pass=step)
+
+    def packing(self) -> list[Slot]:
+        """Where each layer's varyings lie in the corner pass's RGBA texels: in order, none
+        across two texels."""
+        slots, texel, used = [], 0, 0
+        for lay in self.layers:
+            for v in lay.varyings:
+                if used + v.floats > 4:
+                    texel, used = texel + 1, 0
+                slots.append(Slot(lay.varying(v), v.type, texel, "xyzw"[used : used + v.floats]))
+                used += v.floats
+        return slots
 
     def baking(self) -> Signature:
         """The program that bakes its one layer: triangles placed at their uvs (which it
         therefore reads), the layer's colour × strength where it applies, 0 elsewhere."""
         if len(self.layers) != 1:
             raise ValueError("a bake program holds exactly one layer")
-        return Signature(self.layers, self.attributes | {"uv"}, self.probe, True)
+        return replace(self, attributes=self.attributes | {"uv"}, bake=True)
 
     @staticmethod
     def of(layers: Sequence[LayerBase], knobs: QualityKnobs | None = None) -> Signature:
@@ -137,24 +174,42 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "eps_m": f"{EPS_M:.9e}",
         "eps_n2": f"{EPS_N2_GLSL:.9e}",
         "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
+        "lists": sig.reshade,
+        "rest": sig.reshade_pass == "rest",
+        "packing": sig.packing() if sig.reshade else [],
+        "packs": max((slot.texel for slot in sig.packing()), default=-1) + 1,
+        "corner_width": CORNER_WIDTH,
     }
+    if sig.reshade:
+        return (
+            env.get_template(
+                "points.vert.glsl" if sig.reshade_pass == "rest" else "fullscreen.vert.glsl"
+            ).render(depth=MAIN_DEPTH),
+            env.get_template(
+                "corners.frag.glsl" if sig.reshade_pass == "corners" else "reshade.frag.glsl"
+            ).render(values),
+        )
     return (
         env.get_template("base.vert.glsl").render(values),
         env.get_template("base.frag.glsl").render(values),
     )
 
 
-def utility_program(ctx: moderngl.Context, name: str) -> moderngl.Program:
-    """A fixed helper program (``downsample``), compiled once per context."""
+def utility_program(
+    ctx: moderngl.Context, name: str, *, vertex: str | None = None, **values: int
+) -> moderngl.Program:
+    """A fixed helper program (``downsample``), compiled once per context and template
+    ``values``; ``vertex`` names its vertex template when it is not ``name``'s."""
     cache = program_cache(ctx)
-    program = cache.utilities.get(name)
+    key = (name, vertex, *sorted(values.items()))
+    program = cache.utilities.get(key)
     if program is None:
         env = _env()
         program = ctx.program(
-            vertex_shader=env.get_template(f"{name}.vert.glsl").render(),
-            fragment_shader=env.get_template(f"{name}.frag.glsl").render(),
+            vertex_shader=env.get_template(f"{vertex or name}.vert.glsl").render(values),
+            fragment_shader=env.get_template(f"{name}.frag.glsl").render(values),
         )
-        cache.utilities[name] = program
+        cache.utilities[key] = program
     return program
 
 
@@ -172,7 +227,7 @@ class ProgramCache:
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
         self._programs: dict[tuple[Signature, bool], moderngl.Program] = {}
-        self.utilities: dict[str, moderngl.Program] = {}
+        self.utilities: dict[tuple[Any, ...], moderngl.Program] = {}
         self.compiled = 0
         self.hits = 0
 
