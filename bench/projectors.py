@@ -175,15 +175,14 @@ def bakes(assets: Path) -> list[str]:
 
 
 def unwraps(assets: Path) -> list[str]:
-    from renderer.meshes import mesh_from_bytes
-    from renderer.unwrap import unwrap
+    from renderer.meshes import mesh_from_bytes, unwrapped
 
     rows = ["| mesh | triangles | vertices → after | xatlas s |", "|---|---|---|---|"]
     for name in ("spot", "stanford-bunny"):
         data = (assets / "meshes" / f"{name}.obj").read_bytes()
         mesh = mesh_from_bytes(data, "obj", "/mesh", LIMITS)
         start = time.perf_counter()
-        out = unwrap(mesh)
+        out = unwrapped(mesh)
         s = time.perf_counter() - start
         rows.append(
             f"| {name} | {len(mesh.indices)} | {len(mesh.positions)} → {len(out.positions)} |"

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from renderer import export
 from renderer.assets import AssetLookup, no_assets
 from renderer.effects.registry import effect_of
 from renderer.env import Env, make_env, view_matrix
+from renderer.export.coords import export_bytes
 from renderer.meshes import Mesh, load_mesh
 from renderer.textures import Texture, load_texture, load_textures
 from schemas import DEFAULT_LIMITS, Limits, Scene, SceneError
@@ -84,7 +84,7 @@ def check_inputs(
 def check_export(scene: Scene, vertices: int, limits: Limits) -> None:
     if scene.output.texcoords == "none":
         return
-    size = export.export_bytes(
+    size = export_bytes(
         vertices,
         list(scene.layers),
         len(scene.times()),

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from renderer import unwrap
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
 from schemas import Limits, SceneError
@@ -200,6 +201,20 @@ def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
     return Mesh(pos, vertex_normals(pos, idx), uvs, idx, normals_computed=True)
 
 
+def unwrapped(mesh: Mesh) -> Mesh:
+    """``mesh`` with xatlas's uvs (``renderer.unwrap``), its vertices split on the seams
+    (positions, normals copied from the vertex each new one came from)."""
+    atlas = unwrap.unwrap(mesh.positions, mesh.indices)
+    return Mesh(
+        positions=np.ascontiguousarray(mesh.positions[atlas.source]),
+        normals=np.ascontiguousarray(mesh.normals[atlas.source]),
+        uvs=atlas.uvs,
+        indices=atlas.indices,
+        normals_computed=mesh.normals_computed,
+        uvs_generated=True,
+    )
+
+
 def _nbytes(mesh: Mesh) -> int:
     uv = 0 if mesh.uvs is None else mesh.uvs.nbytes
     return mesh.positions.nbytes + mesh.normals.nbytes + mesh.indices.nbytes + uv
@@ -227,9 +242,7 @@ def load_mesh(
     def frozen() -> Mesh:
         mesh = make()
         if isinstance(getattr(spec, "uvs", None), str) and mesh.uvs is None:  # "generate"
-            from renderer.unwrap import unwrap
-
-            mesh = unwrap(mesh)
+            mesh = unwrapped(mesh)
         for a in (mesh.positions, mesh.normals, mesh.uvs, mesh.indices):
             if a is not None:
                 a.flags.writeable = False

@@ -101,7 +101,7 @@ class GltfNode:
 
 @dataclass(frozen=True)
 class GltfCarrier:
-    """How one layer travels in a glb (``renderer/export/glb.py``, DESIGN §15).
+    """How one layer travels in a glb (``renderer/export/glb/``, DESIGN §15).
 
     ``kind`` ``"uv"``: a 2-component set that glTF samples the layer's texture with — the
     mesh's own uvs (``uv`` None: TEXCOORD_0) or ``uv`` (n, 2), baked per vertex, GL

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from renderer.export import LayerCoords
+    from renderer.export.coords import LayerCoords
 
 F64 = NDArray[np.float64]
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import renderer.export.glb as glb
+import renderer.export.glb.meshes as glb_meshes
 from renderer import example_scenes
 from renderer.render import render_scene
 from schemas.scene import parse_scene
@@ -92,10 +93,10 @@ REAL_TRANSFORM = glb.texture_transform
 @pytest.mark.parametrize(
     "break_it",
     [
-        pytest.param(("texture_transform", _negated_rotation), id="rotation-direction"),
-        pytest.param(("texture_transform", _no_flip), id="offset-not-flipped"),
-        pytest.param(("texture_transform", _no_offset), id="offset-dropped"),
-        pytest.param(("_gltf_uv", _unflipped_uv), id="v-not-flipped"),
+        pytest.param((glb, "texture_transform", _negated_rotation), id="rotation-direction"),
+        pytest.param((glb, "texture_transform", _no_flip), id="offset-not-flipped"),
+        pytest.param((glb, "texture_transform", _no_offset), id="offset-dropped"),
+        pytest.param((glb_meshes, "gltf_uv", _unflipped_uv), id="v-not-flipped"),
     ],
 )
 def test_a_wrong_conversion_is_caught(
@@ -103,10 +104,10 @@ def test_a_wrong_conversion_is_caught(
     tmp_path: Path,
     three: Render,
     monkeypatch: pytest.MonkeyPatch,
-    break_it: tuple[str, Any],
+    break_it: tuple[Any, str, Any],
 ) -> None:
-    name, wrong = break_it
-    monkeypatch.setattr(glb, name, wrong)
+    module, name, wrong = break_it
+    monkeypatch.setattr(module, name, wrong)
     db, _n, _ = render_both(spot_scene(assets, MATRIX), tmp_path, three)
     assert db < TARGET_DB, f"broken {name} still gives {db:.1f} dB: the test cannot catch it"
 
