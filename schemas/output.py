@@ -108,7 +108,7 @@ FRAME_FORMATS = ("png", "exr")
 """Formats that write a file per frame (``frames/<n>.<format>``)."""
 
 GLB = "glb"
-"""The format of scene.glb: not pixels but the scene (``renderer/export/glb.py``)."""
+"""The format of scene.glb: not pixels but the scene (``renderer/export/glb/``)."""
 
 
 def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
