@@ -3,6 +3,12 @@ MSAA 0 and 4, with read-back and encode listed apart; beside it, Mesa's fixed-fu
 pipeline drawing the same mesh (bench/fixed_function.py, run in its own process).
 
     .venv/bin/python bench/render.py [--size 1024] [--subdivisions 40] [--runs 7]
+        [--anisotropy-driver]
+
+Then the anisotropy row (DESIGN §22: no frame over 20× its anisotropy-1 frame): a 48² frame
+of a rotating matrix layer (source position_object, address mirror, filter linear) at
+anisotropy 4 over the same frame at anisotropy 1, with ``quality.software_anisotropy`` at its
+default; ``--anisotropy-driver`` adds the driver's own filter (minutes a frame on llvmpipe).
 """
 
 from __future__ import annotations
@@ -67,10 +73,70 @@ def doc(effect: str, size: int, subdivisions: int, msaa: int) -> dict[str, Any]:
     }
 
 
+ANISOTROPY_SIZE = 48
+
+
+def aniso_doc(anisotropy: int, subdivisions: int, mode: str = "isotropic") -> dict[str, Any]:
+    """The anisotropy row's scene: llvmpipe's anisotropic filter scans the whole footprint
+    of a texture without mipmaps, and a 100k-triangle sphere at 48² is all sliver triangles."""
+    layer = {
+        "effect": "matrix",
+        "texture": "t",
+        "source": "position_object",
+        "address": "mirror",
+        "filter": "linear",
+        "anisotropy": anisotropy,
+        "rotate_deg_per_s": 10,
+    }
+    return {
+        **doc("matrix", ANISOTROPY_SIZE, subdivisions, 4),
+        "layers": [layer],
+        "quality": {"msaa": 4, "software_anisotropy": mode},
+    }
+
+
 def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
     """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
     tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
-    return [(f"{e}, msaa {m}", doc(e, 16, 2, m), None) for e in LAYERS for m in (0, 4)]
+    return [(f"{e}, msaa {m}", doc(e, 16, 2, m), None) for e in LAYERS for m in (0, 4)] + [
+        (f"anisotropy {a}, {mode}", aniso_doc(a, 2, mode), None)
+        for a in (1, 4)
+        for mode in ("isotropic", "driver")
+    ]
+
+
+def frame_ms(document: dict[str, Any], runs: int) -> float:
+    """Median ms of one frame (draw + finish + read-back) of a scene, its time moving."""
+    scene = parse_scene(document)
+    inputs = load_inputs(scene)
+    ctx = get_context()
+    job = JobGL.for_scene(ctx, program_cache(ctx), scene, inputs.env)
+    try:
+        t = [0.0]
+
+        def frame() -> None:
+            t[0] += 1 / 24
+            job.draw(t[0])
+            job.finish()
+            job.read()
+
+        return median_ms(frame, runs)
+    finally:
+        job.release()
+
+
+def anisotropy_rows(subdivisions: int, runs: int, driver: bool) -> list[str]:
+    rows = [
+        f"| {ANISOTROPY_SIZE}² matrix layer, filter linear | ms / frame | over anisotropy 1 |",
+        "|---|---|---|",
+    ]
+    one = frame_ms(aniso_doc(1, subdivisions), runs)
+    rows.append(f"| anisotropy 1 | {one:.1f} | 1.00× |")
+    cases = [("isotropic", runs)] + ([("driver", 1)] if driver else [])
+    for mode, n in cases:
+        ms = frame_ms(aniso_doc(4, subdivisions, mode), n)
+        rows.append(f"| anisotropy 4, software_anisotropy {mode} | {ms:.1f} | {ms / one:.2f}× |")
+    return rows
 
 
 def ours(effect: str, size: int, subdivisions: int, msaa: int, runs: int) -> dict[str, float]:
@@ -128,8 +194,13 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--subdivisions", type=int, default=40)
     ap.add_argument("--runs", type=int, default=7)
+    ap.add_argument("--anisotropy-driver", action="store_true")
+    ap.add_argument("--only-anisotropy", action="store_true")
     args = ap.parse_args()
     print(f"GL: {renderer_string(get_context())}")
+    if args.only_anisotropy:
+        print("\n".join(anisotropy_rows(args.subdivisions, args.runs, args.anisotropy_driver)))
+        return
     print(f"{args.size}², sphere subdivisions {args.subdivisions}, median of {args.runs} runs (ms)")
     print()
     print(
@@ -150,7 +221,8 @@ def main() -> None:
                 f"{r['exr_half']:.1f} |",
                 flush=True,
             )
-    print(f"\ntriangles: {int(r['triangles'])}")
+    print(f"\ntriangles: {int(r['triangles'])}\n")
+    print("\n".join(anisotropy_rows(args.subdivisions, args.runs, args.anisotropy_driver)))
 
 
 if __name__ == "__main__":

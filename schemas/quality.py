@@ -22,6 +22,9 @@ class QualityKnobs(Strict):
     - ``supersample``: render at 1×, 2× or 4× the size and box-filter down.
     - ``filter``: ``layer`` keeps each layer's own filter; otherwise overrides every layer's.
     - ``anisotropy``: overrides every layer's maximum anisotropy (``null`` keeps theirs).
+    - ``software_anisotropy``: ``isotropic`` samples at anisotropy 1 on a software rasteriser
+      (llvmpipe), whose anisotropic filter has no bounded cost (renderer/anisotropy.py);
+      ``driver`` keeps the driver's filter as asked there (minutes a frame at worst).
     - ``coords_precision``: of the exported coordinates.
     """
 
@@ -31,6 +34,7 @@ class QualityKnobs(Strict):
     supersample: Annotated[Literal[1, 2, 4], IntegerOnly, IntegerSchema] = 1
     filter: Literal["layer", "nearest", "linear", "trilinear"] = "layer"
     anisotropy: int | None = Field(None, ge=1, le=16)
+    software_anisotropy: Literal["isotropic", "driver"] = "isotropic"
     coords_precision: Literal["f32", "f64"] = "f64"
 
 

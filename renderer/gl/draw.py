@@ -172,7 +172,9 @@ class JobGL:
             sampler = self._own(ctx.sampler(texture=gl_tex))
             sampler.filter = FILTERS[filt]
             aniso = knobs.anisotropy or layer.anisotropy
-            sampler.anisotropy = float(min(aniso, ctx.max_anisotropy))
+            from renderer.anisotropy import sampler_anisotropy  # the one bounded path
+
+            sampler.anisotropy = sampler_anisotropy(ctx, aniso, knobs.software_anisotropy)
             along = effect_of(layer).address(layer)
             if "border" in along:
                 sampler.border_color = layer.border_color
