@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from renderer import unwrap
+from renderer import objfile, unwrap
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
 from schemas import Limits, SceneError
@@ -162,9 +162,10 @@ def asset_mesh(spec: AssetMesh, limits: Limits, assets: AssetLookup) -> Mesh:
     return mesh_from_bytes(found.data, fmt, "/mesh/asset", limits)
 
 
-def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
-    """Load a mesh file with trimesh, keeping its vertices as stored; ``where`` is the pointer
-    errors name."""
+def _trimesh_arrays(
+    data: bytes, fmt: str, where: str
+) -> tuple[F64, NDArray[np.int64], F64 | None, F64 | None]:
+    """Positions, faces, uvs and the file's normals as trimesh loads them."""
     import trimesh
 
     try:
@@ -177,7 +178,22 @@ def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
     if not isinstance(loaded, trimesh.Trimesh):
         raise SceneError.at(where, f"holds no triangle mesh ({type(loaded).__name__})")
     pos = np.asarray(loaded.vertices, dtype=np.float64)
-    faces = np.asarray(loaded.faces)
+    uv = getattr(loaded.visual, "uv", None)
+    given = loaded._cache.cache.get("vertex_normals")
+    return pos, np.asarray(loaded.faces), None if uv is None else np.asarray(uv), given
+
+
+def mesh_from_bytes(
+    data: bytes, fmt: str, where: str, limits: Limits, *, fast_obj: bool = True
+) -> Mesh:
+    """Load a mesh file, keeping its vertices as stored; ``where`` is the pointer errors
+    name. An OBJ is read by ``renderer.objfile`` where it can (``fast_obj``; the same arrays
+    as trimesh's), anything else by trimesh."""
+    fast = objfile.read(data) if fast_obj and fmt == "obj" else None
+    if fast is not None:
+        pos, faces, uv, given = fast.positions, fast.faces, fast.uvs, fast.normals
+    else:
+        pos, faces, uv, given = _trimesh_arrays(data, fmt, where)
     if len(pos) == 0 or faces.ndim != 2 or len(faces) == 0:
         raise SceneError.at(where, f"holds no triangles (a truncated {fmt} file?)")
     if len(pos) > limits.vertices:
@@ -189,11 +205,9 @@ def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
     if not np.isfinite(pos).all():
         raise SceneError.at(where, "has non-finite vertex positions")
     idx = faces.astype(np.int32)
-    uv = getattr(loaded.visual, "uv", None)
     uvs = np.asarray(uv, dtype=np.float64) if uv is not None and len(uv) == len(pos) else None
     if uvs is not None and not np.isfinite(uvs).all():
         raise SceneError.at(where, "has non-finite texture coordinates")
-    given = loaded._cache.cache.get("vertex_normals")
     if given is not None and len(given) == len(pos) and np.isfinite(given).all():
         return Mesh(
             pos, unit_normals(np.asarray(given, dtype=np.float64)), uvs, idx, normals_computed=False
