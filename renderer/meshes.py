@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from renderer import objfile, unwrap
+from renderer import objfile, texgen, unwrap
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
 from schemas import Limits, SceneError
@@ -54,8 +54,12 @@ class Mesh:
 
 def unit_normals(normals: F64) -> F64:
     """Normalise; zero-length normals stay zero (texgen marks them not valid)."""
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    return np.where(length > 0, normals / np.where(length > 0, length, 1.0), 0.0)
+    length = texgen.norm(normals)[:, None]
+    ok = length[:, 0] > 0
+    out = normals / np.where(ok[:, None], length, 1.0)
+    if not ok.all():
+        out[~ok] = 0.0
+    return out
 
 
 def vertex_normals(positions: F64, indices: NDArray[np.int32]) -> F64:
@@ -70,13 +74,18 @@ def vertex_normals(positions: F64, indices: NDArray[np.int32]) -> F64:
 
 
 def _grid(nu: int, nv: int) -> tuple[F64, NDArray[np.int32]]:
-    """A (nu+1)×(nv+1) vertex grid: its uvs in [0, 1]² and its CCW triangles."""
-    u, v = np.meshgrid(np.linspace(0, 1, nu + 1), np.linspace(0, 1, nv + 1))
-    uv = np.stack([u.ravel(), v.ravel()], axis=1)
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv))
-    a = (j * (nu + 1) + i).ravel()
-    b, c, d = a + 1, a + nu + 1, a + nu + 2
-    tris = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
+    """A (nu+1)×(nv+1) vertex grid: its uvs in [0, 1]² (u fastest) and its CCW triangles —
+    (a, b, d) for every cell, then (a, d, c) — written into their arrays column by column."""
+    uv = np.empty(((nu + 1) * (nv + 1), 2))
+    uv[:, 0] = np.tile(np.linspace(0, 1, nu + 1), nv + 1)
+    uv[:, 1] = np.repeat(np.linspace(0, 1, nv + 1), nu + 1)
+    a = (np.arange(nv, dtype=np.int32)[:, None] * (nu + 1) + np.arange(nu, dtype=np.int32)).ravel()
+    cells = len(a)
+    tris = np.empty((2 * cells, 3), dtype=np.int32)
+    tris[:cells, 0] = tris[cells:, 0] = a
+    tris[:cells, 1] = a + 1
+    tris[:cells, 2] = tris[cells:, 1] = a + (nu + 2)
+    tris[cells:, 2] = a + (nu + 1)
     return uv, tris
 
 
@@ -88,9 +97,11 @@ def builtin_mesh(spec: BuiltinMesh) -> Mesh:
         phi = 2 * math.pi * uv[:, 0]
         if kind == "sphere":
             theta = math.pi * uv[:, 1]
-            n = np.stack(
-                [np.sin(theta) * np.sin(phi), -np.cos(theta), np.sin(theta) * np.cos(phi)], 1
-            )
+            sin_theta = np.sin(theta)
+            n = np.empty((len(uv), 3))
+            np.multiply(sin_theta, np.sin(phi), out=n[:, 0])
+            np.negative(np.cos(theta), out=n[:, 1])
+            np.multiply(sin_theta, np.cos(phi), out=n[:, 2])
             pos = n.copy()
         else:
             big, small = 1.0, 0.35

@@ -9,12 +9,20 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from renderer.effects.registry import effect_of
 from renderer.env import Env
 from schemas.layers import LayerBase
 
 F64 = NDArray[np.float64]
+
+BLAS_THREADS = 1
+"""BLAS threads while coordinates are computed. Every product here is (n, 4) × (4, k):
+memory-bound, so more threads gain nothing, and where the cores are busy (llvmpipe's
+threads, other jobs) OpenBLAS's spinning threads made ``texgen texcoords`` 2–3× slower
+(bench/export.py). One thread gives the same bits: each row's dot product is the same
+kernel, whichever thread runs it (tests/unit/test_export_speed.py)."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +68,18 @@ def compute(
     """Coordinates of the chosen layers (all by default): one slice per frame for a layer
     whose coordinates change (``per_frame``), one slice for a static one. ``env_at`` gives a
     turntable's matrices at each frame (None: the camera does not move)."""
+    with threadpool_limits(BLAS_THREADS, user_api="blas"):
+        return _compute(layers, env, times, precision, only, env_at)
+
+
+def _compute(
+    layers: Sequence[LayerBase],
+    env: Env,
+    times: list[float],
+    precision: str,
+    only: list[int] | None,
+    env_at: Callable[[int], Env] | None,
+) -> list[LayerCoords]:
     dtype = np.float64 if precision == "f64" else np.float32
     out = []
     for i, layer in enumerate(layers):
