@@ -4,10 +4,36 @@ glTF carries them, ``scene.glb`` (DESIGN §15, ``glb``)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
 from renderer.export.coords import LayerCoords, compute, export_bytes, per_frame
-from renderer.export.glb import GLB_FILE, write_glb
 from renderer.export.json import write_json
 from renderer.export.npz import write_npz
+
+if TYPE_CHECKING:
+    from renderer.export.glb import Loaded
+    from schemas.scene import Scene
+
+GLB_FILE = "scene.glb"
+
+
+def write_glb(
+    path: Path,
+    scene: Scene,
+    inputs: Loaded,
+    coords: list[LayerCoords],
+    bakes: dict[int, NDArray[np.float32]] | None = None,
+) -> list[str]:
+    """``renderer.export.glb.write_glb``, imported on first use: pygltflib (with
+    dataclasses_json and marshmallow, ≈ 60 ms) loads only in a job that writes a glb."""
+    from renderer.export.glb import write_glb as write
+
+    return write(path, scene, inputs, coords, bakes)
+
 
 __all__ = [
     "GLB_FILE",

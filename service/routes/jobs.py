@@ -12,7 +12,7 @@ from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
-from renderer.export.glb import GLB_FILE
+from renderer.export import GLB_FILE
 from renderer.pipeline import MASK, animation_name, frame_name
 from schemas.jobs import Job, JobStatus
 from schemas.output import GLB, bake_name

@@ -45,8 +45,6 @@ from renderer.textures import Texture
 if TYPE_CHECKING:
     from schemas.scene import Scene
 
-GLB_FILE = "scene.glb"
-
 
 class Loaded(Protocol):
     """What the writer reads of a scene's loaded inputs (``renderer.inputs.Inputs``)."""
@@ -191,4 +189,4 @@ def save(path: Path, doc: gl.GLTF2, blob: bytearray) -> None:
         f.write(blob)
 
 
-__all__ = ["GLB_FILE", "decompose", "texture_transform", "write_glb"]
+__all__ = ["Loaded", "decompose", "texture_transform", "write_glb"]
