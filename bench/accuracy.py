@@ -77,6 +77,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("docs"))
     ap.add_argument("-q", "--quiet", action="store_true")
     ap.add_argument(
+        "--knobs",
+        help="knob labels, ';' between them (e.g. 'balanced;anisotropy=4'): print only their rows"
+        " for each case, as markdown; writes nothing",
+    )
+    ap.add_argument("--cases", help="with --knobs: case names, ';' between them")
+    ap.add_argument(
         "--quick",
         action="store_true",
         help="a smoke run: the first case only, no occlusion section; writes nothing",
@@ -94,6 +100,14 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quiet:
             print(line, file=sys.stderr)
 
+    if args.knobs:
+        only = args.knobs.split(";")
+        effects = tuple(args.cases.split(";")) if args.cases else None
+        for case in cases(args.assets, args.size, ("coarse",), effects):
+            rows, ref_ms = measure(case, args.runs, args.samples, log, args.rounds, only)
+            print(f"\n### {case.effect} — {case.tessellation} (reference {ref_ms:.0f} ms)\n")
+            print("\n".join(table(rows)))
+        return 0
     all_rows: list[Row] = []
     sections: list[str] = []
     precision: list[str] = []

@@ -46,6 +46,11 @@ KNOBS: list[tuple[str, dict[str, Any]]] = [
     ("filter=linear", {"filter": "linear"}),
     ("anisotropy=4", {"anisotropy": 4}),
     ("anisotropy=16", {"anisotropy": 16}),
+    # llvmpipe's own anisotropic filter, which the default (isotropic there) leaves out
+    (
+        "anisotropy=4 driver",
+        {"anisotropy": 4, "software_anisotropy": "driver"},
+    ),
     ("draft", {"preset": "draft"}),
     ("exact", {"preset": "exact"}),
 ]
@@ -255,6 +260,7 @@ def measure(
     samples: int,
     log: Callable[[str], None] = lambda _: None,
     rounds: int = 5,
+    only: list[str] | None = None,
 ) -> tuple[list[Row], float]:
     from renderer.effects.registry import effect_of
     from renderer.gl.context import get_context
@@ -273,7 +279,8 @@ def measure(
     knobs = [
         (label, knob)
         for label, knob in KNOBS
-        if "projective_divide" not in knob or base.layers[0].effect == "projector"
+        if (only is None or label in only)
+        and ("projective_divide" not in knob or base.layers[0].effect == "projector")
     ]
     scenes: list[Scene] = [
         parse_scene({**case.doc, "quality": knob_quality(knob)}) for _, knob in knobs
