@@ -73,10 +73,28 @@ def linear_to_srgb(c: NDArray[np.floating]) -> NDArray[np.floating]:
     return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1 / 2.4) - 0.055)
 
 
-def _display_to_linear(rgba: F64, linear: bool) -> F64:
+def srgb_levels_to_linear(c: F64, steps: int) -> F64:
+    """``srgb_to_linear(c)`` for values decoded from ``steps + 1`` integer codes (an 8-bit
+    image: 255), bit for bit, through a table of the codes' values: the formula runs on 256
+    values, not on every texel (a 1024² texture: 0.35 s → 0.03 s). Where a value is not one
+    of the codes' (as float32, as OpenImageIO decodes them), the formula runs on every texel."""
+    code = np.rint(np.clip(c, 0.0, 1.0) * steps).astype(np.intp)
+    ramp = np.arange(steps + 1, dtype=np.float32)
+    for levels in (ramp * (np.float32(1) / np.float32(steps)), ramp / np.float32(steps)):
+        as_f64 = np.asarray(levels, np.float64)  # OIIO multiplies by 1/255 in float32
+        if np.array_equal(as_f64[code], c):
+            return np.asarray(srgb_to_linear(as_f64)[code])
+    return np.asarray(srgb_to_linear(c))
+
+
+def _display_to_linear(rgba: F64, linear: bool, steps: int | None = None) -> F64:
+    """Colour to linear light unless ``linear``; ``steps``: the source's integer codes."""
     out = rgba.copy()
     if not linear:
-        out[..., :3] = srgb_to_linear(out[..., :3])
+        if steps is None:
+            out[..., :3] = srgb_to_linear(out[..., :3])
+        else:
+            out[..., :3] = srgb_levels_to_linear(out[..., :3], steps)
     return out
 
 
@@ -137,6 +155,7 @@ def decode_image(data: bytes, pointer: str, limits: Limits, *, linear: bool) -> 
                     f"({side}×{side}, {limits.texture_pixels} pixels)",
                 )
             is_float = spec.format.basetype in (oiio.HALF, oiio.FLOAT, oiio.DOUBLE)
+            steps = {oiio.UINT8: 255, oiio.UINT16: 65535}.get(spec.format.basetype)
             px = inp.read_image(0, 0, 0, ch, "float")
             err = inp.geterror()
         finally:
@@ -158,7 +177,7 @@ def decode_image(data: bytes, pointer: str, limits: Limits, *, linear: bool) -> 
         if ch >= 4:
             rgba[..., 3] = px[..., 3]
     if not is_float:
-        rgba = _display_to_linear(rgba, linear)
+        rgba = _display_to_linear(rgba, linear, steps)
     return Texture.of(rgba[::-1])
 
 
