@@ -139,12 +139,13 @@ def oiio_deassociation() -> NDArray[np.uint8]:
 def deassociate_like_oiio(pixels: NDArray[np.uint8]) -> NDArray[np.uint8]:
     """The pixels OIIO would store for these, in place: colour de-associated where alpha is
     partial (antialiased edges over a transparent background)."""
-    alpha = pixels[..., 3]
-    partial = (alpha != 0) & (alpha != 255)
-    if partial.any():
-        sel = pixels[partial]
+    pixels = np.ascontiguousarray(pixels)  # itself where it is already (the usual case)
+    flat = pixels.reshape(-1, 4)
+    partial = np.flatnonzero((flat[:, 3] - np.uint8(1)) < np.uint8(254))  # alpha in 1..254
+    if len(partial):  # the few edge pixels, by index (a boolean mask over 1M pixels: 5× slower)
+        sel = flat[partial]
         sel[:, :3] = oiio_deassociation()[sel[:, 3:4], sel[:, :3]]
-        pixels[partial] = sel
+        flat[partial] = sel
     return pixels
 
 
