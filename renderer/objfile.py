@@ -33,6 +33,7 @@ _V, _VT, _VN, _F, _OTHER = 0, 1, 2, 3, 4
 # groups, smoothing, and materials (no resolver reads a material file for bytes: ``{}``)
 _ALLOWED_OTHER = (b"#", b"o ", b"g ", b"s ", b"mtllib ", b"usemtl ")
 _FALLBACK = (b"\r", b"\\", b"\t", b"+e", b"-e")
+_STR_SPACE = b"\x1c\x1d\x1e\x1f"  # ASCII whitespace to str.strip(), not to bytes.strip()
 
 
 @dataclass(frozen=True)
@@ -144,10 +145,12 @@ def read(data: bytes) -> ObjArrays | None:
     """The arrays of an OBJ file, or None where this reader leaves it to trimesh."""
     if any(token in data for token in _FALLBACK) or data.count(b"usemtl") > 1:
         return None  # several materials: trimesh splits the mesh by them
+    if not data.isascii():
+        return None
+    stripped = data.strip()
+    if stripped[:1] in _STR_SPACE or stripped[-1:] in _STR_SPACE:
+        return None  # trimesh's str.strip() takes these too; bytes.strip() does not
     try:
-        stripped = data.strip()
-        if stripped.decode("ascii").strip() != stripped.decode("ascii"):
-            return None  # str.strip() takes more than bytes.strip() does (\x1c–\x1f)
         body = b"\n" + stripped + b"\n"
         runs = _runs(body)
         if runs is None or _V not in runs or _F not in runs:

@@ -70,6 +70,8 @@ CASES: list[tuple[str, bytes, bool]] = [
     ("no faces", TRI, False),
     ("a truncated face", b"v 0 0 0\nv 1 0 0\nf 1 2", False),
     ("not an OBJ", b"\x00\x01binary", False),
+    ("a UTF-8 comment", "# café\n".encode() + TRI + b"f 1 2 3\n", False),
+    ("a separator at the end", TRI + b"f 1 2 3\n\x1c", False),
 ]
 
 
