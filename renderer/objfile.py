@@ -54,8 +54,9 @@ def _runs(body: bytes) -> dict[int, tuple[int, int, int]] | None:
     buf = np.frombuffer(body, dtype=np.uint8)
     nl = np.flatnonzero(buf == 10)
     starts, ends = nl[:-1] + 1, nl[1:]
-    padded = np.concatenate([buf, np.zeros(8, np.uint8)])
-    head = padded[starts[:, None] + np.arange(8)]  # each line's first 8 bytes
+    # each line's first 8 bytes (past a short line's newline: the next line's, which no
+    # prefix matches through that newline; clipped at the end of the buffer)
+    head = buf[np.minimum(starts[:, None] + np.arange(8), len(buf) - 1)]
     b0, b1, b2 = head[:, 0], head[:, 1], head[:, 2]
     space, v = ord(" "), ord("v")
     kind = np.full(len(starts), -1, dtype=np.int64)
@@ -105,13 +106,15 @@ def _vectors(body: bytes, run: tuple[int, int, int], prefix: bytes) -> F64 | Non
 
 
 def _token_counts(body: bytes, run: tuple[int, int, int]) -> I64:
-    """Tokens per face line, '/' counted as a separator (trimesh's ``replace("/", " ")``)."""
+    """Tokens per face line, '/' counted as a separator (trimesh's ``replace("/", " ")``):
+    the token starts (a blank, then not) before each line's start, differenced."""
     start, end, _ = run
     buf = np.frombuffer(body[start:end].replace(b"/", b" "), dtype=np.uint8)
     blank = (buf == 32) | (buf == 10)
-    begins = ~blank & np.concatenate([[True], blank[:-1]])
-    line = np.concatenate([[0], np.cumsum(buf == 10)[:-1]])
-    return np.bincount(line[begins], minlength=run[2]).astype(np.int64) - 1  # less the "f"
+    begins = np.flatnonzero(blank[:-1] > blank[1:]) + 1  # buf[0] is the "f" of a line
+    lines = np.flatnonzero(buf == 10) + 1
+    before = np.concatenate([[0], np.searchsorted(begins, lines) + 1, [len(begins) + 1]])
+    return np.diff(before) - 1  # less the "f"
 
 
 def _hashable(stack: I64) -> NDArray[np.generic]:

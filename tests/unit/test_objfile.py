@@ -55,6 +55,7 @@ CASES: list[tuple[str, bytes, bool]] = [
     ("a comment among the faces", TRI + b"f 1 2 3\n# two\nf 2 4 3\n", False),
     ("quads", TRI + b"f 1 2 4 3\n", False),
     ("mixed faces", TRI + b"f 1 2 3\nf 1 2 4 3\n", False),
+    ("uneven faces, 9 numbers", TRI + b"f 1 2 3\nf 1 2 4 3\nf 2 4\n", False),
     ("crlf", TRI.replace(b"\n", b"\r\n") + b"f 1 2 3\r\n", False),
     ("an inline comment", TRI + b"f 1 2 3 # the first\n", False),
     (
