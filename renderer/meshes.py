@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from renderer import objfile, texgen, unwrap
 from renderer.assets import AssetLookup, no_assets
 from renderer.cache import LRU, spec_key
 from schemas import Limits, SceneError
@@ -53,8 +54,12 @@ class Mesh:
 
 def unit_normals(normals: F64) -> F64:
     """Normalise; zero-length normals stay zero (texgen marks them not valid)."""
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    return np.where(length > 0, normals / np.where(length > 0, length, 1.0), 0.0)
+    length = texgen.norm(normals)[:, None]
+    ok = length[:, 0] > 0
+    out = normals / np.where(ok[:, None], length, 1.0)
+    if not ok.all():
+        out[~ok] = 0.0
+    return out
 
 
 def vertex_normals(positions: F64, indices: NDArray[np.int32]) -> F64:
@@ -69,13 +74,18 @@ def vertex_normals(positions: F64, indices: NDArray[np.int32]) -> F64:
 
 
 def _grid(nu: int, nv: int) -> tuple[F64, NDArray[np.int32]]:
-    """A (nu+1)×(nv+1) vertex grid: its uvs in [0, 1]² and its CCW triangles."""
-    u, v = np.meshgrid(np.linspace(0, 1, nu + 1), np.linspace(0, 1, nv + 1))
-    uv = np.stack([u.ravel(), v.ravel()], axis=1)
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv))
-    a = (j * (nu + 1) + i).ravel()
-    b, c, d = a + 1, a + nu + 1, a + nu + 2
-    tris = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
+    """A (nu+1)×(nv+1) vertex grid: its uvs in [0, 1]² (u fastest) and its CCW triangles —
+    (a, b, d) for every cell, then (a, d, c) — written into their arrays column by column."""
+    uv = np.empty(((nu + 1) * (nv + 1), 2))
+    uv[:, 0] = np.tile(np.linspace(0, 1, nu + 1), nv + 1)
+    uv[:, 1] = np.repeat(np.linspace(0, 1, nv + 1), nu + 1)
+    a = (np.arange(nv, dtype=np.int32)[:, None] * (nu + 1) + np.arange(nu, dtype=np.int32)).ravel()
+    cells = len(a)
+    tris = np.empty((2 * cells, 3), dtype=np.int32)
+    tris[:cells, 0] = tris[cells:, 0] = a
+    tris[:cells, 1] = a + 1
+    tris[:cells, 2] = tris[cells:, 1] = a + (nu + 2)
+    tris[cells:, 2] = a + (nu + 1)
     return uv, tris
 
 
@@ -87,9 +97,11 @@ def builtin_mesh(spec: BuiltinMesh) -> Mesh:
         phi = 2 * math.pi * uv[:, 0]
         if kind == "sphere":
             theta = math.pi * uv[:, 1]
-            n = np.stack(
-                [np.sin(theta) * np.sin(phi), -np.cos(theta), np.sin(theta) * np.cos(phi)], 1
-            )
+            sin_theta = np.sin(theta)
+            n = np.empty((len(uv), 3))
+            np.multiply(sin_theta, np.sin(phi), out=n[:, 0])
+            np.negative(np.cos(theta), out=n[:, 1])
+            np.multiply(sin_theta, np.cos(phi), out=n[:, 2])
             pos = n.copy()
         else:
             big, small = 1.0, 0.35
@@ -161,9 +173,10 @@ def asset_mesh(spec: AssetMesh, limits: Limits, assets: AssetLookup) -> Mesh:
     return mesh_from_bytes(found.data, fmt, "/mesh/asset", limits)
 
 
-def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
-    """Load a mesh file with trimesh, keeping its vertices as stored; ``where`` is the pointer
-    errors name."""
+def _trimesh_arrays(
+    data: bytes, fmt: str, where: str
+) -> tuple[F64, NDArray[np.int64], F64 | None, F64 | None]:
+    """Positions, faces, uvs and the file's normals as trimesh loads them."""
     import trimesh
 
     try:
@@ -176,7 +189,22 @@ def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
     if not isinstance(loaded, trimesh.Trimesh):
         raise SceneError.at(where, f"holds no triangle mesh ({type(loaded).__name__})")
     pos = np.asarray(loaded.vertices, dtype=np.float64)
-    faces = np.asarray(loaded.faces)
+    uv = getattr(loaded.visual, "uv", None)
+    given = loaded._cache.cache.get("vertex_normals")
+    return pos, np.asarray(loaded.faces), None if uv is None else np.asarray(uv), given
+
+
+def mesh_from_bytes(
+    data: bytes, fmt: str, where: str, limits: Limits, *, fast_obj: bool = True
+) -> Mesh:
+    """Load a mesh file, keeping its vertices as stored; ``where`` is the pointer errors
+    name. An OBJ is read by ``renderer.objfile`` where it can (``fast_obj``; the same arrays
+    as trimesh's), anything else by trimesh."""
+    fast = objfile.read(data) if fast_obj and fmt == "obj" else None
+    if fast is not None:
+        pos, faces, uv, given = fast.positions, fast.faces, fast.uvs, fast.normals
+    else:
+        pos, faces, uv, given = _trimesh_arrays(data, fmt, where)
     if len(pos) == 0 or faces.ndim != 2 or len(faces) == 0:
         raise SceneError.at(where, f"holds no triangles (a truncated {fmt} file?)")
     if len(pos) > limits.vertices:
@@ -188,16 +216,28 @@ def mesh_from_bytes(data: bytes, fmt: str, where: str, limits: Limits) -> Mesh:
     if not np.isfinite(pos).all():
         raise SceneError.at(where, "has non-finite vertex positions")
     idx = faces.astype(np.int32)
-    uv = getattr(loaded.visual, "uv", None)
     uvs = np.asarray(uv, dtype=np.float64) if uv is not None and len(uv) == len(pos) else None
     if uvs is not None and not np.isfinite(uvs).all():
         raise SceneError.at(where, "has non-finite texture coordinates")
-    given = loaded._cache.cache.get("vertex_normals")
     if given is not None and len(given) == len(pos) and np.isfinite(given).all():
         return Mesh(
             pos, unit_normals(np.asarray(given, dtype=np.float64)), uvs, idx, normals_computed=False
         )
     return Mesh(pos, vertex_normals(pos, idx), uvs, idx, normals_computed=True)
+
+
+def unwrapped(mesh: Mesh) -> Mesh:
+    """``mesh`` with xatlas's uvs (``renderer.unwrap``), its vertices split on the seams
+    (positions, normals copied from the vertex each new one came from)."""
+    atlas = unwrap.unwrap(mesh.positions, mesh.indices)
+    return Mesh(
+        positions=np.ascontiguousarray(mesh.positions[atlas.source]),
+        normals=np.ascontiguousarray(mesh.normals[atlas.source]),
+        uvs=atlas.uvs,
+        indices=atlas.indices,
+        normals_computed=mesh.normals_computed,
+        uvs_generated=True,
+    )
 
 
 def _nbytes(mesh: Mesh) -> int:
@@ -227,9 +267,7 @@ def load_mesh(
     def frozen() -> Mesh:
         mesh = make()
         if isinstance(getattr(spec, "uvs", None), str) and mesh.uvs is None:  # "generate"
-            from renderer.unwrap import unwrap
-
-            mesh = unwrap(mesh)
+            mesh = unwrapped(mesh)
         for a in (mesh.positions, mesh.normals, mesh.uvs, mesh.indices):
             if a is not None:
                 a.flags.writeable = False
