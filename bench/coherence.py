@@ -62,6 +62,11 @@ def cases(size: int) -> dict[str, dict[str, Any]]:
     }
 
 
+def scenes(assets: Path | None) -> list[tuple[str, dict[str, Any], Any]]:
+    """The cases at a small size (tests/unit/test_bench_scenes.py validates each)."""
+    return [(name, doc, None) for name, doc in cases(32).items()]
+
+
 def frame_ms(job: Any, t: float) -> tuple[float, np.ndarray]:
     start = time.perf_counter()
     job.draw(t)
