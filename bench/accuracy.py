@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -63,6 +64,21 @@ def table(rows: list[Row]) -> list[str]:
             f" | {r.rmse:.5f} | {interior} | {r.psnr:.1f} | {r.off_pct:.1f}% |"
         )
     return out
+
+
+KEPT = re.compile(r"<!-- (?P<name>[a-z_]+): [^>]*-->.*?<!-- /(?P=name) -->", re.S)
+
+
+def kept(path: Path, made: str) -> list[str]:
+    """The sections of the old doc that other benchmarks (or people) keep between markers
+    (``<!-- name: … -->`` … ``<!-- /name -->``) and this one does not write: carried over."""
+    if not path.exists():
+        return []
+    return [
+        m.group(0)
+        for m in KEPT.finditer(path.read_text())
+        if f"<!-- {m.group('name')}:" not in made
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -210,7 +226,9 @@ def main(argv: list[str] | None = None) -> int:
         *occluded,
         "",
     ]
-    (args.out / "accuracy-cost.md").write_text("\n".join(doc))
+    text = "\n".join(doc)
+    text += "".join(f"\n{block}\n" for block in kept(args.out / "accuracy-cost.md", text))
+    (args.out / "accuracy-cost.md").write_text(text)
     log(f"wrote {args.out / 'accuracy-cost.md'}" + (" and the plot" if plotted else ""))
     return 0
 

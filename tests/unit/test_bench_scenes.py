@@ -59,3 +59,20 @@ def test_the_accuracy_front_ranks_by_time_only_beyond_the_spreads() -> None:
         row("worse and slower", 60, 70, 0.03),
     ]
     assert sorted(front(rows)) == [0, 1, 2, 3, 4]
+
+
+def test_the_accuracy_doc_keeps_the_sections_other_benches_write(tmp_path: Path) -> None:
+    """bench/accuracy.py rewrites docs/accuracy-cost.md; the sections between another
+    benchmark's markers (coherence, software_anisotropy) come along, its own do not twice."""
+    from bench.accuracy import kept
+
+    doc = tmp_path / "accuracy-cost.md"
+    doc.write_text(
+        "# old\n<!-- occlusion: bench/occlusion.py -->\nold occlusion\n<!-- /occlusion -->\n"
+        "<!-- coherence: bench/coherence.py -->\n## frame_coherence\nrows\n<!-- /coherence -->\n"
+    )
+    made = "# new\n<!-- occlusion: bench/occlusion.py -->\nnew\n<!-- /occlusion -->\n"
+    assert kept(doc, made) == [
+        "<!-- coherence: bench/coherence.py -->\n## frame_coherence\nrows\n<!-- /coherence -->"
+    ]
+    assert kept(tmp_path / "none.md", made) == []
