@@ -50,6 +50,19 @@ def check_scene(
     from renderer.inputs import check_inputs
 
     where = f"in the cell {cell}: " if cell else ""
+    if scene.knobs().software_anisotropy == "driver" and not services.settings.driver_anisotropy:
+        raise ProblemError(
+            422,
+            "the scene asks for the driver's anisotropic filter",
+            errors=[
+                ProblemDetail(
+                    pointer=prefix + "/quality/software_anisotropy",
+                    message=f"{where}the driver's anisotropic filter is off on this service:"
+                    " on a software rasteriser it costs minutes a frame (an operator whose"
+                    " workers have GPUs turns it on: TEXGEN_DRIVER_ANISOTROPY=1)",
+                )
+            ],
+        )
     missing = [
         ProblemDetail(
             pointer=prefix + ptr,

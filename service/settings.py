@@ -58,6 +58,11 @@ class Settings(BaseSettings):
     gl_threads: int | None = Field(
         None, ge=1, description="llvmpipe threads per worker; default cores / workers"
     )
+    driver_anisotropy: bool = Field(
+        False,
+        description="take scenes asking quality.software_anisotropy: driver (unbounded on a"
+        " software rasteriser: a 48² frame took minutes on llvmpipe; fine on GPUs)",
+    )
     fault_injection: bool = Field(False, description="honour X-Texgen-Fault (tests only)")
     result_cache: bool = Field(
         True,

@@ -361,3 +361,20 @@ def test_bakes_are_linked_and_served(server: Server) -> None:
         assert exr.content[:4] == b"\x76\x2f\x31\x01"
         r = c.get(f"{base}/bake_layer1.png")
         assert r.status_code == 409 and "output.bake" in r.json()["detail"]
+
+
+def test_the_drivers_anisotropic_filter_is_refused_by_default(server: Server) -> None:
+    """``software_anisotropy: driver`` restores llvmpipe's unbounded filter (minutes a frame):
+    the service takes it only where an operator turned it on (DESIGN §22's 20× bound)."""
+    doc = scene(quality={"software_anisotropy": "driver", "anisotropy": 4})
+    with server.client() as c:
+        r = c.post("/v1/jobs", json=doc)
+        assert r.status_code == 422, r.text
+        assert [e["pointer"] for e in r.json()["errors"]] == ["/quality/software_anisotropy"]
+        assert "TEXGEN_DRIVER_ANISOTROPY" in r.json()["errors"][0]["message"]
+        sweep = c.post("/v1/sweeps", json={"scene": doc, "vary": [
+            {"pointer": "/base_color", "values": [[1, 1, 1, 1]]}]})  # fmt: skip
+        assert sweep.status_code == 422
+        assert sweep.json()["errors"][0]["pointer"] == "/scene/quality/software_anisotropy"
+        ok = c.post("/v1/jobs", json=scene(quality={"software_anisotropy": "isotropic"}))
+        assert ok.status_code in (201, 202), ok.text
