@@ -97,6 +97,13 @@ AUDIT_CURSOR = r"^[0-9]{1,20}(-[0-9]{1,20})?$"
 """A position in the audit: the last record's sequence number (SQLite) or stream id (Redis)."""
 
 
+def audit_position(cursor: str) -> tuple[int, int]:
+    """An audit cursor as (number, sequence), each clamped to what a store can hold (a
+    schema-valid cursor of 20 digits is past every record, never an error)."""
+    head, _, tail = cursor.partition("-")
+    return min(int(head), 2**62), min(int(tail or 0), 2**62)
+
+
 def job_cursor(created_at: float, job_id: str) -> str:
     return f"{created_at!r}~{job_id}"
 

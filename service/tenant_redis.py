@@ -14,7 +14,7 @@ import json
 import secrets
 from typing import Any
 
-from service.backend import QUOTA_COLUMNS, KeyRow
+from service.backend import QUOTA_COLUMNS, KeyRow, audit_position
 
 AUDIT_MAX = 1_000_000  # entries kept per stream (approximately: XADD MAXLEN ~)
 
@@ -93,7 +93,12 @@ class RedisTenants:
         self, tenant: str | None, limit: int, cursor: str | None
     ) -> tuple[list[dict[str, Any]], str | None]:
         stream = "texgen:audit" if tenant is None else f"texgen:audit:{tenant}"
-        top = f"({cursor}" if cursor else "+"
+        top = "+"
+        if cursor:
+            at, seq = audit_position(cursor)
+            if (at, seq) == (0, 0):
+                return [], None  # nothing comes before the first id
+            top = f"({at}-{seq}"
         entries = self.r.xrevrange(stream, max=top, min="-", count=limit + 1)
         items = [json.loads(fields["record"]) for _, fields in entries[:limit]]
         nxt = str(entries[limit - 1][0]) if len(entries) > limit else None

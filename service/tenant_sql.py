@@ -12,7 +12,7 @@ import threading
 from contextlib import AbstractContextManager
 from typing import Any
 
-from service.backend import QUOTA_COLUMNS, KeyRow
+from service.backend import QUOTA_COLUMNS, KeyRow, audit_position
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS api_keys (
@@ -148,7 +148,7 @@ class TenantTables:
         self, tenant: str | None, limit: int, cursor: str | None
     ) -> tuple[list[dict[str, Any]], str | None]:
         """Newest first; ``tenant`` None: every tenant's (admin)."""
-        seq = int(cursor.split("-")[0]) if cursor else 2**62
+        seq = audit_position(cursor)[0] if cursor else 2**62
         where, args = "seq < ?", [seq]
         if tenant is not None:
             where, args = where + " AND tenant = ?", [seq, tenant]  # type: ignore[list-item]

@@ -74,6 +74,12 @@ def test_quotas_audit_assets_work(store: Any) -> None:
     assert [r["action"] for r in page] == ["a1", "a0"] and cursor is None
     everyone, _ = store.audit_page(None, 10, None)
     assert [r["action"] for r in everyone] == ["a4", "a3", "a2", "a1", "a0"]
+    # every schema-valid cursor is a position: past every record, or before the first
+    huge = "9" * 20 + "-" + "9" * 20
+    assert [r["action"] for r in store.audit_page(None, 10, huge)[0]] == [
+        r["action"] for r in everyone]  # fmt: skip
+    assert store.audit_page(None, 10, "0-0") == ([], None)
+    assert store.audit_page("t", 10, "9" * 20)[0][0]["action"] == "a4"
     mesh = {"id": "x" * 64, "size": 10, "media_type": "model/obj", "format": "obj"}
     other = {**mesh, "media_type": "application/octet-stream", "format": None}
     assert store.own_asset("t", mesh, 1.0) is True
