@@ -250,12 +250,11 @@ def test_pending_deliveries_survive_an_api_restart(
         r.stop()
 
 
+@pytest.mark.parametrize("deploy", ["celery"], indirect=True)  # embedded: one API process
 def test_two_api_processes_deliver_each_once(
     deploy: Callable[..., Deployment], receivers: Callable[..., Receiver]
 ) -> None:
     d = deploy(**HOOKS)
-    if d.kind != "celery":
-        pytest.skip("one API process is the embedded back-end")
     other = d.second_api()  # type: ignore[attr-defined]  # on the same Redis
     r = receivers()
     with d.client() as a, other.client() as b:
