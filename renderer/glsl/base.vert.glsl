@@ -31,19 +31,5 @@ void main() {
 {% else %}
     gl_Position = u_mvp * vec4(in_position, 1.0);
 {% endif %}
-{% for layer in layers %}
-    {
-{% for v in layer.inputs %}
-        {{ v.type }} {{ v.name }};
-{% endfor %}
-        inputs{{ layer.index }}({{ layer.names(layer.inputs) }});
-{% if layer.stage == "vertex" %}
-        texgen{{ layer.index }}({{ layer.names(layer.inputs) }}, {{ layer.varyings_of(layer.outputs) }});
-{% else %}
-{% for v in layer.inputs %}
-        {{ layer.varying(v) }} = {{ v.name }};
-{% endfor %}
-{% endif %}
-    }
-{% endfor %}
+{% include "vertex_layers.glsl" %}
 }

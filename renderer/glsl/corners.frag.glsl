@@ -38,21 +38,7 @@ void main() {
 {% if "uv" in attributes %}
     in_uv = texelFetch(u_corner_uv, at, 0).xy;
 {% endif %}
-{% for layer in layers %}
-    {
-{% for v in layer.inputs %}
-        {{ v.type }} {{ v.name }};
-{% endfor %}
-        inputs{{ layer.index }}({{ layer.names(layer.inputs) }});
-{% if layer.stage == "vertex" %}
-        texgen{{ layer.index }}({{ layer.names(layer.inputs) }}, {{ layer.varyings_of(layer.outputs) }});
-{% else %}
-{% for v in layer.inputs %}
-        {{ layer.varying(v) }} = {{ v.name }};
-{% endfor %}
-{% endif %}
-    }
-{% endfor %}
+{% include "vertex_layers.glsl" %}
 {% for p in range(packs) %}
     f_pack{{ p }} = vec4(0.0);
 {% endfor %}
