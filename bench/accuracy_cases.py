@@ -208,7 +208,8 @@ def knob_quality(knob: dict[str, Any]) -> Any:
     return {"msaa": 4, **knob}
 
 
-def time_frames(job: Any, t: float, runs: int) -> float:
+def frame_ms(job: Any, t: float, runs: int) -> list[float]:
+    """One untimed frame, then ``runs`` frames timed (draw + finish + read-back), in ms."""
     job.draw(t)
     job.finish()
     job.read()
@@ -219,7 +220,11 @@ def time_frames(job: Any, t: float, runs: int) -> float:
         job.finish()
         job.read()
         times.append((time.perf_counter() - start) * 1e3)
-    return statistics.median(times)
+    return times
+
+
+def time_frames(job: Any, t: float, runs: int) -> float:
+    return statistics.median(frame_ms(job, t, runs))
 
 
 def interleaved_ms(
@@ -237,16 +242,7 @@ def interleaved_ms(
             i = (k + r) % len(makers)
             job = makers[i]()
             try:
-                job.draw(t)
-                job.finish()
-                job.read()
-                times = []
-                for _ in range(runs):
-                    start = time.perf_counter()
-                    job.draw(t)
-                    job.finish()
-                    job.read()
-                    times.append((time.perf_counter() - start) * 1e3)
+                times = frame_ms(job, t, runs)
             finally:
                 job.release()
             frames[i] += times
