@@ -5,7 +5,7 @@ The request bodies forbid unknown fields; the responses are what the service sen
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -17,14 +17,7 @@ EventType = Literal[
     "job.cancelled",
     "sweep.completed",
 ]
-EVENTS: tuple[EventType, ...] = (
-    "job.started",
-    "job.progress",
-    "job.succeeded",
-    "job.failed",
-    "job.cancelled",
-    "sweep.completed",
-)
+EVENTS: tuple[EventType, ...] = get_args(EventType)
 PING = "webhook.ping"
 """The event ``POST /v1/webhooks/{id}/ping`` sends (every endpoint takes it)."""
 
@@ -35,7 +28,6 @@ URL_MAX = 2048
 URL_PATTERN = r"^[Hh][Tt][Tt][Pp][Ss]?://"
 
 DeliveryStatus = Literal["pending", "delivering", "delivered", "failed"]
-DELIVERY_STATUSES: tuple[DeliveryStatus, ...] = ("pending", "delivering", "delivered", "failed")
 
 
 def _events(value: list[EventType] | None) -> list[EventType] | None:

@@ -191,11 +191,10 @@ class RedisJobStore(RedisTenants, RedisWebhooks):
             return []
         now = time.time()
         progress_at = float(h["hook_progress_at"]) if h.get("hook_progress_at") else None
-        row = _row(job_id, h)
-        kind = webhooks.job_event(event, row, progress_at, now)
+        kind = webhooks.job_event(event, progress_at, now)
         if kind is None:
             return []
-        text = webhooks.body(kind, webhooks.job_data(row), now)
+        text = webhooks.body(kind, webhooks.job_data(_row(job_id, h)), now)
         return webhooks.fan_out(endpoints, kind, job_path(job_id), text, now)
 
     @staticmethod

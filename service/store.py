@@ -191,7 +191,7 @@ class JobStore(TenantTables, WebhookTables):
             return
         now = time.time()
         progress_at = self._progress_at(db, job_id) if event == "progress" else None
-        kind = webhooks.job_event(event, row_of(r), progress_at, now)
+        kind = webhooks.job_event(event, progress_at, now)
         if kind is None:
             return
         text = webhooks.body(kind, webhooks.job_data(row_of(r)), now)

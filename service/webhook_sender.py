@@ -87,7 +87,6 @@ class Sender:
         self.token = secrets.token_hex(8)
         self.lease_s = self.settings.webhook_timeout_s + 30.0
         self.delays = self.settings.retry_delays()
-        self.allow = self.settings.allow_networks()
         self.inflight: set[asyncio.Task[None]] = set()
         self.per_endpoint: dict[str, int] = {}
         self.task: asyncio.Task[None] | None = None

@@ -65,12 +65,12 @@ def new_endpoint(tenant: str, body: WebhookCreate, now: float) -> tuple[dict[str
     return row, secret
 
 
-def rotated(row: dict[str, Any], now: float) -> tuple[dict[str, Any], str]:
-    """The endpoint with a new secret; the secrets it had sign for ``ROTATION_S`` more."""
-    secret = new_secret()
+def rotated(row: dict[str, Any], now: float, secret: str) -> dict[str, Any]:
+    """The endpoint signing with ``secret`` (``new_secret()``); the secrets it had sign for
+    ``ROTATION_S`` more."""
     until = now + ROTATION_S
     old = [[s, min(exp, until) if exp else until] for s, exp in live(row, now)]
-    return {**row, "secrets": [[secret, None], *old], "rotated_at": now}, secret
+    return {**row, "secrets": [[secret, None], *old], "rotated_at": now}
 
 
 def live(row: dict[str, Any], now: float) -> list[tuple[str, float | None]]:
@@ -125,7 +125,7 @@ def job_data(row: JobRow) -> dict[str, Any]:
     return to_job(row).model_dump(mode="json", by_alias=True)
 
 
-def job_event(event: str, row: JobRow, progress_at: float | None, now: float) -> str | None:
+def job_event(event: str, progress_at: float | None, now: float) -> str | None:
     """The webhook event a job store event makes (None: none, or a progress event within
     ``PROGRESS_EVERY_S`` of the job's last one)."""
     kind = JOB_EVENTS.get(event)

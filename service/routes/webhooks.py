@@ -4,6 +4,7 @@ log, and a retry). Another tenant's endpoint answers as an unknown one."""
 
 from __future__ import annotations
 
+import asyncio
 import time
 from typing import Annotated, Any
 
@@ -45,29 +46,38 @@ MAX_ENDPOINTS = 32
 
 async def check_url(services: Services, url: str, pointer: str = "/url") -> None:
     """422 naming ``pointer`` unless the SSRF guard lets a delivery call ``url`` now."""
-    import asyncio
-
     try:
         async with asyncio.timeout(RESOLVE_S):
             await pin(url, services.settings)
+        return
     except ssrf.RefusedError as exc:
-        raise ProblemError(
-            422,
-            "the webhook URL may not be called",
-            errors=[ProblemDetail(pointer=pointer, message=str(exc))],
-        ) from None
+        why = str(exc)
     except TimeoutError:
-        raise ProblemError(
-            422,
-            "the webhook URL may not be called",
-            errors=[ProblemDetail(pointer=pointer, message="its host did not resolve in time")],
-        ) from None
+        why = "its host did not resolve in time"
+    raise ProblemError(
+        422,
+        "the webhook URL may not be called",
+        errors=[ProblemDetail(pointer=pointer, message=why)],
+    )
+
+
+def no_webhook(webhook_id: str) -> ProblemError:
+    """The answer for an unknown endpoint, and for another tenant's (DESIGN §18)."""
+    return ProblemError(404, f"no webhook {webhook_id}")
 
 
 def owned(services: Services, tenant: str, webhook_id: str) -> dict[str, Any]:
     row = services.store.get_webhook(tenant, webhook_id)
     if row is None:
-        raise ProblemError(404, f"no webhook {webhook_id}")
+        raise no_webhook(webhook_id)
+    return row
+
+
+def enabled(services: Services, tenant: str, webhook_id: str) -> dict[str, Any]:
+    """The tenant's endpoint, or 404; 409 while it is disabled (nothing can be sent)."""
+    row = owned(services, tenant, webhook_id)
+    if not row["enabled"]:
+        raise ProblemError(409, f"webhook {webhook_id} is disabled: PATCH enabled: true first")
     return row
 
 
@@ -148,7 +158,7 @@ async def update_webhook(
 
     row = await run_in_threadpool(services.store.update_webhook, who.tenant, webhook_id, patched)
     if row is None:
-        raise ProblemError(404, f"no webhook {webhook_id}")
+        raise no_webhook(webhook_id)
     return webhooks.endpoint(row)
 
 
@@ -162,7 +172,7 @@ async def update_webhook(
 def delete_webhook(webhook_id: WebhookId, request: Request, services: Svc, who: Hooks) -> Response:
     request.state.resource = f"webhook:{webhook_id}"
     if not services.store.delete_webhook(who.tenant, webhook_id):
-        raise ProblemError(404, f"no webhook {webhook_id}")
+        raise no_webhook(webhook_id)
     return Response(status_code=204)
 
 
@@ -178,16 +188,12 @@ def rotate_webhook_secret(
     webhook_id: WebhookId, request: Request, services: Svc, who: Hooks
 ) -> WebhookCreated:
     request.state.resource = f"webhook:{webhook_id}"
-    secret = ""
-
-    def rotate(row: dict[str, Any]) -> dict[str, Any]:
-        nonlocal secret
-        new, secret = webhooks.rotated(row, time.time())
-        return new
-
-    row = services.store.update_webhook(who.tenant, webhook_id, rotate)
+    secret, now = webhooks.new_secret(), time.time()
+    row = services.store.update_webhook(
+        who.tenant, webhook_id, lambda r: webhooks.rotated(r, now, secret)
+    )
     if row is None:
-        raise ProblemError(404, f"no webhook {webhook_id}")
+        raise no_webhook(webhook_id)
     return created(row, secret)
 
 
@@ -201,9 +207,7 @@ def rotate_webhook_secret(
 )
 def ping_webhook(webhook_id: WebhookId, request: Request, services: Svc, who: Hooks) -> Delivery:
     request.state.resource = f"webhook:{webhook_id}"
-    row = owned(services, who.tenant, webhook_id)
-    if not row["enabled"]:
-        raise ProblemError(409, f"webhook {webhook_id} is disabled: PATCH enabled: true first")
+    row = enabled(services, who.tenant, webhook_id)
     now = time.time()
     text = webhooks.body(PING, webhooks.endpoint(row).model_dump(mode="json", by_alias=True), now)
     made = webhooks.fan_out([row], PING, webhooks.webhook_path(webhook_id), text, now)
@@ -259,8 +263,7 @@ def retry_delivery(
     webhook_id: WebhookId, delivery_id: DeliveryId, request: Request, services: Svc, who: Hooks
 ) -> Delivery:
     request.state.resource = f"delivery:{delivery_id}"
-    if not owned(services, who.tenant, webhook_id)["enabled"]:
-        raise ProblemError(409, f"webhook {webhook_id} is disabled: PATCH enabled: true first")
+    enabled(services, who.tenant, webhook_id)
     row = services.store.retry_delivery(who.tenant, webhook_id, delivery_id, time.time())
     if row is None:
         raise ProblemError(404, f"no delivery {delivery_id}")

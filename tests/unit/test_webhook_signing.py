@@ -67,7 +67,8 @@ def test_rotation_signs_with_both_secrets_for_24_hours() -> None:
     now = time.time()
     row = endpoint(now)
     old = row["secrets"][0][0]  # type: ignore[index]
-    row2, new = webhooks.rotated(row, now)
+    new = webhooks.new_secret()
+    row2 = webhooks.rotated(row, now, new)
     d = delivery(row2, now)
     body = d["body"].encode()  # type: ignore[attr-defined]
     head = webhooks.headers(row2, d, int(now))
@@ -78,7 +79,7 @@ def test_rotation_signs_with_both_secrets_for_24_hours() -> None:
     assert len(head["webhook-signature"].split(" ")) == 1
     signed = webhooks.signature([new], d["id"], later, body)  # type: ignore[arg-type]
     assert head["webhook-signature"] == signed
-    row3, _ = webhooks.rotated(row2, now + 60)  # a second rotation keeps the oldest's end
+    row3 = webhooks.rotated(row2, now + 60, webhooks.new_secret())  # keeps the oldest's end
     assert [exp for _, exp in row3["secrets"]] == [None, now + 60 + webhooks.ROTATION_S,
                                                    now + webhooks.ROTATION_S]  # fmt: skip
 
@@ -102,24 +103,11 @@ def test_retry_delays_with_jitter_then_failed() -> None:
 
 
 def test_progress_at_most_every_two_seconds() -> None:
-    row = job_row()
-    assert webhooks.job_event("progress", row, None, 100.0) == "job.progress"
-    assert webhooks.job_event("progress", row, 99.0, 100.0) is None
-    assert webhooks.job_event("progress", row, 97.9, 100.0) == "job.progress"
-    assert webhooks.job_event("succeeded", row, 99.9, 100.0) == "job.succeeded"
-    assert webhooks.job_event("queued", row, None, 100.0) is None
-
-
-def job_row() -> object:
-    from schemas.jobs import JobStatus
-    from service.backend import JobRow
-
-    return JobRow(
-        id="j", kind="job", idem_key=None, body_hash="", scene="{}", fault=None,
-        status=JobStatus.running, attempts=1, frames_done=0, frames_total=2, formats=["png"],
-        texcoords="none", created_at=1.0, started_at=2.0, finished_at=None, worker=0,
-        cancel_requested=False, report=None, error=None,
-    )  # fmt: skip
+    assert webhooks.job_event("progress", None, 100.0) == "job.progress"
+    assert webhooks.job_event("progress", 99.0, 100.0) is None
+    assert webhooks.job_event("progress", 97.9, 100.0) == "job.progress"
+    assert webhooks.job_event("succeeded", 99.9, 100.0) == "job.succeeded"
+    assert webhooks.job_event("queued", None, 100.0) is None
 
 
 def test_a_body_too_big_even_without_links_keeps_id_status_and_link() -> None:
