@@ -138,6 +138,8 @@ def test_job_and_sweep_events_signed_and_verified(
         done = [e for e in events(r4, every["secret"]) if e["type"] == "sweep.completed"]
         assert len(done) == 1 and done[0]["data"]["id"] == sweep.json()["id"]
         assert done[0]["data"]["status"] == "succeeded"
+        # the receiver has each one before its answer is read back and the row settled
+        wait_for(lambda: all(x["status"] == "delivered" for x in log_of(c, every["id"])), 10)
         log = log_of(c, every["id"])
         assert all(x["status"] == "delivered" and x["attempts"] == 1 for x in log), log
         assert {x["resource"] for x in log} >= {f"/v1/jobs/{final['id']}",
