@@ -316,8 +316,8 @@ def fill_queue(store: Any, tenants: int, jobs: int) -> None:
 
 def bench_fair_share(tenants: int = 100, jobs: int = 10_000, picks: int = 200) -> list[Any]:
     """Median µs of one fair-share pick + claim with ``jobs`` queued over ``tenants``."""
-    from service.redis_store import RedisJobStore
-    from service.store import JobStore
+    from service.backend.distributed.store import RedisJobStore
+    from service.backend.embedded.store import JobStore
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

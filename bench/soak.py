@@ -50,7 +50,7 @@ def rss_kib(pid: int) -> int:
 
 
 def bucket_bytes(s3: S3Server) -> int:
-    from service.results import ResultStore
+    from service.files.results import ResultStore
 
     store = ResultStore("s3://texgen/results", s3.endpoint)
     try:

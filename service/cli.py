@@ -16,9 +16,9 @@ from renderer.pipeline import frame_name
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from service import logs
     from service.app import create_app
-    from service.settings import Settings
+    from service.core import logs
+    from service.core.settings import Settings
 
     overrides: dict[str, Any] = {}
     if args.workers is not None:
@@ -44,9 +44,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def cmd_worker(args: argparse.Namespace) -> int:
-    from service import logs
-    from service.celery_backend import run_worker
-    from service.settings import Settings
+    from service.backend.distributed.tasks import run_worker
+    from service.core import logs
+    from service.core.settings import Settings
 
     overrides: dict[str, Any] = {}
     if args.broker is not None:
@@ -75,7 +75,7 @@ def _store_options(args: argparse.Namespace) -> dict[str, Any]:
 def _key_store(args: argparse.Namespace) -> Any:
     """The store ``texgen serve`` with these options uses: Redis with a broker, else the
     SQLite file under the data directory."""
-    from service.settings import Settings
+    from service.core.settings import Settings
 
     overrides: dict[str, Any] = {}
     if args.data_dir is not None:
@@ -84,10 +84,10 @@ def _key_store(args: argparse.Namespace) -> Any:
         overrides["broker"] = args.broker
     settings = Settings(**overrides)
     if settings.broker:
-        from service.redis_store import RedisJobStore
+        from service.backend.distributed.store import RedisJobStore
 
         return RedisJobStore(settings.broker)
-    from service.store import JobStore
+    from service.backend.embedded.store import JobStore
 
     return JobStore(settings.jobs_db)
 
@@ -109,8 +109,8 @@ def cmd_keys(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from schemas.tenants import KeyCreate
-    from service.auth import new_key
-    from service.routes.keys import key_created, key_info
+    from service.api.auth import new_key
+    from service.api.routes.keys import key_created, key_info
 
     store = _key_store(args)
     try:

@@ -19,7 +19,7 @@ import httpx
 import pytest
 
 from schemas.tenants import SCOPES
-from service.settings import Settings
+from service.core.settings import Settings
 from tests.api.conftest import png_bytes, scene
 from tests.api.server import Server, free_port, wait_for, wait_terminal
 from tests.keys import ALL, bearer, create_key
@@ -553,7 +553,7 @@ def test_secrets_stay_secret(keyed: Server, keys: dict[str, dict[str, Any]]) -> 
 def test_every_state_changing_operation_is_audited(keyed: Server) -> None:
     """Each POST, PUT, PATCH and DELETE of the document is an audited action — but the one
     that changes nothing (coordinates computed and returned): a new route cannot be missed."""
-    from service.audit import ACTIONS
+    from service.api.audit import ACTIONS
 
     doc = httpx.get(keyed.url + "/openapi.json").json()
     changing = {

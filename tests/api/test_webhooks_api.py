@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from service.routes.webhooks import MAX_ENDPOINTS
+from service.api.routes.webhooks import MAX_ENDPOINTS
 from tests.api.server import Server
 
 pytestmark = pytest.mark.gl

@@ -8,8 +8,8 @@ from typing import Any
 
 import pytest
 
-from service.redis_store import RedisJobStore
-from service.store import JobStore
+from service.backend.distributed.store import RedisJobStore
+from service.backend.embedded.store import JobStore
 from testing.launch import RedisServer
 from tests.queue.deploy import REDIS, CeleryDeployment, Deployment
 

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from schemas import SceneError, canonical, parse_scene, parse_scene_json
-from service.backend import Store
+from service.backend.protocols import Store
 from tests.queue.conftest import job_store
 from tests.scenes import LAYERS, full
 from tests.unit.test_canonical import SMALL, plain, scenes_from_schema

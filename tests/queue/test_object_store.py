@@ -16,7 +16,7 @@ from typing import Any
 import httpx
 import pytest
 
-from service.results import MANIFEST, ResultStore
+from service.files.results import MANIFEST, ResultStore
 from testing.launch import WEED, S3Server, Server
 from tests.api.conftest import png_bytes, scene
 from tests.api.server import wait_for, wait_terminal

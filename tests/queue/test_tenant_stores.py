@@ -12,8 +12,8 @@ from typing import Any
 import pytest
 
 from schemas.jobs import JobStatus
-from service.auth import new_key
-from service.store import JobStore
+from service.api.auth import new_key
+from service.backend.embedded.store import JobStore
 from tests.queue.conftest import job_store
 
 

@@ -16,7 +16,7 @@ import pytest
 
 from schemas.jobs import JobStatus
 from schemas.webhooks import WebhookCreate
-from service import webhooks
+from service.webhooks import deliveries, endpoints
 from tests.queue.conftest import job_store
 from tests.queue.test_tenant_stores import claim, job
 
@@ -29,7 +29,7 @@ def store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Any]:
 
 def endpoint(store: Any, tenant: str, *events: str) -> dict[str, Any]:
     body = WebhookCreate(url="https://h.example.com/x", events=list(events))  # type: ignore[arg-type]
-    row, _ = webhooks.new_endpoint(tenant, body, time.time())
+    row, _ = endpoints.new_endpoint(tenant, body, time.time())
     store.put_webhook(row)
     return row
 
@@ -75,7 +75,9 @@ def test_state_changes_fan_out_to_subscribed_endpoints(store: Any) -> None:
 def test_a_claim_is_a_lease(store: Any) -> None:
     row = endpoint(store, "a", "job.succeeded")
     now = time.time()
-    made = [webhooks.new_delivery(row, "webhook.ping", "/x", "{}", now + k / 1e3) for k in range(3)]
+    made = [
+        deliveries.new_delivery(row, "webhook.ping", "/x", "{}", now + k / 1e3) for k in range(3)
+    ]
     store.add_deliveries(made)
     first = store.claim_deliveries(now + 1, 30.0, 2, "one")
     assert [d["id"] for d in first] == [made[0]["id"], made[1]["id"]]  # oldest due first
@@ -107,7 +109,7 @@ def test_a_claim_is_a_lease(store: Any) -> None:
 def test_log_pages_retry_delete_and_retention(store: Any) -> None:
     row = endpoint(store, "a", "job.succeeded")
     now = time.time()
-    made = [webhooks.new_delivery(row, "webhook.ping", "/x", "{}", now + k) for k in range(5)]
+    made = [deliveries.new_delivery(row, "webhook.ping", "/x", "{}", now + k) for k in range(5)]
     store.add_deliveries(made)
     seen, cursor = [], None
     while True:
@@ -142,7 +144,7 @@ def test_a_sweep_closes_once(store: Any) -> None:
     store.open_sweep("s2", "a", 2.0)
     store.open_sweep("s1", "a", 3.0)  # again: no second entry
     assert store.open_sweeps() == [("s1", "a"), ("s2", "a")]
-    made = webhooks.fan_out([row], "sweep.completed", "/v1/sweeps/s1", "{}", time.time())
+    made = deliveries.fan_out([row], "sweep.completed", "/v1/sweeps/s1", "{}", time.time())
     assert store.close_sweep("s1", made)
     assert not store.close_sweep("s1", made)  # the second sender writes nothing
     assert [d["id"] for d in logged(store, row)] == [made[0]["id"]]
@@ -161,7 +163,7 @@ def test_updates_are_one_write_and_orphans_go(store: Any) -> None:
     gone = "wh_" + "0" * 16
     assert store.update_webhook(None, gone, lambda r: r) is None
     assert store.get_webhook(None, gone) is None  # an update never makes one
-    d = webhooks.new_delivery(row, "webhook.ping", "/x", "{}", time.time())
+    d = deliveries.new_delivery(row, "webhook.ping", "/x", "{}", time.time())
     store.add_deliveries([d])
     assert store.pending_deliveries() == 1
     store.drop_delivery(d["id"])

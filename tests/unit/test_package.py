@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 RUNTIME = {  # what each package reads at run time, wherever below these folders it lies
     "renderer": ("glsl/**/*", "examples/**/*"),
-    "service": ("playground/**/*",),
+    "service": ("api/playground/**/*",),
 }
 JUNK = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info", "build")
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from service.assets import AssetStore
-from service.results import MANIFEST, ResultStore
+from service.files.assets import AssetStore
+from service.files.results import MANIFEST, ResultStore
 from testing.launch import WEED, S3Server
 
 KINDS = ["local", "memory", "s3"]

@@ -8,9 +8,9 @@ import ipaddress
 
 import pytest
 
-from service import ssrf
-from service.settings import Settings
-from service.webhook_sender import pin
+from service.core import ssrf
+from service.core.settings import Settings
+from service.webhooks.sender import pin
 
 PUBLIC = "93.184.215.14"
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from schemas.jobs import JobStatus
-from service import sweeps
-from service.problems import ProblemError
-from service.results import ResultStore
+from service.core.errors import ProblemError
+from service.files.results import ResultStore
+from service.jobs import sweeps
 
 
 def test_records_expire_with_the_retention(tmp_path: Path) -> None:

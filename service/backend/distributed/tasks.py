@@ -1,0 +1,474 @@
+"""The distributed back-end: Celery on Redis. ``texgen serve --broker redis://…`` only
+enqueues and reads state; ``texgen worker --broker redis://…`` runs GL workers anywhere.
+
+Texgen keeps its own job state (``RedisJobStore``): the broker counts no attempts, so every
+delivery of a job first claims an attempt there, and a job whose attempts are used up fails
+instead of looping. Delivery is at least once:
+
+- ``task_acks_late`` + ``task_reject_on_worker_lost``: a worker child that dies (SIGKILL,
+  segfault, the hard time limit) puts its job back at once; a whole worker that dies leaves it
+  unacked, and Redis redelivers it after ``visibility_timeout`` (set above the hard limit).
+- A duplicate run is harmless: results are a deterministic function of the scene, the
+  first ``finish`` wins, a late one changes nothing.
+- Each API process also reaps: a running job whose heartbeat (every 2 s from the task) is
+  older than ``TEXGEN_LEASE_S`` is re-queued and sent again; a queued job that was never sent
+  (the API died in between) is sent.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import socket
+import tempfile
+import threading
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+from celery import Celery, signals
+from celery.exceptions import SoftTimeLimitExceeded
+
+from schemas.jobs import JobStatus, Worker
+from service.backend.distributed.store import RedisJobStore
+from service.backend.protocols import retry_or_fail
+from service.backend.rows import JobRow
+from service.core import logs
+from service.core.metrics import Metrics
+from service.core.settings import Settings
+from service.files.assets import AssetStore
+from service.files.results import ResultStore
+from service.files.stores import Stores
+from service.jobs.outcome import settle
+from service.jobs.retention import expire
+
+log = logging.getLogger("texgen.celery")
+QUEUE = "texgen"
+
+
+def make_app(settings: Settings) -> Celery:
+    assert settings.broker
+    app = Celery("texgen", broker=settings.broker, backend=settings.broker)
+    hard = settings.time_limit_s + 5.0
+    app.conf.update(
+        task_default_queue=QUEUE,
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        worker_prefetch_multiplier=1,
+        task_soft_time_limit=settings.time_limit_s,
+        task_time_limit=hard,
+        broker_transport_options={"visibility_timeout": max(settings.visibility(), hard + 1)},
+        result_backend_transport_options={"visibility_timeout": settings.visibility()},
+        worker_proc_alive_timeout=60.0,
+        broker_connection_retry_on_startup=True,
+        task_serializer="json",
+        result_serializer="json",
+        accept_content=["json"],
+        result_expires=3600,
+        worker_hijack_root_logger=False,
+        worker_cancel_long_running_tasks_on_connection_loss=False,
+    )
+    app.task(name="texgen.render", bind=True)(_render_task)
+    return app
+
+
+# --------------------------------------------------------------------------- the worker side
+
+_state: dict[str, Any] = {}
+
+
+def _settings() -> Settings:
+    s = _state.get("settings")
+    if s is None:
+        s = _state["settings"] = Settings()
+    return s
+
+
+def _concurrency() -> int:
+    return int(os.environ.get("TEXGEN_WORKER_CONCURRENCY", "1"))
+
+
+def _results() -> ResultStore:
+    results = _state.get("results")
+    if results is None:
+        s = _settings()
+        results = _state["results"] = ResultStore(s.results_location, s.s3_endpoint_url)
+    return results
+
+
+def _assets() -> AssetStore:
+    assets = _state.get("assets")
+    if assets is None:
+        s = _settings()
+        assets = _state["assets"] = AssetStore(s.assets_location, s.s3_endpoint_url)
+    return assets
+
+
+def _store() -> RedisJobStore:
+    store = _state.get("store")
+    if store is None:
+        store = _state["store"] = RedisJobStore(_settings().broker or "")
+    return store
+
+
+@signals.worker_process_init.connect  # type: ignore[untyped-decorator]
+def _child_start(**_: Any) -> None:
+    """Each prefork child creates its own GL context (never the parent: a context made
+    before the fork hangs the children)."""
+    os.environ["LP_NUM_THREADS"] = str(_settings().threads_per_worker(_concurrency()))
+    from renderer.gl.context import get_context, renderer_string
+
+    ctx = get_context()
+    _state["gl"] = renderer_string(ctx)
+    logs.log(log, logging.INFO, "worker child ready", pid=os.getpid(), gl=_state["gl"])
+
+
+def _heartbeat(store: RedisJobStore, job_id: str, stop: threading.Event) -> None:
+    while not stop.wait(2.0):
+        store.r.hset(f"texgen:job:{job_id}", "heartbeat", repr(time.time()))
+
+
+def _render_task(self: Any, job_id: str) -> str:
+    """One delivery of a ticket. Each queued job sends one ticket, but a ticket runs the job
+    fair share picks (DESIGN §18: the oldest queued job of the tenant with the fewest running
+    jobs), not necessarily its own: the broker's order is first come, first served. A ticket
+    redelivered after its worker died finds the job it was running (``texgen:ticket:ID``) and
+    retries or fails that one, as before."""
+    settings = _settings()
+    store = _store()
+    task_id = str(self.request.id or job_id)
+    ran = store.r.get(f"texgen:ticket:{task_id}")
+    row = store.get(ran) if ran else None
+    mine = store.field(row.id, "task") in (task_id, None, "") if row is not None else False
+    if row is not None and row.status == JobStatus.running and mine:
+        # still this ticket's job (not requeued by the reaper and claimed by another)
+        return _redelivered(self, store, settings, row, task_id)
+    for _ in range(16):  # another worker may claim the pick first: pick again
+        pick = store.next_fair()
+        if pick is None:
+            return "idle"
+        picked = store.get(pick)
+        if picked is not None and picked.cancel_requested:
+            store.finish(pick, JobStatus.cancelled)
+            continue
+        if picked is not None and _used_up(store, settings, picked):
+            continue  # requeued by the reaper after its last attempt: failed, not run again
+        claimed = _claim(store, settings, pick, task_id, queued_only=True)
+        if claimed is not None:
+            return _run_claimed(self, store, settings, claimed)
+    return "idle"
+
+
+def _claim(
+    store: RedisJobStore, settings: Settings, job_id: str, task_id: str, *, queued_only: bool
+) -> JobRow | None:
+    hostname = f"{socket.gethostname()}:{os.getpid()}"  # tests read the pid after the last ':'
+    deadline = time.time() + settings.time_limit_s + 5.0
+    claimed = store.claim(job_id, hostname, deadline, task=task_id, queued_only=queued_only)
+    if claimed is not None:
+        store.r.set(f"texgen:ticket:{task_id}", job_id, ex=int(settings.visibility()) + 3600)
+    return claimed
+
+
+def _used_up(store: RedisJobStore, settings: Settings, row: JobRow) -> bool:
+    """Every attempt of ``row`` died (its worker, or over the time limit): failed, with the
+    reason, instead of a run beyond the maximum. True when it was."""
+    if row.attempts < settings.max_attempts:
+        return False
+    deadline = float(store.field(row.id, "deadline") or 0)
+    timed_out = deadline and time.time() >= deadline - 1.0
+    reason = (
+        f"over the time limit of {settings.time_limit_s:g} s" if timed_out else "the worker died"
+    )
+    kind = "timeout" if timed_out else "crashed"
+    retry_or_fail(store, row.id, row.attempts, settings.max_attempts, kind=kind, reason=reason)
+    return True
+
+
+def _redelivered(
+    task: Any, store: RedisJobStore, settings: Settings, row: JobRow, task_id: str
+) -> str:
+    """The ticket's worker died while it ran ``row``: fail it when every attempt died, else
+    run it again."""
+    if row.cancel_requested:
+        store.finish(row.id, JobStatus.cancelled)
+        return "cancelled"
+    if _used_up(store, settings, row):
+        return "failed"
+    claimed = _claim(store, settings, row.id, task_id, queued_only=False)
+    return "gone" if claimed is None else _run_claimed(task, store, settings, claimed)
+
+
+def _run_claimed(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRow) -> str:
+    job_id = claimed.id
+    token = logs.job_id.set(job_id)
+    stop = threading.Event()
+    beat = threading.Thread(target=_heartbeat, args=(store, job_id, stop), daemon=True)
+    beat.start()
+    try:
+        return _attempt(task, store, settings, claimed)
+    finally:
+        stop.set()
+        logs.job_id.reset(token)
+        if store.queued():  # a job held back by its tenant's running quota may go now
+            send_ticket(task.app)
+
+
+def _attempt(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRow) -> str:
+    """Run a claimed job's attempt and settle it; over the soft time limit, retry or fail."""
+    from service.jobs.attempt import run_attempt
+
+    job_id = claimed.id
+    fault = claimed.fault if settings.fault_injection else None
+    checked = {"at": 0.0, "cancel": False}
+
+    def cancelled() -> bool:
+        now = time.monotonic()
+        if now - checked["at"] > 0.05:
+            checked["at"] = now
+            checked["cancel"] = store.field(job_id, "cancel_requested") == "1"
+        return bool(checked["cancel"])
+
+    def progress(done: int, total: int) -> None:
+        store.progress(job_id, done, total)
+        task.update_state(state="PROGRESS", meta={"frames_done": done, "frames_total": total})
+        if fault is not None:
+            from testing.faults import inject
+
+            inject(fault, done)
+
+    try:
+        outcome = run_attempt(
+            job_id,
+            claimed.scene,
+            Path(tempfile.mkdtemp(prefix=f"texgen-{job_id}-")),
+            limits=settings.limits,
+            png_compression=settings.png_compression,
+            results=_results(),
+            assets=_assets(),
+            progress=progress,
+            cancelled=cancelled,
+            encode_threads=settings.encoders_per_worker(_concurrency()),
+            reraise=(SoftTimeLimitExceeded,),
+        )
+    except SoftTimeLimitExceeded:
+        reason = f"over the time limit of {settings.time_limit_s:g} s"
+        max_attempts = settings.max_attempts
+        if retry_or_fail(
+            store, job_id, claimed.attempts, max_attempts, kind="timeout", reason=reason
+        ):
+            return "failed"
+        send(task.app, store, job_id)
+        return "requeued"
+    if outcome.status == JobStatus.queued:  # the store failed under the attempt (DESIGN §20)
+        reason = (outcome.error or {}).get("message", "the store failed")
+        if retry_or_fail(
+            store, job_id, claimed.attempts, settings.max_attempts, kind="store", reason=reason
+        ):
+            return "failed"
+        send(task.app, store, job_id)
+        return "requeued"
+    settle(store, _results(), job_id, outcome.status, report=outcome.report, error=outcome.error)
+    return outcome.status.value
+
+
+def send(app: Celery, store: RedisJobStore, job_id: str) -> None:
+    """Send (again) a job's task; each send has its own task id."""
+    n = store.mark_sent(job_id)
+    app.send_task("texgen.render", args=[job_id], task_id=f"{job_id}.{n}", queue=QUEUE)
+
+
+def send_ticket(app: Celery) -> None:
+    """A ticket of no job of its own: it runs whatever fair share picks (or nothing)."""
+    app.send_task("texgen.render", args=["*"], task_id=f"ticket.{uuid.uuid4().hex}", queue=QUEUE)
+
+
+UNREADY = "texgen:unready:"  # + worker name: why it takes no jobs yet (DESIGN §20)
+
+
+def wait_for_stores(settings: Settings, store: RedisJobStore, name: str) -> None:
+    """Take no job before the result and asset stores answer: until then, say why in Redis
+    (``/readyz`` lists it for every API process), and check again every 5 s."""
+    stores = Stores.of(settings)
+    key = UNREADY + name
+    while (wrong := stores.check()) is not None:
+        logs.log(log, logging.ERROR, "worker not ready", error=wrong)
+        store.r.set(key, json.dumps({"pid": os.getpid(), "error": wrong}), ex=15)
+        time.sleep(5.0)
+    store.r.delete(key)  # each prefork child makes stores of its own (s3fs is not fork-safe)
+
+
+def run_worker(
+    settings: Settings, concurrency: int, device_index: int | None, loglevel: str
+) -> int:
+    """``texgen worker``: a prefork Celery worker; each child makes its GL context."""
+    if device_index is not None:
+        os.environ["TEXGEN_DEVICE_INDEX"] = str(device_index)
+    os.environ["TEXGEN_WORKER_CONCURRENCY"] = str(concurrency)
+    _state["settings"] = settings
+    app = make_app(settings)
+    # unique even where every container has the host's name and pid 1 (host networking)
+    name = f"texgen-{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}@%h"
+    wait_for_stores(settings, RedisJobStore(settings.broker or ""), name)
+    app.worker_main(
+        [
+            "worker",
+            "--pool=prefork",
+            f"--concurrency={concurrency}",
+            f"--loglevel={loglevel}",
+            "-Q",
+            QUEUE,
+            "-n",
+            name,
+            "--without-gossip",
+            "--without-mingle",
+            "-E",
+        ]
+    )
+    return 0
+
+
+# --------------------------------------------------------------------------- the API side
+
+
+class CeleryQueue:
+    """The ``JobQueue`` of ``texgen serve --broker``: enqueue, cancel, reap, inspect."""
+
+    def __init__(
+        self, settings: Settings, store: RedisJobStore, metrics: Metrics, results: ResultStore
+    ) -> None:
+        self.settings = settings
+        self.store = store
+        self.metrics = metrics
+        self.results = results
+        self.app = make_app(settings)
+        self.draining = False
+        self.stopping = threading.Event()
+        self.threads: list[threading.Thread] = []
+        self.seen: list[Worker] = []
+        self.seen_at = 0.0
+
+    def start(self) -> None:
+        self.store.publish_defaults(self.settings.quota_running_jobs)
+        if n := self.store.backfill_tenants():
+            logs.log(log, logging.INFO, "jobs from before tenants made local's", jobs=n)
+        for target in (self._reap_loop, self._inspect_loop):
+            t = threading.Thread(target=target, daemon=True, name=target.__name__)
+            t.start()
+            self.threads.append(t)
+
+    def drain(self) -> None:
+        self.draining = True
+        self.stopping.set()
+        for t in self.threads:
+            t.join(timeout=5)
+        self.store.close()
+
+    def enqueue(self, job_id: str) -> None:
+        send(self.app, self.store, job_id)
+
+    def cancel(self, job_id: str) -> None:
+        """The flag is set (the task stops before its next frame); if it has not stopped
+        after the grace period, its child is killed by revoke(terminate=True)."""
+
+        def later() -> None:
+            if self.stopping.wait(self.settings.cancel_grace_s):
+                return
+            row = self.store.get(job_id)
+            if row is not None and row.status == JobStatus.running:
+                task = self.store.field(job_id, "task")  # the ticket that runs it
+                if task:
+                    self.app.control.revoke(task, terminate=True, signal="SIGKILL")
+                logs.log(
+                    log, logging.WARNING, "revoked a job that ignored its cancel", job_id=job_id
+                )
+
+        threading.Thread(target=later, daemon=True).start()
+
+    def ready(self) -> bool:
+        return any(w.state in ("idle", "busy") for w in self.seen)
+
+    def workers(self) -> list[Worker]:
+        """The workers Celery sees, and those that take no job yet, with the reason."""
+        unready: list[Worker] = []
+        for key in self.store.r.scan_iter(f"{UNREADY}*", count=100):
+            raw = self.store.r.get(key)
+            if raw:
+                info = json.loads(raw)
+                unready.append(
+                    Worker(
+                        index=len(self.seen) + len(unready),
+                        pid=info.get("pid"),
+                        state="starting",
+                        gl_renderer=key.removeprefix(UNREADY),
+                        job=None,
+                        restarts=0,
+                        error=info.get("error"),
+                    )
+                )
+        return [*self.seen, *unready]
+
+    def depth(self) -> int:
+        return self.store.queued()
+
+    def _inspect_loop(self) -> None:
+        while not self.stopping.is_set():
+            try:
+                insp = self.app.control.inspect(timeout=1.0)
+                stats = insp.stats() or {}
+                active = insp.active() or {}
+                seen = []
+                for i, (name, st) in enumerate(sorted(stats.items())):
+                    jobs = [t["args"][0] for t in active.get(name, []) if t.get("args")]
+                    pool = st.get("pool", {})
+                    seen.append(
+                        Worker(
+                            index=i,
+                            pid=int(st.get("pid", 0)) or None,
+                            state="busy" if jobs else "idle",
+                            gl_renderer=f"{name} (prefork × {pool.get('max-concurrency', '?')})",
+                            job=jobs[0] if jobs else None,
+                            restarts=0,
+                        )
+                    )
+                self.seen, self.seen_at = seen, time.monotonic()
+            except Exception as exc:  # the broker is away: no worker is known to be ready
+                self.seen = []
+                logs.log(log, logging.WARNING, "inspect failed", error=str(exc))
+            self.stopping.wait(2.0)
+
+    def _reap_loop(self) -> None:
+        while not self.stopping.wait(1.0):
+            try:
+                self.reap()
+            except Exception as exc:  # Redis restarting: try again next second
+                logs.log(log, logging.WARNING, "reaper skipped", error=str(exc))
+
+    def reap(self) -> None:
+        now = time.time()
+        for job_id in self.store.ids("running"):
+            beat = self.store.field(job_id, "heartbeat")
+            if beat and now - float(beat) > self.settings.lease_s:
+                row = self.store.get(job_id)
+                if row is None:
+                    continue
+                if row.cancel_requested:
+                    self.store.finish(job_id, JobStatus.cancelled)
+                elif self.store.requeue(job_id, "its worker stopped sending heartbeats"):
+                    send(self.app, self.store, job_id)
+        queued = self.store.ids("queued")
+        for job_id in queued:
+            sends = int(self.store.field(job_id, "sends") or 0)
+            created = float(self.store.field(job_id, "created_at") or now)
+            if sends == 0 and now - created > 5.0:
+                send(self.app, self.store, job_id)
+        # jobs wait but no ticket does (each was spent on a tenant then at its running quota,
+        # or a job ended where no ticket follows — cancelled, revoked, a quota raised): one
+        # spare ticket, so a free worker picks again; more are sent as jobs finish
+        if queued and not self.store.r.llen(QUEUE):
+            send_ticket(self.app)
+        if now - _state.get("cleaned", 0.0) > self.settings.cleanup_interval_s:
+            _state["cleaned"] = now
+            expire(self.store, self.results, self.settings.retention_s, self.settings.stale_s())

@@ -1,0 +1,122 @@
+"""What the routes do with jobs, written once for both back-ends (DESIGN §11): submit a
+validated scene (its canonical JSON stored, its result key looked up), settle an attempt's
+outcome, delete a job and the files no other job shares (``retention`` expires old ones)."""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import math
+import time
+from functools import cache
+from importlib import metadata
+from typing import Any
+
+from schemas import Scene, canonical
+from schemas.jobs import JobStatus
+from schemas.scene import render_canonical
+from service.backend.rows import IdempotencyConflictError, JobRow
+from service.core.errors import ProblemError
+from service.jobs import quotas
+from service.jobs.context import Services
+
+log = logging.getLogger("texgen.jobs")
+
+
+@cache
+def texgen_version() -> str:
+    """The installed package's version, read once (it is part of every result key)."""
+    try:
+        return metadata.version("texgen")
+    except metadata.PackageNotFoundError:  # a source tree that is not installed
+        return "0+unknown"
+
+
+def result_key(scene_json: str, png_compression: int, tenant: str) -> str:
+    """sha256 of what decides a result's bytes — the canonical scene (without its labels),
+    Texgen's version and the PNG settings (DESIGN §11) — and of whose it is: a cache hit is
+    always the tenant's own (§18)."""
+    head = f"texgen {texgen_version()}\npng_compression {png_compression}\ntenant {tenant}\n"
+    return hashlib.sha256((head + scene_json).encode()).hexdigest()
+
+
+def retry_after(services: Services) -> str:
+    """Seconds until the queue has room, estimated from its depth and the mean run time."""
+    queued = services.store.queued()
+    per_job = services.store.mean_run_s()
+    return str(max(1, math.ceil(queued * per_job / services.settings.workers)))
+
+
+def _known_fault(fault: str | None) -> bool:
+    from testing.faults import FAULTS  # only with TEXGEN_FAULT_INJECTION on
+
+    return fault in FAULTS
+
+
+def submit(
+    services: Services,
+    tenant: str,
+    scene: Scene,
+    *,
+    kind: str = "job",
+    use_cache: bool = True,
+    idem_key: str | None = None,
+    fault: str | None = None,
+) -> tuple[JobRow, bool]:
+    """Store a validated scene as ``tenant``'s job: answered from an identical succeeded job
+    of the tenant's when there is one (and ``use_cache``), else queued; 429 when the queue is
+    full or a quota is, 503 while draining. Returns the job and whether it is new (False: an
+    ``idem_key`` replay; idempotency keys are the tenant's own too)."""
+    if services.closing or services.pool.draining:
+        raise ProblemError(503, "the service is shutting down", headers={"Retry-After": "5"})
+    text = canonical(scene)
+    key = result_key(render_canonical(scene), services.settings.png_compression, tenant)
+    fault = fault if services.settings.fault_injection and _known_fault(fault) else None
+    use_cache = use_cache and services.settings.result_cache and fault is None
+    fields: dict[str, Any] = {
+        "kind": kind,
+        "scene": text,
+        "body_hash": hashlib.sha256(text.encode()).hexdigest(),
+        "result_key": key,
+        "frames_total": len(scene.times()),
+        "formats": list(scene.output.formats),
+        "texcoords": scene.output.texcoords,
+        "idem_key": None if idem_key is None else f"{tenant}:{idem_key}",
+        "fault": fault,
+        "tenant": tenant,
+        "labels": dict(scene.labels),
+    }
+    pixels = quotas.work_pixels(scene)
+    quota: ProblemError | None = None
+    try:
+        quotas.check_submit(services, tenant, pixels)
+    except ProblemError as exc:
+        # over a quota, only a cache hit goes on (it takes no work and no queue room): no
+        # job is made that a worker could claim before it is refused
+        if not (use_cache and services.store.has_result(key)):
+            raise
+        quota = exc  # ... unless its source went in between: then refused after create
+    full = services.store.queued() >= services.settings.queue_capacity
+    try:
+        row, created = services.store.create(use_cache=use_cache, **fields)
+    except IdempotencyConflictError:
+        raise ProblemError(
+            422, "this Idempotency-Key was used with a different scene", errors=[]
+        ) from None
+    if not created or row.status == JobStatus.succeeded:
+        if created:
+            services.metrics.cache_hits.inc()
+        return row, created
+    if quota is not None:
+        services.store.delete(row.id)
+        raise quota
+    if full:  # a cache hit needs no queue room; a new render does
+        services.store.delete(row.id)
+        raise ProblemError(
+            429,
+            f"the queue holds {services.settings.queue_capacity} jobs, its capacity",
+            headers={"Retry-After": retry_after(services)},
+        )
+    services.store.add_work(tenant, pixels, time.time())
+    services.pool.enqueue(row.id)
+    return row, created

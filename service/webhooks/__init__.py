@@ -1,0 +1,1 @@
+"""Webhooks (DESIGN §19): endpoints, deliveries, their signatures and the sender."""
