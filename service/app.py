@@ -1,52 +1,71 @@
-"""The FastAPI app: routers, problem responses, middleware, OpenAPI, lifespan."""
+"""The composition root (DESIGN §23): the one place that reads settings to choose a back-end,
+a result store and an asset store; and the FastAPI app on them: routers, problem responses,
+middleware, OpenAPI, lifespan."""
 
 from __future__ import annotations
 
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fastapi import FastAPI
 
 from service.api import openapi, playground, problems
 from service.api.audit import Audit
 from service.api.middleware import BodyLimit, RequestLog
-from service.api.routes import assets, health, jobs, keys, render, sweeps, tenants, webhooks
+from service.api.routes import (
+    assets,
+    health,
+    jobs,
+    keys,
+    render,
+    results,
+    sweeps,
+    tenants,
+    webhooks,
+)
 from service.backend.embedded.pool import EmbeddedPool
 from service.backend.embedded.store import JobStore
-from service.backend.protocols import JobQueue, Store
+from service.backend.protocols import JobQueue
 from service.core import logs
 from service.core.metrics import Metrics
 from service.core.ratelimit import RateLimit
 from service.core.settings import Settings
-from service.files.assets import AssetStore
-from service.files.results import ResultStore
+from service.files.stores import Stores
 from service.jobs.context import Services
 from service.webhooks.sender import Sender
+
+if TYPE_CHECKING:
+    from service.backend.distributed.store import RedisJobStore
 
 log = logging.getLogger("texgen.app")
 
 
-def build_services(settings: Settings) -> Services:
-    """The back-end the settings name (Celery on Redis with a broker, else embedded), its
-    stores and metrics; not started."""
-    settings.data_dir.mkdir(parents=True, exist_ok=True)
-    metrics = Metrics()
-    results = ResultStore(settings.results_location, settings.s3_endpoint_url)
-    assets = AssetStore(settings.assets_location, settings.s3_endpoint_url)
-    store: Store
-    pool: JobQueue
+def job_store(settings: Settings) -> JobStore | RedisJobStore:
+    """The job store the settings name: Redis with a broker, else the SQLite file under the
+    data directory (``texgen serve`` and ``texgen keys`` open the same one)."""
     if settings.broker:
         from service.backend.distributed.store import RedisJobStore
-        from service.backend.distributed.tasks import CeleryQueue
 
-        store = RedisJobStore(settings.broker)
-        pool = CeleryQueue(settings, store, metrics, results)
+        return RedisJobStore(settings.broker)
+    return JobStore(settings.jobs_db)
+
+
+def build_services(settings: Settings) -> Services:
+    """The back-end the settings name (Celery on Redis with a broker, else embedded), its
+    stores and metrics; not started. The one place that reads settings to choose them."""
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    metrics = Metrics()
+    files = Stores.of(settings)
+    store = job_store(settings)
+    pool: JobQueue
+    if isinstance(store, JobStore):
+        pool = EmbeddedPool(settings, store, metrics, files.results)
     else:
-        sqlite = JobStore(settings.jobs_db)
-        store = sqlite
-        pool = EmbeddedPool(settings, sqlite, metrics, results)
+        from service.backend.distributed.queue import CeleryQueue
+
+        pool = CeleryQueue(settings, store, metrics, files.results)
 
     def live() -> dict[str, Any]:
         states: dict[str, int] = {}
@@ -62,7 +81,7 @@ def build_services(settings: Settings) -> Services:
     metrics.watch(live)
     # one rate budget per key however many API processes run: Redis when there is a broker
     rate = RateLimit(settings.rate_per_s, settings.rate_burst, settings.broker or "memory://")
-    return Services(settings, store, assets, pool, metrics, results, rate)
+    return Services(settings, store, files.assets, pool, metrics, files.results, rate)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -103,7 +122,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
     )
     problems.install(app)
-    routers = (jobs, render, sweeps, assets, keys, tenants, webhooks, health)
+    routers = (jobs, results, render, sweeps, assets, keys, tenants, webhooks, health)
     for r in routers:
         app.include_router(r.router)
 

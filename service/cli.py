@@ -75,6 +75,7 @@ def _store_options(args: argparse.Namespace) -> dict[str, Any]:
 def _key_store(args: argparse.Namespace) -> Any:
     """The store ``texgen serve`` with these options uses: Redis with a broker, else the
     SQLite file under the data directory."""
+    from service.app import job_store
     from service.core.settings import Settings
 
     overrides: dict[str, Any] = {}
@@ -82,14 +83,7 @@ def _key_store(args: argparse.Namespace) -> Any:
         overrides["data_dir"] = Path(args.data_dir)
     if args.broker is not None:
         overrides["broker"] = args.broker
-    settings = Settings(**overrides)
-    if settings.broker:
-        from service.backend.distributed.store import RedisJobStore
-
-        return RedisJobStore(settings.broker)
-    from service.backend.embedded.store import JobStore
-
-    return JobStore(settings.jobs_db)
+    return job_store(Settings(**overrides))
 
 
 def _audit(store: Any, tenant: str, action: str, key_id: str, status: int) -> None:
@@ -110,7 +104,7 @@ def cmd_keys(args: argparse.Namespace) -> int:
 
     from schemas.tenants import KeyCreate
     from service.api.auth import new_key
-    from service.api.routes.keys import key_created, key_info
+    from service.jobs.presenters import key_created, key_info
 
     store = _key_store(args)
     try:
@@ -146,7 +140,6 @@ def cmd_keys(args: argparse.Namespace) -> int:
 def cmd_submit(args: argparse.Namespace) -> int:
     import httpx
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     console = Console(stderr=True)
     text = sys.stdin.read() if args.scene == "-" else Path(args.scene).read_text()
@@ -164,32 +157,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
             _print_problem(r)
             return 2 if r.status_code in (413, 415, 422) else 1
         job = r.json()
-        total = job["progress"]["frames_total"]
-        final: dict[str, Any] = {}
-        with Progress(
-            "[progress.description]{task.description}",
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            console=console,
-            disable=args.quiet,
-        ) as bar:
-            task = bar.add_task(f"job {job['id']}", total=total)
-            with client.stream("GET", f"/v1/jobs/{job['id']}/events") as events:
-                name = ""
-                for line in events.iter_lines():
-                    if line.startswith("event:"):
-                        name = line[6:].strip()
-                    elif line.startswith("data:"):
-                        data = json.loads(line[5:])
-                        if name == "progress":
-                            bar.update(task, completed=data["frames_done"])
-                        elif name == "queued" and data.get("reason"):
-                            bar.update(task, completed=0, description=f"retry: {data['reason']}")
-                        elif name in ("succeeded", "failed", "cancelled"):
-                            final = data
-                            bar.update(task, completed=total if name == "succeeded" else None)
-                            break
+        final = _follow(client, job, console, quiet=args.quiet)
         job = client.get(f"/v1/jobs/{job['id']}").json()
         if job["status"] != "succeeded":
             err = job.get("error") or final.get("error") or {}
@@ -206,6 +174,40 @@ def cmd_submit(args: argparse.Namespace) -> int:
                 f" {len(job['links']['frames'])} frame files → {out}"
             )
     return 0
+
+
+def _follow(client: Any, job: dict[str, Any], console: Any, *, quiet: bool) -> dict[str, Any]:
+    """The job's events, shown as a progress bar, until its final one; returns that event's
+    data (empty if the stream ended before it)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    total = job["progress"]["frames_total"]
+    final: dict[str, Any] = {}
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        disable=quiet,
+    ) as bar:
+        task = bar.add_task(f"job {job['id']}", total=total)
+        with client.stream("GET", f"/v1/jobs/{job['id']}/events") as events:
+            name = ""
+            for line in events.iter_lines():
+                if line.startswith("event:"):
+                    name = line[6:].strip()
+                elif line.startswith("data:"):
+                    data = json.loads(line[5:])
+                    if name == "progress":
+                        bar.update(task, completed=data["frames_done"])
+                    elif name == "queued" and data.get("reason"):
+                        bar.update(task, completed=0, description=f"retry: {data['reason']}")
+                    elif name in ("succeeded", "failed", "cancelled"):
+                        final = data
+                        bar.update(task, completed=total if name == "succeeded" else None)
+                        break
+    return final
 
 
 def _download(client: Any, links: dict[str, Any], out: Path) -> None:
@@ -246,47 +248,9 @@ def _print_problem(r: Any) -> None:
 def parser() -> argparse.ArgumentParser:
     p = renderer_cli.parser()
     sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
-    s = sub.add_parser("serve", help="run the HTTP service with an embedded worker pool")
-    s.add_argument("--host", default="127.0.0.1")
-    s.add_argument("--port", type=int, default=8000)
-    s.add_argument("--workers", type=int, default=None, help="GL worker processes")
-    s.add_argument("--data-dir", default=None, help="job table, results and assets")
-    s.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
-    s.add_argument("--broker", default=None, help="redis://…: enqueue to Celery workers instead")
-    s.add_argument(
-        "--auth",
-        choices=["off", "keys"],
-        default=None,
-        help="API keys (DESIGN §18); default: off on a loopback --host, keys otherwise",
-    )
-    s.set_defaults(func=cmd_serve)
-    k = sub.add_parser("keys", help="create, list or revoke API keys (texgen serve --auth keys)")
-    ksub = k.add_subparsers(dest="action", required=True)
-    kc = ksub.add_parser("create", help="print one JSON object with the key (shown once)")
-    kc.add_argument("--tenant", required=True)
-    kc.add_argument(
-        "--scope",
-        action="append",
-        required=True,
-        choices=["jobs:read", "jobs:write", "assets:write", "webhooks", "admin"],
-        help="repeat for several",
-    )
-    kc.add_argument("--expires-days", type=float, default=None)
-    kl = ksub.add_parser("list", help="one JSON object per key (never a secret)")
-    kl.add_argument("--tenant", default=None)
-    kr = ksub.add_parser("revoke", help="revoke a key by its id: at once, everywhere")
-    kr.add_argument("id")
-    for each in (kc, kl, kr):
-        each.add_argument("--data-dir", default=None, help="as texgen serve's")
-        each.add_argument("--broker", default=None, help="as texgen serve's (redis://…)")
-        each.set_defaults(func=cmd_keys)
-    w = sub.add_parser("worker", help="run a Celery GL worker for texgen serve --broker")
-    w.add_argument("--broker", default=None, help="redis://… (or TEXGEN_BROKER)")
-    w.add_argument("--concurrency", type=int, default=1, help="prefork children (GL contexts)")
-    w.add_argument("--device-index", type=int, default=None, help="EGL device (GPU) index")
-    w.add_argument("--data-dir", default=None, help="scratch (and results/assets by default)")
-    w.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
-    w.set_defaults(func=cmd_worker)
+    s = _serve_parser(sub)
+    _keys_parser(sub)
+    w = _worker_parser(sub)
     for each in (s, w):
         each.add_argument(
             "--result-store",
@@ -307,6 +271,60 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("-q", "--quiet", action="store_true")
     m.set_defaults(func=cmd_submit)
     return p
+
+
+def _serve_parser(sub: Any) -> argparse.ArgumentParser:
+    s: argparse.ArgumentParser = sub.add_parser(
+        "serve", help="run the HTTP service with an embedded worker pool"
+    )
+    s.add_argument("--host", default="127.0.0.1")
+    s.add_argument("--port", type=int, default=8000)
+    s.add_argument("--workers", type=int, default=None, help="GL worker processes")
+    s.add_argument("--data-dir", default=None, help="job table, results and assets")
+    s.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
+    s.add_argument("--broker", default=None, help="redis://…: enqueue to Celery workers instead")
+    s.add_argument(
+        "--auth",
+        choices=["off", "keys"],
+        default=None,
+        help="API keys (DESIGN §18); default: off on a loopback --host, keys otherwise",
+    )
+    s.set_defaults(func=cmd_serve)
+    return s
+
+
+def _keys_parser(sub: Any) -> None:
+    from schemas.tenants import SCOPES
+
+    k = sub.add_parser("keys", help="create, list or revoke API keys (texgen serve --auth keys)")
+    ksub = k.add_subparsers(dest="action", required=True)
+    kc = ksub.add_parser("create", help="print one JSON object with the key (shown once)")
+    kc.add_argument("--tenant", required=True)
+    kc.add_argument(
+        "--scope", action="append", required=True, choices=SCOPES, help="repeat for several"
+    )
+    kc.add_argument("--expires-days", type=float, default=None)
+    kl = ksub.add_parser("list", help="one JSON object per key (never a secret)")
+    kl.add_argument("--tenant", default=None)
+    kr = ksub.add_parser("revoke", help="revoke a key by its id: at once, everywhere")
+    kr.add_argument("id")
+    for each in (kc, kl, kr):
+        each.add_argument("--data-dir", default=None, help="as texgen serve's")
+        each.add_argument("--broker", default=None, help="as texgen serve's (redis://…)")
+        each.set_defaults(func=cmd_keys)
+
+
+def _worker_parser(sub: Any) -> argparse.ArgumentParser:
+    w: argparse.ArgumentParser = sub.add_parser(
+        "worker", help="run a Celery GL worker for texgen serve --broker"
+    )
+    w.add_argument("--broker", default=None, help="redis://… (or TEXGEN_BROKER)")
+    w.add_argument("--concurrency", type=int, default=1, help="prefork children (GL contexts)")
+    w.add_argument("--device-index", type=int, default=None, help="EGL device (GPU) index")
+    w.add_argument("--data-dir", default=None, help="scratch (and results/assets by default)")
+    w.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
+    w.set_defaults(func=cmd_worker)
+    return w
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Annotated, Any, TypeVar
 
+from fastapi import Path as PathParam
 from fastapi import Query, Request, Response
 from fastapi.responses import FileResponse, RedirectResponse, StreamingResponse
 from pydantic import BaseModel, ValidationError
@@ -21,6 +22,7 @@ from service.jobs.context import Services
 from service.jobs.scenes import parse
 
 JSON_TYPES = ("application/json", "application/scene+json")
+JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]
 
 
 def check_json(request: Request) -> None:

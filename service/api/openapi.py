@@ -96,37 +96,43 @@ def document(app: FastAPI, settings: Settings) -> dict[str, Any]:
         comps.pop(name, None)
     for ops in doc["paths"].values():
         for op in ops.values():
-            for param in op.get("parameters", []):
-                # an optional parameter is absent, never null: no query or header is "null"
-                alts = param.get("schema", {}).get("anyOf")
-                if alts and {"type": "null"} in alts and len(alts) == 2:
-                    rest = dict(param["schema"])
-                    rest.pop("anyOf")
-                    param["schema"] = {**next(a for a in alts if a != {"type": "null"}), **rest}
-            for code, resp in op.get("responses", {}).items():
-                if not code.isdigit() or int(code) < 400:
-                    continue
-                content = resp.get("content") or {}
-                schema = content.get("application/json", {}).get("schema", {})
-                if not content or schema in (
-                    {},
-                    {"$ref": "#/components/schemas/HTTPValidationError"},
-                ):
-                    resp["content"] = {"application/problem+json": {"schema": PROBLEM_REF}}
-            responses = op.setdefault("responses", {})
-            if "413" not in responses and op.get("requestBody"):
-                responses["413"] = {
-                    "description": "the body is over the size limit",
-                    "content": {"application/problem+json": {"schema": PROBLEM_REF}},
-                }
-            if "422" not in responses:
-                responses["422"] = {
-                    "description": "invalid parameters",
-                    "content": {"application/problem+json": {"schema": PROBLEM_REF}},
-                }
+            _operation(op)
     _security(doc, settings.auth_mode)
     app.openapi_schema = doc
     return doc
+
+
+def _operation(op: dict[str, Any]) -> None:
+    """One operation completed: no null parameter, problem+json on every error response, a
+    413 where it reads a body and a 422 everywhere."""
+    for param in op.get("parameters", []):
+        # an optional parameter is absent, never null: no query or header is "null"
+        alts = param.get("schema", {}).get("anyOf")
+        if alts and {"type": "null"} in alts and len(alts) == 2:
+            rest = dict(param["schema"])
+            rest.pop("anyOf")
+            param["schema"] = {**next(a for a in alts if a != {"type": "null"}), **rest}
+    for code, resp in op.get("responses", {}).items():
+        if not code.isdigit() or int(code) < 400:
+            continue
+        content = resp.get("content") or {}
+        schema = content.get("application/json", {}).get("schema", {})
+        if not content or schema in (
+            {},
+            {"$ref": "#/components/schemas/HTTPValidationError"},
+        ):
+            resp["content"] = {"application/problem+json": {"schema": PROBLEM_REF}}
+    responses = op.setdefault("responses", {})
+    if "413" not in responses and op.get("requestBody"):
+        responses["413"] = {
+            "description": "the body is over the size limit",
+            "content": {"application/problem+json": {"schema": PROBLEM_REF}},
+        }
+    if "422" not in responses:
+        responses["422"] = {
+            "description": "invalid parameters",
+            "content": {"application/problem+json": {"schema": PROBLEM_REF}},
+        }
 
 
 def offline_docs(app: FastAPI) -> None:

@@ -76,6 +76,20 @@ def allowed_methods(app: FastAPI, request: Request) -> list[str]:
 
 
 def install(app: FastAPI) -> None:
+    """Every error a request can meet, answered as a problem."""
+    _install_own(app)
+    _install_stores(app)
+
+    @app.exception_handler(Exception)
+    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("unhandled error")
+        return problem_response(500, "an unexpected error; it has been logged", request)
+
+
+def _install_own(app: FastAPI) -> None:
+    """Ours (``ProblemError``, an invalid scene) and the framework's (invalid parameters, an
+    HTTP error)."""
+
     @app.exception_handler(ProblemError)
     async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
         return problem_response(
@@ -108,6 +122,9 @@ def install(app: FastAPI) -> None:
             headers = {**(headers or {}), "Allow": ", ".join(allowed_methods(app, request))}
         return problem_response(exc.status_code, detail, request, headers=headers)
 
+
+def _install_stores(app: FastAPI) -> None:
+    """A store that is away: the job store (Redis), a result or asset store (a bucket)."""
     try:
         from redis.exceptions import ConnectionError as RedisDown
         from redis.exceptions import TimeoutError as RedisSlow
@@ -142,8 +159,3 @@ def install(app: FastAPI) -> None:
         app.add_exception_handler(ClientError, _store_away)
     except ImportError:  # s3fs (and botocore) only matter for a bucket
         pass
-
-    @app.exception_handler(Exception)
-    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
-        log.exception("unhandled error")
-        return problem_response(500, "an unexpected error; it has been logged", request)

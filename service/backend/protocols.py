@@ -1,8 +1,9 @@
-"""What both back-ends share: the job row, its events and the report of a cache hit, and the
-two interfaces a back-end implements: the job store (state and events) and the job
-queue (workers). The embedded back-end is SQLite + a local process pool (``store.JobStore``,
-``pool.EmbeddedPool``); the distributed one is Redis + Celery (``redis_store.RedisJobStore``,
-``celery_backend.CeleryQueue``). One conformance suite (tests/queue) runs against both."""
+"""The two interfaces a back-end implements: the job store (state and events, tenants,
+webhooks) and the job queue (workers), and the retry policy both apply (what they hold:
+``rows``). The embedded back-end is SQLite + a local process pool (``embedded.store.JobStore``,
+``embedded.pool.EmbeddedPool``); the distributed one is Redis + Celery
+(``distributed.store.RedisJobStore``, ``distributed.queue.CeleryQueue``). One conformance
+suite (tests/queue) runs against both."""
 
 from __future__ import annotations
 
@@ -11,12 +12,6 @@ from typing import Any, Protocol
 
 from schemas.jobs import JobStatus, Worker
 from service.backend.rows import Event, JobRow, KeyRow, TenantUsage
-
-
-class Notifier(Protocol):
-    def subscribe(self, job_id: str) -> Any: ...
-    def unsubscribe(self, job_id: str, event: Any) -> None: ...
-    async def wait(self, job_id: str, event: Any, timeout: float) -> None: ...
 
 
 class Store(Protocol):

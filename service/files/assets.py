@@ -11,7 +11,7 @@ from typing import IO
 
 from renderer.assets import AssetData
 from schemas.jobs import Asset
-from service.files import location as objects
+from service.files import location
 
 MESH_MEDIA = {
     "obj": "model/obj",
@@ -38,7 +38,7 @@ def sniff_image(data: bytes) -> str | None:
     return None
 
 
-class AssetStore(objects.Location):
+class AssetStore(location.Location):
     """Assets in a directory or a bucket (DESIGN §20): ``<id[:2]>/<id>`` holds the bytes and
     ``<id[:2]>/<id>.json`` the sidecar, written after the bytes — an asset exists once its
     sidecar does, so a half-written upload is never seen. Which tenant uploaded what is the

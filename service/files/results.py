@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import IO, Any
 
-from service.files import location as objects
+from service.files import location
 
 MANIFEST = "manifest.json"
 SWEEPS = "sweeps"  # the sweep records' folder (job ids are 16 characters: no job has this name)
@@ -43,7 +43,7 @@ def manifest_of(directory: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-class ResultStore(objects.Location):
+class ResultStore(location.Location):
     def _path(self, files: str, attempt: str = "", name: str | None = None) -> str:
         base = f"{self.root}/{files}/{attempt}" if attempt else f"{self.root}/{files}"
         return f"{base}/{name}" if name else base

@@ -12,7 +12,7 @@ from typing import Any
 
 from schemas import Limits
 from schemas.jobs import JobStatus
-from service.files import location as objects
+from service.files import location
 from service.files.assets import AssetStore
 from service.files.results import ResultStore
 
@@ -38,7 +38,7 @@ def _lookup(assets: AssetStore, asset_id: str) -> Any:
     except KeyError:
         raise
     except Exception as exc:
-        raise StoreError(objects.describe(exc)) from exc
+        raise StoreError(location.describe(exc)) from exc
 
 
 def run_attempt(
@@ -77,7 +77,7 @@ def run_attempt(
         try:
             attempt, manifest = results.publish(tmp, job_id)
         except Exception as exc:
-            raise StoreError(objects.describe(exc)) from exc
+            raise StoreError(location.describe(exc)) from exc
         report["attempt"] = attempt  # downloads read this attempt's prefix (DESIGN §20)
         report["files"] = {name: m["sha256"] for name, m in manifest.items()}
         # what the job stores: the stored-bytes quota counts it (DESIGN §18)

@@ -1,4 +1,5 @@
-"""Job rows as API resources."""
+"""Rows as API resources: a job (also the data of its webhook events and of a sweep's cells,
+hence here, below the routes), a key (``POST /v1/keys`` and ``texgen keys``)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ import re
 from renderer.pipeline import MASK
 from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
 from schemas.output import ANIMATIONS, FRAME_FORMATS, GLB
-from service.backend.rows import JobRow
+from schemas.tenants import KeyCreated, KeyInfo
+from service.backend.rows import JobRow, KeyRow
 
 
 def iso(ts: float | None) -> str | None:
@@ -78,4 +80,30 @@ def to_job(row: JobRow) -> Job:
         error=JobError.model_validate(row.error) if row.error else None,
         cached_from=row.cached_from,
         links=links,
+    )
+
+
+def key_info(row: KeyRow) -> KeyInfo:
+    return KeyInfo.model_validate(
+        {
+            "id": row.id,
+            "tenant": row.tenant,
+            "scopes": list(row.scopes),
+            "created_at": iso(row.created_at) or "",
+            "expires_at": iso(row.expires_at),
+            "revoked_at": iso(row.revoked_at),
+        }
+    )
+
+
+def key_created(row: KeyRow, key: str) -> KeyCreated:
+    """What ``POST /v1/keys`` and ``texgen keys create`` print: the key, this once."""
+    return KeyCreated.model_validate(
+        {
+            "id": row.id,
+            "key": key,
+            "tenant": row.tenant,
+            "scopes": list(row.scopes),
+            "expires_at": iso(row.expires_at),
+        }
     )

@@ -53,6 +53,50 @@ def _known_fault(fault: str | None) -> bool:
     return fault in FAULTS
 
 
+def _fields(
+    services: Services,
+    tenant: str,
+    scene: Scene,
+    *,
+    kind: str,
+    idem_key: str | None,
+    fault: str | None,
+) -> dict[str, Any]:
+    """The job store's fields of a new job of ``tenant``'s for ``scene``."""
+    text = canonical(scene)
+    return {
+        "kind": kind,
+        "scene": text,
+        "body_hash": hashlib.sha256(text.encode()).hexdigest(),
+        "result_key": result_key(
+            render_canonical(scene), services.settings.png_compression, tenant
+        ),
+        "frames_total": len(scene.times()),
+        "formats": list(scene.output.formats),
+        "texcoords": scene.output.texcoords,
+        "idem_key": None if idem_key is None else f"{tenant}:{idem_key}",
+        "fault": fault,
+        "tenant": tenant,
+        "labels": dict(scene.labels),
+    }
+
+
+def _over_quota(
+    services: Services, tenant: str, pixels: int, *, cache_key: str | None
+) -> ProblemError | None:
+    """Raise the quota ``tenant`` is over, unless a cache hit (of ``cache_key``, when the job
+    may be one) answers the job: then return it (None: within every quota)."""
+    try:
+        quotas.check_submit(services, tenant, pixels)
+    except ProblemError as exc:
+        # over a quota, only a cache hit goes on (it takes no work and no queue room): no
+        # job is made that a worker could claim before it is refused
+        if cache_key is None or not services.store.has_result(cache_key):
+            raise
+        return exc  # ... unless its source went in between: then refused after create
+    return None
+
+
 def submit(
     services: Services,
     tenant: str,
@@ -69,33 +113,12 @@ def submit(
     ``idem_key`` replay; idempotency keys are the tenant's own too)."""
     if services.closing or services.pool.draining:
         raise ProblemError(503, "the service is shutting down", headers={"Retry-After": "5"})
-    text = canonical(scene)
-    key = result_key(render_canonical(scene), services.settings.png_compression, tenant)
     fault = fault if services.settings.fault_injection and _known_fault(fault) else None
     use_cache = use_cache and services.settings.result_cache and fault is None
-    fields: dict[str, Any] = {
-        "kind": kind,
-        "scene": text,
-        "body_hash": hashlib.sha256(text.encode()).hexdigest(),
-        "result_key": key,
-        "frames_total": len(scene.times()),
-        "formats": list(scene.output.formats),
-        "texcoords": scene.output.texcoords,
-        "idem_key": None if idem_key is None else f"{tenant}:{idem_key}",
-        "fault": fault,
-        "tenant": tenant,
-        "labels": dict(scene.labels),
-    }
+    fields = _fields(services, tenant, scene, kind=kind, idem_key=idem_key, fault=fault)
+    key = fields["result_key"]
     pixels = quotas.work_pixels(scene)
-    quota: ProblemError | None = None
-    try:
-        quotas.check_submit(services, tenant, pixels)
-    except ProblemError as exc:
-        # over a quota, only a cache hit goes on (it takes no work and no queue room): no
-        # job is made that a worker could claim before it is refused
-        if not (use_cache and services.store.has_result(key)):
-            raise
-        quota = exc  # ... unless its source went in between: then refused after create
+    quota = _over_quota(services, tenant, pixels, cache_key=key if use_cache else None)
     full = services.store.queued() >= services.settings.queue_capacity
     try:
         row, created = services.store.create(use_cache=use_cache, **fields)

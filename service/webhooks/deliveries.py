@@ -1,9 +1,9 @@
-"""Webhooks (DESIGN §19), the parts both back-ends share: endpoint records and their secrets,
-the events a job's state changes make, the deliveries they fan out to, how a delivery is
-signed (Standard Webhooks 1.0, by the ``standardwebhooks`` package) and when it is retried.
+"""Webhook deliveries (DESIGN §19), the parts both back-ends share: the events a job's state
+changes make, the deliveries they fan out to, their bodies, when one is retried, and a
+delivery as the API shows it (endpoints: ``endpoints``; signatures: ``signing``).
 
-An endpoint and a delivery are plain dicts, stored as they are by ``webhook_sql`` (SQLite)
-and ``webhook_redis`` (Redis); the sender (``webhook_sender``) delivers them."""
+A delivery is a plain dict, stored as it is by ``backend.embedded.webhooks`` (SQLite) and
+``backend.distributed.webhooks`` (Redis); the sender (``sender``) delivers them."""
 
 from __future__ import annotations
 

@@ -49,11 +49,13 @@ def test_imports_run_one_way(package: str) -> None:
 
 
 def test_routes_never_import_routes() -> None:
+    routers = sorted((ROOT / "service" / "api" / "routes").glob("*.py"))
+    assert len(routers) > 5  # a glob that finds nothing would pass
     bad = []
-    for path in sorted((ROOT / "service" / "routes").glob("*.py")):
+    for path in routers:
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
-                "service.routes"
+            if isinstance(node, ast.ImportFrom) and (
+                (node.module or "").startswith("service.api.routes") or node.level
             ):
                 bad.append(f"{path.name}:{node.lineno} {node.module}")
     assert bad == []

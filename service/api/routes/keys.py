@@ -9,43 +9,16 @@ from fastapi import APIRouter, Query, Request, Response
 from fastapi import Path as PathParam
 from starlette.concurrency import run_in_threadpool
 
-from schemas.tenants import KEY_ID_PATTERN, TENANT_PATTERN, KeyCreate, KeyCreated, KeyInfo, KeyList
+from schemas.tenants import KEY_ID_PATTERN, TENANT_PATTERN, KeyCreate, KeyCreated, KeyList
 from service.api.auth import Admin, new_key
 from service.api.deps import Svc
 from service.api.http import read_model
 from service.api.openapi import json_body, problems
-from service.backend.rows import KeyRow
 from service.core.errors import ProblemError
-from service.jobs.presenters import iso
+from service.jobs.presenters import key_created, key_info
 
 router = APIRouter(prefix="/v1/keys", tags=["keys"])
 KeyId = Annotated[str, PathParam(pattern=KEY_ID_PATTERN, description="a key's id")]
-
-
-def key_info(row: KeyRow) -> KeyInfo:
-    return KeyInfo.model_validate(
-        {
-            "id": row.id,
-            "tenant": row.tenant,
-            "scopes": list(row.scopes),
-            "created_at": iso(row.created_at) or "",
-            "expires_at": iso(row.expires_at),
-            "revoked_at": iso(row.revoked_at),
-        }
-    )
-
-
-def key_created(row: KeyRow, key: str) -> KeyCreated:
-    """What ``POST /v1/keys`` and ``texgen keys create`` print: the key, this once."""
-    return KeyCreated.model_validate(
-        {
-            "id": row.id,
-            "key": key,
-            "tenant": row.tenant,
-            "scopes": list(row.scopes),
-            "expires_at": iso(row.expires_at),
-        }
-    )
 
 
 @router.post(

@@ -17,7 +17,6 @@ instead of looping. Delivery is at least once:
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import socket
@@ -31,18 +30,16 @@ from typing import Any
 from celery import Celery, signals
 from celery.exceptions import SoftTimeLimitExceeded
 
-from schemas.jobs import JobStatus, Worker
+from schemas.jobs import JobStatus
 from service.backend.distributed.store import RedisJobStore
 from service.backend.protocols import retry_or_fail
 from service.backend.rows import JobRow
 from service.core import logs
-from service.core.metrics import Metrics
 from service.core.settings import Settings
 from service.files.assets import AssetStore
 from service.files.results import ResultStore
 from service.files.stores import Stores
 from service.jobs.outcome import settle
-from service.jobs.retention import expire
 
 log = logging.getLogger("texgen.celery")
 QUEUE = "texgen"
@@ -90,20 +87,21 @@ def _concurrency() -> int:
     return int(os.environ.get("TEXGEN_WORKER_CONCURRENCY", "1"))
 
 
+def _stores() -> Stores:
+    """This process's result and asset stores, made on first use (each prefork child makes
+    its own: s3fs is not fork-safe)."""
+    stores = _state.get("stores")
+    if stores is None:
+        stores = _state["stores"] = Stores.of(_settings())
+    return stores
+
+
 def _results() -> ResultStore:
-    results = _state.get("results")
-    if results is None:
-        s = _settings()
-        results = _state["results"] = ResultStore(s.results_location, s.s3_endpoint_url)
-    return results
+    return _stores().results
 
 
 def _assets() -> AssetStore:
-    assets = _state.get("assets")
-    if assets is None:
-        s = _settings()
-        assets = _state["assets"] = AssetStore(s.assets_location, s.s3_endpoint_url)
-    return assets
+    return _stores().assets
 
 
 def _store() -> RedisJobStore:
@@ -127,19 +125,19 @@ def _child_start(**_: Any) -> None:
 
 def _heartbeat(store: RedisJobStore, job_id: str, stop: threading.Event) -> None:
     while not stop.wait(2.0):
-        store.r.hset(f"texgen:job:{job_id}", "heartbeat", repr(time.time()))
+        store.heartbeat(job_id)
 
 
 def _render_task(self: Any, job_id: str) -> str:
     """One delivery of a ticket. Each queued job sends one ticket, but a ticket runs the job
     fair share picks (DESIGN §18: the oldest queued job of the tenant with the fewest running
     jobs), not necessarily its own: the broker's order is first come, first served. A ticket
-    redelivered after its worker died finds the job it was running (``texgen:ticket:ID``) and
+    redelivered after its worker died finds the job it was running (``store.ticket_job``) and
     retries or fails that one, as before."""
     settings = _settings()
     store = _store()
     task_id = str(self.request.id or job_id)
-    ran = store.r.get(f"texgen:ticket:{task_id}")
+    ran = store.ticket_job(task_id)
     row = store.get(ran) if ran else None
     mine = store.field(row.id, "task") in (task_id, None, "") if row is not None else False
     if row is not None and row.status == JobStatus.running and mine:
@@ -168,7 +166,7 @@ def _claim(
     deadline = time.time() + settings.time_limit_s + 5.0
     claimed = store.claim(job_id, hostname, deadline, task=task_id, queued_only=queued_only)
     if claimed is not None:
-        store.r.set(f"texgen:ticket:{task_id}", job_id, ex=int(settings.visibility()) + 3600)
+        store.set_ticket_job(task_id, job_id, int(settings.visibility()) + 3600)
     return claimed
 
 
@@ -255,23 +253,24 @@ def _attempt(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRo
         )
     except SoftTimeLimitExceeded:
         reason = f"over the time limit of {settings.time_limit_s:g} s"
-        max_attempts = settings.max_attempts
-        if retry_or_fail(
-            store, job_id, claimed.attempts, max_attempts, kind="timeout", reason=reason
-        ):
-            return "failed"
-        send(task.app, store, job_id)
-        return "requeued"
+        return _retry(task, store, settings, claimed, kind="timeout", reason=reason)
     if outcome.status == JobStatus.queued:  # the store failed under the attempt (DESIGN §20)
         reason = (outcome.error or {}).get("message", "the store failed")
-        if retry_or_fail(
-            store, job_id, claimed.attempts, settings.max_attempts, kind="store", reason=reason
-        ):
-            return "failed"
-        send(task.app, store, job_id)
-        return "requeued"
+        return _retry(task, store, settings, claimed, kind="store", reason=reason)
     settle(store, _results(), job_id, outcome.status, report=outcome.report, error=outcome.error)
     return outcome.status.value
+
+
+def _retry(
+    task: Any, store: RedisJobStore, settings: Settings, claimed: JobRow, *, kind: str, reason: str
+) -> str:
+    """An attempt that did not finish: sent again while attempts remain, else failed."""
+    if retry_or_fail(
+        store, claimed.id, claimed.attempts, settings.max_attempts, kind=kind, reason=reason
+    ):
+        return "failed"
+    send(task.app, store, claimed.id)
+    return "requeued"
 
 
 def send(app: Celery, store: RedisJobStore, job_id: str) -> None:
@@ -285,19 +284,15 @@ def send_ticket(app: Celery) -> None:
     app.send_task("texgen.render", args=["*"], task_id=f"ticket.{uuid.uuid4().hex}", queue=QUEUE)
 
 
-UNREADY = "texgen:unready:"  # + worker name: why it takes no jobs yet (DESIGN §20)
-
-
 def wait_for_stores(settings: Settings, store: RedisJobStore, name: str) -> None:
     """Take no job before the result and asset stores answer: until then, say why in Redis
     (``/readyz`` lists it for every API process), and check again every 5 s."""
     stores = Stores.of(settings)
-    key = UNREADY + name
     while (wrong := stores.check()) is not None:
         logs.log(log, logging.ERROR, "worker not ready", error=wrong)
-        store.r.set(key, json.dumps({"pid": os.getpid(), "error": wrong}), ex=15)
+        store.set_unready(name, os.getpid(), wrong, 15)
         time.sleep(5.0)
-    store.r.delete(key)  # each prefork child makes stores of its own (s3fs is not fork-safe)
+    store.clear_unready(name)  # each prefork child makes stores of its own (s3fs is not fork-safe)
 
 
 def run_worker(
@@ -328,147 +323,3 @@ def run_worker(
         ]
     )
     return 0
-
-
-# --------------------------------------------------------------------------- the API side
-
-
-class CeleryQueue:
-    """The ``JobQueue`` of ``texgen serve --broker``: enqueue, cancel, reap, inspect."""
-
-    def __init__(
-        self, settings: Settings, store: RedisJobStore, metrics: Metrics, results: ResultStore
-    ) -> None:
-        self.settings = settings
-        self.store = store
-        self.metrics = metrics
-        self.results = results
-        self.app = make_app(settings)
-        self.draining = False
-        self.stopping = threading.Event()
-        self.threads: list[threading.Thread] = []
-        self.seen: list[Worker] = []
-        self.seen_at = 0.0
-
-    def start(self) -> None:
-        self.store.publish_defaults(self.settings.quota_running_jobs)
-        if n := self.store.backfill_tenants():
-            logs.log(log, logging.INFO, "jobs from before tenants made local's", jobs=n)
-        for target in (self._reap_loop, self._inspect_loop):
-            t = threading.Thread(target=target, daemon=True, name=target.__name__)
-            t.start()
-            self.threads.append(t)
-
-    def drain(self) -> None:
-        self.draining = True
-        self.stopping.set()
-        for t in self.threads:
-            t.join(timeout=5)
-        self.store.close()
-
-    def enqueue(self, job_id: str) -> None:
-        send(self.app, self.store, job_id)
-
-    def cancel(self, job_id: str) -> None:
-        """The flag is set (the task stops before its next frame); if it has not stopped
-        after the grace period, its child is killed by revoke(terminate=True)."""
-
-        def later() -> None:
-            if self.stopping.wait(self.settings.cancel_grace_s):
-                return
-            row = self.store.get(job_id)
-            if row is not None and row.status == JobStatus.running:
-                task = self.store.field(job_id, "task")  # the ticket that runs it
-                if task:
-                    self.app.control.revoke(task, terminate=True, signal="SIGKILL")
-                logs.log(
-                    log, logging.WARNING, "revoked a job that ignored its cancel", job_id=job_id
-                )
-
-        threading.Thread(target=later, daemon=True).start()
-
-    def ready(self) -> bool:
-        return any(w.state in ("idle", "busy") for w in self.seen)
-
-    def workers(self) -> list[Worker]:
-        """The workers Celery sees, and those that take no job yet, with the reason."""
-        unready: list[Worker] = []
-        for key in self.store.r.scan_iter(f"{UNREADY}*", count=100):
-            raw = self.store.r.get(key)
-            if raw:
-                info = json.loads(raw)
-                unready.append(
-                    Worker(
-                        index=len(self.seen) + len(unready),
-                        pid=info.get("pid"),
-                        state="starting",
-                        gl_renderer=key.removeprefix(UNREADY),
-                        job=None,
-                        restarts=0,
-                        error=info.get("error"),
-                    )
-                )
-        return [*self.seen, *unready]
-
-    def depth(self) -> int:
-        return self.store.queued()
-
-    def _inspect_loop(self) -> None:
-        while not self.stopping.is_set():
-            try:
-                insp = self.app.control.inspect(timeout=1.0)
-                stats = insp.stats() or {}
-                active = insp.active() or {}
-                seen = []
-                for i, (name, st) in enumerate(sorted(stats.items())):
-                    jobs = [t["args"][0] for t in active.get(name, []) if t.get("args")]
-                    pool = st.get("pool", {})
-                    seen.append(
-                        Worker(
-                            index=i,
-                            pid=int(st.get("pid", 0)) or None,
-                            state="busy" if jobs else "idle",
-                            gl_renderer=f"{name} (prefork × {pool.get('max-concurrency', '?')})",
-                            job=jobs[0] if jobs else None,
-                            restarts=0,
-                        )
-                    )
-                self.seen, self.seen_at = seen, time.monotonic()
-            except Exception as exc:  # the broker is away: no worker is known to be ready
-                self.seen = []
-                logs.log(log, logging.WARNING, "inspect failed", error=str(exc))
-            self.stopping.wait(2.0)
-
-    def _reap_loop(self) -> None:
-        while not self.stopping.wait(1.0):
-            try:
-                self.reap()
-            except Exception as exc:  # Redis restarting: try again next second
-                logs.log(log, logging.WARNING, "reaper skipped", error=str(exc))
-
-    def reap(self) -> None:
-        now = time.time()
-        for job_id in self.store.ids("running"):
-            beat = self.store.field(job_id, "heartbeat")
-            if beat and now - float(beat) > self.settings.lease_s:
-                row = self.store.get(job_id)
-                if row is None:
-                    continue
-                if row.cancel_requested:
-                    self.store.finish(job_id, JobStatus.cancelled)
-                elif self.store.requeue(job_id, "its worker stopped sending heartbeats"):
-                    send(self.app, self.store, job_id)
-        queued = self.store.ids("queued")
-        for job_id in queued:
-            sends = int(self.store.field(job_id, "sends") or 0)
-            created = float(self.store.field(job_id, "created_at") or now)
-            if sends == 0 and now - created > 5.0:
-                send(self.app, self.store, job_id)
-        # jobs wait but no ticket does (each was spent on a tenant then at its running quota,
-        # or a job ended where no ticket follows — cancelled, revoked, a quota raised): one
-        # spare ticket, so a free worker picks again; more are sent as jobs finish
-        if queued and not self.store.r.llen(QUEUE):
-            send_ticket(self.app)
-        if now - _state.get("cleaned", 0.0) > self.settings.cleanup_interval_s:
-            _state["cleaned"] = now
-            expire(self.store, self.results, self.settings.retention_s, self.settings.stale_s())

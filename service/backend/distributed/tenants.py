@@ -1,20 +1,30 @@
 """Tenants' records in Redis for the distributed back-end (DESIGN §18), the same interface
-as ``tenant_sql.TenantTables``: every API process reads the same keys, quotas and audit.
+as ``embedded.tenants.TenantTables``: every API process reads the same keys, quotas and audit.
 
 - a key: hash ``texgen:key:ID`` (+ sorted set ``texgen:keys`` by creation time);
 - a quota override: hash ``texgen:quota:TENANT`` (read by the fair-share script too);
 - the audit: stream ``texgen:audit`` (every tenant's) and ``texgen:audit:TENANT``;
 - assets a tenant uploaded: hash ``texgen:assets:TENANT`` (asset id → the asset as it
   described it), and who has an asset's bytes: set ``texgen:asset-owners:ID``;
-- work asked for: sorted set ``texgen:work:TENANT`` by time (member ``time:nonce:pixels``)."""
+- work asked for: sorted set ``texgen:work:TENANT`` by time (member ``time:nonce:pixels``);
+- the tenant's jobs: sorted set ``texgen:tjobs:TENANT`` by creation time (``schema``)."""
 
 from __future__ import annotations
 
 import json
 import secrets
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from service.backend.rows import QUOTA_COLUMNS, KeyRow, audit_position
+from service.backend.distributed.schema import rkey
+from service.backend.rows import (
+    QUOTA_COLUMNS,
+    JobRow,
+    KeyRow,
+    TenantUsage,
+    audit_position,
+    job_page,
+    parse_job_cursor,
+)
 
 AUDIT_MAX = 1_000_000  # entries kept per stream (approximately: XADD MAXLEN ~)
 
@@ -25,6 +35,10 @@ def _opt(v: str | None) -> float | None:
 
 class RedisTenants:
     r: Any
+
+    if TYPE_CHECKING:
+
+        def get(self, job_id: str) -> JobRow | None: ...
 
     # ------------------------------------------------------------------ keys
 
@@ -138,3 +152,50 @@ class RedisTenants:
     def work_since(self, tenant: str, since: float) -> list[tuple[float, int]]:
         items = self.r.zrangebyscore(f"texgen:work:{tenant}", since, "+inf", withscores=True)
         return [(float(score), int(member.rsplit(":", 1)[1])) for member, score in items]
+
+    # ------------------------------------------------------------------ tenants' jobs
+
+    def tenant_jobs(
+        self,
+        tenant: str,
+        *,
+        status: str | None,
+        label: tuple[str, str] | None,
+        limit: int,
+        cursor: str | None,
+    ) -> tuple[list[JobRow], str | None]:
+        """As ``JobStore.tenant_jobs``: newest first from the tenant's sorted set, filtered
+        here (a page may read several batches)."""
+        hi: Any = "+inf"
+        after_id = None
+        if cursor:
+            hi, after_id = parse_job_cursor(cursor)
+        out: list[JobRow] = []
+        offset = 0
+        while len(out) <= limit:
+            ids = self.r.zrevrangebyscore(
+                rkey("tjobs", tenant), hi, "-inf", start=offset, num=256, withscores=True
+            )
+            if not ids:
+                break
+            offset += len(ids)
+            for job_id, score in ids:
+                if after_id is not None and score == hi and job_id >= after_id:
+                    continue
+                row = self.get(job_id)
+                if row is None or (status is not None and row.status.value != status):
+                    continue
+                if label is not None and row.labels.get(label[0]) != label[1]:
+                    continue
+                out.append(row)
+                if len(out) > limit:
+                    break
+        return job_page(out, limit)
+
+    def tenant_usage(self, tenant: str) -> TenantUsage:
+        pipe = self.r.pipeline()
+        pipe.scard(rkey("trunning", tenant))
+        pipe.zcard(rkey("tqueued", tenant))
+        pipe.get(rkey("tbytes", tenant))
+        running, queued, stored = pipe.execute()
+        return TenantUsage(int(running), int(queued), int(stored or 0))

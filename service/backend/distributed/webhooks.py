@@ -1,7 +1,7 @@
 """Webhook endpoints and deliveries in Redis for the distributed back-end (DESIGN §19), the
-same interface as ``webhook_sql.WebhookTables``: every API process sees the same endpoints,
+same interface as ``embedded.webhooks.WebhookTables``: every API process sees the same endpoints,
 and the deliveries a job's state change makes are written in that change's MULTI/EXEC
-(``redis_store._change``), by whichever process — API or worker — made it.
+(``store.RedisJobStore._change``), by whichever process — API or worker — made it.
 
 - an endpoint: string ``texgen:wh:ID`` (its record, JSON; secrets too), and sorted set
   ``texgen:twh:TENANT`` of the tenant's endpoints by creation time;
