@@ -1,1 +1,2 @@
-"""The HTTP service: FastAPI app, job store, embedded worker pool, client."""
+"""The HTTP service, one axis per level (DESIGN §23): ``app`` composes ``api`` (FastAPI),
+``backend`` (embedded | distributed), ``webhooks``, ``jobs``, ``files`` and ``core``."""

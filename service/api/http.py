@@ -1,5 +1,5 @@
-"""HTTP helpers the routes share: reading a scene from a request, file responses, OpenAPI
-fragments (examples, problems, binary alternatives)."""
+"""HTTP helpers the routes share: reading a body or a scene from a request, the job-id path
+parameter, the cache query, file responses (the OpenAPI fragments: ``openapi``)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
-"""What the routes do with jobs, written once for both back-ends (DESIGN §11): submit a
-validated scene (its canonical JSON stored, its result key looked up), settle an attempt's
-outcome, delete a job and the files no other job shares (``retention`` expires old ones)."""
+"""Submitting a job, written once for both back-ends (DESIGN §11): a validated scene stored
+as canonical JSON, its result key looked up (a cache hit), its quotas and the queue's room
+checked, then queued (what ends a job: ``outcome``; ``retention`` expires old ones)."""
 
 from __future__ import annotations
 

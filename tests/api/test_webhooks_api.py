@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from service.api.routes.webhooks import MAX_ENDPOINTS
+from service.webhooks.endpoints import MAX_ENDPOINTS
 from tests.api.server import Server
 
 pytestmark = pytest.mark.gl
