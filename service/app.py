@@ -7,11 +7,12 @@ from __future__ import annotations
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from fastapi import FastAPI
 
-from service.api import openapi, playground, problems
+from service.api import openapi, problems
 from service.api.audit import Audit
 from service.api.middleware import BodyLimit, RequestLog
 from service.api.routes import (
@@ -84,6 +85,22 @@ def build_services(settings: Settings) -> Services:
     return Services(settings, store, files.assets, pool, metrics, files.results, rate)
 
 
+PLAYGROUND = Path(__file__).with_name("api") / "playground"
+
+
+def playground(app: FastAPI) -> None:
+    """``GET /``: the playground (DESIGN §16), static files in the package
+    (``service/api/playground/``) that talk to the API alone: no CDN, no build step."""
+    from fastapi.responses import FileResponse
+    from fastapi.staticfiles import StaticFiles
+
+    app.mount("/playground", StaticFiles(directory=PLAYGROUND), name="playground")
+
+    @app.get("/", include_in_schema=False)
+    def index() -> FileResponse:
+        return FileResponse(PLAYGROUND / "index.html", media_type="text/html")
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
 
@@ -139,5 +156,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestLog, on_done=count)
     app.openapi = lambda: openapi.document(app, settings)  # type: ignore[method-assign]
     openapi.offline_docs(app)
-    playground.mount(app)
+    playground(app)
     return app

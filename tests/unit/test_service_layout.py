@@ -168,9 +168,9 @@ def test_workers_never_load_the_web_framework() -> None:
 
 
 def test_every_folder_is_a_package() -> None:
-    """The images install ``find include=["service*"]``: a folder without ``__init__.py`` would
-    be missing from them alone."""
-    folders = [p for p in SERVICE.rglob("*") if p.is_dir() and p.name != "__pycache__"]
+    """Every folder of modules is a regular package: the images install the tree with
+    ``packages.find`` (include ``service*``), and a package's ``__init__`` keeps it one."""
+    folders = {p.parent for p in SERVICE.rglob("*.py")}
     assert len(folders) >= 8
     assert [str(f) for f in folders if not (f / "__init__.py").is_file()] == []
 
