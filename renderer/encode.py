@@ -131,7 +131,7 @@ def oiio_deassociation() -> NDArray[np.uint8]:
     unit = np.arange(256, dtype=f32) * (f32(1) / f32(255))
     alpha = np.where(unit > 0, unit, f32(1))[:, None]  # row 0 is replaced below
     quotient = np.clip(unit[None, :] / alpha, f32(0), f32(1))
-    table = np.rint(quotient * f32(255)).astype(np.uint8)
+    table: NDArray[np.uint8] = np.rint(quotient * f32(255)).astype(np.uint8)
     table[0] = np.arange(256, dtype=np.uint8)
     return table
 

@@ -273,7 +273,7 @@ def convert(
             fy = (np.arange(r0, r1)[:, None] + offsets[None, :]).reshape(-1)
             fx = (np.arange(w)[:, None] + offsets[None, :]).reshape(-1)
             gy, gx = np.meshgrid(fy, fx, indexing="ij")
-            d = texel_dirs(dst, shape, gx, gy, f)
+            d = texel_dirs(dst, shape, np.asarray(gx, np.float64), np.asarray(gy, np.float64), f)
             c = sample_layout(src, pixels, d.reshape(-1, 3))
             c = c.reshape(r1 - r0, k, w, k, -1).mean(axis=(1, 3))
             out[f, r0:r1] = c

@@ -189,6 +189,7 @@ def _draw(
             program_cache_hits=programs.hits - hits0,
             visibility_passes=job.visibility_passes,
             frames_reshaded=job.frames_reshaded,
+            coherence_fallback=job.coherence_fallback,
         )
         return frames, gl, qa_mask, accuracy, baked
     finally:

@@ -34,6 +34,7 @@ class GLFacts:
     program_cache_hits: int
     visibility_passes: int = 0  # frame coherence (DESIGN §21): visibility buffers rasterised
     frames_reshaded: int = 0  # and frames shaded from one
+    coherence_fallback: str | None = None  # why the re-shade gave way to the forward path
 
 
 def build(
@@ -61,6 +62,7 @@ def build(
             "frames_reused": requested - rendered,
             "visibility_passes": gl.visibility_passes,
             "frames_reshaded": gl.frames_reshaded,
+            "coherence_fallback": gl.coherence_fallback,
             "msaa_samples": gl.msaa_samples,
             "quality": scene.knobs().model_dump(),
             "nonfinite_pixels": frames.nonfinite,

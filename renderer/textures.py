@@ -65,12 +65,16 @@ class Texture:
 
 def srgb_to_linear(c: NDArray[np.floating]) -> NDArray[np.floating]:
     c = np.clip(c, 0.0, 1.0)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    out: NDArray[np.floating] = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return out
 
 
 def linear_to_srgb(c: NDArray[np.floating]) -> NDArray[np.floating]:
     c = np.clip(c, 0.0, 1.0)
-    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+    out: NDArray[np.floating] = np.where(
+        c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1 / 2.4) - 0.055
+    )
+    return out
 
 
 def srgb_levels_to_linear(c: F64, steps: int) -> F64:

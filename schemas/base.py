@@ -33,7 +33,11 @@ Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
 Vec4 = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
 Mat3 = tuple[Vec3, Vec3, Vec3]
 Mat4 = tuple[Vec4, Vec4, Vec4, Vec4]
-Color = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
+# A colour channel (linear light, HDR allowed) within what a half-float texture or EXR holds:
+# a base colour of 1e61 would be infinite in every float32 frame (DESIGN §24)
+HALF_MAX = 65504.0
+Channel = Annotated[float, Field(ge=-HALF_MAX, le=HALF_MAX, allow_inf_nan=False)]
+Color = tuple[Channel, Channel, Channel, Channel]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 # Frustum ranges: wide, but inside what tests/stability proves finite (a 5e-324° field of
 # view or a 1e-320 aspect would overflow the projection matrix); stated in the schema.

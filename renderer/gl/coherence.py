@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from renderer.gl.programs import CORNER_WIDTH, ProgramCache, Signature, utility_program
 from renderer.gl.targets import Targets
-from renderer.gl.uniforms import write_uniform
+from renderer.gl.uniforms import declares, write_uniform
 
 LIST_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
 BARY_UNIT = 17  # of the first entries' barycentrics
@@ -125,7 +125,7 @@ class Coherence:
     @staticmethod
     def reads_mvp(program: moderngl.Program) -> bool:
         """Whether a pass reads the MVP: where it computes barycentrics (the "rest" pass)."""
-        return isinstance(program.get("u_mvp", None), moderngl.Uniform)
+        return declares(program, "u_mvp")
 
     def upload(self, indices: NDArray[Any], attributes: dict[str, NDArray[Any]]) -> int:
         """The mesh per triangle corner, one texture per attribute the re-shade reads
@@ -146,9 +146,7 @@ class Coherence:
             uniform = f"u_corner_{name}"
             # positions are uploaded for the classify pass; the corner pass reads them only
             # where a layer does
-            if name != "position" or isinstance(
-                self.corner_program.get(uniform, None), moderngl.Uniform
-            ):
+            if name != "position" or declares(self.corner_program, uniform):
                 write_uniform(self.corner_program, uniform, CORNER_UNIT + unit)
             if self.rest is not None and name == "position":  # its barycentrics
                 write_uniform(self.rest, uniform, CORNER_UNIT + unit)

@@ -7,6 +7,7 @@ transform-feedback capture are in ``renderer.gl.probes``.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -21,10 +22,10 @@ from renderer.env import Env
 from renderer.gl import coherence, probes, raw
 from renderer.gl.coherence import Coherence
 from renderer.gl.context import idle_framebuffer
-from renderer.gl.programs import ProgramCache, Signature
+from renderer.gl.programs import ProgramCache, ShaderCompileError, Signature
 from renderer.gl.raw import set_wrap
 from renderer.gl.targets import Targets
-from renderer.gl.uniforms import MissingUniformError, write_uniform, write_uniforms
+from renderer.gl.uniforms import MissingUniformError, declares, write_uniform, write_uniforms
 from renderer.textures import Texture
 from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
@@ -32,6 +33,11 @@ from schemas.scene import Scene
 
 T = TypeVar("T")
 Color = tuple[float, float, float, float]
+log = logging.getLogger(__name__)
+# what the re-shade may raise where the forward path would not (a driver that cannot compile
+# or link its programs, a GL error, a uniform no program's source declares): the job falls
+# back to the forward path (DESIGN §24) and its report says why
+RESHADE_ERRORS = (moderngl.Error, ShaderCompileError, MissingUniformError)
 
 FILTERS = {
     "nearest": (moderngl.NEAREST, moderngl.NEAREST),
@@ -89,6 +95,8 @@ class JobGL:
         self.textures: dict[str, Any] = {}  # moderngl.Texture or TextureCube
         self.qa_fbo: moderngl.Framebuffer | None = None
         self.coherence: Coherence | None = None
+        self.coherence_fallback: str | None = None  # why the re-shade gave way to forward
+        self._reshade_counts = (0, 0)  # visibility passes, frames re-shaded before it did
         self.depth_units: dict[int, int] = {}  # layer → texture unit of its depth map
         self.depth_views = {  # the depth passes the layers ask for, by layer
             i: view
@@ -115,7 +123,10 @@ class JobGL:
             big = (self.size[0] * knobs.supersample, self.size[1] * knobs.supersample)
             samples_used = self.targets.samples_used if not bake else 0
             if coherent and not bake and coherence.supported(ctx, self.sig, big, samples_used):
-                self._coherence()
+                try:
+                    self._coherence()
+                except RESHADE_ERRORS as exc:
+                    self._fall_back(exc)
         except BaseException:
             self.release()
             raise
@@ -155,17 +166,31 @@ class JobGL:
         for program in co.shading:
             self.write_static(program, self.frame.base_color, mvp=co.reads_mvp(program))
 
+    def _fall_back(self, exc: Exception) -> None:
+        """The re-shade failed where the forward path would not: draw forward from now on
+        (DESIGN §24), keeping what it did; its objects stay the job's until ``release``."""
+        co = self.coherence
+        if co is not None:
+            self._reshade_counts = (co.visibility_passes, co.frames_reshaded)
+        self.coherence = None
+        first = (str(exc).splitlines() or [""])[0]
+        self.coherence_fallback = f"{type(exc).__name__}: {first}"[:300]
+        _ = self.ctx.error  # read (and so cleared) here: the forward frames are checked alone
+        log.warning("frame coherence fell back to the forward path: %s", self.coherence_fallback)
+
     @property
     def reshading(self) -> bool:
         return self.coherence is not None
 
     @property
     def visibility_passes(self) -> int:
-        return self.coherence.visibility_passes if self.coherence is not None else 0
+        done = self.coherence.visibility_passes if self.coherence is not None else 0
+        return self._reshade_counts[0] + done
 
     @property
     def frames_reshaded(self) -> int:
-        return self.coherence.frames_reshaded if self.coherence is not None else 0
+        done = self.coherence.frames_reshaded if self.coherence is not None else 0
+        return self._reshade_counts[1] + done
 
     @property
     def samples_used(self) -> int:
@@ -298,13 +323,13 @@ class JobGL:
     def write_texgen_split(self, programs: Sequence[moderngl.Program], t: float) -> None:
         """Each layer's texgen uniforms at ``t`` into the programs that hold them (the
         re-shade splits a layer's GLSL between its corner pass and its shading passes): each
-        into every one that has it, and none that no program has."""
+        into every one whose source declares it; one that none declares is an error."""
         for i, layer in enumerate(self.layers):
             for name, value in effect_of(layer).uniforms(layer, self.env, t).items():
                 full = f"u_{name}{i}"
-                holders = [p for p in programs if isinstance(p.get(full, None), moderngl.Uniform)]
+                holders = [p for p in programs if declares(p, full)]
                 if not holders:
-                    raise MissingUniformError(f"no re-shade program has the uniform {full!r}")
+                    raise MissingUniformError(f"no re-shade program declares {full!r}")
                 for program in holders:
                     write_uniform(program, full, value)
 
@@ -314,9 +339,12 @@ class JobGL:
         """Frame ``t`` into ``fbo`` (forward), or into the frame target: re-shaded where the
         job is coherent, else forward."""
         if fbo is None and self.coherence is not None:
-            self.write_texgen_split(self.coherence.programs, t)
-            self.coherence.draw(self.env.mvp)
-            return
+            try:
+                self.write_texgen_split(self.coherence.programs, t)
+                self.coherence.draw(self.env.mvp)
+                return
+            except RESHADE_ERRORS as exc:
+                self._fall_back(exc)
         self.write_texgen(self.program, t)
         target = fbo or self.targets.fbo
         target.use()

@@ -19,6 +19,7 @@ import moderngl
 from renderer.constants import EPS_M, EPS_N2_GLSL, EPS_Q, EPS_RIM
 from renderer.effects.base import Varying
 from renderer.effects.registry import attributes_read, effect_of
+from renderer.gl.uniforms import declared_uniforms
 from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
 
@@ -205,9 +206,10 @@ def utility_program(
     program = cache.utilities.get(key)
     if program is None:
         env = _env()
-        program = ctx.program(
-            vertex_shader=env.get_template(f"{vertex or name}.vert.glsl").render(values),
-            fragment_shader=env.get_template(f"{name}.frag.glsl").render(values),
+        program = link(
+            ctx,
+            env.get_template(f"{vertex or name}.vert.glsl").render(values),
+            env.get_template(f"{name}.frag.glsl").render(values),
         )
         cache.utilities[key] = program
     return program
@@ -219,6 +221,23 @@ def numbered(source: str) -> str:
 
 class ShaderCompileError(RuntimeError):
     pass
+
+
+def link(
+    ctx: moderngl.Context, vert: str, frag: str | None = None, varyings: Sequence[str] = ()
+) -> moderngl.Program:
+    """The one place a program is built: compiled and linked, with the uniform names its
+    source declares recorded on it (``program.extra``), which ``renderer.gl.uniforms``
+    consults to tell an inactive uniform (skipped) from an undeclared one (an error)."""
+    try:
+        program = ctx.program(vertex_shader=vert, fragment_shader=frag, varyings=tuple(varyings))
+    except moderngl.Error as exc:
+        listing = f"\n--- vertex ---\n{numbered(vert)}"
+        if frag is not None:
+            listing += f"\n--- fragment ---\n{numbered(frag)}"
+        raise ShaderCompileError(f"{exc}{listing}") from None
+    program.extra = declared_uniforms(vert, *([frag] if frag is not None else []))
+    return program
 
 
 class ProgramCache:
@@ -238,17 +257,10 @@ class ProgramCache:
             self.hits += 1
             return program
         vert, frag = assemble(sig)
-        try:
-            if capture:
-                program = self.ctx.program(
-                    vertex_shader=vert, varyings=tuple(name for name, _ in sig.varyings())
-                )
-            else:
-                program = self.ctx.program(vertex_shader=vert, fragment_shader=frag)
-        except moderngl.Error as exc:
-            raise ShaderCompileError(
-                f"{exc}\n--- vertex ---\n{numbered(vert)}\n--- fragment ---\n{numbered(frag)}"
-            ) from None
+        if capture:
+            program = link(self.ctx, vert, varyings=[name for name, _ in sig.varyings()])
+        else:
+            program = link(self.ctx, vert, frag)
         self.compiled += 1
         self._programs[key] = program
         return program

@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from renderer.env import Env
 from renderer.gl.programs import utility_program
+from renderer.gl.uniforms import write_uniform
 
 
 def triangle_ids(ctx: moderngl.Context, env: Env, width: int, height: int) -> NDArray[np.int64]:
@@ -28,10 +29,7 @@ def triangle_ids(ctx: moderngl.Context, env: Env, width: int, height: int) -> ND
         objects += [ids, depth]
         fbo = ctx.framebuffer([ids], depth)
         objects.append(fbo)
-        m = np.ascontiguousarray(env.mvp.T, dtype=np.float32)
-        uniform = program["u_mvp"]
-        assert isinstance(uniform, moderngl.Uniform)
-        uniform.write(m.tobytes())
+        write_uniform(program, "u_mvp", env.mvp)
         fbo.use()
         ctx.enable(moderngl.DEPTH_TEST)
         fbo.clear(color=(0, 0, 0, 0), depth=1.0)

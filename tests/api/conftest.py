@@ -56,6 +56,18 @@ def scene(**over: object) -> dict[str, object]:
     return doc
 
 
+def static_scene(**over: object) -> dict[str, object]:
+    """A multi-layer static view (DESIGN §24): an animated matrix layer under a sphere map,
+    the pair that once failed on the default path; the camera holds, so the service's
+    default ``frame_coherence: auto`` re-shades every frame."""
+    layers = [
+        {"effect": "matrix", "texture": "grid", "scroll_per_s": [0.25, 0]},
+        {"effect": "sphere_map", "texture": "grid", "mode": "normal", "combine": "add",
+         "strength": 0.5},
+    ]  # fmt: skip
+    return scene(**{"mesh": {"builtin": "sphere", "subdivisions": 3}, "layers": layers, **over})
+
+
 def png_bytes() -> bytes:
     """A small PNG (8×8, one colour): an image asset to upload."""
     from PIL import Image

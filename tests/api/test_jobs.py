@@ -11,7 +11,7 @@ import pytest
 
 from renderer.render import texcoords_only
 from schemas import parse_scene
-from tests.api.conftest import scene
+from tests.api.conftest import scene, static_scene
 from tests.api.server import Server, wait_for, wait_terminal
 
 pytestmark = pytest.mark.gl
@@ -378,3 +378,15 @@ def test_the_drivers_anisotropic_filter_is_refused_by_default(server: Server) ->
         assert sweep.json()["errors"][0]["pointer"] == "/scene/quality/software_anisotropy"
         ok = c.post("/v1/jobs", json=scene(quality={"software_anisotropy": "isotropic"}))
         assert ok.status_code in (201, 202), ok.text
+
+
+def test_a_multi_layer_static_scene_renders_on_the_default_path(server: Server) -> None:
+    """DESIGN §24: the two-layer static view that once failed (an animated matrix layer under
+    a sphere map) succeeds through the service on the default ``frame_coherence: auto``,
+    every frame re-shaded, nothing given up to the forward path."""
+    with server.client() as c:
+        job = wait_terminal(c, post(c, static_scene()).json()["id"])
+        assert job["status"] == "succeeded", job
+        assert job["work"]["frames_reshaded"] == 2 and job["work"]["visibility_passes"] == 1
+        assert job["work"]["coherence_fallback"] is None
+        assert [q["effect"] for q in job["qa"]] == ["matrix", "sphere_map"]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.api.conftest import scene
+from tests.api.conftest import scene, static_scene
 from tests.api.server import alive, wait_for, wait_terminal
 from tests.queue.conftest import need_redis
 from tests.queue.deploy import CeleryDeployment
@@ -54,7 +54,7 @@ def test_duplicate_run_after_the_visibility_timeout_is_harmless(tmp_path: Path) 
     ).start()
     try:
         with d.client() as c:
-            doc = scene(frames={"count": 6, "fps": 8})
+            doc = static_scene(frames={"count": 6, "fps": 8})
             clean = wait_terminal(c, submit(c, doc))
             job_id = submit(c, doc, SLOW)
             wait_for(lambda: frames_done(c, job_id) >= 1)
@@ -65,6 +65,7 @@ def test_duplicate_run_after_the_visibility_timeout_is_harmless(tmp_path: Path) 
             job = wait_terminal(c, job_id, timeout=90)
             os.killpg(frozen.proc.pid, signal.SIGCONT)
             assert job["status"] == "succeeded" and job["attempts"] == 2
+            assert job["work"]["frames_reshaded"] == 6  # the default path, two layers
             time.sleep(3)  # the thawed first run finishes or fails against a terminal job
             again = c.get(f"/v1/jobs/{job_id}").json()
             assert again["status"] == "succeeded" and again["finished_at"] == job["finished_at"]

@@ -17,7 +17,7 @@ import httpx
 import numpy as np
 import pytest
 
-from tests.api.conftest import scene
+from tests.api.conftest import scene, static_scene
 from tests.api.server import Server, alive, wait_for, wait_terminal
 
 pytestmark = pytest.mark.gl
@@ -55,7 +55,7 @@ def test_sigkill_worker_mid_job_retries_with_identical_coordinates(tmp_path: Pat
     srv = Server(tmp_path, workers=2, fault_injection=1, result_cache=0).start()
     try:
         with srv.client() as c:
-            doc = scene(frames={"count": 8, "fps": 8})
+            doc = static_scene(frames={"count": 8, "fps": 8})
             clean = submit(c, doc)
             victim = submit(c, doc, SLOW)
             pid = worker_of(c, victim)
@@ -64,6 +64,8 @@ def test_sigkill_worker_mid_job_retries_with_identical_coordinates(tmp_path: Pat
             job = wait_terminal(c, victim)
             assert job["status"] == "succeeded", job
             assert job["attempts"] == 2
+            assert job["work"]["frames_reshaded"] == 8  # the default path, two layers
+            assert job["work"]["coherence_fallback"] is None
             assert wait_terminal(c, clean)["status"] == "succeeded"
             assert npz(c, victim) == npz(c, clean)  # byte-identical coordinates
             workers = c.get("/readyz").json()["workers"]

@@ -128,6 +128,7 @@ def agree(doc: dict[str, Any], tmp_path: Path, n: int = 2) -> list[float]:
     on = render(doc, tmp_path / "auto", "auto")
     off = render(doc, tmp_path / "off", "off")
     assert (on["work"]["visibility_passes"], on["work"]["frames_reshaded"]) == (1, n)
+    assert on["work"]["coherence_fallback"] is None  # re-shaded throughout, not given up
     assert (off["work"]["visibility_passes"], off["work"]["frames_reshaded"]) == (0, 0)
     assert on["layers"] == off["layers"]
     mask_on = np.asarray(Image.open(tmp_path / "auto" / "mask.png"))
@@ -331,3 +332,50 @@ def test_hard_meshes(case: str, msaa: int, tmp_path: Path) -> None:
     doc["camera"] = {"eye": [at + 0.2, at - 0.3, at + 2.2], "target": [at, at, at]}
     for k, db in enumerate(agree(doc, tmp_path)):
         assert db >= PSNR_MIN, f"frame {k}: {db:.1f} dB"
+
+
+# -- the forward path takes over (DESIGN §24) -------------------------------------------------
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("where", ["setup", "second_frame"])
+def test_a_reshade_failure_falls_back_to_forward(
+    where: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A re-shade the GL cannot do (a program that does not link, a GL error while drawing)
+    is no failed job: the forward path draws the rest, and the report says why."""
+    import moderngl
+
+    from renderer.gl import coherence
+    from renderer.gl.programs import ShaderCompileError
+
+    doc = scene_doc(EFFECTS["sphere_map_normal"], msaa=4)
+    off = render(doc, tmp_path / "off", "off")
+    if where == "setup":
+
+        def refuse(*args: Any, **kwargs: Any) -> None:
+            raise ShaderCompileError("0:1(1): error: no such thing\nsecond line")
+
+        monkeypatch.setattr(coherence.Coherence, "__init__", refuse)
+    else:
+        real = coherence.Coherence.draw
+
+        def fail_later(self: coherence.Coherence, mvp: Any) -> None:
+            if self.frames_reshaded:
+                raise moderngl.Error("glDrawArrays: GL_OUT_OF_MEMORY")
+            real(self, mvp)
+
+        monkeypatch.setattr(coherence.Coherence, "draw", fail_later)
+    on = render(doc, tmp_path / "auto", "auto")
+    work = on["work"]
+    if where == "setup":
+        assert work["coherence_fallback"] == "ShaderCompileError: 0:1(1): error: no such thing"
+        assert (work["visibility_passes"], work["frames_reshaded"]) == (0, 0)
+        for g, w in zip(frames(tmp_path / "auto", 2), frames(tmp_path / "off", 2), strict=True):
+            assert np.array_equal(g, w)  # forward throughout: the same draws
+    else:
+        assert work["coherence_fallback"] == "Error: glDrawArrays: GL_OUT_OF_MEMORY"
+        assert (work["visibility_passes"], work["frames_reshaded"]) == (1, 1)
+        for g, w in zip(frames(tmp_path / "auto", 2), frames(tmp_path / "off", 2), strict=True):
+            assert psnr(g, w) >= PSNR_MIN
+    assert on["layers"] == off["layers"]

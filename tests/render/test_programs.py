@@ -1,17 +1,19 @@
 """Program assembly: varyings declared once and generated into both stages and the capture;
-a uniform a program lacks is an error, not a silent skip."""
+a uniform the program's source does not declare is an error, not a silent skip, and one the
+compiler made inactive is skipped (DESIGN §10, §24)."""
 
 from __future__ import annotations
 
 import re
 from typing import Any
 
+import moderngl
 import numpy as np
 import pytest
 
 from renderer.effects.registry import EFFECTS
-from renderer.gl.programs import Signature, assemble
-from renderer.gl.uniforms import MissingUniformError, write_uniform
+from renderer.gl.programs import Signature, assemble, link, program_cache
+from renderer.gl.uniforms import MissingUniformError, declared_uniforms, write_uniform
 from schemas import parse_scene
 from schemas.quality import QualityKnobs
 from tests.helpers import gl_job
@@ -86,3 +88,85 @@ def test_capture_writes_only_texgen_uniforms() -> None:
         out = job.capture(0.25)
     assert set(out) == {"v_st0", "v_stq1", "v_face1", "v_st2", "v_valid2"}
     assert all(np.isfinite(a).all() for a in out.values())
+
+
+def test_declared_uniforms_reads_every_form() -> None:
+    source = """
+    #version 420
+    uniform float u_a;  // uniform float u_commented;
+    /* uniform vec2 u_block_commented; */
+    layout(rgba32f) uniform writeonly image2D u_image;
+    uniform highp vec3 u_b, u_c[4],
+        u_d;
+    uniform mat4 u_e[2] ;
+    uniform int u_f = 3;
+    void main() { float uniform_ish = 1.0; }
+    """
+    assert declared_uniforms(source) == {"u_a", "u_image", "u_b", "u_c", "u_d", "u_e", "u_f"}
+
+
+def signatures() -> list[Signature]:
+    """A program signature for every effect variant the agreement tests draw, alone and in
+    every ordered pair, with each texgen stage."""
+    from tests.render.test_coherence_combos import VARIANTS
+
+    names = sorted(VARIANTS)
+    sigs = []
+    for a in names:
+        for b in [None, *names]:
+            layers = [VARIANTS[a]] + ([VARIANTS[b]] if b else [])
+            textures = {lay["texture"]: {"builtin": "checker", "size": 8} for lay in layers}
+            d = {**doc([{**lay} for lay in layers]), "textures": textures}
+            for lay in d["layers"]:
+                if lay.get("mapping") == "cube":
+                    lay["mapping"] = "equirect"  # a cube needs faces; its GLSL is the same room
+            scene = parse_scene(d)
+            stage = "fragment" if len(sigs) % 2 else "vertex"
+            sigs.append(Signature.of(list(scene.layers), QualityKnobs(texgen_stage=stage)))  # type: ignore[arg-type]
+    return sigs
+
+
+@pytest.mark.gl
+def test_every_active_uniform_is_declared_in_the_source() -> None:
+    """The declarations read from a program's source hold every uniform the driver reports
+    active — for the forward and every re-shade program of each variant and pair (so the
+    parser sees every form the templates write)."""
+    from renderer.gl.context import get_context
+
+    programs = program_cache(get_context())
+    for sig in signatures():
+        for variant in (
+            sig,
+            sig.reshading(4),
+            sig.reshading(4, "rest"),
+            sig.reshading(1, "corners"),
+        ):
+            program = programs.get(variant)
+            active = {name for name in program if isinstance(program[name], moderngl.Uniform)}
+            assert active <= program.extra, (variant, active - program.extra)
+
+
+@pytest.mark.gl
+def test_an_inactive_uniform_is_skipped_an_undeclared_one_refused() -> None:
+    from renderer.gl.context import get_context
+
+    ctx = get_context()
+    vert = "#version 330\nin vec2 in_p;\nvoid main() { gl_Position = vec4(in_p, 0.0, 1.0); }"
+    frag = (
+        "#version 330\nuniform float u_used;\nuniform vec4 u_unused;\nout vec4 colour;\n"
+        "void main() { colour = vec4(u_used); }"
+    )
+    program = link(ctx, vert, frag)
+    try:
+        assert program.get("u_unused", None) is None  # the compiler removed it
+        write_uniform(program, "u_unused", np.ones(4))  # declared: skipped
+        write_uniform(program, "u_used", 0.5)
+        assert program["u_used"].value == 0.5  # type: ignore[union-attr]
+        with pytest.raises(MissingUniformError, match="u_usde"):
+            write_uniform(program, "u_usde", 0.5)
+        bare = ctx.program(vertex_shader=vert, fragment_shader=frag)
+        with pytest.raises(TypeError, match="link"):
+            write_uniform(bare, "u_unused", np.ones(4))
+        bare.release()
+    finally:
+        program.release()

@@ -214,3 +214,18 @@ def test_meshes_1e7_from_the_origin(offset: float, yaw: float) -> None:
     assert (q > 0).all()
     st_ = want[:, :2] / q[:, None]
     assert ((st_ > -0.5) & (st_ < 1.5)).all()  # the grid is in view of the projector
+
+
+@GPU
+@given(
+    scale=st.floats(1e6, 3e38),
+    source=st.sampled_from(["uv", "position_object", "normal_eye"]),
+    filt=st.sampled_from(["nearest", "linear", "trilinear"]),
+)
+@example(scale=8.1e37, source="uv", filt="linear")  # found by tests/render/test_valid_scenes
+def test_texture_coordinates_up_to_float32s_largest(scale: float, source: str, filt: str) -> None:
+    """A matrix layer may scale its coordinates up to float32's largest value: past 2^24,
+    where float32 holds no fraction, they saturate (``COORD_MAX``) — times the texture's
+    size in the sampler they would be infinite, and llvmpipe samples NaN there."""
+    layer = {"effect": "matrix", "texture": "t", "source": source, "scale": [scale, 1.0]}
+    frame_is_finite(base(grid(4, 1.0), {**layer, "filter": filt}))

@@ -116,11 +116,15 @@ def _bounded(schema: Any, bound: float) -> None:
             _bounded(value, bound)
 
 
-def scenes_from_schema(bound: float | None = None) -> st.SearchStrategy[Any]:
-    """Scenes drawn from the JSON Schema, with textures the layers can name (a cross
-    reference the schema cannot state), so most draws are valid; numbers within ±``bound``
-    where it is given."""
-    schema = scene_json_schema(SMALL)
+def scenes_from_schema(
+    bound: float | None = None,
+    limits: Limits = SMALL,
+    layers: tuple[str, ...] = ("MatrixLayer", "ProjectorLayer", "SphereMapLayer"),
+) -> st.SearchStrategy[Any]:
+    """Scenes drawn from the JSON Schema (of ``limits``), with textures the ``layers`` can
+    name (a cross reference the schema cannot state), so most draws are valid; numbers within
+    ±``bound`` where it is given."""
+    schema = scene_json_schema(limits)
     if bound is not None:
         _bounded(schema, bound)
     schema["properties"]["textures"] = {
@@ -129,7 +133,7 @@ def scenes_from_schema(bound: float | None = None) -> st.SearchStrategy[Any]:
         "required": ["t"],
         "additionalProperties": False,
     }
-    for name in ("MatrixLayer", "ProjectorLayer", "SphereMapLayer"):
+    for name in layers:
         schema["$defs"][name]["properties"]["texture"] = {"const": "t"}
     return from_schema(schema)
 

@@ -6,7 +6,7 @@ memory-bound; spinning OpenBLAS threads on busy cores cost 2–3×)."""
 
 from __future__ import annotations
 
-import hashlib
+import math
 from typing import Any
 
 import numpy as np
@@ -92,22 +92,81 @@ def test_one_blas_thread_gives_the_same_coordinates(monkeypatch: pytest.MonkeyPa
         assert np.array_equal(a.coords, b.coords) and np.array_equal(a.valid, b.valid)
 
 
-# the digest of the builtin meshes and of unit_normals on random vectors as the code before
-# the fast paths (at de4f7bf) wrote them: the bytes of every mesh, hence every result key
-BUILTIN_DIGEST = "40ffd82fee2e281c4fe196383667079010cd2fb28d4b1a4dbd4a991c7f339a9f"
+# The code before the fast paths (at 9417b3d^), kept here as the reference: the fast paths
+# must write its bytes — the bytes of every mesh, hence every result key. Compared live, on
+# this machine's numpy: a recorded digest held only where the machine's SIMD trigonometry
+# matched the one that recorded it (an AVX2 machine's sin/cos differ from an AVX-512 one's).
+
+
+def _old_unit_normals(normals: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    out: np.ndarray = np.where(length > 0, normals / np.where(length > 0, length, 1.0), 0.0)
+    return out
+
+
+def _old_grid(nu: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
+    u, v = np.meshgrid(np.linspace(0, 1, nu + 1), np.linspace(0, 1, nv + 1))
+    uv = np.stack([u.ravel(), v.ravel()], axis=1)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv))
+    a = (j * (nu + 1) + i).ravel()
+    b, c, d = a + 1, a + nu + 1, a + nu + 2
+    tris = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
+    return uv, tris
+
+
+def _old_rot(axis: int, deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    c, s = round(math.cos(a)), round(math.sin(a))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    m = np.eye(3)
+    m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+    return m
+
+
+def _old_builtin(kind: str, s: int) -> tuple[np.ndarray, ...]:
+    """(positions, normals, uvs, indices) as the old builtin_mesh wrote them."""
+    if kind in ("sphere", "torus"):
+        uv, tris = _old_grid(8 * s, 4 * s)
+        phi = 2 * math.pi * uv[:, 0]
+        if kind == "sphere":
+            theta = math.pi * uv[:, 1]
+            n = np.stack(
+                [np.sin(theta) * np.sin(phi), -np.cos(theta), np.sin(theta) * np.cos(phi)], 1
+            )
+            pos = n.copy()
+        else:
+            theta = 2 * math.pi * uv[:, 1] - math.pi
+            ring = np.stack([np.sin(phi), np.zeros_like(phi), np.cos(phi)], 1)
+            n = ring * -np.cos(theta)[:, None] + np.array([0, 1.0, 0]) * -np.sin(theta)[:, None]
+            pos = ring * 1.0 + 0.35 * n
+        return pos, _old_unit_normals(n), uv, tris
+    uv, tris = _old_grid(s, s)
+    flat = np.concatenate([uv * 2 - 1, np.zeros((len(uv), 1))], 1)
+    if kind == "plane":
+        return flat, np.tile([0.0, 0.0, 1.0], (len(uv), 1)), uv, tris
+    rots = [
+        np.eye(3), _old_rot(1, 90), _old_rot(1, 180), _old_rot(1, 270), _old_rot(0, -90),
+        _old_rot(0, 90),
+    ]  # fmt: skip
+    return (
+        np.concatenate([(flat + np.array([0, 0, 1.0])) @ r.T for r in rots]),
+        np.concatenate([np.tile(r @ [0, 0, 1.0], (len(uv), 1)) for r in rots]),
+        np.concatenate([uv] * 6),
+        np.concatenate([tris + k * len(uv) for k in range(6)]).astype(np.int32),
+    )
 
 
 def test_builtin_meshes_keep_their_bytes() -> None:
-    h = hashlib.sha256()
     for kind in ("sphere", "torus", "plane", "cube"):
         for s in (1, 2, 7, 40):
             m = builtin_mesh(BuiltinMesh(builtin=kind, subdivisions=s))
-            for a in (m.positions, m.normals, m.uvs, m.indices):
+            got = (m.positions, m.normals, m.uvs, m.indices)
+            for name, a, b in zip("pnui", got, _old_builtin(kind, s), strict=True):
                 assert a is not None
-                h.update(str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
+                assert a.dtype == b.dtype and a.shape == b.shape, (kind, s, name)
+                assert a.tobytes() == b.tobytes(), (kind, s, name)
     rng = np.random.default_rng(3)
     v = rng.normal(size=(5000, 3)) * 10.0 ** rng.uniform(-150, 150, size=(5000, 1))
     v[::7] = 0.0
     with np.errstate(all="ignore"):
-        h.update(unit_normals(v).tobytes())
-    assert h.hexdigest() == BUILTIN_DIGEST
+        assert unit_normals(v).tobytes() == _old_unit_normals(v).tobytes()

@@ -5,5 +5,5 @@ void texgen{{ i }}(vec3 src, out vec2 st) {
 {% if o.normal %}
     src = safe_normalize(src);
 {% endif %}
-    st = (u_coord_matrix{{ i }} * vec4(src, 1.0)).xy;
+    st = clamp((u_coord_matrix{{ i }} * vec4(src, 1.0)).xy, -COORD_MAX, COORD_MAX);
 }
