@@ -122,8 +122,8 @@ def falloff(distance: F64, mode: str, reach: float) -> F64:
     if mode == "linear":
         return np.asarray(np.clip(1.0 - distance / reach, 0.0, 1.0))
     if mode == "inverse_square":
-        d2 = np.maximum(distance * distance, reach * reach)
-        return np.asarray(reach * reach / d2)
+        k = reach / np.maximum(distance, reach)  # in [0, 1]: squares of 1e150 overflow
+        return np.asarray(k * k)
     return np.ones(len(distance))
 
 

@@ -171,7 +171,10 @@ def reduce_translation(a: F64, period: float) -> F64:
     by a whole period samples the same texels, so a huge scroll offset costs no precision.
     """
     out = a.copy()
-    out[:2, 2] = np.mod(out[:2, 2], period)
+    reduced = np.mod(out[:2, 2], period)
+    # a tiny negative offset rounds to the period itself (np.mod(-1e-17, 1.0) == 1.0): the
+    # same texels as 0, and the range stays [0, period)
+    out[:2, 2] = np.where(reduced >= period, 0.0, reduced)
     return out
 
 

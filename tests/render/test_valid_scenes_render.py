@@ -2,8 +2,8 @@
 Schema (small sizes: ``RENDER``), each that passes validation and loads rendered on both
 paths — ``frame_coherence: auto`` (the default) and ``off``. Neither raises, neither draws a
 non-finite pixel or leaves a GL error, the re-shade never falls back, and both write the
-same files, masks and coordinates; the same count of non-finite pixels, which the encoder
-counts and zeroes (frustums of 1e-230 still give a few on llvmpipe, on both paths alike).
+same files, masks and coordinates, and no non-finite pixel (the encoder would count and zero
+them).
 Derandomised: CI draws the same scenes every run."""
 
 from __future__ import annotations
@@ -139,8 +139,7 @@ def render_both(scene: Scene, out: Path) -> dict[str, Any] | None:
     if isinstance(off, list):
         assert on == off  # refused alike
         return None
-    # the encoder counts (and zeroes) non-finite pixels: the re-shade adds none
-    assert on["work"]["nonfinite_pixels"] == off["work"]["nonfinite_pixels"]
+    assert on["work"]["nonfinite_pixels"] == off["work"]["nonfinite_pixels"] == 0
     assert sorted(on["files"]) == sorted(off["files"])
     assert on["layers"] == off["layers"]
     if (out / "off" / "texcoords.npz").exists():

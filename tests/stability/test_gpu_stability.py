@@ -229,3 +229,16 @@ def test_texture_coordinates_up_to_float32s_largest(scale: float, source: str, f
     size in the sampler they would be infinite, and llvmpipe samples NaN there."""
     layer = {"effect": "matrix", "texture": "t", "source": source, "scale": [scale, 1.0]}
     frame_is_finite(base(grid(4, 1.0), {**layer, "filter": filt}))
+
+
+@GPU
+@given(reach=st.floats(1e3, 1e150), mode=st.sampled_from(["inverse_square", "linear"]))
+@example(reach=4.3e148, mode="inverse_square")  # found by tests/render/test_valid_scenes
+def test_falloff_ranges_up_to_the_schemas_largest(reach: float, mode: str) -> None:
+    """A falloff range may be 1e150 (``Depth``): its square is infinite in float32 past 1.8e19,
+    and inf / inf would be a NaN pixel; the factor is a ratio in [0, 1] first."""
+    layer = {
+        "effect": "projector", "texture": "t", "eye": [0.3, -0.2, 3.0], "target": [0, 0, 0],
+        "fov_y_deg": 60, "falloff": {"mode": mode, "range": reach},
+    }  # fmt: skip
+    frame_is_finite({**base(grid(4, 1.0), layer), "quality": {"msaa": 4}})

@@ -169,6 +169,7 @@ def test_normal_matrix_up_to_condition_1e12(
 @SETTINGS
 @given(t=st.floats(0.0, 1e7), speed=st.floats(-10.0, 10.0))
 @example(t=1e7, speed=0.1)
+@example(t=5e-324, speed=-2.0)  # -1e-323 mod 1 rounds to 1.0 (found by Hypothesis)
 def test_scroll_times_up_to_1e7_seconds(t: float, speed: float) -> None:
     """The uv matrix's translation is reduced modulo the period in float64, so after 1e7 s
     it is in [0, 1) and a frame step of 1/60 s moves it by speed/60 (mod 1) to within a few

@@ -71,8 +71,10 @@ vec4 sample{{ i }}(
 {% if o.falloff == "linear" %}
     c.rgb *= clamp(1.0 - dist / u_falloff_range{{ i }}, 0.0, 1.0);
 {% elif o.falloff == "inverse_square" %}
-    float r2 = u_falloff_range{{ i }} * u_falloff_range{{ i }};
-    c.rgb *= r2 / max(dist * dist, r2);
+    // (range / d)², 1 within range — as a ratio in [0, 1] first: range² overflows float32
+    // past 1.8e19 (the schema allows 1e150), and inf / inf is NaN
+    float k = u_falloff_range{{ i }} / max(dist, u_falloff_range{{ i }});
+    c.rgb *= k * k;
 {% endif %}
     return c;
 }
