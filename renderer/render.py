@@ -17,16 +17,17 @@ from renderer.bake import Bakes, bake_layers
 from renderer.inputs import Inputs, check_export, load_inputs
 from renderer.pipeline import MASK, FramePipeline, Frames, Progress, RenderCancelledError, Timings
 from schemas import DEFAULT_LIMITS, Limits, Scene
-from schemas.output import GLB
+from schemas.output import GLB, SCENE_FORMATS, USD_FORMATS
 
 __all__ = ["RenderCancelledError", "render_scene", "texcoords_only"]
 
 
 def draws_frames(scene: Scene) -> bool:
     """Whether a job draws its frames: some output holds pixels (a frame or an animation
-    format), or the accuracy report compares them. A scene that asks only for scene.glb and
-    the coordinates draws none (frame 0's QA mask is still drawn for the report)."""
-    return any(f != GLB for f in scene.output.formats) or scene.report.accuracy
+    format), or the accuracy report compares them. A scene that asks only for the scene
+    (scene.glb, scene.usdz) and the coordinates draws none (frame 0's QA mask is still drawn
+    for the report)."""
+    return any(f not in SCENE_FORMATS for f in scene.output.formats) or scene.report.accuracy
 
 
 def write_texcoords(scene: Scene, inputs: Inputs, path: Path) -> list[export.LayerCoords]:
@@ -86,7 +87,7 @@ def render_scene(
     check_export(scene, len(inputs.mesh.positions), limits)
     times = scene.times()
     unique = times if scene.animated() else times[:1]
-    if not draws_frames(scene):  # only scene.glb (and the coordinates): no frame is drawn
+    if not draws_frames(scene):  # only the scene (and the coordinates): no frame is drawn
         unique = []
     frames, gl, qa_mask, accuracy, baked = _draw(
         scene, inputs, unique, out_dir, timings, progress, cancelled, png_compression,
@@ -105,6 +106,13 @@ def render_scene(
             bakes = baked.images if baked is not None else None
             export.write_glb(out_dir / export.GLB_FILE, scene, inputs, coords, bakes)
             frames.files.append(export.GLB_FILE)
+    for fmt in USD_FORMATS:
+        if fmt in scene.output.formats:
+            with timings.phase(fmt):
+                bakes = baked.images if baked is not None else None
+                name = export.USD_FILES[fmt]
+                export.write_usd(out_dir / name, scene, inputs, coords, bakes)
+                frames.files.append(name)
     timings.ms["total"] = (time.perf_counter() - t_start) * 1e3
     layers = report.layer_qa(coords, qa_mask)
     doc = report.build(scene, inputs, gl, frames, len(unique), timings, layers, accuracy)
@@ -173,7 +181,7 @@ def _draw(
         baked = None
         if out.bake:
             with timings.phase("bake"):
-                keep = GLB in out.formats
+                keep = any(f in SCENE_FORMATS for f in out.formats)
                 baked = bake_layers(
                     scene, inputs.env, out_dir, ctx, programs, keep=keep,
                     png_compression=png_compression,

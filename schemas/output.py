@@ -63,12 +63,14 @@ def bake_name(layer: int, fmt: str) -> str:
 class Output(Strict):
     width: Annotated[int, Field(ge=1), AtMost("output_side")] = 256
     height: Annotated[int, Field(ge=1), AtMost("output_side")] = 256
-    formats: list[Literal["png", "exr", "webp", "gif", "glb"]] = Field(
+    formats: list[Literal["png", "exr", "webp", "gif", "glb", "usdz", "usda"]] = Field(
         default_factory=lambda: ["png"],  # type: ignore[arg-type]
         description="png, exr: a file per frame; webp (lossless), gif (256 colours): every"
         " frame in one animated file, frames.webp / frames.gif, at ``fps``; glb: scene.glb,"
         " the mesh with its layers as glTF carries them, the camera and the projectors"
-        " (DESIGN §15)",
+        " (DESIGN §15); usdz: scene.usdz, the same as USD carries it (UsdTransform2d, primvars,"
+        " cameras, a DomeLight; DESIGN §26); usda: scene.usda, as text, its textures in"
+        " textures/ beside it (for reading: a job keeps no folder, use usdz there)",
     )
     fps: Positive | None = Field(
         None, description="an animation's frame rate; default: frames.fps, else 24"
@@ -110,11 +112,17 @@ FRAME_FORMATS = ("png", "exr")
 GLB = "glb"
 """The format of scene.glb: not pixels but the scene (``renderer/export/glb/``)."""
 
+USD_FORMATS = ("usdz", "usda")
+"""The formats of scene.usdz / scene.usda: the scene as USD (``renderer/export/usd/``)."""
+
+SCENE_FORMATS = (GLB, *USD_FORMATS)
+"""Formats that hold the scene, not pixels: a job asking only for these draws no frame."""
+
 
 def frame_bytes_per_pixel(output: Output, fmt: str) -> int:
     """Uncompressed bytes per pixel of one RGBA frame (or bake texel) in ``fmt`` (0: not a
     frame format)."""
-    if fmt == GLB:
+    if fmt in SCENE_FORMATS:
         return 0
     if fmt in ANIMATIONS:
         return 4

@@ -111,7 +111,9 @@ class GltfCarrier:
     as KHR_texture_transform (+ KHR_animation_pointer). ``kind`` ``"attribute"``: coordinates
     glTF cannot sample, ``uv`` (n, C) written as the application-specific attribute
     ``_TEXGEN_<attribute>_<i>``. ``note``: why, where the layer travels otherwise than its
-    effect's natural way. ``node``: a node of its own (a projector's pose and frustum)."""
+    effect's natural way. ``node``: a node of its own (a projector's pose and frustum).
+    ``dome``: for an equirect environment, its turn about +Y in degrees (``rotate_y_deg``):
+    a viewer can show its texture as a latlong dome (USD's DomeLight, DESIGN §26)."""
 
     kind: Literal["uv", "attribute"]
     uv: F64 | None = None
@@ -119,6 +121,7 @@ class GltfCarrier:
     attribute: str = ""
     note: str | None = None
     node: GltfNode | None = None
+    dome: float | None = None
 
 
 class Effect(ABC, Generic[L, O]):

@@ -171,7 +171,8 @@ class EnvironmentEffect(Effect[EnvironmentLayer, EnvironmentOptions]):
         note = f"the direction into the {layer.mapping} map per vertex; core glTF cannot look it up"
         if layer.mapping == "cube":
             note += "; the cube map's image is a 6n × n strip of +X, −X, +Y, −Y, +Z, −Z"
-        return GltfCarrier("attribute", uv=coords[:, :3], attribute="DIR", note=note)
+        dome = layer.rotate_y_deg if layer.mapping == "equirect" else None
+        return GltfCarrier("attribute", uv=coords[:, :3], attribute="DIR", note=note, dome=dome)
 
 
 def _face_chains(texture: Texture, mapping: str) -> list[F64]:

@@ -6,9 +6,7 @@ translation, rotation and scale."""
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -19,7 +17,8 @@ from renderer.effects.base import GltfCarrier
 from renderer.effects.registry import effect_of
 from renderer.export.glb.accessors import Document, f32
 from renderer.export.gltf_math import FLIP, decompose
-from renderer.textures import Texture, linear_to_srgb
+from renderer.export.images import png
+from renderer.textures import Texture
 from renderer.transforms import trs_of
 from schemas.layers import LayerBase
 
@@ -69,22 +68,6 @@ def node_trs(node: gl.Node, m: F64, pointer: str, what: str) -> bool:
     if np.abs(s - 1.0).max() > 1e-12:  # a rigid pose stays without scale (not 0.9999…)
         node.scale = [float(v) for v in s]
     return True
-
-
-def png(tex: Texture) -> tuple[bytes, bool]:
-    """The texture as an sRGB 8-bit PNG, top row first (glTF's image orientation), and
-    whether any texel is not opaque. A cube map is one 6n × n strip of its faces in GL's
-    order (+X, −X, +Y, −Y, +Z, −Z), each face's first row at the top."""
-    from renderer.encode import write_png_oiio
-
-    px = np.concatenate(list(tex.pixels), axis=1) if tex.cube else tex.pixels[::-1]
-    rgb = np.rint(linear_to_srgb(px[..., :3]) * 255.0)
-    alpha = np.rint(np.clip(px[..., 3:], 0.0, 1.0) * 255.0)
-    pixels = np.ascontiguousarray(np.concatenate([rgb, alpha], axis=-1), dtype=np.uint8)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "texture.png"
-        write_png_oiio(path, pixels, 6)
-        return path.read_bytes(), bool(pixels[..., 3].min() < 255)
 
 
 @dataclass(frozen=True)
