@@ -80,6 +80,9 @@ class JobLinks(BaseModel):
     report: str | None = None
     mask: str | None = Field(None, description="mask.png, when the scene asked for report.mask")
     scene: str | None = Field(None, description="scene.glb, when output.formats asks for glb")
+    usd: str | None = Field(
+        None, description="scene.usdz, when output.formats asks for usdz (DESIGN §26)"
+    )
     bakes: list[str] = Field(
         default_factory=list, description="bake_layer{i}.png|exr, one per output.bake entry"
     )

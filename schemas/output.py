@@ -112,7 +112,10 @@ FRAME_FORMATS = ("png", "exr")
 GLB = "glb"
 """The format of scene.glb: not pixels but the scene (``renderer/export/glb/``)."""
 
-USD_FORMATS = ("usdz", "usda")
+USDZ = "usdz"
+"""The format of scene.usdz, the one a job serves (``GET /v1/jobs/{id}/scene.usdz``)."""
+
+USD_FORMATS = (USDZ, "usda")
 """The formats of scene.usdz / scene.usda: the scene as USD (``renderer/export/usd/``)."""
 
 SCENE_FORMATS = (GLB, *USD_FORMATS)

@@ -216,6 +216,7 @@ def _download(client: Any, links: dict[str, Any], out: Path) -> None:
         *links.get("animations", []),
         *links.get("bakes", []),
         links.get("scene"),
+        links.get("usd"),
         links.get("mask"),
         links["texcoords"],
         links["report"],

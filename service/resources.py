@@ -7,7 +7,7 @@ import re
 
 from renderer.pipeline import MASK
 from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
-from schemas.output import ANIMATIONS, FRAME_FORMATS, GLB
+from schemas.output import ANIMATIONS, FRAME_FORMATS, GLB, USDZ
 from service.backend import JobRow
 
 
@@ -61,6 +61,7 @@ def to_job(row: JobRow) -> Job:
         report=f"{base}/report.json" if done else None,
         mask=f"{base}/mask.png" if done and has_mask(row) else None,
         scene=f"{base}/scene.glb" if done and GLB in row.formats else None,
+        usd=f"{base}/scene.usdz" if done and USDZ in row.formats else None,
         bakes=bake_links(row) if done else [],
     )
     return Job(

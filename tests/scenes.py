@@ -24,7 +24,7 @@ BASE: dict[str, Any] = {
     "output": {
         "width": 32,
         "height": 32,
-        "formats": ["png", "exr", "webp", "gif", "glb"],
+        "formats": ["png", "exr", "webp", "gif", "glb", "usdz"],
         "fps": 12,
         "png_bits": 8,
         "exr_type": "half",

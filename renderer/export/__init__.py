@@ -48,7 +48,7 @@ def write_usd(
     coords: list[LayerCoords],
     bakes: dict[int, NDArray[np.float32]] | None = None,
 ) -> list[str]:
-    """``renderer.export.usd.write_usd``, imported on first use: pxr (usd-core, ≈ 0.2 s)
+    """``renderer.export.usd.write_usd``, imported on first use: pxr (usd-core, ≈ 0.35 s)
     loads only in a job that writes a usdz or usda."""
     from renderer.export.usd import write_usd as write
 

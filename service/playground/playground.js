@@ -536,7 +536,7 @@ async function showReport(location, generation) {
 
 async function makeFiles() {
   const scene = structuredClone(state.scene);
-  scene.output = { ...(scene.output || {}), formats: ["png", "exr", "glb"], texcoords: "npz" };
+  scene.output = { ...(scene.output || {}), formats: ["png", "exr", "glb", "usdz"], texcoords: "npz" };
   status("making files…");
   let job = await apiJson("/v1/jobs", {
     method: "POST",
@@ -557,6 +557,7 @@ async function makeFiles() {
     ["EXR", job.links.frames.find((u) => u.endsWith(".exr"))],
     ["npz", job.links.texcoords],
     ["glb", job.links.scene],
+    ["usdz", job.links.usd],
     ["report", job.links.report],
   ];
   const box = $("downloads");

@@ -12,10 +12,10 @@ from fastapi.responses import FileResponse
 from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
-from renderer.export import GLB_FILE
+from renderer.export import GLB_FILE, USDZ_FILE
 from renderer.pipeline import MASK, animation_name, frame_name
 from schemas.jobs import Job, JobStatus
-from schemas.output import GLB, bake_name
+from schemas.output import GLB, USDZ, bake_name
 from schemas.tenants import JobPage
 from service import jobs
 from service.auth import Principal, Reader, Writer
@@ -39,6 +39,7 @@ router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 JobId = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$", description="a job's id")]
 TERMINAL_EVENTS = ("succeeded", "failed", "cancelled")
 GLB_MEDIA = "model/gltf-binary"
+USDZ_MEDIA = "model/vnd.usdz+zip"  # IANA's registration for USDZ
 
 
 def _job_links() -> dict[str, Any]:
@@ -401,6 +402,23 @@ def scene_glb(job_id: JobId, services: Svc, who: Reader, request: Request) -> Re
     if GLB not in row.formats:
         raise ProblemError(409, f"job {job_id} was not asked for glb (output.formats)")
     return file_response(request, services, row, GLB_FILE, GLB_MEDIA, GLB_FILE)
+
+
+@router.get(
+    "/{job_id}/scene.usdz",
+    response_class=FileResponse,
+    summary="The scene as USD (a usdz package), when output.formats asks for usdz: the mesh in"
+    " the export's vertex order with primvars:st, each layer as USD carries it"
+    " (UsdTransform2d with time samples, baked st_i, texgen_strq_i, texgen_dir_i), the camera,"
+    " the projectors, an equirect environment as a DomeLight (DESIGN §26)",
+    operation_id="scene_usdz",
+    responses=downloaded(binary(USDZ_MEDIA)),
+)
+def scene_usdz(job_id: JobId, services: Svc, who: Reader, request: Request) -> Response:
+    row = succeeded_row(services, who, job_id)
+    if USDZ not in row.formats:
+        raise ProblemError(409, f"job {job_id} was not asked for usdz (output.formats)")
+    return file_response(request, services, row, USDZ_FILE, USDZ_MEDIA, USDZ_FILE)
 
 
 LayerNo = Annotated[int, PathParam(ge=0, le=1_000_000, description="the layer baked")]

@@ -302,6 +302,39 @@ def test_scene_glb_is_linked_and_served(server: Server) -> None:
         assert r.status_code == 409 and "output.formats" in r.json()["detail"]
 
 
+def test_scene_usdz_is_linked_and_served(server: Server, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """output.formats usdz: scene.usdz linked from the job, served as model/vnd.usdz+zip with
+    its sha256 as ETag (If-None-Match: 304); the bytes open as a stage that validates clean;
+    a job that did not ask answers 409."""
+    import hashlib
+
+    from pxr import Usd
+
+    from tests.usd.read import validate
+
+    doc = scene(frames={"times": [0.0, 0.5]})
+    doc["layers"] = [{"effect": "matrix", "texture": "grid", "scroll_per_s": [0.5, 0.0]}]
+    doc["output"] = {"width": 32, "height": 32, "formats": ["usdz"], "texcoords": "none"}
+    with server.client() as c:
+        job = wait_terminal(c, post(c, doc).json()["id"])
+        assert job["status"] == "succeeded", job
+        assert job["links"]["frames"] == [] and job["links"]["scene"] is None
+        r = c.get(job["links"]["usd"])
+        assert r.status_code == 200 and r.headers["content-type"] == "model/vnd.usdz+zip"
+        assert r.headers["etag"] == f'"{hashlib.sha256(r.content).hexdigest()}"'
+        again = c.get(job["links"]["usd"], headers={"If-None-Match": r.headers["etag"]})
+        assert again.status_code == 304
+        path = tmp_path / "downloaded.usdz"
+        path.write_bytes(r.content)
+        stage = Usd.Stage.Open(str(path))
+        assert validate(stage) == []
+        assert stage.GetTimeCodesPerSecond() == 24 and stage.GetEndTimeCode() == 12
+        plain = wait_terminal(c, post(c, scene(frames={"times": [0.0]})).json()["id"])
+        assert plain["links"]["usd"] is None
+        r = c.get(f"/v1/jobs/{plain['id']}/scene.usdz")
+        assert r.status_code == 409 and "usdz" in r.json()["detail"]
+
+
 def test_environment_job_with_cube_faces_and_a_conversion(server: Server, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """A cube map from six image textures and one converted from the grid render through the
     service; its export splits into directions and map coordinates as the CLI's does. A cube

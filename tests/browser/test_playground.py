@@ -152,6 +152,7 @@ def test_download_links_answer_with_their_media_types(page: Any, playground_serv
         "exr": "image/x-exr",
         "npz": "application/x-npz",
         "glb": "model/gltf-binary",
+        "usdz": "model/vnd.usdz+zip",
         "report": "application/json",
     }
     assert set(hrefs) == set(want)

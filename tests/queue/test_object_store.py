@@ -59,7 +59,7 @@ def bucket_settings(server: S3Server, bucket: str = "texgen") -> dict[str, Any]:
 def every_output(asset: str) -> dict[str, Any]:
     return scene(
         textures={"grid": {"asset": asset}},
-        output={"width": 32, "height": 32, "formats": ["png", "exr", "webp", "glb"],
+        output={"width": 32, "height": 32, "formats": ["png", "exr", "webp", "glb", "usdz"],
                 "texcoords": "npz", "bake": [{"layer": 0, "size": 16}]},
         report={"mask": True},
     )  # fmt: skip
@@ -87,7 +87,7 @@ def files_on_disk(root: Path) -> list[Path]:
 def download_all(c: httpx.Client, job: dict[str, Any]) -> dict[str, bytes]:
     links = job["links"]
     urls = [*links["frames"], *links["animations"], *links["bakes"], links["scene"],
-            links["mask"], links["texcoords"], links["report"]]  # fmt: skip
+            links["usd"], links["mask"], links["texcoords"], links["report"]]  # fmt: skip
     out = {}
     for url in urls:
         r = c.get(url)

@@ -99,13 +99,13 @@ from renderer.meshes import mesh_from_bytes
 from schemas import DEFAULT_LIMITS
 obj = b"v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nvt 0 0\\nvt 1 0\\nvt 0 1\\nf 1/1 2/2 3/3\\n"
 mesh_from_bytes(obj, "obj", "/mesh/data", DEFAULT_LIMITS)
-print(" ".join(m for m in ("trimesh", "pygltflib", "scipy") if m in sys.modules))
+print(" ".join(m for m in ("trimesh", "pygltflib", "scipy", "pxr") if m in sys.modules))
 """
 
 
 def test_a_job_starts_without_trimesh_or_pygltflib() -> None:
     """Start-up (DESIGN §22): ``texgen render``'s modules and a plain OBJ load import
-    neither trimesh (≈ 0.4–1 s) nor pygltflib (≈ 60 ms): each loads when a job needs it."""
+    neither trimesh (≈ 0.4–1 s), pygltflib (≈ 60 ms) nor pxr (≈ 0.35 s): each loads when a job needs it."""
     out = subprocess.run(
         [sys.executable, "-c", START_UP], capture_output=True, text=True, check=True, cwd=ROOT
     )

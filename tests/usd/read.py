@@ -29,7 +29,9 @@ PERIOD = {"repeat": 1.0, "mirror": 2.0}
 Compose = Callable[[np.ndarray, np.ndarray, float, np.ndarray], np.ndarray]
 
 
-def compose(st: np.ndarray, scale: np.ndarray, rotation_deg: float, translation: np.ndarray) -> np.ndarray:
+def compose(
+    st: np.ndarray, scale: np.ndarray, rotation_deg: float, translation: np.ndarray
+) -> np.ndarray:
     """UsdTransform2d: ``in · scale · rotate + translation`` on (n, 2) points."""
     r = np.radians(rotation_deg)
     c, s = np.cos(r), np.sin(r)

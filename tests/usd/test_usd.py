@@ -45,9 +45,7 @@ from tests.usd.read import (
 SPHERE = {"builtin": "sphere", "subdivisions": 2}
 
 
-def write(
-    doc: dict[str, Any], tmp: Path, fmt: str = "usdz"
-) -> tuple[Written, Export, Scene, Path]:
+def write(doc: dict[str, Any], tmp: Path, fmt: str = "usdz") -> tuple[Written, Export, Scene, Path]:
     """The usd of a scene (numpy only: no GL) and its texcoords.npz, every frame; the stage
     validated clean."""
     scene = parse_scene(doc)
@@ -112,8 +110,11 @@ SOURCES = ["uv", "position_object", "normal_eye"]
 MOTIONS: dict[str, dict[str, Any]] = {
     "static": {"offset": [0.3, -0.2], "rotate_deg": 35, "scale": [1.5, 0.75]},
     "moving": {"scale": [1.3, 0.8], "scroll_per_s": [0.73, -0.41], "rotate_deg_per_s": 250},
-    "shear": {"matrix": [[1, 0.5, 0.25], [0.2, 1, 0], [0, 0, 1]], "scroll_per_s": [0.6, 0.3],
-              "rotate_deg_per_s": 90},  # fmt: skip
+    "shear": {
+        "matrix": [[1, 0.5, 0.25], [0.2, 1, 0], [0, 0, 1]],
+        "scroll_per_s": [0.6, 0.3],
+        "rotate_deg_per_s": 90,
+    },
 }
 ADDRESSES = ["repeat", "mirror", "edge"]
 TIMES = [[0.0, 0.4, 0.9, 1.7], [-1.25, -0.5, 2.0], [1.0, 0.0, 0.5]]
@@ -155,7 +156,9 @@ def test_matrix_variants(source: str, motion: str, address: str, tmp_path: Path)
 
 
 def _tamper(u: Written, layer: int, edit: Any) -> None:
-    node = UsdShade.Shader(u.stage.GetPrimAtPath(f"/Texgen/Materials/texgen/layer{layer}_transform"))
+    node = UsdShade.Shader(
+        u.stage.GetPrimAtPath(f"/Texgen/Materials/texgen/layer{layer}_transform")
+    )
     edit({n: node.GetInput(n).GetAttr() for n in ("translation", "rotation", "scale")})
 
 
@@ -235,16 +238,37 @@ def test_camera_projectors_and_turntable(assets: Path, tmp_path: Path) -> None:
     frame / fps: its frames are at one time); projectors as cameras of their frustum."""
     doc = {
         "mesh": SPHERE,
-        "camera": {"eye": [0, 1, 3], "fov_y_deg": 50, "near": 0.5, "far": 40,
-                   "orbit": {"frames": 4}},  # fmt: skip
-        "textures": {"grid": {"builtin": "uv-grid", "size": 16},
-                     "wide": {"builtin": "checker", "size": 16}},  # fmt: skip
+        "camera": {
+            "eye": [0, 1, 3],
+            "fov_y_deg": 50,
+            "near": 0.5,
+            "far": 40,
+            "orbit": {"frames": 4},
+        },
+        "textures": {
+            "grid": {"builtin": "uv-grid", "size": 16},
+            "wide": {"builtin": "checker", "size": 16},
+        },
         "layers": [
-            {"effect": "projector", "texture": "grid", "eye": [1, 2, 2], "target": [0, 0, 0],
-             "fov_y_deg": 30, "near": 0.2, "far": 9, "aspect": 2},
-            {"effect": "projector", "texture": "wide", "eye": [0, 3, 0.5], "target": [0, 0, 0],
-             "projection": "orthographic", "height": 1.5},
-        ],  # fmt: skip
+            {
+                "effect": "projector",
+                "texture": "grid",
+                "eye": [1, 2, 2],
+                "target": [0, 0, 0],
+                "fov_y_deg": 30,
+                "near": 0.2,
+                "far": 9,
+                "aspect": 2,
+            },
+            {
+                "effect": "projector",
+                "texture": "wide",
+                "eye": [0, 3, 0.5],
+                "target": [0, 0, 0],
+                "projection": "orthographic",
+                "height": 1.5,
+            },
+        ],
         "output": {"width": 64, "height": 32, "formats": ["usdz"]},
     }
     u, ex, scene, _ = write(doc, tmp_path)
@@ -388,7 +412,9 @@ def test_stage_metadata_and_mesh(tmp_path: Path) -> None:
     assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (0, 4)
     inputs = load_inputs(scene)
     mesh = inputs.mesh
-    assert np.array_equal(np.asarray(u.mesh.GetPointsAttr().Get()), mesh.positions.astype(np.float32))
+    assert np.array_equal(
+        np.asarray(u.mesh.GetPointsAttr().Get()), mesh.positions.astype(np.float32)
+    )
     assert np.array_equal(np.asarray(u.mesh.GetFaceVertexIndicesAttr().Get()), mesh.indices.ravel())
     assert np.array_equal(u.primvar("st"), mesh.uvs.astype(np.float32))  # no flip
     model = np.array(UsdGeom.Xformable(u.mesh).GetLocalTransformation()).T

@@ -54,6 +54,7 @@ class Loaded(Protocol):
     def env(self) -> Env: ...
     def env_at(self, frame: int) -> Env: ...
 
+
 RAW = {"STRQ": "texgen_strq", "DIR": "texgen_dir"}
 """A raw carrier's attribute → its primvar's name (``<name>_<i>``)."""
 

@@ -35,9 +35,7 @@ APERTURE = 24.0  # a perspective camera's vertical aperture (only fov and aspect
 TENTHS = 10.0  # USD's apertures are in tenths of a scene unit
 
 
-def lens(
-    cam: UsdGeom.Camera, glcam: dict[str, Any], pointer: str, what: str = "the lens"
-) -> None:
+def lens(cam: UsdGeom.Camera, glcam: dict[str, Any], pointer: str, what: str = "the lens") -> None:
     """Focal length, apertures and clipping range of a glTF-style camera object (``{"type":
     "perspective", "perspective": {yfov, aspectRatio, znear, zfar}}`` or orthographic's
     ``{xmag, ymag, …}``, half-extents)."""

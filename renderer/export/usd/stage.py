@@ -119,9 +119,7 @@ class MeshPrim:
         if mesh.uvs is not None:
             self.texcoord("st", mesh.uvs, "/mesh/uvs", "the mesh uvs")
 
-    def texcoord(
-        self, name: str, uv: F64, pointer: str, what: str, frames: Frames = None
-    ) -> str:
+    def texcoord(self, name: str, uv: F64, pointer: str, what: str, frames: Frames = None) -> str:
         """A per-vertex texCoord2f[] primvar ``name`` (``frames``: its values at each time
         code, where they change from frame to frame); its name."""
         type_name = Sdf.ValueTypeNames.TexCoord2fArray
