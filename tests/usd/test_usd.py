@@ -500,3 +500,44 @@ def test_texgen_render_writes_the_usdz(tmp_path: Path) -> None:
         u = Written(stage)
         ex = Export.load(tmp_path / "out" / "texcoords.npz")
         assert check(u, ex, {0: "repeat"}) == {0: 9}
+
+
+def test_a_projector_bake_drives_the_surface(tmp_path: Path) -> None:
+    """A usdz-only job (GL: the bake is rasterised) with a projector baked (output.bake): its
+    bake is a texture inside the package on primvars:st, the surface's emissive source; the
+    raw (s, t, r, q) travel too; no frame is drawn."""
+    from renderer.render import render_scene
+
+    doc = {
+        "mesh": SPHERE,
+        "textures": {"grid": {"builtin": "uv-grid", "size": 16}},
+        "layers": [
+            {
+                "effect": "projector",
+                "texture": "grid",
+                "eye": [1, 2, 2],
+                "target": [0, 0, 0],
+                "combine": "replace",
+            }
+        ],  # fmt: skip
+        "output": {
+            "width": 32,
+            "height": 32,
+            "formats": ["usdz"],
+            "texcoords": "npz",
+            "bake": [{"layer": 0, "size": 16}],
+        },  # fmt: skip
+    }
+    report = render_scene(parse_scene(doc), tmp_path)
+    assert report["frames"]["rendered"] == 0
+    stage = Usd.Stage.Open(str(tmp_path / "scene.usdz"))
+    assert validate(stage) == []
+    u = Written(stage)
+    check(u, Export.load(tmp_path / "texcoords.npz"), {0: "border"})
+    surface = UsdShade.Shader(stage.GetPrimAtPath("/Texgen/Materials/texgen/surface"))
+    (source,) = surface.GetInput("emissiveColor").GetConnectedSources()[0]
+    bake = UsdShade.Shader(source.source.GetPrim())
+    assert bake.GetPrim().GetName() == "layer0_bake_texture"
+    assert bake.GetInput("file").Get().resolvedPath.endswith("[textures/bake_layer0.png]")
+    assert u.source(bake, "st").GetInput("varname").Get() == "st"
+    assert layer_notes(u)[0]["primvar"] == "primvars:texgen_strq_0"
