@@ -56,12 +56,10 @@ def test_blender_renders_the_usdz_as_texgen_does(assets: Path, tmp_path: Path) -
     texgen = read_rgba8(tmp_path / "right" / "frame_0000.png")
     got = blender(python, tmp_path / "right" / "scene.usdz", tmp_path / "right.png")
     db, pixels = psnr(texgen, got)
-    print(f"Blender (Cycles) vs Texgen, static matrix layer: {db:.1f} dB over {pixels} pixels")
-    assert pixels > SIZE * SIZE // 5 and db >= AGREE_DB, db
+    assert pixels > SIZE * SIZE // 5 and db >= AGREE_DB, f"{db:.1f} dB over {pixels} pixels"
     wrong = spot_scene(assets, {**layer, "rotate_deg": -layer["rotate_deg"]})
     wrong["output"] = {**wrong["output"], "formats": ["usdz"]}
     render_scene(parse_scene(wrong), tmp_path / "wrong")
     negated = blender(python, tmp_path / "wrong" / "scene.usdz", tmp_path / "wrong.png")
     db_wrong, _ = psnr(texgen, negated)
-    print(f"… with the rotation negated: {db_wrong:.1f} dB")
-    assert db_wrong < AGREE_DB - 8, db_wrong
+    assert db_wrong < AGREE_DB - 8, f"the rotation negated: {db_wrong:.1f} dB"

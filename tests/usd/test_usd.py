@@ -519,14 +519,14 @@ def test_a_projector_bake_drives_the_surface(tmp_path: Path) -> None:
                 "target": [0, 0, 0],
                 "combine": "replace",
             }
-        ],  # fmt: skip
+        ],
         "output": {
             "width": 32,
             "height": 32,
             "formats": ["usdz"],
             "texcoords": "npz",
             "bake": [{"layer": 0, "size": 16}],
-        },  # fmt: skip
+        },
     }
     report = render_scene(parse_scene(doc), tmp_path)
     assert report["frames"]["rendered"] == 0
