@@ -105,7 +105,8 @@ print(" ".join(m for m in ("trimesh", "pygltflib", "scipy", "pxr") if m in sys.m
 
 def test_a_job_starts_without_trimesh_or_pygltflib() -> None:
     """Start-up (DESIGN §22): ``texgen render``'s modules and a plain OBJ load import
-    neither trimesh (≈ 0.4–1 s), pygltflib (≈ 60 ms) nor pxr (≈ 0.35 s): each loads when a job needs it."""
+    neither trimesh (≈ 0.4–1 s), pygltflib (≈ 60 ms) nor pxr (≈ 0.35 s): each loads when a
+    job needs it."""
     out = subprocess.run(
         [sys.executable, "-c", START_UP], capture_output=True, text=True, check=True, cwd=ROOT
     )
