@@ -45,6 +45,7 @@ bench: setup
 	$(BIN)/python bench/accuracy.py
 	$(BIN)/python bench/stability.py
 	$(BIN)/python bench/glb.py
+	$(BIN)/python bench/usd.py
 	$(BIN)/python bench/readback.py
 	$(BIN)/python bench/projectors.py
 
