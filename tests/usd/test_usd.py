@@ -541,3 +541,21 @@ def test_a_projector_bake_drives_the_surface(tmp_path: Path) -> None:
     assert bake.GetInput("file").Get().resolvedPath.endswith("[textures/bake_layer0.png]")
     assert u.source(bake, "st").GetInput("varname").Get() == "st"
     assert layer_notes(u)[0]["primvar"] == "primvars:texgen_strq_0"
+
+
+def test_wraps_and_a_border_colour_usd_cannot_hold(tmp_path: Path) -> None:
+    """repeat / mirror / edge / border map to USD's repeat / mirror / clamp / black; a border
+    colour other than black is a note, and the colour is not exact."""
+    doc = variant_scene("uv", "static", "mirror", 0)
+    doc["layers"][1] = {**doc["layers"][1], "address": "border", "border_color": [1, 0, 0, 1]}
+    u, _, _, _ = write(doc, tmp_path)
+    wraps = []
+    for i in (0, 1):
+        tex = UsdShade.Shader(u.stage.GetPrimAtPath(f"/Texgen/Materials/texgen/layer{i}_texture"))
+        wraps.append((tex.GetInput("wrapS").Get(), tex.GetInput("wrapT").Get()))
+    assert wraps == [("mirror", "mirror"), ("black", "black")]
+    assert any("layer 1's border colour" in n for n in u.notes["notes"])
+    doc["layers"][0]["address"] = "edge"
+    u, _, _, _ = write(doc, tmp_path / "edge")
+    tex = UsdShade.Shader(u.stage.GetPrimAtPath("/Texgen/Materials/texgen/layer0_texture"))
+    assert tex.GetInput("wrapS").Get() == "clamp"

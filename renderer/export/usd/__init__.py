@@ -132,6 +132,12 @@ class _Writer:
                     i, layer, ("edge", "edge"), "st", None, self.codes, bake=self.bakes[i]
                 )
                 travels["bake"] = str(sampled.texture.GetPath())
+        if sampled is not None and "border" in effect.address(layer):
+            if any(c != 0 for c in layer.border_color[:3]):
+                self.notes.notes.append(
+                    f"layer {i}'s border colour {list(layer.border_color)} is black in USD"
+                    " (wrap black)"
+                )
         self.notes.layer(i, layer.model_dump(mode="json"), **travels)
         return sampled
 
