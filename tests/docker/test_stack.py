@@ -29,7 +29,7 @@ SCENE: dict[str, Any] = {
     "textures": {"grid": {"builtin": "uv-grid", "size": 32}},
     "layers": [{"effect": "matrix", "texture": "grid", "scroll_per_s": [0.25, 0]}],
     "frames": {"times": [0.0, 0.5]},
-    "output": {"width": 32, "height": 32, "formats": ["png"], "texcoords": "npz"},
+    "output": {"width": 32, "height": 32, "formats": ["png", "usdz"], "texcoords": "npz"},
 }
 WORKERS = 2
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -180,6 +180,8 @@ def test_a_job_renders_in_a_worker_container_and_downloads_through_the_bucket(
         frame = c.get(job["links"]["frames"][0])
         assert frame.status_code == 200, frame.text
         assert frame.content.startswith(PNG)
+        usdz = c.get(job["links"]["usd"])  # usd-core (pxr) is in the worker image
+        assert usdz.status_code == 200 and usdz.content.startswith(b"PK\x03\x04"), usdz.text
     # and the frame is an object in the bucket, under the result store's prefix
     fs = s3fs.S3FileSystem(
         key="texgen",
