@@ -38,6 +38,7 @@ from renderer.export.usd.notes import Notes
 from renderer.export.usd.stage import Frames, MeshPrim, new_stage, time_codes
 from renderer.meshes import Mesh
 from renderer.textures import Texture
+from schemas.layers import LayerBase
 
 if TYPE_CHECKING:
     from schemas.scene import Scene
@@ -90,48 +91,21 @@ class _Writer:
         self.notes.write(root, scene, self.codes, self.codes_are_times, emissive, exact, why)
         stage.GetRootLayer().Save()
 
-    def layer(self, i: int, layer: Any, mesh: MeshPrim, materials: Materials) -> Sampled | None:
+    def layer(
+        self, i: int, layer: LayerBase, mesh: MeshPrim, materials: Materials
+    ) -> Sampled | None:
         """Layer i as its carrier says; its texture node where a viewer can sample it."""
         effect = effect_of(layer)
-        env, times = self.inputs.env, self.scene.times()
-        carrier: GltfCarrier = effect.gltf(layer, env, self.frame0[i], times)
+        carrier: GltfCarrier = effect.gltf(
+            layer, self.inputs.env, self.frame0[i], self.scene.times()
+        )
         frames = self.frames(layer, carrier)
-        pointer = f"/layers/{i}"
         travels: dict[str, Any] = {"note": carrier.note}
-        sampled: Sampled | None = None
+        sampled: Sampled | None
         if carrier.kind == "uv":
-            if carrier.uv is None:
-                primvar = "st"
-            else:
-                what = f"layer {i}'s set"
-                primvar = mesh.texcoord(f"st_{i}", carrier.uv, pointer, what, frames)
-            keys = None
-            if carrier.transforms:
-                keys = transform_keys(carrier.transforms, self.codes)
-            sampled, animated = materials.network(
-                i, layer, effect.address(layer), primvar, keys, self.codes
-            )
-            travels.update(primvar=f"primvars:{primvar}", texture=str(sampled.texture.GetPath()))
-            if animated:
-                travels["animated"] = animated
-            if frames is not None:
-                travels["per_frame"] = f"primvars:{primvar} has a time sample per frame"
+            sampled = self.sampled(i, layer, carrier, frames, mesh, materials, travels)
         else:
-            assert carrier.uv is not None
-            name = f"{RAW[carrier.attribute]}_{i}"
-            mesh.raw(name, carrier.uv, pointer, f"layer {i}'s {carrier.attribute}", frames)
-            travels["primvar"] = f"primvars:{name}"
-            if carrier.node is not None:
-                rel, _ = self.textures.path(layer.texture)
-                travels["prim"] = projector(materials.stage, i, carrier.node, rel)
-            if carrier.dome is not None:
-                rel, _ = self.textures.path(layer.texture)
-                travels["prim"] = dome(materials.stage, i, carrier.dome, rel)
-            if i in self.bakes and "st" in mesh.primvars:  # its bake, on the mesh's uvs
-                sampled, _ = materials.network(
-                    i, layer, ("edge", "edge"), "st", None, self.codes, bake=self.bakes[i]
-                )
-                travels["bake"] = str(sampled.texture.GetPath())
+            sampled = self.raw(i, layer, carrier, frames, mesh, materials, travels)
         if sampled is not None and "border" in effect.address(layer):
             if any(c != 0 for c in layer.border_color[:3]):
                 self.notes.notes.append(
@@ -141,7 +115,51 @@ class _Writer:
         self.notes.layer(i, layer.model_dump(mode="json"), **travels)
         return sampled
 
-    def frames(self, layer: Any, carrier: GltfCarrier) -> Frames:
+    def sampled(
+        self, i: int, layer: LayerBase, carrier: GltfCarrier, frames: Frames, mesh: MeshPrim,
+        materials: Materials, travels: dict[str, Any],
+    ) -> Sampled:  # fmt: skip
+        """A layer on a uv set — the mesh's ``st`` or its own ``st_i`` — through its
+        transform into its texture node."""
+        primvar = "st"
+        if carrier.uv is not None:
+            what = f"layer {i}'s set"
+            primvar = mesh.texcoord(f"st_{i}", carrier.uv, f"/layers/{i}", what, frames)
+        keys = transform_keys(carrier.transforms, self.codes) if carrier.transforms else None
+        address = effect_of(layer).address(layer)
+        sampled, animated = materials.network(i, layer, address, primvar, keys, self.codes)
+        travels.update(primvar=f"primvars:{primvar}", texture=str(sampled.texture.GetPath()))
+        if animated:
+            travels["animated"] = animated
+        if frames is not None:
+            travels["per_frame"] = f"primvars:{primvar} has a time sample per frame"
+        return sampled
+
+    def raw(
+        self, i: int, layer: LayerBase, carrier: GltfCarrier, frames: Frames, mesh: MeshPrim,
+        materials: Materials, travels: dict[str, Any],
+    ) -> Sampled | None:  # fmt: skip
+        """A layer a viewer cannot sample: its raw primvar, its prim (a projector's camera, an
+        equirect environment's dome), and its bake on the mesh's uvs where it has one."""
+        assert carrier.uv is not None
+        name = f"{RAW[carrier.attribute]}_{i}"
+        mesh.raw(name, carrier.uv, f"/layers/{i}", f"layer {i}'s {carrier.attribute}", frames)
+        travels["primvar"] = f"primvars:{name}"
+        if carrier.node is not None:
+            rel, _ = self.textures.path(layer.texture)
+            travels["prim"] = projector(materials.stage, i, carrier.node, rel)
+        if carrier.dome is not None:
+            rel, _ = self.textures.path(layer.texture)
+            travels["prim"] = dome(materials.stage, i, carrier.dome, rel)
+        if i not in self.bakes or "st" not in mesh.primvars:
+            return None
+        sampled, _ = materials.network(
+            i, layer, ("edge", "edge"), "st", None, self.codes, bake=self.bakes[i]
+        )
+        travels["bake"] = str(sampled.texture.GetPath())
+        return sampled
+
+    def frames(self, layer: LayerBase, carrier: GltfCarrier) -> Frames:
         """The carrier's values at each frame's time code where they change with a turntable's
         camera (a view-dependent layer: a sphere map, an eye-space source, an environment);
         None where they do not (frame 0's values, the default, hold for every frame)."""
