@@ -559,3 +559,46 @@ def test_wraps_and_a_border_colour_usd_cannot_hold(tmp_path: Path) -> None:
     u, _, _, _ = write(doc, tmp_path / "edge")
     tex = UsdShade.Shader(u.stage.GetPrimAtPath("/Texgen/Materials/texgen/layer0_texture"))
     assert tex.GetInput("wrapS").Get() == "clamp"
+
+
+OTHER_LAYERS: dict[str, dict[str, Any]] = {
+    **{f"sphere_map {m}": {"effect": "sphere_map", "texture": "grid", "mode": m}
+       for m in ("normal", "reflection")},
+    **{f"projector {p}": {"effect": "projector", "texture": "grid", "eye": [1, 2, 2],
+                          "target": [0, 0, 0], "projection": p}
+       for p in ("perspective", "orthographic")},
+    **{f"environment {m} {v}": {"effect": "environment", "texture": "cube" if m == "cube"
+                                else "grid", "mapping": m, "vector": v, "rotate_y_deg": 30}
+       for m in ("equirect", "cube", "dual_paraboloid") for v in ("reflection", "normal")},
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("orbit", [False, True])
+@pytest.mark.parametrize("name", sorted(OTHER_LAYERS))
+def test_other_effects_still_and_under_a_turntable(name: str, orbit: bool, tmp_path: Path) -> None:
+    """Each other effect's variants × a still camera or a 3-frame turntable: valid; their
+    primvars equal the npz at every frame (time-sampled where the view moves them, frame 0's
+    as the default); an equirect environment is a dome, the others are not."""
+    camera: dict[str, Any] = {"eye": [0.4, 0.8, 3]}
+    if orbit:
+        camera["orbit"] = {"frames": 3}
+    doc = {
+        "mesh": SPHERE,
+        "camera": camera,
+        "textures": {
+            "grid": {"builtin": "uv-grid", "size": 16},
+            "cube": {"convert": "grid", "from": "equirect", "to": "cube", "size": 8},
+        },
+        "layers": [OTHER_LAYERS[name]],
+        "output": {"width": 24, "height": 24, "formats": ["usdz"]},
+    }
+    u, ex, scene, _ = write(doc, tmp_path)
+    assert check(u, ex, addresses(scene)) == {0: 0}
+    (primvar,) = [p.GetPrimvarName() for p in u.primvars.GetAuthoredPrimvars()
+                  if p.GetPrimvarName() != "st"]  # fmt: skip
+    moves = len(ex.layers[0]) > 1 and not np.array_equal(ex.layers[0][0], ex.layers[0][-1])
+    assert bool(u.primvar_samples(primvar)) == moves
+    still = name.startswith("projector") or name.endswith(" normal")  # no view in them
+    assert moves == (orbit and not still)
+    domes = [p for p in u.stage.Traverse() if p.IsA(UsdLux.DomeLight)]
+    assert len(domes) == (name.startswith("environment equirect"))
