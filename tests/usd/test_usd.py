@@ -598,9 +598,8 @@ def test_other_effects_still_and_under_a_turntable(name: str, orbit: bool, tmp_p
                   if p.GetPrimvarName() != "st"]  # fmt: skip
     moves = len(ex.layers[0]) > 1 and not np.array_equal(ex.layers[0][0], ex.layers[0][-1])
     assert bool(u.primvar_samples(primvar)) == moves
-    still = (
-        name.startswith("projector") or name.startswith("environment") and name.endswith(" normal")
-    )
+    # a projector, and an environment by its normal vector, have no view in them
+    still = name.startswith("projector") or (name.startswith("environment") and "normal" in name)
     assert moves == (orbit and not still)
     domes = [p for p in u.stage.Traverse() if p.IsA(UsdLux.DomeLight)]
     assert len(domes) == (name.startswith("environment equirect"))
