@@ -58,6 +58,7 @@ def write(doc: dict[str, Any], tmp: Path, fmt: str = "usdz") -> tuple[Written, E
     path = tmp / export.USD_FILES[fmt]
     export.write_usd(path, scene, inputs, coords)
     stage = Usd.Stage.Open(str(path))
+    stage.Reload()  # a layer of this path may be open from an earlier write in this process
     assert validate(stage) == []
     return Written(stage), Export.load(npz), scene, path
 
@@ -603,3 +604,16 @@ def test_other_effects_still_and_under_a_turntable(name: str, orbit: bool, tmp_p
     assert moves == (orbit and not still)
     domes = [p for p in u.stage.Traverse() if p.IsA(UsdLux.DomeLight)]
     assert len(domes) == (name.startswith("environment equirect"))
+
+
+@pytest.mark.parametrize("fmt", ["usdz", "usda"])
+def test_written_again_while_the_first_is_open(fmt: str, tmp_path: Path) -> None:
+    """A second job into the same path while a stage of the first is still open in this
+    process (USD's layer registry would refuse to create that layer again): written."""
+    doc = variant_scene("uv", "moving", "repeat", 0)
+    u, _, _, _ = write(doc, tmp_path, fmt)
+    first = u.notes["layers"]["layer0"]["layer"]
+    doc["layers"][0] = {**doc["layers"][0], "scroll_per_s": [0.1, 0.2]}
+    again, _, _, _ = write(doc, tmp_path, fmt)  # reloaded: the second file's content
+    assert json.loads(again.notes["layers"]["layer0"]["layer"])["scroll_per_s"] == [0.1, 0.2]
+    assert json.loads(first)["scroll_per_s"] == [0.73, -0.41]

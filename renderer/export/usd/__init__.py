@@ -19,7 +19,10 @@ A ``.usdz`` is a zip (stored, 64-byte aligned: ``Sdf.ZipFileWriter``) of ``scene
 
 from __future__ import annotations
 
+import os
+import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -198,21 +201,42 @@ def write_usd(
     coordinates (frame 0 is read); ``bakes``: the job's bake images by layer (top row first),
     which carry a projector on the mesh's uvs. Returns the notes written to customData."""
     writer = _Writer(scene, inputs, coords, bakes)
-    if path.suffix == ".usda":
-        writer.build(path)
-        writer.write_textures(path.parent)
-        return writer.notes.notes
+    # built in a folder of its own: a layer of the same name may be open in this process
+    # (USD's layer registry refuses to create it again), and a half-written file never
+    # stands at ``path``
     with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp) / "scene.usdc"
+        usda = path.suffix == ".usda"
+        root = Path(tmp) / ("scene.usda" if usda else "scene.usdc")
         writer.build(root)
         files = writer.write_textures(Path(tmp))
-        path.unlink(missing_ok=True)
-        zipped = Sdf.ZipFileWriter.CreateNew(str(path))
-        zipped.AddFile(str(root), root.name)  # the root layer first (the usdz rule)
-        for f in files:
-            zipped.AddFile(str(f), f.relative_to(tmp).as_posix())
-        zipped.Save()
+        if usda:
+            for f in files:
+                target = path.parent / f.relative_to(tmp)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(f, target)
+            _replace(path, lambda partial: shutil.copyfile(root, partial))
+            return writer.notes.notes
+
+        def package(partial: Path) -> None:
+            zipped = Sdf.ZipFileWriter.CreateNew(str(partial))
+            zipped.AddFile(str(root), root.name)  # the root layer first (the usdz rule)
+            for f in files:
+                zipped.AddFile(str(f), f.relative_to(tmp).as_posix())
+            zipped.Save()
+
+        _replace(path, package)
     return writer.notes.notes
+
+
+def _replace(path: Path, write: Callable[[Path], None]) -> None:
+    """``write`` a file beside ``path``, then rename it over ``path`` (a reader that has the
+    old file open, or maps it, keeps reading the old one)."""
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        write(partial)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
 
 
 __all__ = ["Loaded", "write_usd"]
