@@ -9,12 +9,13 @@ from dataclasses import dataclass
 from renderer.assets import AssetLookup, no_assets
 from renderer.effects.registry import effect_of
 from renderer.env import Env, make_env, view_matrix
-from renderer.export.coords import export_bytes
+from renderer.export.coords import export_bytes, usd_bytes
 from renderer.meshes import Mesh, load_mesh
 from renderer.textures import Texture, load_texture, load_textures
 from schemas import DEFAULT_LIMITS, Limits, Scene, SceneError
 from schemas.errors import escape
 from schemas.mesh import BuiltinMesh, InlineMesh
+from schemas.output import USD_FORMATS
 from schemas.texture import AssetTexture, CubeFaces, DataTexture, SphereMapFrom
 
 
@@ -82,6 +83,18 @@ def check_inputs(
 
 
 def check_export(scene: Scene, vertices: int, limits: Limits) -> None:
+    """The coordinate export and a usdz / usda within ``texcoords_bytes``, refused before any
+    work where they would not be."""
+    if any(f in USD_FORMATS for f in scene.output.formats):
+        size = usd_bytes(
+            vertices, list(scene.layers), len(scene.times()), scene.orbit() is not None
+        )
+        if size > limits.texcoords_bytes:
+            raise SceneError.at(
+                "/output/formats",
+                f"the usd would hold about {size} bytes of coordinates, over the limit of"
+                f" {limits.texcoords_bytes}",
+            )
     if scene.output.texcoords == "none":
         return
     size = export_bytes(

@@ -57,6 +57,20 @@ def export_bytes(
     return total
 
 
+def usd_bytes(vertices: int, layers: Sequence[LayerBase], frames: int, orbit: bool = False) -> int:
+    """At most the float32 arrays a usdz or usda holds (DESIGN §26), known before writing it:
+    points, normals and st, and per layer its baked or raw set — its default and one per
+    frame where a turntable's camera moves it (a view-dependent layer), else the default (a
+    layer on the mesh's own st has none: counted all the same). A moving texture matrix adds
+    only its transform's time samples."""
+    total = vertices * (3 + 3 + 2) * 4
+    for layer in layers:
+        effect = effect_of(layer)
+        sets = 1 + frames if orbit and effect.view_dependent(layer) else 1
+        total += sets * vertices * len(effect.components) * 4
+    return total
+
+
 def compute(
     layers: Sequence[LayerBase],
     env: Env,

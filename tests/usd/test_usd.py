@@ -617,3 +617,38 @@ def test_written_again_while_the_first_is_open(fmt: str, tmp_path: Path) -> None
     again, _, _, _ = write(doc, tmp_path, fmt)  # reloaded: the second file's content
     assert json.loads(again.notes["layers"]["layer0"]["layer"])["scroll_per_s"] == [0.1, 0.2]
     assert json.loads(first)["scroll_per_s"] == [0.73, -0.41]
+
+
+def test_a_usd_over_the_export_limit_is_refused_up_front(tmp_path: Path) -> None:
+    """``texcoords_bytes`` bounds the usd's arrays too (before any work, naming
+    /output/formats): the estimate is at least what the file holds — points, normals, st and
+    each layer's set, its default and once per frame where a turntable moves it."""
+    from renderer.export.coords import usd_bytes
+    from renderer.inputs import check_export
+    from schemas import Limits
+
+    doc = {
+        "mesh": SPHERE,
+        "camera": {"eye": [0, 0.5, 3], "orbit": {"frames": 5}},
+        "textures": {"grid": {"builtin": "uv-grid", "size": 16}},
+        "layers": [
+            {"effect": "sphere_map", "texture": "grid"},
+            {"effect": "matrix", "texture": "grid", "scroll_per_s": [0.5, 0]},
+        ],
+        "output": {"width": 24, "height": 24, "formats": ["usdz"], "texcoords": "none"},
+    }
+    u, _, scene, _ = write(doc, tmp_path)
+    attrs = [u.mesh.GetPointsAttr(), u.mesh.GetNormalsAttr()]
+    attrs += [p.GetAttr() for p in u.primvars.GetAuthoredPrimvars()]
+    held = sum(
+        np.asarray(a.Get(t), dtype=np.float32).nbytes
+        for a in attrs
+        for t in [Usd.TimeCode.Default(), *a.GetTimeSamples()]
+    )
+    v = len(u.mesh.GetPointsAttr().Get())
+    estimate = usd_bytes(v, list(scene.layers), 5, orbit=True)
+    assert held <= estimate <= held + v * 2 * 4  # the matrix layer, on st, counted all the same
+    check_export(scene, v, Limits(texcoords_bytes=estimate))
+    with pytest.raises(SceneError) as caught:
+        check_export(scene, v, Limits(texcoords_bytes=estimate - 1))
+    assert caught.value.errors[0].pointer == "/output/formats"
