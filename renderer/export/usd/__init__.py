@@ -214,7 +214,7 @@ def write_usd(
                 target = path.parent / f.relative_to(tmp)
                 target.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(f, target)
-            _replace(path, lambda partial: shutil.copyfile(root, partial))
+            _replace(path, lambda partial: _copy(root, partial))
             return writer.notes.notes
 
         def package(partial: Path) -> None:
@@ -226,6 +226,10 @@ def write_usd(
 
         _replace(path, package)
     return writer.notes.notes
+
+
+def _copy(source: Path, target: Path) -> None:
+    shutil.copyfile(source, target)
 
 
 def _replace(path: Path, write: Callable[[Path], None]) -> None:
