@@ -23,6 +23,7 @@ VIEWER = [
     " (primvars:texgen_dir_i); an equirect one also as a DomeLight (lighting, not a reflection)",
     "view-dependent coordinates (sphere maps, eye-space sources) are baked for frame 0's camera",
     "UsdUVTexture has no filter setting: the viewer chooses its own",
+    "textures travel as 8-bit sRGB PNG: a high-dynamic-range one is clipped to [0, 1]",
 ]
 
 
