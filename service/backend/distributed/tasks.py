@@ -1,5 +1,6 @@
-"""The distributed back-end: Celery on Redis. ``texgen serve --broker redis://…`` only
-enqueues and reads state; ``texgen worker --broker redis://…`` runs GL workers anywhere.
+"""The distributed back-end's Celery app and its one task, the GL worker side: ``texgen worker
+--broker redis://…`` runs GL workers anywhere; ``texgen serve --broker redis://…`` only
+enqueues and reads state (``queue.CeleryQueue``, which sends the tasks defined here).
 
 Texgen keeps its own job state (``RedisJobStore``): the broker counts no attempts, so every
 delivery of a job first claims an attempt there, and a job whose attempts are used up fails
