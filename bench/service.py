@@ -2,16 +2,19 @@
 result cache beside a rendered one, what API keys cost a request (auth + rate + quota +
 audit, keys against off), the fair-share pick among 10,000 queued jobs of 100 tenants (both
 job stores), start-up to first job, 2 workers vs 1, and frames/s of a 48-frame 1024² PNG job
-against its bound, all against real ``texgen serve`` subprocesses on loopback.
+against its bound, and the interactive path (``POST /v1/render`` of one 512² frame of every
+example, interleaved, against the ``matrix`` example's), all against real ``texgen serve``
+subprocesses on loopback.
 
     .venv/bin/python bench/service.py [--runs 30] [--jobs 12] [--frames 48] [--latency-only]
-        [--tenants-only]
+        [--tenants-only] [--interactive-only]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -181,13 +184,75 @@ def frames_doc(frames: int, side: int = FRAME_SCENE["size"]) -> dict[str, Any]:
     return doc
 
 
+INTERACTIVE_SIDE = 512
+INTERACTIVE_TARGETS = {"occlusion": 1.5}  # × matrix (DESIGN §29); every other example: 2
+INTERACTIVE_TARGET = 2.0
+
+
+def interactive_doc(name: str, k: int, side: int = INTERACTIVE_SIDE) -> dict[str, Any]:
+    """The example ``name`` as the playground sends it while the camera is dragged: one
+    ``side``² frame, the eye turned ``k`` degrees about the target's vertical axis (the
+    scene, its projectors and its textures unchanged)."""
+    from renderer import example_scenes
+
+    doc: dict[str, Any] = json.loads(example_scenes.text(name))
+    camera = doc.setdefault("camera", {})
+    eye = camera.get("eye", [0.0, 0.0, 3.0])
+    target = camera.get("target", [0.0, 0.0, 0.0])
+    a = math.radians(k)
+    dx, dz = eye[0] - target[0], eye[2] - target[2]
+    camera["eye"] = [
+        target[0] + dx * math.cos(a) + dz * math.sin(a),
+        eye[1],
+        target[2] - dx * math.sin(a) + dz * math.cos(a),
+    ]
+    doc["output"] = {**doc["output"], "width": side, "height": side}
+    return doc
+
+
+def bench_interactive(srv: Server, runs: int) -> list[tuple[str, float, float]]:
+    """p50 ms of ``POST /v1/render`` (cache=false, PNG) per example, the examples
+    interleaved request by request so the machine's load falls on all alike; each row with
+    its ratio to the ``matrix`` example's p50."""
+    from renderer import example_scenes
+
+    names = example_scenes.names()
+    ms: dict[str, list[float]] = {name: [] for name in names}
+    with srv.client() as c:
+        for k in range(runs + 3):  # 3 rounds to warm every worker's programs and caches
+            for name in names:
+                t0 = time.perf_counter()
+                r = c.post("/v1/render", json=interactive_doc(name, k), params=NO_CACHE)
+                elapsed = (time.perf_counter() - t0) * 1e3
+                assert r.status_code == 200, r.text
+                if k >= 3:
+                    ms[name].append(elapsed)
+    matrix = statistics.median(ms["matrix"])
+    return [(name, statistics.median(v), statistics.median(v) / matrix) for name, v in ms.items()]
+
+
+def print_interactive(rows: list[tuple[str, float, float]], runs: int, load: float) -> None:
+    print(
+        f"\nThe interactive path (DESIGN §29): POST /v1/render of one {INTERACTIVE_SIDE}² frame"
+        f" of each example (PNG, cache=false, the eye turned 1° a request), p50 of {runs},"
+        f" examples interleaved, 2 workers; 1-min load {load:.2f} before the run:"
+    )
+    print("| example | p50 ms | × matrix | target |\n|---|---|---|---|")
+    for name, p50, ratio in rows:
+        target = INTERACTIVE_TARGETS.get(name, INTERACTIVE_TARGET)
+        print(f"| {name} | {p50:.1f} | {ratio:.2f} | ≤ {target:g} |")
+
+
 def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
     """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
     tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    from renderer import example_scenes
+
     return [
         ("tiny", tiny(1), None),
         ("medium", medium(2), None),
         ("frames", frames_doc(2, 16), None),
+        *((f"interactive {n}", interactive_doc(n, 7, 16), None) for n in example_scenes.names()),
     ]
 
 
@@ -380,6 +445,9 @@ def main() -> None:
     ap.add_argument(
         "--tenants-only", action="store_true", help="only the API-key and fair-share tables"
     )
+    ap.add_argument(
+        "--interactive-only", action="store_true", help="only the interactive-path table"
+    )
     ap.add_argument("--isolated", type=int, metavar="LEVEL", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.isolated is not None:
@@ -395,6 +463,14 @@ def main() -> None:
         try:
             with srv.client() as c:
                 gl = c.get("/readyz").json()["workers"][0]["gl_renderer"]
+            load = os.getloadavg()[0]
+            out["interactive"] = interactive = bench_interactive(srv, args.runs)
+            if args.interactive_only:
+                print(f"GL: {gl}; {CORES} cores")
+                print_interactive(interactive, args.runs, load)
+                if args.json:
+                    Path(args.json).write_text(json.dumps(out, indent=2))
+                return
             lat = bench_latency(srv, args.runs)
             cached = bench_cached(srv, args.runs)
         finally:
@@ -416,6 +492,7 @@ def main() -> None:
             f" {cached['render_p90']:.1f} |"
         )
         out["cached"] = cached
+        print_interactive(interactive, args.runs, load)
         print_tenants(root, args.runs, out)
         if args.latency_only:
             if args.json:

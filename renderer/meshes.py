@@ -11,6 +11,7 @@ import hashlib
 import io
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +43,15 @@ class Mesh:
         its precision far from the origin) and the offset is folded into float64 matrices."""
         lo, hi = self.positions.min(axis=0), self.positions.max(axis=0)
         return np.asarray((lo + hi) / 2.0, dtype=np.float64)
+
+    @cached_property
+    def shape_digest(self) -> str:
+        """sha256 of the positions and indices — all a depth pass reads of the mesh — once per
+        mesh (a cached mesh is immutable and kept between jobs, so once per process)."""
+        h = hashlib.sha256(b"shape")
+        for a in (self.positions, self.indices):
+            h.update(np.ascontiguousarray(a).tobytes())
+        return h.hexdigest()
 
     def digest(self) -> str:
         h = hashlib.sha256()

@@ -139,12 +139,15 @@ def _draw(
     the bakes; every GL object released before it returns."""
     from renderer.coherence import frame_coherent
     from renderer.gl.context import encoder_threads, get_context, renderer_string
+    from renderer.gl.depth import depth_maps
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
 
     ctx = get_context()
     programs = program_cache(ctx)
     compiled0, hits0 = programs.compiled, programs.hits
+    maps = depth_maps(ctx)
+    depth0, reused0 = maps.rendered, maps.reused
     out = scene.output
     job: JobGL | None = None
     try:
@@ -189,6 +192,8 @@ def _draw(
             program_cache_hits=programs.hits - hits0,
             visibility_passes=job.visibility_passes,
             frames_reshaded=job.frames_reshaded,
+            depth_passes=maps.rendered - depth0,
+            depth_maps_reused=maps.reused - reused0,
         )
         return frames, gl, qa_mask, accuracy, baked
     finally:

@@ -34,6 +34,8 @@ class GLFacts:
     program_cache_hits: int
     visibility_passes: int = 0  # frame coherence (DESIGN §21): visibility buffers rasterised
     frames_reshaded: int = 0  # and frames shaded from one
+    depth_passes: int = 0  # projector depth maps rendered (the frames' and the bakes')
+    depth_maps_reused: int = 0  # and taken from the context's cache (renderer.gl.depth)
 
 
 def build(
@@ -61,6 +63,8 @@ def build(
             "frames_reused": requested - rendered,
             "visibility_passes": gl.visibility_passes,
             "frames_reshaded": gl.frames_reshaded,
+            "depth_passes": gl.depth_passes,
+            "depth_maps_reused": gl.depth_maps_reused,
             "msaa_samples": gl.msaa_samples,
             "quality": scene.knobs().model_dump(),
             "nonfinite_pixels": frames.nonfinite,

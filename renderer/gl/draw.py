@@ -90,6 +90,7 @@ class JobGL:
         self.qa_fbo: moderngl.Framebuffer | None = None
         self.coherence: Coherence | None = None
         self.depth_units: dict[int, int] = {}  # layer → texture unit of its depth map
+        self.held_depth: list[str] = []  # keys of the context's depth maps this job draws with
         self.depth_views = {  # the depth passes the layers ask for, by layer
             i: view
             for i, layer in enumerate(layers)
@@ -230,14 +231,17 @@ class JobGL:
             gl_tex.use(i)
 
     def _depth_passes(self) -> None:
-        """Each depth pass a layer asks for, rendered now (its view does not change between
-        frames) and bound to a unit after the layers' textures."""
-        from renderer.gl.depth import render_depth
+        """Each depth pass a layer asks for — rendered now (its view does not change between
+        frames), or the map an earlier job of this context left (``renderer.gl.depth``) —
+        bound to a unit after the layers' textures and held until ``release``."""
+        from renderer.gl.depth import depth_maps
 
+        maps = depth_maps(self.ctx)
         for i, view in self.depth_views.items():
-            tex = render_depth(self.ctx, view, self.vertex_array, self._own)
+            key, depth_map = maps.acquire(view, self.env.mesh, self.vertex_array)
+            self.held_depth.append(key)
             unit = len(self.layers) + len(self.depth_units)
-            tex.use(unit)
+            depth_map.texture.use(unit)
             self.depth_units[i] = unit
             self.uploaded.append(f"depth{i}")
 
@@ -346,3 +350,9 @@ class JobGL:
         idle_framebuffer(self.ctx).use()
         while self.objects:
             self.objects.pop().release()
+        if self.held_depth:
+            from renderer.gl.depth import depth_maps
+
+            maps = depth_maps(self.ctx)
+            while self.held_depth:
+                maps.unpin(self.held_depth.pop())

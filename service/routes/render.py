@@ -15,6 +15,7 @@ from starlette.concurrency import run_in_threadpool
 from renderer.pipeline import frame_name
 from renderer.render import texcoords_only
 from schemas import Scene, SceneError
+from schemas.camera import LookAtCamera
 from schemas.frames import TimesFrames
 from schemas.jobs import Job, JobStatus, ProblemDetail
 from service.auth import Writer
@@ -63,9 +64,16 @@ def accepted(accept: str | None, offers: dict[str, str], default: str) -> str:
 
 
 def one_frame(scene: Scene, fmt: str) -> Scene:
-    out = scene.output.model_copy(update={"formats": [fmt], "texcoords": "none"})
+    """The job behind ``/v1/render``: frame 0 in ``fmt`` and nothing the answer does not
+    carry — no coordinates, glb or bakes, and of a turntable only its first frame (the
+    camera at frame 0's eye, no orbit)."""
+    out = scene.output.model_copy(update={"formats": [fmt], "texcoords": "none", "bake": []})
     frames = TimesFrames(times=scene.times()[:1])
-    return scene.model_copy(update={"frames": frames, "output": out})
+    update: dict[str, Any] = {"frames": frames, "output": out}
+    camera = scene.camera
+    if isinstance(camera, LookAtCamera) and camera.orbit is not None:
+        update["camera"] = camera.model_copy(update={"eye": camera.eye_at(0), "orbit": None})
+    return scene.model_copy(update=update)
 
 
 def accept_header(offers: tuple[str, ...]) -> Any:
