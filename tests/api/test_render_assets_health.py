@@ -54,6 +54,51 @@ def test_render_short_wait_is_202_with_the_job(server: Server) -> None:
             assert wait_terminal(c, body["id"])["status"] == "succeeded"  # it went on
 
 
+def occluded(**over: object) -> dict[str, object]:
+    """A torus under a projector with a depth pass, baked too, as a turntable of 3 frames."""
+    layer = {
+        "effect": "projector", "texture": "grid", "eye": [2.2, 0.5, 0.7], "target": [0, 0, 0],
+        "fov_y_deg": 40, "combine": "replace",
+        "occlusion": {"mode": "depth", "resolution": 96, "filter": "pcf3"},
+    }  # fmt: skip
+    doc = scene(
+        mesh={"builtin": "torus", "subdivisions": 6},
+        camera={"eye": [0, 1.0, 3.0], "target": [0, 0, 0], "orbit": {"frames": 3}},
+        layers=[layer],
+        frames={"times": [0.0]},
+        output={"width": 32, "height": 32, "formats": ["png"], "texcoords": "npz",
+                "bake": [{"layer": 0, "size": 32, "padding": 2}]},
+    )  # fmt: skip
+    doc.update(over)
+    return doc
+
+
+def test_render_keeps_a_projectors_depth_map_and_draws_frame_0_only(server: Server) -> None:
+    """The worker keeps the depth map between jobs (DESIGN §29): of four /v1/render jobs of
+    one scene on two workers, each job drew it or reused it, and at most one a worker drew
+    it. The job draws only what the answer carries: one frame of the turntable (frame 0's,
+    byte for byte), no bake, no coordinates."""
+    with server.client() as c:
+        works, frames = [], []
+        for _ in range(4):
+            r = c.post("/v1/render", json=occluded(), params={"cache": "false"})
+            assert r.status_code == 200, r.text
+            job = c.get(r.headers["location"]).json()
+            works.append(job["work"])
+            frames.append(r.content)
+            assert job["work"]["frames_rendered"] == 1 and job["progress"]["frames_total"] == 1
+            assert job["links"]["bakes"] == [] and job["links"]["texcoords"] is None
+        assert [w["depth_passes"] + w["depth_maps_reused"] for w in works] == [1] * 4
+        assert sum(w["depth_passes"] for w in works) <= 2
+        assert frames == [frames[0]] * 4
+        full = c.post("/v1/jobs", json=occluded(), params={"cache": "false"}).json()
+        done = wait_terminal(c, full["id"])
+        assert done["work"]["frames_rendered"] == 3 and len(done["links"]["bakes"]) == 1
+        # the job's frame and its bake share one map (reused within the job)
+        assert done["work"]["depth_passes"] + done["work"]["depth_maps_reused"] == 2
+        assert c.get(done["links"]["frames"][0]).content == frames[0]
+
+
 def test_render_invalid_scene_is_422(server: Server) -> None:
     with server.client() as c:
         r = c.post("/v1/render", json=scene(output={"width": 0}))

@@ -60,3 +60,22 @@ def test_meshes_and_textures_are_decoded_once_and_read_only() -> None:
     assert TEXTURE_CACHE.hits >= 1
     with pytest.raises(ValueError, match="read-only"):
         tex.pixels[0, 0, 0] = np.float32(2.0)
+
+
+def test_acquired_entries_stay_until_unpinned_and_leave_through_release() -> None:
+    released: list[bytes] = []
+    cache: LRU[bytes] = LRU(8, len, released.append)
+    a, made = cache.acquire("a", lambda: b"a" * 4)
+    assert made and cache.pins == {"a": 1}
+    assert cache.acquire("a", lambda: b"?") == (a, False) and cache.pins == {"a": 2}
+    b, _ = cache.acquire("b", lambda: b"b" * 8)  # 12 bytes, both pinned: both stay
+    assert set(cache.items) == {"a", "b"} and released == []
+    cache.unpin("a")
+    cache.unpin("a")  # a unpinned and least recently used: out
+    assert released == [a] and set(cache.items) == {"b"} and cache.bytes == 8
+    huge, _ = cache.acquire("huge", lambda: b"h" * 9)  # larger than the cache: held, then out
+    assert set(cache.items) == {"b", "huge"}
+    cache.unpin("huge")
+    assert released == [a, huge] and "b" in cache.items  # b is still pinned
+    cache.clear()
+    assert released == [a, huge, b] and cache.bytes == 0 and not cache.pins
