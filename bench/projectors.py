@@ -126,7 +126,7 @@ def frame_costs(assets: Path, size: int, runs: int) -> list[str]:
 
 
 def ray_casts(assets: Path) -> list[str]:
-    from renderer import export
+    from renderer import export, raycast
 
     rows = [
         "| mesh | vertices | export without occlusion ms | with (ray cast) ms | occluded |",
@@ -140,7 +140,10 @@ def ray_casts(assets: Path) -> list[str]:
             inputs = load_inputs(scene, LIMITS)
             runs = []
             for _ in range(3):
-                inputs.env.__dict__.pop("_ray_scene", None)  # the BVH is built per job
+                # a cold job: the BVH built again (a later job of the same mesh and model
+                # casts into the one the process keeps, renderer.raycast.RAY_SCENES)
+                inputs.env.__dict__.pop("_ray_scene", None)
+                raycast.RAY_SCENES.clear()
                 start = time.perf_counter()
                 coords = export.compute(list(scene.layers), inputs.env, [0.0], "f64")
                 runs.append((time.perf_counter() - start) * 1e3)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from renderer.cache import LRU
 from renderer.env import Env
 
 F64 = NDArray[np.float64]
@@ -23,7 +24,8 @@ FAR = 3.0e38  # a ray without an end (an orthographic projector's): float32's la
 
 
 class _Scene:
-    """The world-space mesh, once per job (kept on the env), as Embree sees it."""
+    """The world-space mesh as Embree sees it: once per job (kept on the env), and kept between
+    jobs of the same mesh shape under the same model matrix (``RAY_SCENES``)."""
 
     def __init__(self, env: Env) -> None:
         world = world_points(env, env.centred)
@@ -62,10 +64,21 @@ class _Scene:
         return out
 
 
+def _nbytes(scene: _Scene) -> int:
+    """The world points and faces, and Embree's copy and BVH (about as much again, twice)."""
+    return 3 * (scene.world.nbytes + scene.faces.nbytes)
+
+
+# The process's ray scenes: a later job of the same mesh under the same model (an interactive
+# client moving the camera, DESIGN §29) casts into the BVH the first one built.
+RAY_SCENES: LRU[_Scene] = LRU(128 * 1024 * 1024, _nbytes)
+
+
 def scene_of(env: Env) -> _Scene:
     cached: _Scene | None = env.__dict__.get("_ray_scene")
     if cached is None:
-        cached = env.__dict__["_ray_scene"] = _Scene(env)
+        key = env.mesh.shape_digest + np.ascontiguousarray(env.model_c).tobytes().hex()
+        cached = env.__dict__["_ray_scene"] = RAY_SCENES.get_or_make(key, lambda: _Scene(env))
     return cached
 
 
