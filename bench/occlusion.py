@@ -127,9 +127,12 @@ def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
 
 def job_costs(scene: Any, env: Any, runs: int, repeats: int = 3) -> tuple[float, float, Any]:
     """(ms per frame: the median over ``repeats`` fresh jobs of ``time_frames``'s median of
-    ``runs`` frames; ms to set a job up, its depth passes included, median; the last frame)."""
+    ``runs`` frames; ms to set a job up, its depth passes included, median; the last frame).
+    Each job draws its depth maps anew: the context's kept maps are dropped before it (a
+    worker's later job of the same projector would reuse them, ``renderer.gl.depth``)."""
     from bench.accuracy_cases import time_frames
     from renderer.gl.context import get_context
+    from renderer.gl.depth import depth_maps
     from renderer.gl.draw import JobGL
     from renderer.gl.programs import program_cache
 
@@ -137,6 +140,7 @@ def job_costs(scene: Any, env: Any, runs: int, repeats: int = 3) -> tuple[float,
     programs = program_cache(ctx)
     setups, frames = [], []
     for _ in range(repeats):
+        depth_maps(ctx).release()
         start = time.perf_counter()
         job = JobGL.for_scene(ctx, programs, scene, env)
         job.finish()
