@@ -80,7 +80,7 @@ def main(
     from service import logs
 
     logs.setup(start.log_level)
-    from renderer.gl.context import get_context, renderer_string
+    from renderer.gl.context import close_context, get_context, renderer_string
 
     try:
         ctx = get_context()
@@ -100,15 +100,18 @@ def main(
 
     conn.send(Ready(os.getpid(), renderer_string(ctx)))
     logs.log(log, logging.INFO, "worker ready", worker=index, pid=os.getpid())
-    while True:
-        try:
-            msg = conn.recv()
-        except (EOFError, OSError):
-            return
-        if not isinstance(msg, RunJob):
-            return
-        token = logs.job_id.set(msg.id)
-        try:
-            run_job(conn, cancel, msg, settings, stores)
-        finally:
-            logs.job_id.reset(token)
+    try:
+        while True:
+            try:
+                msg = conn.recv()
+            except (EOFError, OSError):
+                return
+            if not isinstance(msg, RunJob):
+                return
+            token = logs.job_id.set(msg.id)
+            try:
+                run_job(conn, cancel, msg, settings, stores)
+            finally:
+                logs.job_id.reset(token)
+    finally:
+        close_context()  # the kept depth maps and the context, released before the exit

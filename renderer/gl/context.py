@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import moderngl
@@ -44,6 +45,31 @@ def get_context(device_index: int | None = None) -> moderngl.Context:
                     f" {MESA_PACKAGES}"
                 ) from None
         return _context
+
+
+_closers: dict[int, list[Callable[[], None]]] = {}
+
+
+def on_close(ctx: moderngl.Context, release: Callable[[], None]) -> None:
+    """Call ``release`` when ``ctx`` goes (``close_context``): a per-context cache of GL
+    objects lets them go and forgets the context."""
+    _closers.setdefault(id(ctx), []).append(release)
+
+
+def close_context() -> None:
+    """Release the process's context, and first what the caches registered with ``on_close``
+    hold (a worker's last act); a later ``get_context`` creates a new one."""
+    global _context
+    with _lock:
+        ctx, _context = _context, None
+        if ctx is None:
+            return
+        for release in reversed(_closers.pop(id(ctx), [])):
+            release()
+        idle = _idle.pop(id(ctx), None)
+        if idle is not None:
+            idle.release()
+        ctx.release()
 
 
 def renderer_string(ctx: moderngl.Context) -> str:

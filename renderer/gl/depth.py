@@ -20,6 +20,7 @@ import numpy as np
 
 from renderer.cache import LRU
 from renderer.effects.base import DepthView
+from renderer.gl.context import on_close
 from renderer.gl.programs import utility_program
 from renderer.gl.uniforms import write_uniform
 from renderer.meshes import Mesh
@@ -95,10 +96,18 @@ _maps: dict[int, DepthMaps] = {}
 
 
 def depth_maps(ctx: moderngl.Context) -> DepthMaps:
-    """The context's depth maps: one cache per process, like the context, kept across jobs."""
+    """The context's depth maps: one cache per process, like the context, kept across jobs
+    and released when the context goes (``close_context``)."""
     maps = _maps.get(id(ctx))
-    if maps is None:
+    if maps is None or maps.ctx is not ctx:
         maps = _maps[id(ctx)] = DepthMaps(ctx)
+
+        def close() -> None:
+            if _maps.get(id(ctx)) is maps:
+                del _maps[id(ctx)]
+            maps.release()
+
+        on_close(ctx, close)
     return maps
 
 

@@ -7,7 +7,10 @@ from __future__ import annotations
 import ctypes
 import itertools
 import random
+import subprocess
+import sys
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -195,3 +198,33 @@ def test_a_map_larger_than_the_cache_is_drawn_with_then_released() -> None:
         assert alive(m) == (True, True) and maps.rendered == 1
         maps.unpin(key)
     assert alive(m) == (False, False) and not maps.cache.items
+
+
+CLOSE = """
+import moderngl
+from renderer.gl import depth
+from renderer.gl.context import close_context, get_context
+from tests.render.test_depth_maps import frame, scene
+
+first, drawn, _ = frame(scene())
+ctx = get_context()
+(kept,) = (m for m, _ in depth.depth_maps(ctx).cache.items.values())
+close_context()
+assert isinstance(kept.texture.mglo, moderngl.InvalidObject), "texture kept"
+assert isinstance(kept.framebuffer.mglo, moderngl.InvalidObject), "framebuffer kept"
+assert id(ctx) not in depth._maps
+again, drawn_again, reused = frame(scene())  # a new context: its own pass, the same frame
+assert get_context() is not ctx and (drawn, drawn_again, reused) == (1, 1, 0)
+assert (again == first).all()
+print("ok")
+"""
+
+
+def test_the_maps_go_with_the_context() -> None:
+    """``close_context`` (a worker's last act) releases the kept maps' GL objects and forgets
+    them; a new context draws its own (in a child process: this one keeps its context)."""
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run(
+        [sys.executable, "-c", CLOSE], cwd=root, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
