@@ -7,7 +7,7 @@ example, interleaved, against the ``matrix`` example's), all against real ``texg
 subprocesses on loopback.
 
     .venv/bin/python bench/service.py [--runs 30] [--jobs 12] [--frames 48] [--latency-only]
-        [--tenants-only] [--interactive-only]
+        [--tenants-only] [--interactive-only [--against CHECKOUT]]
 """
 
 from __future__ import annotations
@@ -210,37 +210,54 @@ def interactive_doc(name: str, k: int, side: int = INTERACTIVE_SIDE) -> dict[str
     return doc
 
 
-def bench_interactive(srv: Server, runs: int) -> list[tuple[str, float, float]]:
-    """p50 ms of ``POST /v1/render`` (cache=false, PNG) per example, the examples
-    interleaved request by request so the machine's load falls on all alike; each row with
-    its ratio to the ``matrix`` example's p50."""
+Rows = list[tuple[str, float, float]]
+
+
+def bench_interactive(servers: dict[str, Server], runs: int) -> dict[str, Rows]:
+    """p50 ms of ``POST /v1/render`` (cache=false, PNG) per example on each server, the
+    examples and the servers interleaved request by request so the machine's load falls on
+    all alike; each row with its ratio to the same server's ``matrix`` p50."""
     from renderer import example_scenes
 
     names = example_scenes.names()
-    ms: dict[str, list[float]] = {name: [] for name in names}
-    with srv.client() as c:
+    ms: dict[tuple[str, str], list[float]] = {(lb, name): [] for lb in servers for name in names}
+    clients = {label: srv.client() for label, srv in servers.items()}
+    try:
         for k in range(runs + 3):  # 3 rounds to warm every worker's programs and caches
             for name in names:
-                t0 = time.perf_counter()
-                r = c.post("/v1/render", json=interactive_doc(name, k), params=NO_CACHE)
-                elapsed = (time.perf_counter() - t0) * 1e3
-                assert r.status_code == 200, r.text
-                if k >= 3:
-                    ms[name].append(elapsed)
-    matrix = statistics.median(ms["matrix"])
-    return [(name, statistics.median(v), statistics.median(v) / matrix) for name, v in ms.items()]
+                for label, c in clients.items():
+                    t0 = time.perf_counter()
+                    r = c.post("/v1/render", json=interactive_doc(name, k), params=NO_CACHE)
+                    elapsed = (time.perf_counter() - t0) * 1e3
+                    assert r.status_code == 200, r.text
+                    if k >= 3:
+                        ms[label, name].append(elapsed)
+    finally:
+        for c in clients.values():
+            c.close()
+    out = {}
+    for label in servers:
+        matrix = statistics.median(ms[label, "matrix"])
+        out[label] = [
+            (name, statistics.median(ms[label, name]), statistics.median(ms[label, name]) / matrix)
+            for name in names
+        ]
+    return out
 
 
-def print_interactive(rows: list[tuple[str, float, float]], runs: int, load: float) -> None:
+def print_interactive(rows: dict[str, Rows], runs: int, load: tuple[float, float]) -> None:
+    labels = list(rows)
     print(
         f"\nThe interactive path (DESIGN §29): POST /v1/render of one {INTERACTIVE_SIDE}² frame"
         f" of each example (PNG, cache=false, the eye turned 1° a request), p50 of {runs},"
-        f" examples interleaved, 2 workers; 1-min load {load:.2f} before the run:"
+        f" examples{' and servers' if len(labels) > 1 else ''} interleaved, 2 workers each;"
+        f" 1-min load {load[0]:.2f} before the run, {load[1]:.2f} after:"
     )
-    print("| example | p50 ms | × matrix | target |\n|---|---|---|---|")
-    for name, p50, ratio in rows:
-        target = INTERACTIVE_TARGETS.get(name, INTERACTIVE_TARGET)
-        print(f"| {name} | {p50:.1f} | {ratio:.2f} | ≤ {target:g} |")
+    head = " | ".join(f"{label} p50 ms | {label} × matrix" for label in labels)
+    print(f"| example | {head} | target |\n|---{'|---' * 2 * len(labels)}|---|")
+    for i, name in enumerate(row[0] for row in rows[labels[0]]):
+        cells = " | ".join(f"{rows[lb][i][1]:.1f} | {rows[lb][i][2]:.2f}" for lb in labels)
+        print(f"| {name} | {cells} | ≤ {INTERACTIVE_TARGETS.get(name, INTERACTIVE_TARGET):g} |")
 
 
 def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
@@ -336,7 +353,7 @@ def bench_keys(root: Path, runs: int) -> list[tuple[str, float, float]]:
     doc = tiny(4242)
     try:
         for mode in ("off", "keys"):
-            env = {"auth": mode, "rate_per_s": 1e6, "rate_burst": 10**6, **quotas}
+            env: dict[str, Any] = {"auth": mode, "rate_per_s": 1e6, "rate_burst": 10**6, **quotas}
             srv = servers[mode] = Server(root / f"keys-{mode}", workers=1, **env).start()
             headers = {}
             if mode == "keys":
@@ -448,6 +465,11 @@ def main() -> None:
     ap.add_argument(
         "--interactive-only", action="store_true", help="only the interactive-path table"
     )
+    ap.add_argument(
+        "--against",
+        metavar="CHECKOUT",
+        help="the interactive table also for a server run from that checkout (a baseline)",
+    )
     ap.add_argument("--isolated", type=int, metavar="LEVEL", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.isolated is not None:
@@ -463,8 +485,17 @@ def main() -> None:
         try:
             with srv.client() as c:
                 gl = c.get("/readyz").json()["workers"][0]["gl_renderer"]
-            load = os.getloadavg()[0]
-            out["interactive"] = interactive = bench_interactive(srv, args.runs)
+            servers = {"this": srv}
+            if args.against:
+                base = Server(root / "baseline", workers=2, code=Path(args.against)).start()
+                servers = {"baseline": base, "this": srv}
+            try:
+                before = os.getloadavg()[0]
+                out["interactive"] = interactive = bench_interactive(servers, args.runs)
+                load = (before, os.getloadavg()[0])
+            finally:
+                if args.against:
+                    base.stop()
             if args.interactive_only:
                 print(f"GL: {gl}; {CORES} cores")
                 print_interactive(interactive, args.runs, load)

@@ -27,9 +27,14 @@ LOOPBACK = "127.0.0.0/8,::1/128"
 
 
 class Server:
-    def __init__(self, data_dir: Path, workers: int = 2, **env: Any) -> None:
+    def __init__(
+        self, data_dir: Path, workers: int = 2, *, code: Path | None = None, **env: Any
+    ) -> None:
+        """``code``: run the service from that checkout (its ``service`` and ``renderer``
+        first on the path) instead of this one — a benchmark's baseline."""
         self.data_dir = data_dir
         self.workers = workers
+        self.code = code
         # webhooks go to loopback receivers only, and no name is looked up: a test never
         # sends a packet elsewhere, whatever URL a test (or schemathesis) registers
         env = {"webhook_egress": "allowed", "webhook_allow_cidrs": LOOPBACK, **env}
@@ -49,7 +54,9 @@ class Server:
         cmd = [sys.executable, "-m", "service.cli", "serve", "--port", str(self.port)]
         cmd += ["--workers", str(self.workers)]
         with self.log.open("ab") as log:
-            self.proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+            self.proc = subprocess.Popen(
+                cmd, env=env, stdout=log, stderr=subprocess.STDOUT, cwd=self.code
+            )
         deadline = time.monotonic() + 60
         path = "/readyz" if wait_ready else "/healthz"
         while time.monotonic() < deadline:
