@@ -211,16 +211,21 @@ def interactive_doc(name: str, k: int, side: int = INTERACTIVE_SIDE) -> dict[str
 
 
 Rows = list[tuple[str, float, float]]
+PHASES = ("queued", "load", "upload", "render", "readback", "encode", "qa", "total")
 
 
-def bench_interactive(servers: dict[str, Server], runs: int) -> dict[str, Rows]:
+def bench_interactive(
+    servers: dict[str, Server], runs: int
+) -> tuple[dict[str, Rows], dict[str, dict[str, dict[str, float]]]]:
     """p50 ms of ``POST /v1/render`` (cache=false, PNG) per example on each server, the
     examples and the servers interleaved request by request so the machine's load falls on
-    all alike; each row with its ratio to the same server's ``matrix`` p50."""
+    all alike; each row with its ratio to the same server's ``matrix`` p50. Also, per server
+    and example, the p50 of each phase of the job's own timings (from its resource)."""
     from renderer import example_scenes
 
     names = example_scenes.names()
     ms: dict[tuple[str, str], list[float]] = {(lb, name): [] for lb in servers for name in names}
+    own: dict[tuple[str, str], list[dict[str, float]]] = {key: [] for key in ms}
     clients = {label: srv.client() for label, srv in servers.items()}
     try:
         for k in range(runs + 3):  # 3 rounds to warm every worker's programs and caches
@@ -232,20 +237,30 @@ def bench_interactive(servers: dict[str, Server], runs: int) -> dict[str, Rows]:
                     assert r.status_code == 200, r.text
                     if k >= 3:
                         ms[label, name].append(elapsed)
+                        own[label, name].append(c.get(r.headers["location"]).json()["timings"])
     finally:
         for c in clients.values():
             c.close()
-    out = {}
+    rows, phases = {}, {}
     for label in servers:
         matrix = statistics.median(ms[label, "matrix"])
-        out[label] = [
+        rows[label] = [
             (name, statistics.median(ms[label, name]), statistics.median(ms[label, name]) / matrix)
             for name in names
         ]
-    return out
+        phases[label] = {
+            name: {p: statistics.median(t.get(p, 0.0) for t in own[label, name]) for p in PHASES}
+            for name in names
+        }
+    return rows, phases
 
 
-def print_interactive(rows: dict[str, Rows], runs: int, load: tuple[float, float]) -> None:
+def print_interactive(
+    result: tuple[dict[str, Rows], dict[str, dict[str, dict[str, float]]]],
+    runs: int,
+    load: tuple[float, float],
+) -> None:
+    rows, phases = result
     labels = list(rows)
     print(
         f"\nThe interactive path (DESIGN §29): POST /v1/render of one {INTERACTIVE_SIDE}² frame"
@@ -258,6 +273,11 @@ def print_interactive(rows: dict[str, Rows], runs: int, load: tuple[float, float
     for i, name in enumerate(row[0] for row in rows[labels[0]]):
         cells = " | ".join(f"{rows[lb][i][1]:.1f} | {rows[lb][i][2]:.2f}" for lb in labels)
         print(f"| {name} | {cells} | ≤ {INTERACTIVE_TARGETS.get(name, INTERACTIVE_TARGET):g} |")
+    for label in labels:
+        print(f"\nWhere {label}'s requests go: p50 ms of each phase of the job's own timings")
+        print(f"| example | {' | '.join(PHASES)} |\n|---{'|---' * len(PHASES)}|")
+        for name, t in phases[label].items():
+            print(f"| {name} | {' | '.join(f'{t[p]:.1f}' for p in PHASES)} |")
 
 
 def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
