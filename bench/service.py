@@ -7,7 +7,7 @@ example, interleaved, against the ``matrix`` example's), all against real ``texg
 subprocesses on loopback.
 
     .venv/bin/python bench/service.py [--runs 30] [--jobs 12] [--frames 48] [--latency-only]
-        [--tenants-only] [--interactive-only [--against CHECKOUT]]
+        [--tenants-only] [--interactive-only [--against CHECKOUT]] [--draws]
 """
 
 from __future__ import annotations
@@ -280,6 +280,85 @@ def print_interactive(
             print(f"| {name} | {' | '.join(f'{t[p]:.1f}' for p in PHASES)} |")
 
 
+def draw_variants() -> list[tuple[str, dict[str, Any]]]:
+    """The ``occlusion`` example's frame taken apart (the bench's 512², frame 0), and the
+    ``matrix`` example's."""
+    import copy
+
+    base = interactive_doc("occlusion", 0)
+
+    def variant(name: str, layer: dict[str, Any], subdivisions: int = 16) -> Any:
+        doc = copy.deepcopy(base)
+        doc["layers"][0].update(layer)
+        doc["mesh"]["subdivisions"] = subdivisions
+        return name, doc
+
+    bare = {"occlusion": "none", "falloff": "none", "edge_softness": 0}
+    nearest = {**base["layers"][0]["occlusion"], "filter": "nearest"}
+    return [
+        ("occlusion example (16k-triangle torus, pcf3, falloff, soft edge)", base),
+        variant("pcf3 → nearest", {"occlusion": nearest}),
+        variant("no occlusion", {"occlusion": "none"}),
+        variant("no occlusion, falloff or soft edge", bare),
+        variant("the example on a 4k-triangle torus", {}, 8),
+        variant("no occlusion, falloff or soft edge, 4k triangles", bare, 8),
+        ("matrix example (4k-triangle sphere)", interactive_doc("matrix", 0)),
+    ]
+
+
+def example_draws(runs: int) -> list[tuple[str, float, float, float]]:
+    """ms of the frame's draw (4× MSAA, read back) and of the QA mask's, median of ``runs``,
+    each in a fresh job as a request has (its depth map drawn before the clock starts), the
+    variants interleaved; with the sum's ratio to the ``matrix`` example's."""
+    from renderer.gl.context import get_context
+    from renderer.gl.draw import JobGL
+    from renderer.gl.programs import program_cache
+    from renderer.inputs import load_inputs
+    from schemas import parse_scene
+    from service.routes.render import one_frame
+
+    ctx = get_context()
+    variants = draw_variants()
+    ms: dict[str, list[tuple[float, float]]] = {name: [] for name, _ in variants}
+    for k in range(runs + 2):
+        for name, doc in variants:
+            scene = one_frame(parse_scene(doc), "png")
+            job = JobGL.for_scene(ctx, program_cache(ctx), scene, load_inputs(scene).env)
+            try:
+                job.finish()
+                t0 = time.perf_counter()
+                job.draw(0.0)
+                job.finish()
+                job.read()
+                t1 = time.perf_counter()
+                job.qa_mask(0.0)
+                t2 = time.perf_counter()
+            finally:
+                job.release()
+            if k >= 2:
+                ms[name].append(((t1 - t0) * 1e3, (t2 - t1) * 1e3))
+    both = {name: statistics.median(a + b for a, b in v) for name, v in ms.items()}
+    matrix = both[variants[-1][0]]
+    return [
+        (name, statistics.median(a for a, _ in v), statistics.median(b for _, b in v),
+         both[name] / matrix)
+        for name, v in ms.items()
+    ]  # fmt: skip
+
+
+def print_draws(runs: int) -> None:
+    load = os.getloadavg()[0]
+    rows = example_draws(runs)
+    threads = os.environ.get("LP_NUM_THREADS", "all cores")
+    print(
+        f"The occlusion example's draws taken apart: 512², median of {runs}, interleaved, in"
+        f" this process (LP_NUM_THREADS={threads}); 1-min load {load:.2f} before the run:"
+    )
+    print("| scene | frame ms | QA mask ms | both × matrix |\n|---|---|---|---|")
+    for name, frame, qa, ratio in rows:
+        print(f"| {name} | {frame:.1f} | {qa:.1f} | {ratio:.2f} |")
+
+
 def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
     """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
     tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
@@ -290,6 +369,7 @@ def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
         ("medium", medium(2), None),
         ("frames", frames_doc(2, 16), None),
         *((f"interactive {n}", interactive_doc(n, 7, 16), None) for n in example_scenes.names()),
+        *((f"draws: {name}", doc, None) for name, doc in draw_variants()),
     ]
 
 
@@ -490,10 +570,19 @@ def main() -> None:
         metavar="CHECKOUT",
         help="the interactive table also for a server run from that checkout (a baseline)",
     )
+    ap.add_argument(
+        "--draws",
+        action="store_true",
+        help="only the occlusion example's draws taken apart, in this process (set"
+        " LP_NUM_THREADS=1 for a worker's share of 2 cores)",
+    )
     ap.add_argument("--isolated", type=int, metavar="LEVEL", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.isolated is not None:
         print(json.dumps(isolated(args.isolated)))
+        return
+    if args.draws:
+        print_draws(args.runs)
         return
     out: dict[str, Any] = {"cores": CORES}
     with tempfile.TemporaryDirectory() as tmp:
