@@ -36,6 +36,7 @@ class GLFacts:
     frames_reshaded: int = 0  # and frames shaded from one
     depth_passes: int = 0  # projector depth maps rendered (the frames' and the bakes')
     depth_maps_reused: int = 0  # and taken from the context's cache (renderer.gl.depth)
+    coherence_fallback: str | None = None  # why the re-shade gave way to the forward path
 
 
 def build(
@@ -65,6 +66,7 @@ def build(
             "frames_reshaded": gl.frames_reshaded,
             "depth_passes": gl.depth_passes,
             "depth_maps_reused": gl.depth_maps_reused,
+            "coherence_fallback": gl.coherence_fallback,
             "msaa_samples": gl.msaa_samples,
             "quality": scene.knobs().model_dump(),
             "nonfinite_pixels": frames.nonfinite,
