@@ -2,16 +2,19 @@
 result cache beside a rendered one, what API keys cost a request (auth + rate + quota +
 audit, keys against off), the fair-share pick among 10,000 queued jobs of 100 tenants (both
 job stores), start-up to first job, 2 workers vs 1, and frames/s of a 48-frame 1024² PNG job
-against its bound, all against real ``texgen serve`` subprocesses on loopback.
+against its bound, and the interactive path (``POST /v1/render`` of one 512² frame of every
+example, interleaved, against the ``matrix`` example's), all against real ``texgen serve``
+subprocesses on loopback.
 
     .venv/bin/python bench/service.py [--runs 30] [--jobs 12] [--frames 48] [--latency-only]
-        [--tenants-only]
+        [--tenants-only] [--interactive-only [--against CHECKOUT]] [--draws]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -181,13 +184,192 @@ def frames_doc(frames: int, side: int = FRAME_SCENE["size"]) -> dict[str, Any]:
     return doc
 
 
+INTERACTIVE_SIDE = 512
+INTERACTIVE_TARGETS = {"occlusion": 1.5}  # × matrix (DESIGN §29); every other example: 2
+INTERACTIVE_TARGET = 2.0
+
+
+def interactive_doc(name: str, k: int, side: int = INTERACTIVE_SIDE) -> dict[str, Any]:
+    """The example ``name`` as the playground sends it while the camera is dragged: one
+    ``side``² frame, the eye turned ``k`` degrees about the target's vertical axis (the
+    scene, its projectors and its textures unchanged)."""
+    from renderer import example_scenes
+
+    doc: dict[str, Any] = json.loads(example_scenes.text(name))
+    camera = doc.setdefault("camera", {})
+    eye = camera.get("eye", [0.0, 0.0, 3.0])
+    target = camera.get("target", [0.0, 0.0, 0.0])
+    a = math.radians(k)
+    dx, dz = eye[0] - target[0], eye[2] - target[2]
+    camera["eye"] = [
+        target[0] + dx * math.cos(a) + dz * math.sin(a),
+        eye[1],
+        target[2] - dx * math.sin(a) + dz * math.cos(a),
+    ]
+    doc["output"] = {**doc["output"], "width": side, "height": side}
+    return doc
+
+
+Rows = list[tuple[str, float, float]]
+PHASES = ("queued", "load", "upload", "render", "readback", "encode", "qa", "total")
+
+
+def bench_interactive(
+    servers: dict[str, Server], runs: int
+) -> tuple[dict[str, Rows], dict[str, dict[str, dict[str, float]]]]:
+    """p50 ms of ``POST /v1/render`` (cache=false, PNG) per example on each server, the
+    examples and the servers interleaved request by request so the machine's load falls on
+    all alike; each row with its ratio to the same server's ``matrix`` p50. Also, per server
+    and example, the p50 of each phase of the job's own timings (from its resource)."""
+    from renderer import example_scenes
+
+    names = example_scenes.names()
+    ms: dict[tuple[str, str], list[float]] = {(lb, name): [] for lb in servers for name in names}
+    own: dict[tuple[str, str], list[dict[str, float]]] = {key: [] for key in ms}
+    clients = {label: srv.client() for label, srv in servers.items()}
+    try:
+        for k in range(runs + 3):  # 3 rounds to warm every worker's programs and caches
+            for name in names:
+                for label, c in clients.items():
+                    t0 = time.perf_counter()
+                    r = c.post("/v1/render", json=interactive_doc(name, k), params=NO_CACHE)
+                    elapsed = (time.perf_counter() - t0) * 1e3
+                    assert r.status_code == 200, r.text
+                    if k >= 3:
+                        ms[label, name].append(elapsed)
+                        own[label, name].append(c.get(r.headers["location"]).json()["timings"])
+    finally:
+        for c in clients.values():
+            c.close()
+    rows, phases = {}, {}
+    for label in servers:
+        matrix = statistics.median(ms[label, "matrix"])
+        rows[label] = [
+            (name, statistics.median(ms[label, name]), statistics.median(ms[label, name]) / matrix)
+            for name in names
+        ]
+        phases[label] = {
+            name: {p: statistics.median(t.get(p, 0.0) for t in own[label, name]) for p in PHASES}
+            for name in names
+        }
+    return rows, phases
+
+
+def print_interactive(
+    result: tuple[dict[str, Rows], dict[str, dict[str, dict[str, float]]]],
+    runs: int,
+    load: tuple[float, float],
+) -> None:
+    rows, phases = result
+    labels = list(rows)
+    print(
+        f"\nThe interactive path (DESIGN §29): POST /v1/render of one {INTERACTIVE_SIDE}² frame"
+        f" of each example (PNG, cache=false, the eye turned 1° a request), p50 of {runs},"
+        f" examples{' and servers' if len(labels) > 1 else ''} interleaved, 2 workers each;"
+        f" 1-min load {load[0]:.2f} before the run, {load[1]:.2f} after:"
+    )
+    head = " | ".join(f"{label} p50 ms | {label} × matrix" for label in labels)
+    print(f"| example | {head} | target |\n|---{'|---' * 2 * len(labels)}|---|")
+    for i, name in enumerate(row[0] for row in rows[labels[0]]):
+        cells = " | ".join(f"{rows[lb][i][1]:.1f} | {rows[lb][i][2]:.2f}" for lb in labels)
+        print(f"| {name} | {cells} | ≤ {INTERACTIVE_TARGETS.get(name, INTERACTIVE_TARGET):g} |")
+    for label in labels:
+        print(f"\nWhere {label}'s requests go: p50 ms of each phase of the job's own timings")
+        print(f"| example | {' | '.join(PHASES)} |\n|---{'|---' * len(PHASES)}|")
+        for name, t in phases[label].items():
+            print(f"| {name} | {' | '.join(f'{t[p]:.1f}' for p in PHASES)} |")
+
+
+def draw_variants() -> list[tuple[str, dict[str, Any]]]:
+    """The ``occlusion`` example's frame taken apart (the bench's 512², frame 0), and the
+    ``matrix`` example's."""
+    import copy
+
+    base = interactive_doc("occlusion", 0)
+
+    def variant(name: str, layer: dict[str, Any], subdivisions: int = 16) -> Any:
+        doc = copy.deepcopy(base)
+        doc["layers"][0].update(layer)
+        doc["mesh"]["subdivisions"] = subdivisions
+        return name, doc
+
+    bare = {"occlusion": "none", "falloff": "none", "edge_softness": 0}
+    nearest = {**base["layers"][0]["occlusion"], "filter": "nearest"}
+    return [
+        ("occlusion example (16k-triangle torus, pcf3, falloff, soft edge)", base),
+        variant("pcf3 → nearest", {"occlusion": nearest}),
+        variant("no occlusion", {"occlusion": "none"}),
+        variant("no occlusion, falloff or soft edge", bare),
+        variant("the example on a 4k-triangle torus", {}, 8),
+        variant("no occlusion, falloff or soft edge, 4k triangles", bare, 8),
+        ("matrix example (4k-triangle sphere)", interactive_doc("matrix", 0)),
+    ]
+
+
+def example_draws(runs: int) -> list[tuple[str, float, float, float]]:
+    """ms of the frame's draw (4× MSAA, read back) and of the QA mask's, median of ``runs``,
+    each in a fresh job as a request has (its depth map drawn before the clock starts), the
+    variants interleaved; with the sum's ratio to the ``matrix`` example's."""
+    from renderer.gl.context import get_context
+    from renderer.gl.draw import JobGL
+    from renderer.gl.programs import program_cache
+    from renderer.inputs import load_inputs
+    from schemas import parse_scene
+    from service.routes.render import one_frame
+
+    ctx = get_context()
+    variants = draw_variants()
+    ms: dict[str, list[tuple[float, float]]] = {name: [] for name, _ in variants}
+    for k in range(runs + 2):
+        for name, doc in variants:
+            scene = one_frame(parse_scene(doc), "png")
+            job = JobGL.for_scene(ctx, program_cache(ctx), scene, load_inputs(scene).env)
+            try:
+                job.finish()
+                t0 = time.perf_counter()
+                job.draw(0.0)
+                job.finish()
+                job.read()
+                t1 = time.perf_counter()
+                job.qa_mask(0.0)
+                t2 = time.perf_counter()
+            finally:
+                job.release()
+            if k >= 2:
+                ms[name].append(((t1 - t0) * 1e3, (t2 - t1) * 1e3))
+    both = {name: statistics.median(a + b for a, b in v) for name, v in ms.items()}
+    matrix = both[variants[-1][0]]
+    return [
+        (name, statistics.median(a for a, _ in v), statistics.median(b for _, b in v),
+         both[name] / matrix)
+        for name, v in ms.items()
+    ]  # fmt: skip
+
+
+def print_draws(runs: int) -> None:
+    load = os.getloadavg()[0]
+    rows = example_draws(runs)
+    threads = os.environ.get("LP_NUM_THREADS", "all cores")
+    print(
+        f"The occlusion example's draws taken apart: 512², median of {runs}, interleaved, in"
+        f" this process (LP_NUM_THREADS={threads}); 1-min load {load:.2f} before the run:"
+    )
+    print("| scene | frame ms | QA mask ms | both × matrix |\n|---|---|---|---|")
+    for name, frame, qa, ratio in rows:
+        print(f"| {name} | {frame:.1f} | {qa:.1f} | {ratio:.2f} |")
+
+
 def scenes(assets: Path) -> list[tuple[str, dict[str, Any], Any]]:
     """Every scene this benchmark builds, at a small size, by the builders ``main`` uses:
     tests/unit/test_bench_scenes.py validates each, so a builder that rots fails a test."""
+    from renderer import example_scenes
+
     return [
         ("tiny", tiny(1), None),
         ("medium", medium(2), None),
         ("frames", frames_doc(2, 16), None),
+        *((f"interactive {n}", interactive_doc(n, 7, 16), None) for n in example_scenes.names()),
+        *((f"draws: {name}", doc, None) for name, doc in draw_variants()),
     ]
 
 
@@ -271,7 +453,7 @@ def bench_keys(root: Path, runs: int) -> list[tuple[str, float, float]]:
     doc = tiny(4242)
     try:
         for mode in ("off", "keys"):
-            env = {"auth": mode, "rate_per_s": 1e6, "rate_burst": 10**6, **quotas}
+            env: dict[str, Any] = {"auth": mode, "rate_per_s": 1e6, "rate_burst": 10**6, **quotas}
             srv = servers[mode] = Server(root / f"keys-{mode}", workers=1, **env).start()
             headers = {}
             if mode == "keys":
@@ -380,10 +562,27 @@ def main() -> None:
     ap.add_argument(
         "--tenants-only", action="store_true", help="only the API-key and fair-share tables"
     )
+    ap.add_argument(
+        "--interactive-only", action="store_true", help="only the interactive-path table"
+    )
+    ap.add_argument(
+        "--against",
+        metavar="CHECKOUT",
+        help="the interactive table also for a server run from that checkout (a baseline)",
+    )
+    ap.add_argument(
+        "--draws",
+        action="store_true",
+        help="only the occlusion example's draws taken apart, in this process (set"
+        " LP_NUM_THREADS=1 for a worker's share of 2 cores)",
+    )
     ap.add_argument("--isolated", type=int, metavar="LEVEL", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.isolated is not None:
         print(json.dumps(isolated(args.isolated)))
+        return
+    if args.draws:
+        print_draws(args.runs)
         return
     out: dict[str, Any] = {"cores": CORES}
     with tempfile.TemporaryDirectory() as tmp:
@@ -395,6 +594,23 @@ def main() -> None:
         try:
             with srv.client() as c:
                 gl = c.get("/readyz").json()["workers"][0]["gl_renderer"]
+            servers = {"this": srv}
+            if args.against:
+                base = Server(root / "baseline", workers=2, code=Path(args.against)).start()
+                servers = {"baseline": base, "this": srv}
+            try:
+                before = os.getloadavg()[0]
+                out["interactive"] = interactive = bench_interactive(servers, args.runs)
+                load = (before, os.getloadavg()[0])
+            finally:
+                if args.against:
+                    base.stop()
+            if args.interactive_only:
+                print(f"GL: {gl}; {CORES} cores")
+                print_interactive(interactive, args.runs, load)
+                if args.json:
+                    Path(args.json).write_text(json.dumps(out, indent=2))
+                return
             lat = bench_latency(srv, args.runs)
             cached = bench_cached(srv, args.runs)
         finally:
@@ -416,6 +632,7 @@ def main() -> None:
             f" {cached['render_p90']:.1f} |"
         )
         out["cached"] = cached
+        print_interactive(interactive, args.runs, load)
         print_tenants(root, args.runs, out)
         if args.latency_only:
             if args.json:
