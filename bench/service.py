@@ -315,7 +315,7 @@ def example_draws(runs: int) -> list[tuple[str, float, float, float]]:
     from renderer.gl.programs import program_cache
     from renderer.inputs import load_inputs
     from schemas import parse_scene
-    from service.routes.render import one_frame
+    from service.api.routes.render import one_frame
 
     ctx = get_context()
     variants = draw_variants()
