@@ -1,27 +1,26 @@
-"""Frame coherence (DESIGN §21): a static view's frames re-shaded from a visibility buffer.
+"""Frame coherence (DESIGN §21, §29): a static view's frames re-shaded from a visibility buffer.
 
 Once per job (on the first frame): the mesh rasterised into a triangle id per sample (the
 forward path's depth test, draw order and sample count, so the same triangle wins every
 sample), then a classify pass (``glsl/classify.frag.glsl``) that lists, per pixel, the
-triangles visible at any sample of its 2×2 quad with the number of its own samples each
-holds, stores the perspective-correct barycentrics of the pixel centre on the first four,
-and writes a depth that tells quads of background alone (1), of at most four triangles
-(0.5) and of more (0).
+triangles visible at its samples with the number each holds, stores every entry's
+perspective-correct barycentrics at the pixel centre and at its 2×2 quad's other pixel
+centres, and writes a depth that tells background pixels (1) from covered ones (0.5).
 
 Each frame: a corner pass (``glsl/corners.frag.glsl``) computes the varyings of every
 triangle corner, what the forward vertex program passes on (texgen where it runs per
-vertex); then full-screen shading passes (``glsl/reshade.frag.glsl``), depth-tested so that
-they run on whole quads only: the first shades a pixel's first four entries, the second
-(MSAA only, blended on) the rest of the quads that hold more. Each entry is shaded at the
-pixel centre from its corners' varyings, interpolated, and weighted by its count: the
-resolve, done. The mesh and the varyings are textures, never storage buffers: helper lanes
-must read them, and llvmpipe masks a helper's buffer loads.
+vertex); then one full-screen pass (``glsl/reshade.frag.glsl``), depth-tested so that it
+skips the background, shades each pixel's own entries at the pixel centre from their
+corners' varyings, interpolated, each weighted by its count: the resolve, done. The mesh and
+the varyings are textures, never storage buffers (llvmpipe masks a helper lane's buffer
+loads).
 
-Why per quad: the forward path's texture LOD and ``dFdx``/``dFdy`` are differences across a
-2×2 quad of one triangle, helper lanes extrapolating it. Shading each of a quad's triangles
-in all four of its pixels reproduces exactly that, so the effects' GLSL (implicit-LOD
-``texture()``, derivatives of their own values) runs unchanged and never mixes triangles.
-Interior quads (one triangle) shade once per pixel; only quads on an edge shade more.
+Derivatives: the forward path's texture LOD and ``dFdx``/``dFdy`` are differences across a
+2×2 quad of one triangle, its helper lanes extrapolating it. Here a quad's lanes shade
+different triangles, so every effect samples and differentiates through one wrapper
+(``glsl/sampling.glsl``): the re-shade runs each layer first at the quad's other pixels on
+the pixel's own triangle (the stored barycentrics) and samples with ``textureGrad`` from the
+same differences the forward quad would take: the same LOD, the effects' GLSL unchanged.
 """
 
 from __future__ import annotations
@@ -38,38 +37,49 @@ from renderer.gl.targets import Targets
 from renderer.gl.uniforms import write_uniform
 
 LIST_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
-BARY_UNIT = 17  # of the first entries' barycentrics
+BARY_UNIT = 17  # of the entries' barycentrics
 CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
 PACK_UNIT = 21  # and of each frame's varyings per corner (up to 8 textures)
 ID_UNIT = 29  # and of the triangle ids, read by the classify pass
 GL_VERSION_NEEDED = 420  # image load/store
-MAX_BYTES = 1 << 29  # a job's lists and barycentrics (1024², 4× MSAA: 96 MiB; beyond: forward)
+MAX_BYTES = 1 << 29  # a job's lists and barycentrics (1024², 4× MSAA: 144 MiB; beyond: forward)
+
+
+def entries_for(samples: int) -> int:
+    """Entries a pixel's list may hold: a triangle per sample (0: one sample)."""
+    return max(samples, 1)
 
 
 def lists_for(samples: int) -> int:
-    """4-entry lists a pixel needs: a quad's 4 pixels × ``samples`` (0: one) triangles."""
-    return max(samples, 1)
+    """4-entry texels a pixel's list needs."""
+    return -(-entries_for(samples) // 4)
+
+
+def texels_per_pixel(samples: int) -> int:
+    """The list's texels and two of barycentrics per entry (RGBA, 32-bit)."""
+    return lists_for(samples) + 2 * entries_for(samples)
 
 
 def supported(ctx: moderngl.Context, sig: Signature, size: tuple[int, int], samples: int) -> bool:
     """Whether this GL can re-shade these layers at ``size`` (the drawn size,
     supersampling included) with ``samples``: image stores (the classify pass), the texture
     units, an attachment per texel of a corner's varyings (at most 8), and the per-pixel
-    lists within the largest texture and ``MAX_BYTES``."""
+    lists and barycentrics within the largest texture and ``MAX_BYTES``."""
     info = ctx.info
     units = int(info.get("GL_MAX_TEXTURE_IMAGE_UNITS", 16))
     packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
     buffers = min(int(info.get("GL_MAX_DRAW_BUFFERS", 8)), 8)
-    lists = lists_for(samples)
     side = int(info.get("GL_MAX_TEXTURE_SIZE", 8192))
     w, h = size
-    fits = max(w, h * lists, h * 2) <= side and w * h * 16 * (lists + 2) <= MAX_BYTES
+    rows = max(lists_for(samples), entries_for(samples))
+    fits = max(2 * w, h * rows) <= side and w * h * 16 * texels_per_pixel(samples) <= MAX_BYTES
     return ctx.version_code >= GL_VERSION_NEEDED and units > ID_UNIT and packs <= buffers and fits
 
 
 class Coherence:
     """A job's visibility buffer and re-shade programs; every GL object made through
-    ``own`` (the job's: it releases them)."""
+    ``own`` (the job's: it releases them). ``lod_free``: the layers whose sampler ignores
+    the LOD (``Signature.lod_free``)."""
 
     def __init__(
         self,
@@ -82,24 +92,23 @@ class Coherence:
         background: tuple[float, float, float, float],
         vertex_array: Callable[[moderngl.Program], Any],
         own: Callable[[Any], Any],
+        lod_free: frozenset[int] = frozenset(),
     ) -> None:
         self.ctx = ctx
         self.own = own
         self.vertex_array = vertex_array
         self.samples = samples
         self.lists = lists_for(samples)
+        self.entries = entries_for(samples)
         self.big = (size[0] * supersample, size[1] * supersample)
-        # each frame: the varyings per corner, then the first four entries of every pixel,
-        # then the rest of those that have more
+        # each frame: the varyings per corner, then every pixel's entries
         self.corner_program = programs.get(sig.reshading(self.lists, "corners"))
-        self.program = programs.get(sig.reshading(self.lists))
-        self.rest = programs.get(sig.reshading(self.lists, "rest")) if self.lists > 1 else None
-        self.shading = [self.program] + ([self.rest] if self.rest is not None else [])
-        self.programs = [self.corner_program, *self.shading]
+        self.program = programs.get(sig.reshading(self.lists, lod_free=lod_free))
+        self.shading = [self.program]
+        self.programs = [self.corner_program, self.program]
         self.packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
         self.targets = Targets(ctx, size, 0, supersample, own)
-        self.quads = [own(ctx.vertex_array(p, [])) for p in self.programs[:2]]
-        self.rest_points: Any = None  # the rest pass's quads, a 2-pixel point each
+        self.quads = [own(ctx.vertex_array(p, [])) for p in self.programs]
         self.pack_fbo: moderngl.Framebuffer | None = None
         self.pack_tex: list[moderngl.Texture] = []
         self.corners: list[tuple[moderngl.Texture, int]] = []
@@ -109,22 +118,20 @@ class Coherence:
         self.background = background
         self.visibility_passes = 0
         self.frames_reshaded = 0
+        p = self.program
         for k in range(self.packs):
-            for p in self.shading:
-                write_uniform(p, f"u_pack{k}", PACK_UNIT + k)
-        for p in self.shading:
-            write_uniform(p, "u_background", np.array(background))
-            write_uniform(p, "u_sample_weight", 1.0 / max(samples, 1))
-            write_uniform(p, "u_lists", LIST_UNIT)
-            write_uniform(p, "u_first", 4)
-            write_uniform(p, "u_height", self.big[1])
-        write_uniform(self.program, "u_bary", BARY_UNIT)
-        if self.rest is not None:
-            write_uniform(self.rest, "u_ndc_scale", 2.0 / np.array(self.big, dtype=np.float64))
+            write_uniform(p, f"u_pack{k}", PACK_UNIT + k)
+        write_uniform(p, "u_background", np.array(background))
+        write_uniform(p, "u_sample_weight", 1.0 / max(samples, 1))
+        write_uniform(p, "u_lists", LIST_UNIT)
+        write_uniform(p, "u_entries", self.entries)
+        write_uniform(p, "u_height", self.big[1])
+        write_uniform(p, "u_bary", BARY_UNIT)
 
     @staticmethod
     def reads_mvp(program: moderngl.Program) -> bool:
-        """Whether a pass reads the MVP: where it computes barycentrics (the "rest" pass)."""
+        """Whether a pass reads the MVP (none of the shading passes: the classify pass
+        computed their barycentrics)."""
         return isinstance(program.get("u_mvp", None), moderngl.Uniform)
 
     def upload(self, indices: NDArray[Any], attributes: dict[str, NDArray[Any]]) -> int:
@@ -150,8 +157,6 @@ class Coherence:
                 self.corner_program.get(uniform, None), moderngl.Uniform
             ):
                 write_uniform(self.corner_program, uniform, CORNER_UNIT + unit)
-            if self.rest is not None and name == "position":  # its barycentrics
-                write_uniform(self.rest, uniform, CORNER_UNIT + unit)
             sent += data.nbytes
         self.pack_tex = []
         for _ in range(self.packs):
@@ -179,13 +184,13 @@ class Coherence:
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         vao.render(moderngl.TRIANGLES)
         classify = utility_program(
-            ctx, "classify", vertex="downsample", samples=max(self.samples, 1),
+            ctx, "classify", vertex="downsample", samples=self.entries,
             lists=self.lists, corner_width=CORNER_WIDTH,
         )  # fmt: skip
         write_uniform(classify, "u_mvp", mvp)
         write_uniform(classify, "u_ndc_scale", 2.0 / np.array(big, dtype=np.float64))
         write_uniform(classify, "u_corner_position", CORNER_UNIT)
-        bary = own(ctx.texture((big[0], big[1] * 2), 4, dtype="f4"))
+        bary = own(ctx.texture((2 * big[0], big[1] * self.entries), 4, dtype="f4"))
         bary.filter = (moderngl.NEAREST, moderngl.NEAREST)
         bary.bind_to_image(1, read=False, write=True)
         write_uniform(classify, "u_bary", 1)
@@ -207,34 +212,14 @@ class Coherence:
         own(ctx.vertex_array(classify, [])).render(moderngl.TRIANGLES, vertices=3)
         ctx.depth_func = "<"
         fbo.depth_mask = False  # kept: the re-shade tests against it
-        # the background, once: a frame writes every pixel of the quads it shades and never
-        # one of a quad of background alone (the classify pass left the colour undefined)
+        # the background, once: a frame writes every covered pixel and never a background
+        # one (the classify pass left the colour undefined)
         fbo.clear(*self.background)
         ctx.memory_barrier()
-        if self.rest is not None:
-            self._rest_points(fbo)
         self.lists_tex = lists
         self.bary_tex = bary
         self.ready = True
         self.visibility_passes += 1
-
-    def _rest_points(self, fbo: moderngl.Framebuffer) -> None:
-        """The quads of more than four triangles (depth 0), read back once, as points the
-        rest pass draws 2 pixels wide at each quad's centre: it shades them alone (a
-        full-screen pass would test every other quad too, ~10 ms at 1024² on llvmpipe)."""
-        assert self.rest is not None
-        w, h = self.big
-        raw = fbo.read(components=1, attachment=-1, dtype="f4")
-        depth = np.frombuffer(raw, np.float32).reshape(h, w)
-        qy, qx = np.nonzero(depth[::2, ::2] == 0.0)
-        if self.rest_points is not None:
-            self.rest_points.release()
-            self.rest_points = None
-        if not len(qx):
-            return
-        ndc = np.stack([(4.0 * qx + 2.0) / w - 1.0, (4.0 * qy + 2.0) / h - 1.0], axis=-1)
-        buf = self.own(self.ctx.buffer(ndc.astype("f4").tobytes()))
-        self.rest_points = self.own(self.ctx.vertex_array(self.rest, [(buf, "2f", "in_quad")]))
 
     def draw(self, mvp: NDArray[np.float64]) -> None:
         """One frame (its texgen uniforms already written into ``programs``)."""
@@ -254,16 +239,7 @@ class Coherence:
         fbo, ctx = self.targets.fbo, self.ctx
         fbo.use()
         ctx.enable(moderngl.DEPTH_TEST)
-        ctx.depth_func = ">"  # the triangle lies in front of the quads with a triangle
+        ctx.depth_func = ">"  # the triangle lies in front of the covered pixels
         self.quads[1].render(moderngl.TRIANGLES, vertices=3)
         ctx.depth_func = "<"
-        if self.rest_points is not None:
-            ctx.disable(moderngl.DEPTH_TEST)
-            ctx.enable(moderngl.BLEND)
-            ctx.blend_func = moderngl.ONE, moderngl.ONE  # (the equation: GL's default, add)
-            ctx.point_size = 2.0
-            self.rest_points.render(moderngl.POINTS)
-            ctx.point_size = 1.0
-            ctx.disable(moderngl.BLEND)
-            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA  # moderngl's
         self.frames_reshaded += 1

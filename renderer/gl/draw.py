@@ -90,6 +90,7 @@ class JobGL:
         self.qa_fbo: moderngl.Framebuffer | None = None
         self.coherence: Coherence | None = None
         self.depth_units: dict[int, int] = {}  # layer → texture unit of its depth map
+        self.lod_free: set[int] = set()  # the layers whose sampler ignores the LOD
         self.depth_views = {  # the depth passes the layers ask for, by layer
             i: view
             for i, layer in enumerate(layers)
@@ -143,6 +144,7 @@ class JobGL:
         self.coherence = co = Coherence(
             self.ctx, self.programs, self.sig, self.size, self.knobs.supersample,
             self.targets.samples_used, self.frame.background, self.vertex_array, self._own,
+            frozenset(self.lod_free),
         )  # fmt: skip
         self.compile_ms += (time.perf_counter() - start) * 1e3
         mesh = self.env.mesh
@@ -222,6 +224,8 @@ class JobGL:
             from renderer.anisotropy import sampler_anisotropy  # the one bounded path
 
             sampler.anisotropy = sampler_anisotropy(ctx, aniso, knobs.software_anisotropy)
+            if filt != "trilinear" and sampler.anisotropy <= 1.0:  # no mip filter, isotropic
+                self.lod_free.add(i)
             along = effect_of(layer).address(layer)
             if "border" in along:
                 sampler.border_color = layer.border_color

@@ -23,6 +23,7 @@ from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
 
 CORNER_WIDTH = 4096  # texels a row of the re-shade's per-corner mesh textures
+SAMPLING_SITES = 2  # call sites of the sampling wrapper an effect may use (glsl/sampling.glsl)
 MAIN_DEPTH = 0.5  # NDC depth of the re-shade's full-screen pass (window 0.75)
 
 
@@ -70,6 +71,7 @@ class Slot:
     type: str
     texel: int
     swizzle: str
+    layer: int  # whose varying
 
 
 @dataclass(frozen=True)
@@ -86,17 +88,22 @@ class Signature:
     # a full-screen re-shade from a visibility buffer with this many 4-entry lists per pixel
     # (DESIGN §21, ``renderer.gl.coherence``); 0: the forward program
     reshade: int = 0
-    # which of its programs: "main" (a pixel's first four entries), "rest" (those past),
-    # "corners" (each frame's varyings per triangle corner, which both interpolate)
+    # which of its programs: "main" (the frame), "corners" (each frame's varyings per
+    # triangle corner, which it interpolates)
     reshade_pass: str = "main"
+    # the layers whose sampler ignores the LOD (no mip filter, anisotropy 1): the re-shade
+    # samples them at level 0, without derivatives (``glsl/sampling.glsl``)
+    lod_free: frozenset[int] = frozenset()
 
     def probing(self, index: int) -> Signature:
         return replace(self, probe=index)
 
-    def reshading(self, lists: int, step: str = "main") -> Signature:
+    def reshading(
+        self, lists: int, step: str = "main", lod_free: frozenset[int] = frozenset()
+    ) -> Signature:
         """A re-shade program of the same layers (``lists`` ≥ 1; ``step``: see
-        ``reshade_pass``)."""
-        return replace(self, reshade=lists, reshade_pass=step)
+        ``reshade_pass``; ``lod_free``: see there)."""
+        return replace(self, reshade=lists, reshade_pass=step, lod_free=lod_free)
 
     def packing(self) -> list[Slot]:
         """Where each layer's varyings lie in the corner pass's RGBA texels: in order, none
@@ -106,7 +113,8 @@ class Signature:
             for v in lay.varyings:
                 if used + v.floats > 4:
                     texel, used = texel + 1, 0
-                slots.append(Slot(lay.varying(v), v.type, texel, "xyzw"[used : used + v.floats]))
+                swizzle = "xyzw"[used : used + v.floats]
+                slots.append(Slot(lay.varying(v), v.type, texel, swizzle, lay.index))
                 used += v.floats
         return slots
 
@@ -175,16 +183,17 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "eps_n2": f"{EPS_N2_GLSL:.9e}",
         "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
         "lists": sig.reshade,
-        "rest": sig.reshade_pass == "rest",
+        "reshade": bool(sig.reshade),
+        "lod_free": sig.lod_free,
+        "sites": SAMPLING_SITES,
+        "variant": __import__("os").environ.get("TEXGEN_VARIANT", ""),  # XXX profiling
         "packing": sig.packing() if sig.reshade else [],
         "packs": max((slot.texel for slot in sig.packing()), default=-1) + 1,
         "corner_width": CORNER_WIDTH,
     }
     if sig.reshade:
         return (
-            env.get_template(
-                "points.vert.glsl" if sig.reshade_pass == "rest" else "fullscreen.vert.glsl"
-            ).render(depth=MAIN_DEPTH),
+            env.get_template("fullscreen.vert.glsl").render(depth=MAIN_DEPTH),
             env.get_template(
                 "corners.frag.glsl" if sig.reshade_pass == "corners" else "reshade.frag.glsl"
             ).render(values),

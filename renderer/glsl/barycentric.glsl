@@ -1,12 +1,8 @@
-// The mesh per triangle corner (3 × triangle + k, {{ corner_width }} texels a row) and the
-// barycentrics of a pixel on a triangle: the visibility buffer's (renderer/gl/coherence.py).
+// The barycentrics of a pixel on a triangle, from the mesh per triangle corner: the
+// visibility buffer's (renderer/gl/coherence.py).
+{% include "corner.glsl" %}
 uniform sampler2D u_corner_position;
 uniform mat4 u_mvp;
-
-ivec2 corner(uint tri, int k) {
-    int c = 3 * int(tri) + k;
-    return ivec2(c % {{ corner_width }}, c / {{ corner_width }});
-}
 
 // Perspective-correct barycentrics of the pixel at ``ndc`` on the triangle whose clip-space
 // (x, y, w) are c0, c1, c2: the point Σ bᵢ cᵢ lies on the pixel's ray, (ndc, 1) · s, so
@@ -20,10 +16,7 @@ vec3 barycentrics(vec3 c0, vec3 c1, vec3 c2, vec2 ndc) {
     return abs(sum) > 1e-30 && all(lessThan(abs(q), vec3(1e30))) ? q : vec3(1.0 / 3.0);
 }
 
-vec3 triangle_barycentrics(uint tri, vec2 ndc) {
-    vec3 c[3];
-    for (int k = 0; k < 3; ++k) {
-        c[k] = (u_mvp * vec4(texelFetch(u_corner_position, corner(tri, k), 0).xyz, 1.0)).xyw;
-    }
-    return barycentrics(c[0], c[1], c[2], ndc);
+// The clip-space (x, y, w) of triangle ``tri``'s corner ``k``.
+vec3 clip_corner(uint tri, int k) {
+    return (u_mvp * vec4(texelFetch(u_corner_position, corner(tri, k), 0).xyz, 1.0)).xyw;
 }

@@ -26,6 +26,7 @@ uniform float u_strength{{ layer.index }};
 {% if layer.stage == "fragment" %}
 {% include "effects/" ~ layer.effect ~ ".fn.glsl" %}
 {% endif %}
+{% include "sampling.glsl" %}
 {% include "effects/" ~ layer.effect ~ ".frag.glsl" %}
 {% include "layer.glsl" %}
 {% endfor %}

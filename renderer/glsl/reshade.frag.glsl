@@ -1,34 +1,33 @@
 #version 330 core
-// A frame of a static view re-shaded from its visibility buffer (DESIGN §21;
+// A frame of a static view re-shaded from its visibility buffer (DESIGN §21, §29;
 // renderer/gl/coherence.py). The classify pass listed, per pixel, the triangles visible at
-// any sample of the pixel's 2×2 quad — the same sequence in the quad's four pixels, so the
-// loop below and every derivative in it are quad-uniform — each with the number of this
-// pixel's samples it holds. Each triangle is shaded at the pixel centre from its three
-// vertices' attributes with perspective-correct barycentrics, as the forward path's quad
-// of that triangle (helper lanes included) would be; the colours weighted by their counts
-// are the resolve. The layers' GLSL is the forward path's: this frame's varyings of each
-// corner (what the forward vertex program passes on, made by corners.frag.glsl) are
-// interpolated; where texgen runs per fragment it runs here.
+// its samples, each with their number, and stored each one's barycentrics at the pixel's
+// centre and at its 2×2 quad's other pixels'. Each triangle is shaded at the pixel centre
+// from its three vertices' attributes, as the forward path would shade it there; the colours
+// weighted by their counts are the resolve. The layers' GLSL is the forward path's: this
+// frame's varyings of each corner (what the forward vertex program passes on, made by
+// corners.frag.glsl) are interpolated; where texgen runs per fragment it runs here. What the
+// forward path's quad of that triangle would give its derivatives (its helper lanes), each
+// layer's probe rounds give the sampling wrapper (sampling.glsl): the layer run at the quad's
+// other pixels first, on the same triangle.
 layout(location = 0) out vec4 f_color;
 uniform vec4 u_base_color;
 uniform vec4 u_background;
-{% if rest %}
-uniform vec2 u_ndc_scale;  // 2 / the target's size in pixels
-{% endif %}
 uniform float u_sample_weight;  // 1 / samples per pixel
-// entries 4k…4k+3 of the pixel (x, y) at (x, y + k·height): triangle + 1 | count << 28;
-// 0 ends the list; the barycentrics of entries 0…3 at the pixel centre, made by the classify
-// pass, two a texel at (x, y) and (x, y + height)
+// entries 4k…4k+3 of the pixel (x, y) at (x, y + k·height): triangle + 1 | count << 28; 0
+// ends the list; entry j's barycentrics at (x, y + 2j·height): (here, across x), and
+// (x, y + (2j + 1)·height): (across y, diagonal)
 uniform usampler2D u_lists;
-{% if not rest %}
 uniform sampler2D u_bary;
-{% endif %}
 uniform int u_height;
-uniform int u_first;  // 4: a uniform, so that no compiler unrolls the loop over the entries
-{% include "barycentric.glsl" %}
+uniform int u_entries;  // samples per pixel (≥ 1): a uniform, so no compiler unrolls the loop
+{% include "corner.glsl" %}
 {% for p in range(packs) %}
 uniform sampler2D u_pack{{ p }};  // this frame's varyings per corner
 {% endfor %}
+int g_round = 0;  // 0: the pixel; 1, 2, 3: its quad's pixel across x, across y, diagonal
+bvec2 g_odd;  // the pixel's column and row in its quad
+bool g_native = false;  // the quad's four lanes shade one triangle now (sampling.glsl)
 {% include "common.glsl" %}
 {% for mode in combines %}
 {% include "combine_" ~ mode ~ ".glsl" %}
@@ -45,66 +44,87 @@ uniform sampler2D u_pack{{ p }};  // this frame's varyings per corner
 vec2 g_st{{ layer.index }} = vec2(0.0);
 uniform {{ layer.sampler }} u_texture{{ layer.index }};
 uniform float u_strength{{ layer.index }};
+{% include "sampling.glsl" %}
 {% include "effects/" ~ layer.effect ~ ".frag.glsl" %}
 {% include "layer.glsl" %}
 {% endfor %}
 
-vec4 shade(uint tri, vec3 b) {
-{% for slot in packing %}
-    {{ slot.name }} = {{ slot.type }}(0.0);
-{% endfor %}
-    for (int k = 0; k < 3; ++k) {
-        ivec2 at = corner(tri, k);
+// Entry ``j``'s colour at the pixel: triangle ``tri``'s.
+vec4 shade(uint tri, int j) {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    // its barycentrics at the pixel and across x; across y and diagonally
+    vec4 here = texelFetch(u_bary, ivec2(2 * px.x, px.y + j * u_height), 0);
+    vec4 there = vec4(0.0);
+{% for k in range(3) %}
+    ivec2 at{{ k }} = corner(tri, {{ k }});
 {% for p in range(packs) %}
-        vec4 pack{{ p }} = texelFetch(u_pack{{ p }}, at, 0);
+    vec4 pack{{ p }}_{{ k }} = texelFetch(u_pack{{ p }}, at{{ k }}, 0);
 {% endfor %}
-{% for slot in packing %}
-        {{ slot.name }} += b[k] * pack{{ slot.texel }}.{{ slot.swizzle }};
+{% endfor %}
+{% set probing = layers | rejectattr("index", "in", lod_free) | list %}
+{% macro interpolate(layer, b) %}
+    {
+        vec2 b = {{ b }};
+        vec3 w = vec3(b, 1.0 - b.x - b.y);
+{% for slot in packing if slot.layer == layer.index %}
+        {{ slot.name }} = w.x * pack{{ slot.texel }}_0.{{ slot.swizzle }} + w.y * pack{{ slot.texel }}_1.{{ slot.swizzle }} + w.z * pack{{ slot.texel }}_2.{{ slot.swizzle }};
 {% endfor %}
     }
+{% endmacro %}
+{% if probing %}
+    // the probe rounds, skipped where no lane of the SIMD group needs them
+    if (!g_native) {
+        there = {% if "nothere" in variant %}here{% else %}texelFetch(u_bary, ivec2(2 * px.x + 1, px.y + j * u_height), 0){% endif %};
+        uint probed = 0u;
+{% for layer in probing %}
+{% for r in (1, 2, 3) %}
+        g_round = {{ r }};
+{{ interpolate(layer, ("here.zw", "there.xy", "there.zw")[r - 1]) }}
+        layer{{ layer.index }}(probed);
+{% endfor %}
+{% endfor %}
+        g_round = 0;
+    }
+{% endif %}
     vec4 color = u_base_color;
     uint mask = 0x80000000u;
 {% for layer in layers %}
+{{ interpolate(layer, "here.xy") }}
     color = combine_{{ layer.combine }}(color, layer{{ layer.index }}(mask), u_strength{{ layer.index }});
 {% endfor %}
     return color;
 }
 
-{% if not rest %}
+// Whether the four pixels of this pixel's quad hold ``e``'s triangle first (each lane sees
+// its row and column partner through the GL's derivatives; then an OR across the quad).
+bool quad_shares(uint e) {
+    uint tri = e & 0x0FFFFFFFu;
+    vec2 id = vec2(float(tri & 0x3FFFu), float(tri >> 14));  // exact in a float
+    float f = tri != 0u && dFdx(id) == vec2(0.0) && dFdy(id) == vec2(0.0) ? 0.0 : 1.0;
+    float row = max(f, g_odd.x ? f - dFdx(f) : f + dFdx(f));
+    return max(row, g_odd.y ? row - dFdy(row) : row + dFdy(row)) == 0.0;
+}
+
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
+    g_odd = notEqual(px & 1, ivec2(0));
     vec4 sum = vec4(0.0);
     float covered = 0.0;
     // a loop, not unrolled code: llvmpipe runs a branch's code masked in every lane, but
-    // leaves a loop once no lane goes on (an interior quad: one pass)
+    // leaves a loop once no lane goes on (a pixel inside a triangle: one pass)
     uvec4 first = texelFetch(u_lists, px, 0);
-    for (int j = 0; j < u_first; ++j) {
+    bool native = {% if "nonative" in variant %}false{% else %}quad_shares(first.x){% endif %};
+    for (int j = 0; j < u_entries; ++j) {
+{% if lists > 1 %}
+        uint e = j < 4 ? first[j] : texelFetch(u_lists, ivec2(px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
+{% else %}
         uint e = first[j];
+{% endif %}
         if (e == 0u) break;
-        vec4 two = texelFetch(u_bary, ivec2(px.x, px.y + (j >> 1) * u_height), 0);
-        vec2 b = (j & 1) == 0 ? two.xy : two.zw;
+        g_native = native && j == 0;
         float w = float(e >> 28) * u_sample_weight;
-        vec4 color = shade((e & 0x0FFFFFFFu) - 1u, vec3(b, 1.0 - b.x - b.y));
-        sum += w > 0.0 ? w * color : vec4(0.0);  // a helper's colour may be anything
+        sum += w * shade((e & 0x0FFFFFFFu) - 1u, j);
         covered += w;
     }
     f_color = sum + (1.0 - covered) * u_background;
 }
-{% else %}
-// The entries past the fourth (a quad of more than four triangles: MSAA at small ones), in
-// a second pass over those quads alone, added onto the first: Σ w · (colour − background).
-void main() {
-    ivec2 px = ivec2(gl_FragCoord.xy);
-    vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
-    vec4 sum = vec4(0.0);
-    for (int j = u_first; j < {{ 4 * lists }}; ++j) {
-        uint e = texelFetch(u_lists, ivec2(px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
-        if (e == 0u) break;
-        uint tri = (e & 0x0FFFFFFFu) - 1u;
-        float w = float(e >> 28) * u_sample_weight;
-        vec4 color = shade(tri, triangle_barycentrics(tri, ndc));
-        sum += w > 0.0 ? w * (color - u_background) : vec4(0.0);
-    }
-    f_color = sum;
-}
-{% endif %}

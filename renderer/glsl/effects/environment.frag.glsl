@@ -4,8 +4,8 @@ vec4 sample{{ i }}(vec3 dir, float valid, inout uint mask) {
     vec3 d = safe_normalize(dir);
     if (dot(d, d) < 0.5) d = vec3(0.0, 0.0, -1.0);  // directions interpolated to nothing
     if (valid > 0.5) mask |= {{ layer.bit }}u;
-    vec3 ddx = dFdx(d);
-    vec3 ddy = dFdy(d);
+    vec3 ddx = ddx{{ i }}(0, d);
+    vec3 ddy = ddy{{ i }}(0, d);
 {% if m == "cube" %}
     vec3 a = abs(d);
     float ma = max(a.x, max(a.y, a.z));

@@ -2,5 +2,5 @@
 vec4 sample{{ i }}(vec2 st, inout uint mask) {
     mask |= {{ layer.bit }}u;
     g_st{{ i }} = st;
-    return texture(u_texture{{ i }}, st);
+    return tex{{ i }}(0, u_texture{{ i }}, st);
 }

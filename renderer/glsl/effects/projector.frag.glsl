@@ -8,7 +8,7 @@ uniform float u_falloff_range{{ i }};
 uniform float u_edge_softness{{ i }};
 {% endif %}
 {% if o.occlusion != "none" %}
-uniform sampler2D u_depth{{ i }};  // the depth pass from the projector
+uniform sampler2D u_depth{{ i }};  // the depth pass from the projector: one level, nearest (no LOD)
 uniform float u_depth_bias{{ i }};
 {% if o.taps %}
 uniform float u_depth_texel{{ i }};
@@ -18,12 +18,12 @@ uniform float u_depth_texel{{ i }};
 float projector_lit{{ i }}(vec2 st, float z_in) {
     float z = clamp(z_in, 0.0, 1.0);
 {% if not o.taps %}
-    return z - u_depth_bias{{ i }} <= texture(u_depth{{ i }}, st).r ? 1.0 : 0.0;
+    return z - u_depth_bias{{ i }} <= textureLod(u_depth{{ i }}, st, 0.0).r ? 1.0 : 0.0;
 {% else %}
     float lit = 0.0;
     for (int y = -{{ o.taps }}; y <= {{ o.taps }}; ++y) {
         for (int x = -{{ o.taps }}; x <= {{ o.taps }}; ++x) {
-            float d = texture(u_depth{{ i }}, st + vec2(x, y) * u_depth_texel{{ i }}).r;
+            float d = textureLod(u_depth{{ i }}, st + vec2(x, y) * u_depth_texel{{ i }}, 0.0).r;
             lit += z - u_depth_bias{{ i }} <= d ? 1.0 : 0.0;
         }
     }
@@ -51,7 +51,7 @@ vec4 sample{{ i }}(
 {% endif %}
     // Sample unconditionally (derivatives stay defined), with q kept positive; select after.
     g_st{{ i }} = st;
-    vec4 c = texture(u_texture{{ i }}, st);
+    vec4 c = tex{{ i }}(0, u_texture{{ i }}, st);
     if (!inside) return u_border_color{{ i }};
     bool valid = all(greaterThanEqual(st, vec2(0.0))) && all(lessThanEqual(st, vec2(1.0)));
 {% if o.occlusion != "none" %}
