@@ -36,13 +36,12 @@ from renderer.gl.programs import CORNER_WIDTH, ProgramCache, Signature, utility_
 from renderer.gl.targets import Targets
 from renderer.gl.uniforms import write_uniform
 
-LIST_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
-BARY_UNIT = 17  # of the entries' barycentrics
+ENTRY_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
 CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
 PACK_UNIT = 21  # and of each frame's varyings per corner (up to 8 textures)
 ID_UNIT = 29  # and of the triangle ids, read by the classify pass
 GL_VERSION_NEEDED = 420  # image load/store
-MAX_BYTES = 1 << 29  # a job's lists and barycentrics (1024², 4× MSAA: 144 MiB; beyond: forward)
+MAX_BYTES = 1 << 29  # a job's lists and barycentrics (1024², 4× MSAA: 192 MiB; beyond: forward)
 
 
 def entries_for(samples: int) -> int:
@@ -56,8 +55,9 @@ def lists_for(samples: int) -> int:
 
 
 def texels_per_pixel(samples: int) -> int:
-    """The list's texels and two of barycentrics per entry (RGBA, 32-bit)."""
-    return lists_for(samples) + 2 * entries_for(samples)
+    """RGBA 32-bit texels a pixel takes: three a row (a list texel, an entry's two of
+    barycentrics), a row per entry."""
+    return 3 * entries_for(samples)
 
 
 def supported(ctx: moderngl.Context, sig: Signature, size: tuple[int, int], samples: int) -> bool:
@@ -71,8 +71,8 @@ def supported(ctx: moderngl.Context, sig: Signature, size: tuple[int, int], samp
     buffers = min(int(info.get("GL_MAX_DRAW_BUFFERS", 8)), 8)
     side = int(info.get("GL_MAX_TEXTURE_SIZE", 8192))
     w, h = size
-    rows = max(lists_for(samples), entries_for(samples))
-    fits = max(2 * w, h * rows) <= side and w * h * 16 * texels_per_pixel(samples) <= MAX_BYTES
+    fits = max(3 * w, h * entries_for(samples)) <= side
+    fits = fits and w * h * 16 * texels_per_pixel(samples) <= MAX_BYTES
     return ctx.version_code >= GL_VERSION_NEEDED and units > ID_UNIT and packs <= buffers and fits
 
 
@@ -98,6 +98,7 @@ class Coherence:
         self.own = own
         self.vertex_array = vertex_array
         self.samples = samples
+        self.lod_free = lod_free
         self.lists = lists_for(samples)
         self.entries = entries_for(samples)
         self.big = (size[0] * supersample, size[1] * supersample)
@@ -112,8 +113,7 @@ class Coherence:
         self.pack_fbo: moderngl.Framebuffer | None = None
         self.pack_tex: list[moderngl.Texture] = []
         self.corners: list[tuple[moderngl.Texture, int]] = []
-        self.lists_tex: moderngl.Texture | None = None
-        self.bary_tex: moderngl.Texture | None = None
+        self.entries_tex: moderngl.Texture | None = None
         self.ready = False
         self.background = background
         self.visibility_passes = 0
@@ -123,10 +123,9 @@ class Coherence:
             write_uniform(p, f"u_pack{k}", PACK_UNIT + k)
         write_uniform(p, "u_background", np.array(background))
         write_uniform(p, "u_sample_weight", 1.0 / max(samples, 1))
-        write_uniform(p, "u_lists", LIST_UNIT)
-        write_uniform(p, "u_entries", self.entries)
+        write_uniform(p, "u_entries", ENTRY_UNIT)
+        write_uniform(p, "u_most", self.entries)
         write_uniform(p, "u_height", self.big[1])
-        write_uniform(p, "u_bary", BARY_UNIT)
 
     @staticmethod
     def reads_mvp(program: moderngl.Program) -> bool:
@@ -190,16 +189,12 @@ class Coherence:
         write_uniform(classify, "u_mvp", mvp)
         write_uniform(classify, "u_ndc_scale", 2.0 / np.array(big, dtype=np.float64))
         write_uniform(classify, "u_corner_position", CORNER_UNIT)
-        bary = own(ctx.texture((2 * big[0], big[1] * self.entries), 4, dtype="f4"))
-        bary.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        bary.bind_to_image(1, read=False, write=True)
-        write_uniform(classify, "u_bary", 1)
         for tex, unit in self.corners:
             tex.use(unit)
-        lists = own(ctx.texture((big[0], big[1] * self.lists), 4, dtype="u4"))
-        lists.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        lists.bind_to_image(0, read=False, write=True)
-        write_uniform(classify, "u_lists", 0)
+        entries = own(ctx.texture((3 * big[0], big[1] * self.entries), 4, dtype="u4"))
+        entries.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        entries.bind_to_image(0, read=False, write=True)
+        write_uniform(classify, "u_entries", 0)
         if not self.samples:
             ids.filter = (moderngl.NEAREST, moderngl.NEAREST)
         ids.use(ID_UNIT)
@@ -216,8 +211,7 @@ class Coherence:
         # one (the classify pass left the colour undefined)
         fbo.clear(*self.background)
         ctx.memory_barrier()
-        self.lists_tex = lists
-        self.bary_tex = bary
+        self.entries_tex = entries
         self.ready = True
         self.visibility_passes += 1
 
@@ -233,9 +227,8 @@ class Coherence:
         self.quads[0].render(moderngl.TRIANGLES, vertices=3)  # the varyings per corner
         for k, tex in enumerate(self.pack_tex):
             tex.use(PACK_UNIT + k)
-        assert self.lists_tex is not None and self.bary_tex is not None
-        self.lists_tex.use(LIST_UNIT)
-        self.bary_tex.use(BARY_UNIT)
+        assert self.entries_tex is not None
+        self.entries_tex.use(ENTRY_UNIT)
         fbo, ctx = self.targets.fbo, self.ctx
         fbo.use()
         ctx.enable(moderngl.DEPTH_TEST)

@@ -186,7 +186,6 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "reshade": bool(sig.reshade),
         "lod_free": sig.lod_free,
         "sites": SAMPLING_SITES,
-        "variant": __import__("os").environ.get("TEXGEN_VARIANT", ""),  # XXX profiling
         "packing": sig.packing() if sig.reshade else [],
         "packs": max((slot.texel for slot in sig.packing()), default=-1) + 1,
         "corner_width": CORNER_WIDTH,

@@ -2,19 +2,18 @@
 // The visibility buffer's per-pixel lists (renderer/gl/coherence.py), made once per job:
 // the triangles visible at the {{ samples }} sample(s) of this pixel, in order of first sight,
 // each packed as triangle + 1 | (its samples here) << 28; 0 ends the list. Entries 4k…4k+3
-// go to row y + k·height of u_lists (stored up to the one that ends it). Entry j's
+// go to texel (3x, y + k·height) of u_entries (stored up to the one that ends it). Entry j's
 // perspective-correct barycentrics at this pixel's centre and at the centres of its 2×2
-// quad's other pixels (across x, across y, diagonal: the re-shade's derivatives) go to rows
-// y + 2j·height (here, across x) and y + (2j + 1)·height (across y, diagonal) of u_bary, two
-// components each (the third is 1 − their sum). The depth is 1 where no triangle covers the
+// quad's other pixels (across x, across y, diagonal: the re-shade's derivatives), two
+// components each (the third is 1 − their sum), go beside it as float bits: (here, across x)
+// to (3x + 1, y + j·height), (across y, diagonal) to (3x + 2, y + j·height). The depth is 1 where no triangle covers the
 // pixel, else 0.5: the re-shade's pass tests against it and skips the background.
 {% if samples > 1 %}
 uniform usampler2DMS u_ids;  // triangle + 1 per sample; 0 = background
 {% else %}
 uniform usampler2D u_ids;
 {% endif %}
-layout(rgba32ui) uniform writeonly uimage2D u_lists;
-layout(rgba32f) uniform writeonly image2D u_bary;
+layout(rgba32ui) uniform writeonly uimage2D u_entries;
 uniform vec2 u_ndc_scale;  // 2 / the size in pixels
 {% include "barycentric.glsl" %}
 {% set m = samples %}
@@ -44,7 +43,7 @@ void main() {
 {% endfor %}
 {% for k in range(lists) %}
     if (4 * {{ k }} <= n) {
-        imageStore(u_lists, ivec2(px.x, px.y + {{ k }} * size.y), uvec4(e{{ 4 * k }}, e{{ 4 * k + 1 }}, e{{ 4 * k + 2 }}, e{{ 4 * k + 3 }}));
+        imageStore(u_entries, ivec2(3 * px.x, px.y + {{ k }} * size.y), uvec4(e{{ 4 * k }}, e{{ 4 * k + 1 }}, e{{ 4 * k + 2 }}, e{{ 4 * k + 3 }}));
     }
 {% endfor %}
     gl_FragDepth = n == 0 ? 1.0 : 0.5;  // see renderer/gl/coherence.py
@@ -60,7 +59,7 @@ void main() {
         vec3 bx = barycentrics(c0, c1, c2, ndc + vec2(across.x, 0.0));
         vec3 by = barycentrics(c0, c1, c2, ndc + vec2(0.0, across.y));
         vec3 bd = barycentrics(c0, c1, c2, ndc + across);
-        imageStore(u_bary, ivec2(2 * px.x, px.y + k * size.y), vec4(b.xy, bx.xy));
-        imageStore(u_bary, ivec2(2 * px.x + 1, px.y + k * size.y), vec4(by.xy, bd.xy));
+        imageStore(u_entries, ivec2(3 * px.x + 1, px.y + k * size.y), floatBitsToUint(vec4(b.xy, bx.xy)));
+        imageStore(u_entries, ivec2(3 * px.x + 2, px.y + k * size.y), floatBitsToUint(vec4(by.xy, bd.xy)));
     }
 }

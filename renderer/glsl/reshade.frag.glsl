@@ -14,20 +14,20 @@ layout(location = 0) out vec4 f_color;
 uniform vec4 u_base_color;
 uniform vec4 u_background;
 uniform float u_sample_weight;  // 1 / samples per pixel
-// entries 4k…4k+3 of the pixel (x, y) at (x, y + k·height): triangle + 1 | count << 28; 0
-// ends the list; entry j's barycentrics at (x, y + 2j·height): (here, across x), and
-// (x, y + (2j + 1)·height): (across y, diagonal)
-uniform usampler2D u_lists;
-uniform sampler2D u_bary;
+// the pixel (x, y)'s list: entries 4k…4k+3 at (3x, y + k·height), each triangle + 1 |
+// count << 28, 0 ending it; entry j's barycentrics (float bits) at (3x + 1, y + j·height):
+// (here, across x), and at (3x + 2, y + j·height): (across y, diagonal); side by side, so a
+// pixel's reads share cache lines
+uniform usampler2D u_entries;
 uniform int u_height;
-uniform int u_entries;  // samples per pixel (≥ 1): a uniform, so no compiler unrolls the loop
+uniform int u_most;  // entries a list may hold, one a sample (≥ 1): a uniform, so that no
+                     // compiler unrolls the loop
 {% include "corner.glsl" %}
 {% for p in range(packs) %}
 uniform sampler2D u_pack{{ p }};  // this frame's varyings per corner
 {% endfor %}
 int g_round = 0;  // 0: the pixel; 1, 2, 3: its quad's pixel across x, across y, diagonal
 bvec2 g_odd;  // the pixel's column and row in its quad
-bool g_native = false;  // the quad's four lanes shade one triangle now (sampling.glsl)
 {% include "common.glsl" %}
 {% for mode in combines %}
 {% include "combine_" ~ mode ~ ".glsl" %}
@@ -51,17 +51,14 @@ uniform float u_strength{{ layer.index }};
 
 // Entry ``j``'s colour at the pixel: triangle ``tri``'s.
 vec4 shade(uint tri, int j) {
-    ivec2 px = ivec2(gl_FragCoord.xy);
-    // its barycentrics at the pixel and across x; across y and diagonally
-    vec4 here = texelFetch(u_bary, ivec2(2 * px.x, px.y + j * u_height), 0);
-    vec4 there = vec4(0.0);
+    ivec2 at = ivec2(3 * int(gl_FragCoord.x) + 1, int(gl_FragCoord.y) + j * u_height);
+    vec4 here = uintBitsToFloat(texelFetch(u_entries, at, 0));  // here, across x
 {% for k in range(3) %}
     ivec2 at{{ k }} = corner(tri, {{ k }});
 {% for p in range(packs) %}
     vec4 pack{{ p }}_{{ k }} = texelFetch(u_pack{{ p }}, at{{ k }}, 0);
 {% endfor %}
 {% endfor %}
-{% set probing = layers | rejectattr("index", "in", lod_free) | list %}
 {% macro interpolate(layer, b) %}
     {
         vec2 b = {{ b }};
@@ -71,20 +68,19 @@ vec4 shade(uint tri, int j) {
 {% endfor %}
     }
 {% endmacro %}
+{% set probing = layers | rejectattr("index", "in", lod_free) | list %}
 {% if probing %}
-    // the probe rounds, skipped where no lane of the SIMD group needs them
-    if (!g_native) {
-        there = {% if "nothere" in variant %}here{% else %}texelFetch(u_bary, ivec2(2 * px.x + 1, px.y + j * u_height), 0){% endif %};
-        uint probed = 0u;
+    // the probe rounds: each layer at the quad's other pixels, on this triangle
+    vec4 there = uintBitsToFloat(texelFetch(u_entries, at + ivec2(1, 0), 0));  // across y, diagonal
+    uint probed = 0u;
 {% for layer in probing %}
 {% for r in (1, 2, 3) %}
-        g_round = {{ r }};
+    g_round = {{ r }};
 {{ interpolate(layer, ("here.zw", "there.xy", "there.zw")[r - 1]) }}
-        layer{{ layer.index }}(probed);
+    layer{{ layer.index }}(probed);
 {% endfor %}
 {% endfor %}
-        g_round = 0;
-    }
+    g_round = 0;
 {% endif %}
     vec4 color = u_base_color;
     uint mask = 0x80000000u;
@@ -95,33 +91,21 @@ vec4 shade(uint tri, int j) {
     return color;
 }
 
-// Whether the four pixels of this pixel's quad hold ``e``'s triangle first (each lane sees
-// its row and column partner through the GL's derivatives; then an OR across the quad).
-bool quad_shares(uint e) {
-    uint tri = e & 0x0FFFFFFFu;
-    vec2 id = vec2(float(tri & 0x3FFFu), float(tri >> 14));  // exact in a float
-    float f = tri != 0u && dFdx(id) == vec2(0.0) && dFdy(id) == vec2(0.0) ? 0.0 : 1.0;
-    float row = max(f, g_odd.x ? f - dFdx(f) : f + dFdx(f));
-    return max(row, g_odd.y ? row - dFdy(row) : row + dFdy(row)) == 0.0;
-}
-
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     g_odd = notEqual(px & 1, ivec2(0));
     vec4 sum = vec4(0.0);
     float covered = 0.0;
-    // a loop, not unrolled code: llvmpipe runs a branch's code masked in every lane, but
-    // leaves a loop once no lane goes on (a pixel inside a triangle: one pass)
-    uvec4 first = texelFetch(u_lists, px, 0);
-    bool native = {% if "nonative" in variant %}false{% else %}quad_shares(first.x){% endif %};
-    for (int j = 0; j < u_entries; ++j) {
+    // a loop, not unrolled code: llvmpipe leaves a loop once no lane goes on (a pixel
+    // inside a triangle: one pass)
+    uvec4 first = texelFetch(u_entries, ivec2(3 * px.x, px.y), 0);
+    for (int j = 0; j < u_most; ++j) {
 {% if lists > 1 %}
-        uint e = j < 4 ? first[j] : texelFetch(u_lists, ivec2(px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
+        uint e = j < 4 ? first[j & 3] : texelFetch(u_entries, ivec2(3 * px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
 {% else %}
         uint e = first[j];
 {% endif %}
         if (e == 0u) break;
-        g_native = native && j == 0;
         float w = float(e >> 28) * u_sample_weight;
         sum += w * shade((e & 0x0FFFFFFFu) - 1u, j);
         covered += w;

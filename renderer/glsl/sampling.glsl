@@ -5,18 +5,16 @@
     returns elsewhere (no dependent reads).
 
     Forward: GLSL's implicit derivatives, the helper lanes of the triangle's 2×2 quad.
-    Re-shade (renderer/gl/coherence.py): each pixel shades only its own triangles. Where
-    the four lanes of a quad shade one triangle together (``g_native``: a quad inside it)
-    the GL's own derivatives are the forward path's. Elsewhere a quad's lanes hold other
-    triangles: reshade.frag.glsl runs the layer first at the three other pixels of the quad
-    (probe rounds 1, 2, 3: across x, across y, diagonal; their barycentrics stored by the
-    classify pass), where the wrapper records each site's value and returns 0, then at the
-    pixel (round 0), where the differences are the forward path's: ddx/ddy the pixel's row
-    and column partner's (llvmpipe's fine dFdx/dFdy), tex's LOD from the quad's top-right −
-    top-left and bottom-left − top-left (llvmpipe's implicit LOD: texture(s, st) is bit for
-    bit textureGrad(s, st, those); tests/render/test_coherence.py checks both), through
-    textureGrad. A layer whose sampler ignores the LOD (no mip filter, anisotropy 1:
-    ``lod_free``) samples level 0 and has no probe rounds. -#}
+    Re-shade (renderer/gl/coherence.py): each pixel shades only its own triangles, so a
+    quad's lanes hold other triangles. reshade.frag.glsl runs the layer first at the quad's
+    three other pixels (probe rounds 1, 2, 3: across x, across y, diagonal; their
+    barycentrics on this triangle stored by the classify pass), where the wrapper records
+    each site's value and returns 0, then at the pixel (round 0), where it takes the forward
+    path's differences: ddx/ddy the pixel's row and column partner's (llvmpipe's dFdx,
+    dFdy), tex's LOD from the quad's top-right − top-left and bottom-left − top-left, through
+    textureGrad (llvmpipe's implicit LOD: texture(s, st) is textureGrad(s, st, those) to a
+    few ulp; tests/render/test_coherence_lod.py checks both). A layer whose sampler ignores
+    the LOD (no mip filter, anisotropy 1: ``lod_free``) samples level 0: no probe rounds. -#}
 {% set i = layer.index %}
 {% if not reshade %}
 vec4 tex{{ i }}(int site, sampler2D s, vec2 st) {
@@ -62,23 +60,20 @@ bool quad{{ i }}(int site, vec4 v, out vec4 x, out vec4 y, out vec4 d) {
     return g_round == 0;
 }
 vec4 tex{{ i }}(int site, sampler2D s, vec2 st) {
-    if (g_native) return texture(s, st);
     vec4 x, y, d;
     if (!quad{{ i }}(site, vec4(st, 0.0, 0.0), x, y, d)) return vec4(0.0);
     vec2 tl = g_odd.y ? (g_odd.x ? d.xy : y.xy) : (g_odd.x ? x.xy : st);
     vec2 tr = g_odd.y ? (g_odd.x ? y.xy : d.xy) : (g_odd.x ? st : x.xy);
     vec2 bl = g_odd.y ? (g_odd.x ? x.xy : st) : (g_odd.x ? d.xy : y.xy);
-    {% if "lod0" in variant %}return textureLod(s, st, 0.0);{% elif "fine" in variant %}return textureGrad(s, st, g_odd.x ? st - x.xy : x.xy - st, g_odd.y ? st - y.xy : y.xy - st);{% else %}return textureGrad(s, st, tr - tl, bl - tl);{% endif %}
+    return textureGrad(s, st, tr - tl, bl - tl);
 }
 {% for T, pad, sw in (("float", "vec4(v, 0.0, 0.0, 0.0)", "x"), ("vec2", "vec4(v, 0.0, 0.0)", "xy"), ("vec3", "vec4(v, 0.0)", "xyz")) %}
 {{ T }} ddx{{ i }}(int site, {{ T }} v) {
-    if (g_native) return dFdx(v);
     vec4 x, y, d;
     if (!quad{{ i }}(site, {{ pad }}, x, y, d)) return {{ T }}(0.0);
     return g_odd.x ? v - x.{{ sw }} : x.{{ sw }} - v;
 }
 {{ T }} ddy{{ i }}(int site, {{ T }} v) {
-    if (g_native) return dFdy(v);
     vec4 x, y, d;
     if (!quad{{ i }}(site, {{ pad }}, x, y, d)) return {{ T }}(0.0);
     return g_odd.y ? v - y.{{ sw }} : y.{{ sw }} - v;

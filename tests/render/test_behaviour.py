@@ -362,9 +362,9 @@ def test_animated_scene_renders_every_frame_and_caches_program(tmp_path: Path) -
     second = render_scene(parse_scene(doc), tmp_path / "b")
     assert first["work"]["frames_rendered"] == 3
     # one job asks the cache once per program: compiled or hit, never both. The forward
-    # program, and a re-shaded job's corner, shading and (with MSAA) second shading pass
+    # program, and a re-shaded job's corner and shading pass
     w = first["work"]
-    programs = 1 + ((3 if w["msaa_samples"] else 2) if w["frames_reshaded"] else 0)
+    programs = 1 + (2 if w["frames_reshaded"] else 0)
     assert w["programs_compiled"] + w["program_cache_hits"] == programs
     assert second["work"]["programs_compiled"] == 0 and second["work"]["program_cache_hits"] >= 1
     frames = [np.asarray(Image.open(tmp_path / "a" / f"frame_{k:04d}.png")) for k in range(3)]
