@@ -38,7 +38,7 @@ from renderer.gl.uniforms import write_uniform
 
 ENTRY_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
 CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
-PACK_UNIT = 21  # and of each frame's varyings per corner (up to 8 textures)
+PACK_UNIT = 21  # and of each frame's varyings per triangle
 ID_UNIT = 29  # and of the triangle ids, read by the classify pass
 GL_VERSION_NEEDED = 420  # image load/store
 MAX_BYTES = 1 << 29  # a job's lists and barycentrics (1024², 4× MSAA: 192 MiB; beyond: forward)
@@ -62,18 +62,16 @@ def texels_per_pixel(samples: int) -> int:
 
 def supported(ctx: moderngl.Context, sig: Signature, size: tuple[int, int], samples: int) -> bool:
     """Whether this GL can re-shade these layers at ``size`` (the drawn size,
-    supersampling included) with ``samples``: image stores (the classify pass), the texture
-    units, an attachment per texel of a corner's varyings (at most 8), and the per-pixel
-    lists and barycentrics within the largest texture and ``MAX_BYTES``."""
+    supersampling included) with ``samples``: image stores (the classify and corner
+    passes), the texture units, and the per-pixel lists and barycentrics within the largest
+    texture and ``MAX_BYTES``."""
     info = ctx.info
     units = int(info.get("GL_MAX_TEXTURE_IMAGE_UNITS", 16))
-    packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
-    buffers = min(int(info.get("GL_MAX_DRAW_BUFFERS", 8)), 8)
     side = int(info.get("GL_MAX_TEXTURE_SIZE", 8192))
     w, h = size
     fits = max(3 * w, h * entries_for(samples)) <= side
     fits = fits and w * h * 16 * texels_per_pixel(samples) <= MAX_BYTES
-    return ctx.version_code >= GL_VERSION_NEEDED and units > ID_UNIT and packs <= buffers and fits
+    return ctx.version_code >= GL_VERSION_NEEDED and units > ID_UNIT and fits
 
 
 class Coherence:
@@ -107,11 +105,11 @@ class Coherence:
         self.program = programs.get(sig.reshading(self.lists, lod_free=lod_free))
         self.shading = [self.program]
         self.programs = [self.corner_program, self.program]
-        self.packs = max((slot.texel for slot in sig.packing()), default=-1) + 1
+        self.packs = sig.packed_texels()
         self.targets = Targets(ctx, size, 0, supersample, own)
         self.quads = [own(ctx.vertex_array(p, [])) for p in self.programs]
-        self.pack_fbo: moderngl.Framebuffer | None = None
-        self.pack_tex: list[moderngl.Texture] = []
+        self.pack_fbo: moderngl.Framebuffer | None = None  # a fragment a triangle
+        self.pack_tex: moderngl.Texture | None = None
         self.corners: list[tuple[moderngl.Texture, int]] = []
         self.entries_tex: moderngl.Texture | None = None
         self.ready = False
@@ -119,8 +117,8 @@ class Coherence:
         self.visibility_passes = 0
         self.frames_reshaded = 0
         p = self.program
-        for k in range(self.packs):
-            write_uniform(p, f"u_pack{k}", PACK_UNIT + k)
+        write_uniform(p, "u_packed", PACK_UNIT)
+        write_uniform(self.corner_program, "u_packed", 2)
         write_uniform(p, "u_background", np.array(background))
         write_uniform(p, "u_sample_weight", 1.0 / max(samples, 1))
         write_uniform(p, "u_entries", ENTRY_UNIT)
@@ -157,12 +155,14 @@ class Coherence:
             ):
                 write_uniform(self.corner_program, uniform, CORNER_UNIT + unit)
             sent += data.nbytes
-        self.pack_tex = []
-        for _ in range(self.packs):
-            tex = self.own(self.ctx.texture((CORNER_WIDTH, rows), 4, dtype="f4"))
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self.pack_tex.append(tex)
-        self.pack_fbo = self.own(self.ctx.framebuffer(self.pack_tex))
+        triangles = len(indices)
+        write_uniform(self.corner_program, "u_triangles", triangles)
+        packed = -(-triangles * self.packs // CORNER_WIDTH)
+        self.pack_tex = self.own(self.ctx.texture((CORNER_WIDTH, packed), 4, dtype="f4"))
+        self.pack_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        # the corner pass writes its image; this only gives it a fragment a triangle
+        where = (CORNER_WIDTH, -(-triangles // CORNER_WIDTH))
+        self.pack_fbo = self.own(self.ctx.framebuffer([self.own(self.ctx.renderbuffer(where, 1))]))
         return sent
 
     def invalidate(self) -> None:
@@ -221,12 +221,13 @@ class Coherence:
             self.visibility_pass(mvp)
         for tex, unit in self.corners:
             tex.use(unit)
-        assert self.pack_fbo is not None
+        assert self.pack_fbo is not None and self.pack_tex is not None
         self.pack_fbo.use()
         self.ctx.disable(moderngl.DEPTH_TEST)
-        self.quads[0].render(moderngl.TRIANGLES, vertices=3)  # the varyings per corner
-        for k, tex in enumerate(self.pack_tex):
-            tex.use(PACK_UNIT + k)
+        self.pack_tex.bind_to_image(2, read=False, write=True)
+        self.quads[0].render(moderngl.TRIANGLES, vertices=3)  # the varyings per triangle
+        self.ctx.memory_barrier()
+        self.pack_tex.use(PACK_UNIT)
         assert self.entries_tex is not None
         self.entries_tex.use(ENTRY_UNIT)
         fbo, ctx = self.targets.fbo, self.ctx

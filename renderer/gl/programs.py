@@ -64,14 +64,16 @@ class LayerSig:
 
 @dataclass(frozen=True)
 class Slot:
-    """A varying's place in the corner pass's output: ``texel`` (an attachment) and its
-    components there (``swizzle``)."""
+    """A varying's place in a triangle's texels of the corner pass's output: for each of
+    its components, the (texel, channel) of its value at corners 0, 1, 2 — component c of
+    the varying whose floats start at ``offset`` is float 3 · (offset + c) + k of the
+    triangle's, four a texel, so that the three corners' values of a component lie together
+    (the re-shade interpolates them with one dot product)."""
 
     name: str
     type: str
-    texel: int
-    swizzle: str
     layer: int  # whose varying
+    components: tuple[tuple[tuple[int, str], ...], ...]
 
 
 @dataclass(frozen=True)
@@ -106,17 +108,21 @@ class Signature:
         return replace(self, reshade=lists, reshade_pass=step, lod_free=lod_free)
 
     def packing(self) -> list[Slot]:
-        """Where each layer's varyings lie in the corner pass's RGBA texels: in order, none
-        across two texels."""
-        slots, texel, used = [], 0, 0
+        """Where each layer's varyings lie in a triangle's RGBA texels of the corner pass's
+        output (``Slot``): every layer's, in order, densely."""
+        slots, offset = [], 0
         for lay in self.layers:
             for v in lay.varyings:
-                if used + v.floats > 4:
-                    texel, used = texel + 1, 0
-                swizzle = "xyzw"[used : used + v.floats]
-                slots.append(Slot(lay.varying(v), v.type, texel, swizzle, lay.index))
-                used += v.floats
+                floats = [[3 * (offset + c) + k for k in range(3)] for c in range(v.floats)]
+                comps = tuple(tuple((f // 4, "xyzw"[f % 4]) for f in fs) for fs in floats)
+                slots.append(Slot(lay.varying(v), v.type, lay.index, comps))
+                offset += v.floats
         return slots
+
+    def packed_texels(self) -> int:
+        """RGBA texels a triangle's varyings take in the corner pass's output."""
+        floats = sum(v.floats for lay in self.layers for v in lay.varyings)
+        return -(-3 * floats // 4)
 
     def baking(self) -> Signature:
         """The program that bakes its one layer: triangles placed at their uvs (which it
@@ -187,7 +193,7 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "lod_free": sig.lod_free,
         "sites": SAMPLING_SITES,
         "packing": sig.packing() if sig.reshade else [],
-        "packs": max((slot.texel for slot in sig.packing()), default=-1) + 1,
+        "packs": sig.packed_texels(),
         "corner_width": CORNER_WIDTH,
     }
     if sig.reshade:

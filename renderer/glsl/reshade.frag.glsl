@@ -22,10 +22,7 @@ uniform usampler2D u_entries;
 uniform int u_height;
 uniform int u_most;  // entries a list may hold, one a sample (≥ 1): a uniform, so that no
                      // compiler unrolls the loop
-{% include "corner.glsl" %}
-{% for p in range(packs) %}
-uniform sampler2D u_pack{{ p }};  // this frame's varyings per corner
-{% endfor %}
+uniform sampler2D u_packed;  // this frame's varyings, {{ packs }} texel(s) a triangle (corners.frag.glsl)
 int g_round = 0;  // 0: the pixel; 1, 2, 3: its quad's pixel across x, across y, diagonal
 bvec2 g_odd;  // the pixel's column and row in its quad
 {% include "common.glsl" %}
@@ -53,18 +50,16 @@ uniform float u_strength{{ layer.index }};
 vec4 shade(uint tri, int j) {
     ivec2 at = ivec2(3 * int(gl_FragCoord.x) + 1, int(gl_FragCoord.y) + j * u_height);
     vec4 here = uintBitsToFloat(texelFetch(u_entries, at, 0));  // here, across x
-{% for k in range(3) %}
-    ivec2 at{{ k }} = corner(tri, {{ k }});
+    int first = int(tri) * {{ packs }};
 {% for p in range(packs) %}
-    vec4 pack{{ p }}_{{ k }} = texelFetch(u_pack{{ p }}, at{{ k }}, 0);
-{% endfor %}
+    vec4 t{{ p }} = texelFetch(u_packed, ivec2((first + {{ p }}) % {{ corner_width }}, (first + {{ p }}) / {{ corner_width }}), 0);
 {% endfor %}
 {% macro interpolate(layer, b) %}
     {
         vec2 b = {{ b }};
         vec3 w = vec3(b, 1.0 - b.x - b.y);
 {% for slot in packing if slot.layer == layer.index %}
-        {{ slot.name }} = w.x * pack{{ slot.texel }}_0.{{ slot.swizzle }} + w.y * pack{{ slot.texel }}_1.{{ slot.swizzle }} + w.z * pack{{ slot.texel }}_2.{{ slot.swizzle }};
+        {{ slot.name }} = {{ slot.type }}({% for comp in slot.components %}dot(w, vec3({% for texel, ch in comp %}t{{ texel }}.{{ ch }}{{ ", " if not loop.last }}{% endfor %})){{ ", " if not loop.last }}{% endfor %});
 {% endfor %}
     }
 {% endmacro %}
