@@ -36,12 +36,15 @@ from renderer.gl.programs import CORNER_WIDTH, ProgramCache, Signature, utility_
 from renderer.gl.targets import Targets
 from renderer.gl.uniforms import write_uniform
 
-ENTRY_UNIT = 16  # texture unit of the per-pixel lists (layers and depth maps use 0…15)
+ENTRY_UNIT = 16  # texture unit of the per-pixel entries (layers and depth maps use 0…15)
 CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
 PACK_UNIT = 21  # and of each frame's varyings per triangle
 ID_UNIT = 29  # and of the triangle ids, read by the classify pass
 GL_VERSION_NEEDED = 420  # image load/store
-MAX_BYTES = 1 << 29  # a job's lists and barycentrics (1024², 4× MSAA: 192 MiB; beyond: forward)
+MAX_BYTES = 1 << 29  # a job's per-pixel entries (1024², 4× MSAA: 128 MiB; beyond: forward)
+
+
+MAX_TRIANGLES = (1 << 24) - 1  # an entry holds triangle + 1 in 24 bits
 
 
 def entries_for(samples: int) -> int:
@@ -49,28 +52,23 @@ def entries_for(samples: int) -> int:
     return max(samples, 1)
 
 
-def lists_for(samples: int) -> int:
-    """4-entry texels a pixel's list needs."""
-    return -(-entries_for(samples) // 4)
-
-
 def texels_per_pixel(samples: int) -> int:
-    """RGBA 32-bit texels a pixel takes: three a row (a list texel, an entry's two of
-    barycentrics), a row per entry."""
-    return 3 * entries_for(samples)
+    """RGBA 32-bit texels a pixel takes: two an entry (``glsl/classify.frag.glsl``)."""
+    return 2 * entries_for(samples)
 
 
-def supported(ctx: moderngl.Context, sig: Signature, size: tuple[int, int], samples: int) -> bool:
-    """Whether this GL can re-shade these layers at ``size`` (the drawn size,
+def supported(ctx: moderngl.Context, size: tuple[int, int], samples: int, triangles: int) -> bool:
+    """Whether this GL can re-shade ``triangles`` at ``size`` (the drawn size,
     supersampling included) with ``samples``: image stores (the classify and corner
-    passes), the texture units, and the per-pixel lists and barycentrics within the largest
-    texture and ``MAX_BYTES``."""
+    passes), the texture units, and the per-pixel entries within the largest texture and
+    ``MAX_BYTES``."""
     info = ctx.info
     units = int(info.get("GL_MAX_TEXTURE_IMAGE_UNITS", 16))
     side = int(info.get("GL_MAX_TEXTURE_SIZE", 8192))
     w, h = size
-    fits = max(3 * w, h * entries_for(samples)) <= side
+    fits = max(2 * w, h * entries_for(samples)) <= side
     fits = fits and w * h * 16 * texels_per_pixel(samples) <= MAX_BYTES
+    fits = fits and triangles <= MAX_TRIANGLES
     return ctx.version_code >= GL_VERSION_NEEDED and units > ID_UNIT and fits
 
 
@@ -97,12 +95,11 @@ class Coherence:
         self.vertex_array = vertex_array
         self.samples = samples
         self.lod_free = lod_free
-        self.lists = lists_for(samples)
         self.entries = entries_for(samples)
         self.big = (size[0] * supersample, size[1] * supersample)
         # each frame: the varyings per corner, then every pixel's entries
-        self.corner_program = programs.get(sig.reshading(self.lists, "corners"))
-        self.program = programs.get(sig.reshading(self.lists, lod_free=lod_free))
+        self.corner_program = programs.get(sig.reshading("corners"))
+        self.program = programs.get(sig.reshading(lod_free=lod_free))
         self.shading = [self.program]
         self.programs = [self.corner_program, self.program]
         self.packs = sig.packed_texels()
@@ -170,7 +167,7 @@ class Coherence:
         self.ready = False
 
     def visibility_pass(self, mvp: NDArray[np.float64]) -> None:
-        """Triangle ids per sample, then the per-pixel lists, bound for the re-shade."""
+        """Triangle ids per sample, then the per-pixel entries, bound for the re-shade."""
         ctx, own, big = self.ctx, self.own, self.big
         program = utility_program(ctx, "visibility")
         write_uniform(program, "u_mvp", mvp)
@@ -183,15 +180,14 @@ class Coherence:
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         vao.render(moderngl.TRIANGLES)
         classify = utility_program(
-            ctx, "classify", vertex="downsample", samples=self.entries,
-            lists=self.lists, corner_width=CORNER_WIDTH,
+            ctx, "classify", vertex="downsample", samples=self.entries, corner_width=CORNER_WIDTH
         )  # fmt: skip
         write_uniform(classify, "u_mvp", mvp)
         write_uniform(classify, "u_ndc_scale", 2.0 / np.array(big, dtype=np.float64))
         write_uniform(classify, "u_corner_position", CORNER_UNIT)
         for tex, unit in self.corners:
             tex.use(unit)
-        entries = own(ctx.texture((3 * big[0], big[1] * self.entries), 4, dtype="u4"))
+        entries = own(ctx.texture((2 * big[0], big[1] * self.entries), 4, dtype="u4"))
         entries.filter = (moderngl.NEAREST, moderngl.NEAREST)
         entries.bind_to_image(0, read=False, write=True)
         write_uniform(classify, "u_entries", 0)

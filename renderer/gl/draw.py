@@ -115,7 +115,8 @@ class JobGL:
             self.write_static(self.program, frame.base_color)
             big = (self.size[0] * knobs.supersample, self.size[1] * knobs.supersample)
             samples_used = self.targets.samples_used if not bake else 0
-            if coherent and not bake and coherence.supported(ctx, self.sig, big, samples_used):
+            triangles = len(env.mesh.indices)
+            if coherent and not bake and coherence.supported(ctx, big, samples_used, triangles):
                 self._coherence()
         except BaseException:
             self.release()

@@ -87,9 +87,9 @@ class Signature:
     attributes: frozenset[str]
     probe: int | None = None  # a layer whose per-pixel (s, t) the program also writes
     bake: bool = False  # draw in UV space the one layer's colour × strength (DESIGN §14)
-    # a full-screen re-shade from a visibility buffer with this many 4-entry lists per pixel
-    # (DESIGN §21, ``renderer.gl.coherence``); 0: the forward program
-    reshade: int = 0
+    # a re-shade from a visibility buffer (DESIGN §21, ``renderer.gl.coherence``), not the
+    # forward program
+    reshade: bool = False
     # which of its programs: "main" (the frame), "corners" (each frame's varyings per
     # triangle corner, which it interpolates)
     reshade_pass: str = "main"
@@ -100,12 +100,10 @@ class Signature:
     def probing(self, index: int) -> Signature:
         return replace(self, probe=index)
 
-    def reshading(
-        self, lists: int, step: str = "main", lod_free: frozenset[int] = frozenset()
-    ) -> Signature:
-        """A re-shade program of the same layers (``lists`` ≥ 1; ``step``: see
-        ``reshade_pass``; ``lod_free``: see there)."""
-        return replace(self, reshade=lists, reshade_pass=step, lod_free=lod_free)
+    def reshading(self, step: str = "main", lod_free: frozenset[int] = frozenset()) -> Signature:
+        """A re-shade program of the same layers (``step``: see ``reshade_pass``;
+        ``lod_free``: see there)."""
+        return replace(self, reshade=True, reshade_pass=step, lod_free=lod_free)
 
     def packing(self) -> list[Slot]:
         """Where each layer's varyings lie in a triangle's RGBA texels of the corner pass's
@@ -188,8 +186,7 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "eps_m": f"{EPS_M:.9e}",
         "eps_n2": f"{EPS_N2_GLSL:.9e}",
         "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
-        "lists": sig.reshade,
-        "reshade": bool(sig.reshade),
+        "reshade": sig.reshade,
         "lod_free": sig.lod_free,
         "sites": SAMPLING_SITES,
         "packing": sig.packing() if sig.reshade else [],

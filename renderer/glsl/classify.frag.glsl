@@ -1,13 +1,15 @@
 #version 420 core
-// The visibility buffer's per-pixel lists (renderer/gl/coherence.py), made once per job:
+// The visibility buffer's per-pixel entries (renderer/gl/coherence.py), made once per job:
 // the triangles visible at the {{ samples }} sample(s) of this pixel, in order of first sight,
-// each packed as triangle + 1 | (its samples here) << 28; 0 ends the list. Entries 4k…4k+3
-// go to texel (3x, y + k·height) of u_entries (stored up to the one that ends it). Entry j's
-// perspective-correct barycentrics at this pixel's centre and at the centres of its 2×2
-// quad's other pixels (across x, across y, diagonal: the re-shade's derivatives), two
-// components each (the third is 1 − their sum), go beside it as float bits: (here, across x)
-// to (3x + 1, y + j·height), (across y, diagonal) to (3x + 2, y + j·height). The depth is 1 where no triangle covers the
-// pixel, else 0.5: the re-shade's pass tests against it and skips the background.
+// with the perspective-correct barycentrics of each at this pixel's centre (b) and at the
+// centres of its 2×2 quad's other pixels (across x: bx, across y: by, diagonally: bd; the
+// re-shade's derivatives), two components each (the third is 1 − their sum). Entry j of the
+// pixel (x, y) is two RGBA32UI texels side by side, (2x, y + j·height) and (2x + 1, …):
+//   (triangle + 1 | samples here << 24 | last << 31, b.x, b.y, bx.x) and
+//   (bx.y, by.x, by.y, half floats of bd − (bx + by − b): what perspective adds to the
+//   diagonal, small enough for 16 bits to keep the rest exact), floats as their bits.
+// A background pixel stores one entry of no samples. The depth is 1 there, else 0.5: the
+// re-shade's pass tests against it and skips the background.
 {% if samples > 1 %}
 uniform usampler2DMS u_ids;  // triangle + 1 per sample; 0 = background
 {% else %}
@@ -33,33 +35,32 @@ void main() {
 {% for i in range(m) %}
     bool new{{ i }} = c{{ i }} != 0u{% for j in range(i) %} && c{{ i }} != c{{ j }}{% endfor %};
     uint count{{ i }} = 0u{% for s in range(m) %} + (c{{ s }} == c{{ i }} ? 1u : 0u){% endfor %};
-    uint v{{ i }} = new{{ i }} ? c{{ i }} | (count{{ i }} << 28) : 0u;
+    uint v{{ i }} = new{{ i }} ? c{{ i }} | (count{{ i }} << 24) : 0u;
     int rank{{ i }} = {% if i == 0 %}0{% else %}rank{{ i - 1 }} + (new{{ i - 1 }} ? 1 : 0){% endif %};
 {% endfor %}
     int n = rank{{ m - 1 }} + (new{{ m - 1 }} ? 1 : 0);
     // the list: the k-th first sight in slot k
-{% for k in range(4 * lists) %}
-    uint e{{ k }} = {% for i in range(k, m) %}(rank{{ i }} == {{ k }} && new{{ i }} ? v{{ i }} : 0u){{ " | " if not loop.last }}{% else %}0u{% endfor %};
-{% endfor %}
-{% for k in range(lists) %}
-    if (4 * {{ k }} <= n) {
-        imageStore(u_entries, ivec2(3 * px.x, px.y + {{ k }} * size.y), uvec4(e{{ 4 * k }}, e{{ 4 * k + 1 }}, e{{ 4 * k + 2 }}, e{{ 4 * k + 3 }}));
-    }
+{% for k in range(m) %}
+    uint e{{ k }} = {% for i in range(k, m) %}(rank{{ i }} == {{ k }} && new{{ i }} ? v{{ i }} : 0u){{ " | " if not loop.last }}{% endfor %};
 {% endfor %}
     gl_FragDepth = n == 0 ? 1.0 : 0.5;  // see renderer/gl/coherence.py
     vec2 ndc = gl_FragCoord.xy * u_ndc_scale - 1.0;
     bvec2 odd = notEqual(px & 1, ivec2(0));
     vec2 across = mix(u_ndc_scale, -u_ndc_scale, vec2(odd));  // to the quad's other column, row
-    // each entry's barycentrics (a loop: left once no lane needs the next)
-    for (int k = 0; k < {{ m }} && k < n; ++k) {
+    // each entry (a loop: left once no lane needs the next; a pixel of background stores one
+    // that covers none of its samples)
+    for (int k = 0; k < {{ m }} && (k < n || k == 0); ++k) {
         uint e = {% for k in range(m - 1) %}k == {{ k }} ? e{{ k }} : {% endfor %}e{{ m - 1 }};
-        uint tri = (e & 0x0FFFFFFFu) - 1u;
+        uint tri = (e & 0xFFFFFFu) - 1u;
         vec3 c0 = clip_corner(tri, 0), c1 = clip_corner(tri, 1), c2 = clip_corner(tri, 2);
         vec3 b = barycentrics(c0, c1, c2, ndc);
         vec3 bx = barycentrics(c0, c1, c2, ndc + vec2(across.x, 0.0));
         vec3 by = barycentrics(c0, c1, c2, ndc + vec2(0.0, across.y));
         vec3 bd = barycentrics(c0, c1, c2, ndc + across);
-        imageStore(u_entries, ivec2(3 * px.x + 1, px.y + k * size.y), floatBitsToUint(vec4(b.xy, bx.xy)));
-        imageStore(u_entries, ivec2(3 * px.x + 2, px.y + k * size.y), floatBitsToUint(vec4(by.xy, bd.xy)));
+        uint last = k + 1 >= n ? 0x80000000u : 0u;
+        uvec4 head = uvec4(e | last, floatBitsToUint(vec3(b.xy, bx.x)));
+        uvec4 rest = uvec4(floatBitsToUint(vec3(bx.y, by.xy)), packHalf2x16(bd.xy - (bx.xy + by.xy - b.xy)));
+        imageStore(u_entries, ivec2(2 * px.x, px.y + k * size.y), head);
+        imageStore(u_entries, ivec2(2 * px.x + 1, px.y + k * size.y), rest);
     }
 }

@@ -1,4 +1,4 @@
-#version 330 core
+#version 420 core
 // A frame of a static view re-shaded from its visibility buffer (DESIGN §21, §29;
 // renderer/gl/coherence.py). The classify pass listed, per pixel, the triangles visible at
 // its samples, each with their number, and stored each one's barycentrics at the pixel's
@@ -14,10 +14,8 @@ layout(location = 0) out vec4 f_color;
 uniform vec4 u_base_color;
 uniform vec4 u_background;
 uniform float u_sample_weight;  // 1 / samples per pixel
-// the pixel (x, y)'s list: entries 4k…4k+3 at (3x, y + k·height), each triangle + 1 |
-// count << 28, 0 ending it; entry j's barycentrics (float bits) at (3x + 1, y + j·height):
-// (here, across x), and at (3x + 2, y + j·height): (across y, diagonal); side by side, so a
-// pixel's reads share cache lines
+// entry j of the pixel (x, y): two texels at (2x, y + j·height), side by side, so that a
+// pixel's reads share cache lines (classify.frag.glsl)
 uniform usampler2D u_entries;
 uniform int u_height;
 uniform int u_most;  // entries a list may hold, one a sample (≥ 1): a uniform, so that no
@@ -46,10 +44,10 @@ uniform float u_strength{{ layer.index }};
 {% include "layer.glsl" %}
 {% endfor %}
 
-// Entry ``j``'s colour at the pixel: triangle ``tri``'s.
-vec4 shade(uint tri, int j) {
-    ivec2 at = ivec2(3 * int(gl_FragCoord.x) + 1, int(gl_FragCoord.y) + j * u_height);
-    vec4 here = uintBitsToFloat(texelFetch(u_entries, at, 0));  // here, across x
+// Triangle ``tri``'s colour at the pixel: its barycentrics ``b`` here and ``bx`` across x
+// (the first component; the rest in the entry's second texel, at ``at`` + (1, 0)).
+vec4 shade(uint tri, vec2 b, float bx, ivec2 at) {
+    vec4 here = vec4(b, bx, 0.0);  // here, across x
     int first = int(tri) * {{ packs }};
 {% for p in range(packs) %}
     vec4 t{{ p }} = texelFetch(u_packed, ivec2((first + {{ p }}) % {{ corner_width }}, (first + {{ p }}) / {{ corner_width }}), 0);
@@ -66,7 +64,10 @@ vec4 shade(uint tri, int j) {
 {% set probing = layers | rejectattr("index", "in", lod_free) | list %}
 {% if probing %}
     // the probe rounds: each layer at the quad's other pixels, on this triangle
-    vec4 there = uintBitsToFloat(texelFetch(u_entries, at + ivec2(1, 0), 0));  // across y, diagonal
+    uvec4 rest = texelFetch(u_entries, at + ivec2(1, 0), 0);
+    here.w = uintBitsToFloat(rest.x);
+    vec2 by = uintBitsToFloat(rest.yz);
+    vec4 there = vec4(by, here.zw + by - b + unpackHalf2x16(rest.w));  // across y, diagonal
     uint probed = 0u;
 {% for layer in probing %}
 {% for r in (1, 2, 3) %}
@@ -93,17 +94,16 @@ void main() {
     float covered = 0.0;
     // a loop, not unrolled code: llvmpipe leaves a loop once no lane goes on (a pixel
     // inside a triangle: one pass)
-    uvec4 first = texelFetch(u_entries, ivec2(3 * px.x, px.y), 0);
     for (int j = 0; j < u_most; ++j) {
-{% if lists > 1 %}
-        uint e = j < 4 ? first[j & 3] : texelFetch(u_entries, ivec2(3 * px.x, px.y + (j >> 2) * u_height), 0)[j & 3];
-{% else %}
-        uint e = first[j];
-{% endif %}
-        if (e == 0u) break;
-        float w = float(e >> 28) * u_sample_weight;
-        sum += w * shade((e & 0x0FFFFFFFu) - 1u, j);
+        ivec2 at = ivec2(2 * px.x, px.y + j * u_height);
+        uvec4 head = texelFetch(u_entries, at, 0);
+        uint e = head.x;
+        float w = float((e >> 24) & 0x7Fu) * u_sample_weight;
+        vec3 b = uintBitsToFloat(head.yzw);
+        vec4 color = shade((e & 0xFFFFFFu) - 1u, b.xy, b.z, at);
+        sum += w > 0.0 ? w * color : vec4(0.0);
         covered += w;
+        if ((e & 0x80000000u) != 0u) break;
     }
     f_color = sum + (1.0 - covered) * u_background;
 }

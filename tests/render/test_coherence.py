@@ -199,14 +199,14 @@ def test_golden_unchanged_with_off(assets: Path, tmp_path: Path) -> None:
 def test_too_big_for_the_lists_draws_forward(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Where the per-pixel lists would pass the memory bound the job draws forward."""
+    """Where the per-pixel entries would pass the memory bound the job draws forward."""
     from renderer.gl import coherence
 
-    monkeypatch.setattr(coherence, "MAX_BYTES", SIZE * SIZE * 16 * 5)  # under 4 lists + 2
+    monkeypatch.setattr(coherence, "MAX_BYTES", SIZE * SIZE * 16 * 5)  # under 4 entries × 2
     report = render(scene_doc(EFFECTS["matrix_uv"], msaa=4), tmp_path, "auto")
     assert report["work"]["visibility_passes"] == 0 and report["work"]["frames_reshaded"] == 0
     report = render(scene_doc(EFFECTS["matrix_uv"], msaa=0), tmp_path / "one", "auto")
-    assert report["work"]["frames_reshaded"] == 2  # 1 list + 2 fits
+    assert report["work"]["frames_reshaded"] == 2  # 1 entry × 2 fits
 
 
 # -- static-view detection (no GL) -----------------------------------------------------------

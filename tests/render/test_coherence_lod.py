@@ -92,8 +92,8 @@ def test_lod_free_layers_have_no_probe_rounds(msaa: int, tmp_path: Path) -> None
     for filt, free in (("linear", {0}), ("nearest", {0}), ("trilinear", set())):
         assert coherent_job_lod_free({**doc, "quality": {**doc["quality"], "filter": filt}}) == free
     sig = Signature.of(list(scene.layers), scene.knobs())
-    probing = assemble(sig.reshading(1))[1]
-    lod_free = assemble(sig.reshading(1, lod_free=frozenset({0})))[1]
+    probing = assemble(sig.reshading())[1]
+    lod_free = assemble(sig.reshading(lod_free=frozenset({0})))[1]
     assert "g_round = 1;" in probing and "textureGrad" in probing
     assert "g_round = 1;" not in lod_free and "textureGrad" not in lod_free
 
@@ -175,3 +175,18 @@ def test_the_derivative_convention_the_wrapper_reproduces() -> None:
         for obj in (vao, fbo, color, tex, program):
             obj.release()
         assert ctx.error == "GL_NO_ERROR"
+
+
+@pytest.mark.gl
+def test_more_triangles_than_an_entry_holds_draws_forward(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An entry holds triangle + 1 in 24 bits; a mesh with more triangles draws forward."""
+    from renderer.gl import coherence
+
+    doc = minified("matrix_uv", msaa=0)
+    triangles = len(load_inputs(parse_scene(doc)).env.mesh.indices)
+    monkeypatch.setattr(coherence, "MAX_TRIANGLES", triangles - 1)
+    assert render(doc, tmp_path / "over", "auto")["work"]["frames_reshaded"] == 0
+    monkeypatch.setattr(coherence, "MAX_TRIANGLES", triangles)
+    assert render(doc, tmp_path / "at", "auto")["work"]["frames_reshaded"] == 2
