@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from renderer.gl.programs import CORNER_WIDTH, ProgramCache, Signature, utility_program
 from renderer.gl.targets import Targets
-from renderer.gl.uniforms import write_uniform
+from renderer.gl.uniforms import declares, write_uniform
 
 ENTRY_UNIT = 16  # texture unit of the per-pixel entries (layers and depth maps use 0…15)
 CORNER_UNIT = 18  # and of the per-corner mesh: position, normal, uv
@@ -126,7 +126,7 @@ class Coherence:
     def reads_mvp(program: moderngl.Program) -> bool:
         """Whether a pass reads the MVP (none of the shading passes: the classify pass
         computed their barycentrics)."""
-        return isinstance(program.get("u_mvp", None), moderngl.Uniform)
+        return declares(program, "u_mvp")
 
     def upload(self, indices: NDArray[Any], attributes: dict[str, NDArray[Any]]) -> int:
         """The mesh per triangle corner, one texture per attribute the re-shade reads
@@ -144,13 +144,8 @@ class Coherence:
             tex = self.own(self.ctx.texture((CORNER_WIDTH, rows), comps, data, dtype="f4"))
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self.corners.append((tex, CORNER_UNIT + unit))
-            uniform = f"u_corner_{name}"
-            # positions are uploaded for the classify pass; the corner pass reads them only
-            # where a layer does
-            if name != "position" or isinstance(
-                self.corner_program.get(uniform, None), moderngl.Uniform
-            ):
-                write_uniform(self.corner_program, uniform, CORNER_UNIT + unit)
+            # (positions: the classify pass's; the corner pass reads them where a layer does)
+            write_uniform(self.corner_program, f"u_corner_{name}", CORNER_UNIT + unit)
             sent += data.nbytes
         triangles = len(indices)
         write_uniform(self.corner_program, "u_triangles", triangles)
