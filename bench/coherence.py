@@ -4,8 +4,10 @@ error of ``quality.frame_coherence: auto`` against ``off``, for docs/accuracy-co
 For each case the two jobs are set up side by side (one GL context); the coherent one's first
 frame (its visibility pass and classify pass, then the re-shade) is timed alone, then
 ``--rounds`` rounds each draw + finish + read back one frame of each job in turn at the next
-frame time, so a load from outside falls on both alike. Medians; the error is the PSNR of
-every re-shaded frame against the forward one (linear RGBA, float), its lowest shown.
+frame time, so a load from outside falls on both alike; then as many re-shaded frames pass by
+pass (each pass finished before the next: the corner pass, the shading pass, the read-back).
+Medians; the error is the PSNR of every re-shaded frame against the forward one (linear RGBA,
+float), its lowest shown.
 
     .venv/bin/python bench/coherence.py [--size 1024] [--rounds 12] [--write]
 
@@ -80,6 +82,37 @@ def psnr(a: np.ndarray, b: np.ndarray) -> float:
     return math.inf if rmse == 0 else -20 * math.log10(rmse)
 
 
+def pass_ms(job: Any, t: float) -> dict[str, float]:
+    """One re-shaded frame, pass by pass (ms): each pass's draw call finished before the
+    next, so the sum is a little over the frame's."""
+    co, ctx = job.coherence, job.ctx
+    spent: dict[str, float] = {}
+    calls = [(vao, vao.render) for vao in co.quads]
+
+    def timed(render: Any, name: str) -> Any:
+        def call(*args: Any, **kwargs: Any) -> None:
+            ctx.finish()
+            start = time.perf_counter()
+            render(*args, **kwargs)
+            ctx.finish()
+            spent[name] = (time.perf_counter() - start) * 1e3
+
+        return call
+
+    for (vao, render), name in zip(calls, ("corners", "shading"), strict=True):
+        vao.render = timed(render, name)
+    try:
+        job.draw(t)
+        job.finish()
+    finally:
+        for vao, render in calls:
+            vao.render = render
+    start = time.perf_counter()
+    job.read()
+    spent["read"] = (time.perf_counter() - start) * 1e3
+    return spent
+
+
 def measure(doc: dict[str, Any], rounds: int) -> dict[str, float]:
     from renderer.gl.context import get_context
     from renderer.gl.draw import JobGL
@@ -106,11 +139,13 @@ def measure(doc: dict[str, Any], rounds: int) -> dict[str, float]:
                 spent, images[on] = frame_ms(job, t)
                 ms[on].append(spent)
             worst = min(worst, psnr(images[True], images[False]))
+        passes = [pass_ms(coherent, times[(k + 1) % len(times)]) for k in range(rounds)]
     finally:
         forward.release()
         coherent.release()
     off, on = statistics.median(ms[False]), statistics.median(ms[True])
-    return {"off": off, "auto": on, "first": first, "psnr": worst}
+    split = {k: statistics.median(p[k] for p in passes) for k in passes[0]}
+    return {"off": off, "auto": on, "first": first, "psnr": worst, **split}
 
 
 def section(size: int, rounds: int) -> list[str]:
@@ -131,17 +166,24 @@ def section(size: int, rounds: int) -> list[str]:
         " of a re-shaded frame against the forward one (linear RGBA, float; the forward path's"
         " own error against the reference is in the tables above). The QA mask and the"
         " exported coordinates are identical (tests/render/test_coherence.py checks every"
-        " effect × MSAA 0/4 × texgen stage, each at ≥ 100 dB there).",
+        " effect × MSAA 0/4 × texgen stage, each at ≥ 100 dB there;"
+        " tests/render/test_coherence_lod.py the same on minified trilinear textures, where the"
+        " mip level decides the colour). **auto's passes** are one re-shaded frame pass by pass"
+        " (each finished before the next): the corner pass (each triangle's varyings), the"
+        " shading pass (each pixel's own triangles, with the layers run at its quad's other"
+        " pixels for the derivatives), the read-back.",
         "",
-        "| case | ms / frame off | ms / frame auto | auto / off | auto's first frame ms"
-        " | PSNR dB auto vs off (lowest) |",
-        "|---|---|---|---|---|---|",
+        "| case | ms / frame off | ms / frame auto | auto / off | auto's passes ms"
+        " (corners + shading + read-back) | auto's first frame ms | PSNR dB auto vs off"
+        " (lowest) |",
+        "|---|---|---|---|---|---|---|",
     ]
     before = os.getloadavg()[0]
     for name, doc in cases(size).items():
         r = measure(doc, rounds)
         lines.append(
             f"| {name} | {r['off']:.1f} | {r['auto']:.1f} | {r['auto'] / r['off']:.2f}"
+            f" | {r['corners']:.1f} + {r['shading']:.1f} + {r['read']:.1f}"
             f" | {r['first']:.0f} | {r['psnr']:.1f} |"
         )
     after = os.getloadavg()[0]
