@@ -11,9 +11,8 @@ Each frame: a corner pass (``glsl/corners.frag.glsl``) computes the varyings of 
 triangle corner, what the forward vertex program passes on (texgen where it runs per
 vertex); then one full-screen pass (``glsl/reshade.frag.glsl``), depth-tested so that it
 skips the background, shades each pixel's own entries at the pixel centre from their
-corners' varyings, interpolated, each weighted by its count: the resolve, done. The mesh and
-the varyings are textures, never storage buffers (llvmpipe masks a helper lane's buffer
-loads).
+corners' varyings, interpolated, each weighted by its count: the resolve, done. The mesh,
+the entries and the varyings are textures.
 
 Derivatives: the forward path's texture LOD and ``dFdx``/``dFdy`` are differences across a
 2×2 quad of one triangle, its helper lanes extrapolating it. Here a quad's lanes shade
@@ -42,8 +41,6 @@ PACK_UNIT = 21  # and of each frame's varyings per triangle
 ID_UNIT = 29  # and of the triangle ids, read by the classify pass
 GL_VERSION_NEEDED = 420  # image load/store
 MAX_BYTES = 1 << 29  # a job's per-pixel entries (1024², 4× MSAA: 128 MiB; beyond: forward)
-
-
 MAX_TRIANGLES = (1 << 24) - 1  # an entry holds triangle + 1 in 24 bits
 
 
@@ -97,7 +94,7 @@ class Coherence:
         self.lod_free = lod_free
         self.entries = entries_for(samples)
         self.big = (size[0] * supersample, size[1] * supersample)
-        # each frame: the varyings per corner, then every pixel's entries
+        # each frame: the varyings per triangle, then every pixel's entries
         self.corner_program = programs.get(sig.reshading("corners"))
         self.program = programs.get(sig.reshading(lod_free=lod_free))
         self.shading = [self.program]
