@@ -100,7 +100,9 @@ void main() {
         uint e = head.x;
         float w = float((e >> 24) & 0x7Fu) * u_sample_weight;
         vec3 b = uintBitsToFloat(head.yzw);
-        vec4 color = shade((e & 0xFFFFFFu) - 1u, b.xy, b.z, at);
+        // (an entry of no samples — a background pixel's, in a block that has others — shades
+        // triangle 0, weighted by nothing)
+        vec4 color = shade(max(e & 0xFFFFFFu, 1u) - 1u, b.xy, b.z, at);
         sum += w > 0.0 ? w * color : vec4(0.0);
         covered += w;
         if ((e & 0x80000000u) != 0u) break;
