@@ -98,6 +98,7 @@ class JobGL:
         self.coherence_fallback: str | None = None  # why the re-shade gave way to forward
         self._reshade_counts = (0, 0)  # visibility passes, frames re-shaded before it did
         self.depth_units: dict[int, int] = {}  # layer → texture unit of its depth map
+        self.lod_free: set[int] = set()  # the layers whose sampler ignores the LOD
         self.held_depth: list[str] = []  # keys of the context's depth maps this job draws with
         self.depth_views = {  # the depth passes the layers ask for, by layer
             i: view
@@ -123,7 +124,8 @@ class JobGL:
             self.write_static(self.program, frame.base_color)
             big = (self.size[0] * knobs.supersample, self.size[1] * knobs.supersample)
             samples_used = self.targets.samples_used if not bake else 0
-            if coherent and not bake and coherence.supported(ctx, self.sig, big, samples_used):
+            triangles = len(env.mesh.indices)
+            if coherent and not bake and coherence.supported(ctx, big, samples_used, triangles):
                 try:
                     self._coherence()
                 except RESHADE_ERRORS as exc:
@@ -155,6 +157,7 @@ class JobGL:
         self.coherence = co = Coherence(
             self.ctx, self.programs, self.sig, self.size, self.knobs.supersample,
             self.targets.samples_used, self.frame.background, self.vertex_array, self._own,
+            frozenset(self.lod_free),
         )  # fmt: skip
         self.compile_ms += (time.perf_counter() - start) * 1e3
         mesh = self.env.mesh
@@ -248,6 +251,8 @@ class JobGL:
             from renderer.anisotropy import sampler_anisotropy  # the one bounded path
 
             sampler.anisotropy = sampler_anisotropy(ctx, aniso, knobs.software_anisotropy)
+            if filt != "trilinear" and sampler.anisotropy <= 1.0:  # no mip filter, isotropic
+                self.lod_free.add(i)
             along = effect_of(layer).address(layer)
             if "border" in along:
                 sampler.border_color = layer.border_color

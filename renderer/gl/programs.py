@@ -24,6 +24,7 @@ from schemas.layers import LayerBase
 from schemas.quality import QualityKnobs
 
 CORNER_WIDTH = 4096  # texels a row of the re-shade's per-corner mesh textures
+SAMPLING_SITES = 2  # call sites of the sampling wrapper an effect may use (glsl/sampling.glsl)
 MAIN_DEPTH = 0.5  # NDC depth of the re-shade's full-screen pass (window 0.75)
 
 
@@ -64,13 +65,16 @@ class LayerSig:
 
 @dataclass(frozen=True)
 class Slot:
-    """A varying's place in the corner pass's output: ``texel`` (an attachment) and its
-    components there (``swizzle``)."""
+    """A varying's place in a triangle's texels of the corner pass's output: for each of
+    its components, the (texel, channel) of its value at corners 0, 1, 2 — component c of
+    the varying whose floats start at ``offset`` is float 3 · (offset + c) + k of the
+    triangle's, four a texel, so that the three corners' values of a component lie together
+    (the re-shade interpolates them with one dot product)."""
 
     name: str
     type: str
-    texel: int
-    swizzle: str
+    layer: int  # whose varying
+    components: tuple[tuple[tuple[int, str], ...], ...]
 
 
 @dataclass(frozen=True)
@@ -84,32 +88,40 @@ class Signature:
     attributes: frozenset[str]
     probe: int | None = None  # a layer whose per-pixel (s, t) the program also writes
     bake: bool = False  # draw in UV space the one layer's colour × strength (DESIGN §14)
-    # a full-screen re-shade from a visibility buffer with this many 4-entry lists per pixel
-    # (DESIGN §21, ``renderer.gl.coherence``); 0: the forward program
-    reshade: int = 0
-    # which of its programs: "main" (a pixel's first four entries), "rest" (those past),
-    # "corners" (each frame's varyings per triangle corner, which both interpolate)
+    # a re-shade from a visibility buffer (DESIGN §21, ``renderer.gl.coherence``), not the
+    # forward program
+    reshade: bool = False
+    # which of its programs: "main" (the frame), "corners" (each frame's varyings per
+    # triangle corner, which it interpolates)
     reshade_pass: str = "main"
+    # the layers whose sampler ignores the LOD (no mip filter, anisotropy 1): the re-shade
+    # samples them at level 0, without derivatives (``glsl/sampling.glsl``)
+    lod_free: frozenset[int] = frozenset()
 
     def probing(self, index: int) -> Signature:
         return replace(self, probe=index)
 
-    def reshading(self, lists: int, step: str = "main") -> Signature:
-        """A re-shade program of the same layers (``lists`` ≥ 1; ``step``: see
-        ``reshade_pass``)."""
-        return replace(self, reshade=lists, reshade_pass=step)
+    def reshading(self, step: str = "main", lod_free: frozenset[int] = frozenset()) -> Signature:
+        """A re-shade program of the same layers (``step``: see ``reshade_pass``;
+        ``lod_free``: see there)."""
+        return replace(self, reshade=True, reshade_pass=step, lod_free=lod_free)
 
     def packing(self) -> list[Slot]:
-        """Where each layer's varyings lie in the corner pass's RGBA texels: in order, none
-        across two texels."""
-        slots, texel, used = [], 0, 0
+        """Where each layer's varyings lie in a triangle's RGBA texels of the corner pass's
+        output (``Slot``): every layer's, in order, densely."""
+        slots, offset = [], 0
         for lay in self.layers:
             for v in lay.varyings:
-                if used + v.floats > 4:
-                    texel, used = texel + 1, 0
-                slots.append(Slot(lay.varying(v), v.type, texel, "xyzw"[used : used + v.floats]))
-                used += v.floats
+                floats = [[3 * (offset + c) + k for k in range(3)] for c in range(v.floats)]
+                comps = tuple(tuple((f // 4, "xyzw"[f % 4]) for f in fs) for fs in floats)
+                slots.append(Slot(lay.varying(v), v.type, lay.index, comps))
+                offset += v.floats
         return slots
+
+    def packed_texels(self) -> int:
+        """RGBA texels a triangle's varyings take in the corner pass's output."""
+        floats = sum(v.floats for lay in self.layers for v in lay.varyings)
+        return -(-3 * floats // 4)
 
     def baking(self) -> Signature:
         """The program that bakes its one layer: triangles placed at their uvs (which it
@@ -175,17 +187,16 @@ def assemble(sig: Signature) -> tuple[str, str]:
         "eps_m": f"{EPS_M:.9e}",
         "eps_n2": f"{EPS_N2_GLSL:.9e}",
         "eps_rim2": f"{EPS_RIM * EPS_RIM:.9e}",
-        "lists": sig.reshade,
-        "rest": sig.reshade_pass == "rest",
+        "reshade": sig.reshade,
+        "lod_free": sig.lod_free,
+        "sites": SAMPLING_SITES,
         "packing": sig.packing() if sig.reshade else [],
-        "packs": max((slot.texel for slot in sig.packing()), default=-1) + 1,
+        "packs": sig.packed_texels(),
         "corner_width": CORNER_WIDTH,
     }
     if sig.reshade:
         return (
-            env.get_template(
-                "points.vert.glsl" if sig.reshade_pass == "rest" else "fullscreen.vert.glsl"
-            ).render(depth=MAIN_DEPTH),
+            env.get_template("fullscreen.vert.glsl").render(depth=MAIN_DEPTH),
             env.get_template(
                 "corners.frag.glsl" if sig.reshade_pass == "corners" else "reshade.frag.glsl"
             ).render(values),

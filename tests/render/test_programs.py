@@ -137,9 +137,9 @@ def test_every_active_uniform_is_declared_in_the_source() -> None:
     for sig in signatures():
         for variant in (
             sig,
-            sig.reshading(4),
-            sig.reshading(4, "rest"),
-            sig.reshading(1, "corners"),
+            sig.reshading(),
+            sig.reshading(lod_free=frozenset({0})),
+            sig.reshading("corners"),
         ):
             program = programs.get(variant)
             active = {name for name in program if isinstance(program[name], moderngl.Uniform)}
