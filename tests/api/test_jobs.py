@@ -36,8 +36,8 @@ def test_submit_status_results(server: Server, tmp_path) -> None:  # type: ignor
         for phase in ("queued", "load", "compile", "upload", "render", "readback", "encode"):
             assert done["timings"][phase] >= 0
         assert done["work"]["frames_rendered"] == 2
-        w = done["work"]  # the forward program and, re-shaded, three (renderer/gl/coherence.py)
-        programs = 1 + ((3 if w["msaa_samples"] else 2) if w["frames_reshaded"] else 0)
+        w = done["work"]  # the forward program and, re-shaded, the corner and shading passes
+        programs = 1 + (2 if w["frames_reshaded"] else 0)  # (renderer/gl/coherence.py)
         assert w["programs_compiled"] + w["program_cache_hits"] == programs
         assert done["work"]["attributes_uploaded"] == ["position", "uv"]
         assert done["qa"][0]["effect"] == "matrix"
