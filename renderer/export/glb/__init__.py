@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import struct
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygltflib as gl
@@ -31,7 +31,6 @@ from numpy.typing import NDArray
 
 from renderer.effects.base import GltfCarrier, GltfNode
 from renderer.effects.registry import effect_of
-from renderer.env import Env
 from renderer.export.coords import LayerCoords
 from renderer.export.glb.accessors import Document
 from renderer.export.glb.animation import Animations
@@ -39,22 +38,10 @@ from renderer.export.glb.cameras import camera, layer_node
 from renderer.export.glb.materials import TRANSFORM, Base, Materials, texture_transform
 from renderer.export.glb.meshes import MeshPart
 from renderer.export.gltf_math import decompose
-from renderer.meshes import Mesh
-from renderer.textures import Texture
+from renderer.export.loaded import Loaded
 
 if TYPE_CHECKING:
     from schemas.scene import Scene
-
-
-class Loaded(Protocol):
-    """What the writer reads of a scene's loaded inputs (``renderer.inputs.Inputs``)."""
-
-    @property
-    def mesh(self) -> Mesh: ...
-    @property
-    def textures(self) -> dict[str, Texture]: ...
-    @property
-    def env(self) -> Env: ...
 
 
 class _Writer:

@@ -24,7 +24,7 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,31 +32,17 @@ from pxr import Sdf
 
 from renderer.effects.base import GltfCarrier
 from renderer.effects.registry import effect_of
-from renderer.env import Env
 from renderer.export.coords import LayerCoords
+from renderer.export.loaded import TimedLoaded as Loaded
 from renderer.export.usd.animation import transform_keys
 from renderer.export.usd.cameras import camera, dome, projector
 from renderer.export.usd.materials import Materials, Sampled, Textures
 from renderer.export.usd.notes import Notes
 from renderer.export.usd.stage import Frames, MeshPrim, new_stage, time_codes
-from renderer.meshes import Mesh
-from renderer.textures import Texture
 from schemas.layers import LayerBase
 
 if TYPE_CHECKING:
     from schemas.scene import Scene
-
-
-class Loaded(Protocol):
-    """What the writer reads of a scene's loaded inputs (``renderer.inputs.Inputs``)."""
-
-    @property
-    def mesh(self) -> Mesh: ...
-    @property
-    def textures(self) -> dict[str, Texture]: ...
-    @property
-    def env(self) -> Env: ...
-    def env_at(self, frame: int) -> Env: ...
 
 
 RAW = {"STRQ": "texgen_strq", "DIR": "texgen_dir"}
