@@ -53,20 +53,37 @@ def png8_tables() -> NDArray[np.uint8]:
     return np.stack([colour, colour, colour, alpha.astype(np.uint8)])
 
 
+CHUNK_PIXELS = 1 << 16
+"""Pixels converted per step by ``to_png8_pixels``: its float32 scratch (1 MiB) and codes stay
+in the cache, where one pass per step over the whole 1024² frame (16 MiB a pass) went to memory
+(2.5× the speed at 1024², the same bytes)."""
+
+
 def to_png8_pixels(frame: F32) -> NDArray[np.uint8]:
-    """8-bit sRGB through 65536-entry tables: the frame quantised to 16 bits once, then one
-    table look-up per channel (instead of the float pow of ``linear_to_srgb``; 2× the
-    speed of a look-up of all three colour channels at once)."""
+    """8-bit sRGB through 65536-entry tables: the frame quantised to 16 bits (× 65535 in
+    float32, clamped, + 0.5, truncated), then one table look-up per channel (instead of the
+    float pow of ``linear_to_srgb``; 2× the speed of a look-up of all three colour channels at
+    once), a band of rows at a time."""
     h, w, _ = frame.shape
-    idx = np.multiply(frame, np.float32(LUT_STEPS))
-    np.clip(idx, np.float32(0), np.float32(LUT_STEPS), out=idx)
-    idx += np.float32(0.5)
-    codes = idx.astype(np.uint16).reshape(-1, 4)
+    out = np.empty((h, w, 4), dtype=np.uint8)
+    rows = max(1, CHUNK_PIXELS // max(w, 1))
+    scratch = np.empty((min(rows, h), w, 4), dtype=np.float32)
+    codes = np.empty((min(rows, h) * w, 4), dtype=np.uint16)
     tables = png8_tables()
-    out = np.empty((h * w, 4), dtype=np.uint8)
-    for c in range(4):
-        np.take(tables[c], codes[:, c], out=out[:, c])
-    return out.reshape(h, w, 4)
+    top = np.float32(LUT_STEPS)
+    for y in range(0, h, rows):
+        n = min(rows, h - y)
+        idx = scratch[:n]
+        with np.errstate(over="ignore"):  # a value past 65535 is clamped to it below
+            np.multiply(frame[y : y + n], top, out=idx)
+        np.clip(idx, np.float32(0), top, out=idx)
+        idx += np.float32(0.5)
+        band = codes[: n * w]
+        band[...] = idx.reshape(-1, 4)  # a truncating cast, as astype
+        dst = out[y : y + n].reshape(-1, 4)
+        for c in range(4):
+            np.take(tables[c], band[:, c], out=dst[:, c])
+    return out
 
 
 def to_png_pixels(frame: F32, bits: int) -> NDArray[np.uint8] | NDArray[np.uint16]:
