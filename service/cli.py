@@ -1,16 +1,16 @@
-"""``texgen``: the renderer's commands plus ``serve`` and ``submit``."""
+"""``texgen``: the renderer's commands plus ``serve``, ``worker``, ``keys`` and the client's
+``submit`` and ``wait``."""
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
+from texgen_client import cli as client_cli
+
 from renderer import cli as renderer_cli
-from renderer.pipeline import frame_name
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -137,115 +137,6 @@ def cmd_keys(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_submit(args: argparse.Namespace) -> int:
-    import httpx
-    from rich.console import Console
-
-    console = Console(stderr=True)
-    text = sys.stdin.read() if args.scene == "-" else Path(args.scene).read_text()
-    out = Path(args.out)
-    key = args.key or os.environ.get("TEXGEN_KEY")
-    headers = {"authorization": f"Bearer {key}"} if key else {}
-    timeout = httpx.Timeout(30.0, read=None)
-    # downloads may answer 307 to a presigned URL (DESIGN §20); httpx drops the key on
-    # a redirect to another origin
-    with httpx.Client(
-        base_url=args.server, timeout=timeout, headers=headers, follow_redirects=True
-    ) as client:
-        r = client.post("/v1/jobs", content=text, headers={"content-type": "application/json"})
-        if r.status_code >= 400:
-            _print_problem(r)
-            return 2 if r.status_code in (413, 415, 422) else 1
-        job = r.json()
-        final = _follow(client, job, console, quiet=args.quiet)
-        job = client.get(f"/v1/jobs/{job['id']}").json()
-        if job["status"] != "succeeded":
-            err = job.get("error") or final.get("error") or {}
-            print(
-                f"error: job {job['id']} {job['status']}: {err.get('message', '')}", file=sys.stderr
-            )
-            for e in err.get("errors") or []:
-                print(f"error: {e['pointer'] or '/'}: {e['message']}", file=sys.stderr)
-            return 2 if err.get("kind") == "invalid" else 1
-        _download(client, job["links"], out)
-        if not args.quiet:
-            console.print(
-                f"job {job['id']} succeeded in {job['attempts']} attempt(s):"
-                f" {len(job['links']['frames'])} frame files → {out}"
-            )
-    return 0
-
-
-def _follow(client: Any, job: dict[str, Any], console: Any, *, quiet: bool) -> dict[str, Any]:
-    """The job's events, shown as a progress bar, until its final one; returns that event's
-    data (empty if the stream ended before it)."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
-    total = job["progress"]["frames_total"]
-    final: dict[str, Any] = {}
-    with Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        disable=quiet,
-    ) as bar:
-        task = bar.add_task(f"job {job['id']}", total=total)
-        with client.stream("GET", f"/v1/jobs/{job['id']}/events") as events:
-            name = ""
-            for line in events.iter_lines():
-                if line.startswith("event:"):
-                    name = line[6:].strip()
-                elif line.startswith("data:"):
-                    data = json.loads(line[5:])
-                    if name == "progress":
-                        bar.update(task, completed=data["frames_done"])
-                    elif name == "queued" and data.get("reason"):
-                        bar.update(task, completed=0, description=f"retry: {data['reason']}")
-                    elif name in ("succeeded", "failed", "cancelled"):
-                        final = data
-                        bar.update(task, completed=total if name == "succeeded" else None)
-                        break
-    return final
-
-
-def _download(client: Any, links: dict[str, Any], out: Path) -> None:
-    """Every result of a job into ``out``, frames named as ``texgen render`` names them."""
-    out.mkdir(parents=True, exist_ok=True)
-    for url in [
-        *links["frames"],
-        *links.get("animations", []),
-        *links.get("bakes", []),
-        links.get("scene"),
-        links.get("usd"),
-        links.get("mask"),
-        links["texcoords"],
-        links["report"],
-    ]:
-        if not url:
-            continue
-        name = url.rsplit("/", 1)[-1]
-        if "/frames/" in url:
-            n, fmt = name.split(".")
-            name = frame_name(int(n), fmt)
-        with client.stream("GET", url) as resp, (out / name).open("wb") as f:
-            resp.raise_for_status()
-            for chunk in resp.iter_bytes():
-                f.write(chunk)
-
-
-def _print_problem(r: Any) -> None:
-    try:
-        p = r.json()
-    except ValueError:
-        print(f"error: HTTP {r.status_code}: {r.text[:200]}", file=sys.stderr)
-        return
-    print(f"error: HTTP {r.status_code}: {p.get('detail') or p.get('title')}", file=sys.stderr)
-    for e in p.get("errors") or []:
-        print(f"error: {e.get('pointer') or '/'}: {e.get('message')}", file=sys.stderr)
-
-
 def parser() -> argparse.ArgumentParser:
     p = renderer_cli.parser()
     sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
@@ -262,15 +153,8 @@ def parser() -> argparse.ArgumentParser:
         each.add_argument(
             "--asset-store", default=None, help="assets: a directory or s3://bucket/prefix"
         )
-    m = sub.add_parser("submit", help="submit a scene to a server, follow it, download results")
-    m.add_argument("scene", help="scene JSON file, or - for standard input")
-    m.add_argument("--server", default="http://127.0.0.1:8000")
-    m.add_argument(
-        "--key", default=None, help="an API key (default: TEXGEN_KEY) for a server with keys"
-    )
-    m.add_argument("-o", "--out", default="out", help="output directory")
-    m.add_argument("-q", "--quiet", action="store_true")
-    m.set_defaults(func=cmd_submit)
+    # submit and wait are the client library's (clients/python, DESIGN §27)
+    client_cli.add_commands(sub, names=("submit", "wait"))
     return p
 
 

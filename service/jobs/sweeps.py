@@ -4,6 +4,8 @@ result store, a directory or fsspec URL both back-ends share), and expires with 
 
 from __future__ import annotations
 
+import base64
+import hashlib
 import json
 import secrets
 import time
@@ -26,12 +28,46 @@ def sweep_path(sweep_id: str) -> str:
     return f"/v1/sweeps/{sweep_id}"
 
 
+def idempotent_id(tenant: str, idem_key: str) -> str:
+    """The id of the sweep ``tenant``'s request with this Idempotency-Key makes: the same
+    for every retry, so a retry finds the sweep (and its cells their jobs)."""
+    digest = hashlib.sha256(f"{tenant}\n{idem_key}".encode()).digest()
+    return base64.urlsafe_b64encode(digest[:12]).decode()
+
+
+def request_hash(request: SweepRequest) -> str:
+    return hashlib.sha256(request.model_dump_json(by_alias=True).encode()).hexdigest()
+
+
+def replay(
+    services: Services, tenant: str, request: SweepRequest, idem_key: str
+) -> dict[str, Any] | None:
+    """The sweep made before with ``idem_key`` (None: none was); a 422 when that key was
+    used with a different request."""
+    try:
+        record = load(services.results, idempotent_id(tenant, idem_key), tenant)
+    except ProblemError:
+        return None
+    if record.get("body_hash") != request_hash(request):
+        raise ProblemError(422, "this Idempotency-Key was used with a different sweep", errors=[])
+    return record
+
+
 def create(
-    services: Services, tenant: str, request: SweepRequest, *, use_cache: bool = True
-) -> dict[str, Any]:
+    services: Services,
+    tenant: str,
+    request: SweepRequest,
+    *,
+    use_cache: bool = True,
+    idem_key: str | None = None,
+) -> tuple[dict[str, Any], bool]:
     """Validate every cell, then submit one job per cell for ``tenant``: all or none (422
-    naming the request's field, 429 when the queue or a quota has no room for all)."""
+    naming the request's field, 429 when the queue or a quota has no room for all). With an
+    ``idem_key`` used before for this request, the sweep it made (then False: not new)."""
     from service.jobs.scenes import check_scene
+
+    if idem_key is not None and (old := replay(services, tenant, request, idem_key)):
+        return old, False
 
     try:
         scenes = cell_scenes(request, services.settings.limits)
@@ -48,17 +84,21 @@ def create(
         )
     cells: list[dict[str, Any]] = []
     try:
-        for scene, cell in zip(scenes, combinations(request), strict=True):
-            row, _ = submit.submit(services, tenant, scene, use_cache=use_cache)
+        for k, (scene, cell) in enumerate(zip(scenes, combinations(request), strict=True)):
+            # a retry racing the first request finds each cell's job by its own key
+            cell_key = None if idem_key is None else f"sweep\n{idem_key}\n{k}"
+            row, _ = submit.submit(services, tenant, scene, use_cache=use_cache, idem_key=cell_key)
             cells.append({"values": cell, "job": row.id})
     except ProblemError:  # the queue filled meanwhile, or the service is stopping: none
         for made in cells:
             outcome.remove(services.store, services.results, made["job"])
         raise
-    sweep_id, now = secrets.token_urlsafe(12), time.time()
+    now = time.time()
+    sweep_id = secrets.token_urlsafe(12) if idem_key is None else idempotent_id(tenant, idem_key)
     record = {
         "id": sweep_id,
         "tenant": tenant,
+        "body_hash": request_hash(request),
         "created_at": now,
         "columns": len(request.vary[-1].values),
         "cells": cells,
@@ -71,7 +111,7 @@ def create(
         for made in cells:
             outcome.remove(services.store, services.results, made["job"])
         raise
-    return record
+    return record, True
 
 
 def save(results: ResultStore, record: dict[str, Any]) -> None:

@@ -27,6 +27,9 @@ from service.jobs.presenters import job_path, to_job
 from service.jobs.submit import submit
 
 router = APIRouter(prefix="/v1", tags=["render"])
+# a render's Idempotency-Key names a render, never a job of POST /v1/jobs: a newline, which
+# no header value holds, keeps the two apart
+RENDER_KEYS = "render\n"
 
 
 def accepted(accept: str | None, offers: dict[str, str], default: str) -> str:
@@ -115,6 +118,14 @@ async def render(
         float | None, Query(gt=0, le=3600, description="how long to wait (default: the setting)")
     ] = None,
     cache: CacheQuery = True,
+    idempotency_key: Annotated[
+        str | None,
+        Header(
+            max_length=256,
+            description="a retry with the same key and scene waits for the job the first"
+            " request made instead of making another",
+        ),
+    ] = None,
 ) -> Response:
     fmt = accepted(accept, {"image/png": "png", "image/x-exr": "exr"}, "png")
     scene = await read_scene(request, services, who.tenant)
@@ -125,6 +136,7 @@ async def render(
         one_frame(scene, fmt),
         kind="render",
         use_cache=use_cache(cache, request),
+        idem_key=None if idempotency_key is None else f"{RENDER_KEYS}{idempotency_key}",
     )
     if not row.status.terminal and not services.pool.ready():
         raise ProblemError(503, "no worker is ready", headers={"Retry-After": "2"})

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Request, Response
+from fastapi import APIRouter, Header, Request, Response
 from fastapi import Path as PathParam
 from starlette.concurrency import run_in_threadpool
 
@@ -56,12 +56,30 @@ def body_schema() -> dict[str, Any]:
     summary="Render a scene once per combination of values at JSON pointers (≤ 64 cells)",
     openapi_extra=body_schema(),
     responses={
+        200: {
+            "model": Sweep,
+            "description": "the sweep made earlier with this Idempotency-Key",
+            "headers": {"Location": {"schema": {"type": "string"}}},
+            "links": LINKS,
+        },
         201: {"headers": {"Location": {"schema": {"type": "string"}}}, "links": LINKS},
         **problems(413, 415, 422, 429, 503),
     },
 )
 async def create_sweep(
-    request: Request, response: Response, services: Svc, who: Writer, cache: CacheQuery = True
+    request: Request,
+    response: Response,
+    services: Svc,
+    who: Writer,
+    cache: CacheQuery = True,
+    idempotency_key: Annotated[
+        str | None,
+        Header(
+            max_length=256,
+            description="a retry with the same key and request answers the sweep the first"
+            " request made (200) instead of making another",
+        ),
+    ] = None,
 ) -> Sweep:
     check_json(request)
     body = await request.body()
@@ -69,9 +87,16 @@ async def create_sweep(
         sweep = parse_sweep_json(body)
     except SceneError as exc:
         raise invalid(exc) from None
-    record = await run_in_threadpool(
-        sweeps.create, services, who.tenant, sweep, use_cache=use_cache(cache, request)
+    record, created = await run_in_threadpool(
+        sweeps.create,
+        services,
+        who.tenant,
+        sweep,
+        use_cache=use_cache(cache, request),
+        idem_key=idempotency_key,
     )
+    if not created:
+        response.status_code = 200
     response.headers["Location"] = sweeps.sweep_path(record["id"])
     return sweeps.resource(services, record)
 
