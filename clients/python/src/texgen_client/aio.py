@@ -263,7 +263,7 @@ class AsyncClient:
             r = await self._send("GET", url, stream=True, headers=headers)
             stack.push_async_callback(r.aclose)
             for _ in range(5):
-                if not r.is_redirect:
+                if not r.has_redirect_location:
                     break
                 target = r.url.join(r.headers["location"])
                 if self.config.same_origin(target):

@@ -287,7 +287,7 @@ class Client:
             r = self._send("GET", url, stream=True, headers=headers)
             stack.callback(r.close)
             for _ in range(5):
-                if not r.is_redirect:
+                if not r.has_redirect_location:
                     break
                 target = r.url.join(r.headers["location"])
                 if self.config.same_origin(target):
