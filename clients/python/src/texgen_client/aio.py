@@ -227,6 +227,7 @@ class AsyncClient:
                     await _notify(on_progress, current, event)
                     if event.event in ("succeeded", "failed", "cancelled"):
                         break
+                    left()  # events keep coming, but the wait is over
             except httpx.ReadTimeout:
                 left()
             except (httpx.TransportError, TexgenError) as exc:

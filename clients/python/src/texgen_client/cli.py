@@ -26,7 +26,7 @@ BAD_INPUT_STATUSES = (400, 404, 405, 413, 415, 422)
 
 
 def _say(*parts: object) -> None:
-    pass
+    print(*parts, file=sys.stderr)
 
 
 def _client(args: argparse.Namespace) -> Client:
@@ -126,7 +126,7 @@ def cmd_wait(args: argparse.Namespace) -> int:
         if not args.quiet and job.status == "succeeded":
             _say(job.describe())
         if args.json:
-            pass
+            print(json.dumps(job.raw))
     return _ended(job)
 
 

@@ -244,6 +244,7 @@ class Client:
                         on_progress(current, event)
                     if event.event in ("succeeded", "failed", "cancelled"):
                         break
+                    _left(deadline, ident, timeout)  # events keep coming, but the wait is over
             except httpx.ReadTimeout:
                 _left(deadline, ident, timeout)  # the wait ran out while the stream was quiet
             except (httpx.TransportError, TexgenError) as exc:
