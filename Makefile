@@ -12,11 +12,12 @@ DATA ?= texgen-data
 
 .PHONY: setup run example test lint bench clean
 
-$(BIN)/.installed: pyproject.toml tools/gltf/package-lock.json
+$(BIN)/.installed: pyproject.toml clients/python/pyproject.toml tools/gltf/package-lock.json
 	scripts/system-deps.sh
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[dev]'
+	# the client library beside the project, from this checkout (never by name from a registry)
+	$(BIN)/pip install -q -e '.[dev]' -e ./clients/python
 	touch $@
 
 setup: $(BIN)/.installed
@@ -36,6 +37,7 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy renderer schemas service testing
+	cd clients/python && ../../$(BIN)/mypy
 
 bench: setup
 	$(BIN)/python bench/render.py

@@ -20,7 +20,9 @@ TAG = "test"
 """The images are texgen-NAME:test, so a test never replaces a user's :latest."""
 IMAGES = ("redis", "s3", "api", "worker")
 """compose.yaml's images (Flower runs in the API's)."""
-CONTEXT = ("pyproject.toml", "README.md", "renderer", "schemas", "service", "docker")
+CONTEXT = (
+    "pyproject.toml", "README.md", "renderer", "schemas", "service", "docker", "clients/python"
+)  # fmt: skip
 """What the Dockerfiles COPY: the build context is these alone, not the work tree (.venv)."""
 LOCAL_CAS = Path("/usr/local/share/ca-certificates")
 
@@ -59,7 +61,8 @@ def context_tar() -> bytes:
     byte code."""
 
     def keep(info: tarfile.TarInfo) -> tarfile.TarInfo | None:
-        if "__pycache__" in info.name.split("/") or info.name.endswith(".pyc"):
+        parts = info.name.split("/")
+        if "__pycache__" in parts or info.name.endswith((".pyc", ".egg-info")):
             return None
         info.uid = info.gid = 0
         info.uname = info.gname = ""
