@@ -33,6 +33,23 @@ def live(
     d.stop()
 
 
+def new_key(live: Deployment, tenant: str, *scopes: str) -> str:
+    """A key of ``tenant``'s: made over HTTP with an admin key (one ``texgen keys create``
+    per deployment; a process per key would cost seconds each)."""
+    admin = getattr(live, "admin_key", None)
+    if admin is None:
+        admin = live.key("ops", "admin")
+        live.admin_key = admin  # type: ignore[attr-defined]
+    with live.client(admin) as c:
+        for _ in range(60):
+            r = c.post("/v1/keys", json={"tenant": tenant, "scopes": list(scopes)})
+            if r.status_code != 429:
+                break
+            time.sleep(float(r.headers.get("retry-after", "1")))
+        assert r.status_code == 201, r.text
+        return str(r.json()["key"])
+
+
 def tiny(k: int = 0, **over: Any) -> dict[str, Any]:
     """A tiny scene (a builtin cube, 16², one frame); ``k`` makes it distinct."""
     doc: dict[str, Any] = {

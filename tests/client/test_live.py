@@ -24,7 +24,7 @@ from texgen_client.models import JSON_NAMES, SCHEMA_MODELS
 
 from testing.receiver import Receiver
 from tests.api.server import wait_for
-from tests.client.conftest import patient_get, rate_limited, tiny
+from tests.client.conftest import new_key, patient_get, rate_limited, tiny
 from tests.keys import ALL
 from tests.queue.deploy import Deployment
 
@@ -32,7 +32,7 @@ pytestmark = pytest.mark.gl
 
 
 def client_of(live: Deployment, tenant: str) -> Client:
-    return Client(live.api.url, live.key(tenant, *ALL))
+    return Client(live.api.url, new_key(live, tenant, *ALL))
 
 
 def test_submit_wait_download_and_nothing_twice(live: Deployment, tmp_path: Path) -> None:
@@ -52,7 +52,7 @@ def test_submit_wait_download_and_nothing_twice(live: Deployment, tmp_path: Path
         frames = [f"frame_{i:04d}.{f}" for i in range(3) for f in ("exr", "png")]
         assert names == [*frames, "report.json", "texcoords.npz"]
         # the reference: plain GETs with another key of the tenant's (its own rate budget)
-        other = {"authorization": f"Bearer {live.key('dl', 'jobs:read')}"}
+        other = {"authorization": f"Bearer {new_key(live, 'dl', 'jobs:read')}"}
         with httpx.Client(base_url=live.api.url, headers=other) as raw:
             for url in final.links.outputs():
                 direct = patient_get(raw, url)
@@ -132,7 +132,7 @@ def test_a_refused_scene_in_a_batch_is_a_result(live: Deployment) -> None:
 
 
 def test_async_client(live: Deployment, tmp_path: Path) -> None:
-    key = live.key("async", *ALL)
+    key = new_key(live, "async", *ALL)
 
     async def run() -> tuple[Any, Any, list[Any], list[str]]:
         async with AsyncClient(live.api.url, key) as c:
