@@ -20,11 +20,13 @@ from texgen_client import (
     WebhookVerificationError,
     verify_webhook,
 )
+from texgen_client.client import STREAM_FAILURES
 from texgen_client.models import JSON_NAMES, SCHEMA_MODELS
 
 from testing.receiver import Receiver
 from tests.api.server import wait_for
 from tests.client.conftest import new_key, patient_get, rate_limited, tiny
+from tests.client.proxy import Proxy
 from tests.keys import ALL
 from tests.queue.deploy import Deployment
 
@@ -245,3 +247,36 @@ def test_verify_webhook_on_a_real_delivery(live: Deployment) -> None:
                 verify_webhook(ping.body, ping.headers, "whsec_" + "A" * 43 + "=")
     finally:
         receiver.stop()
+
+
+def slow_job(live: Deployment, key: str, frames: int = 8) -> str:
+    """A job of ``frames`` frames at 0.25 s each (fault injection)."""
+    scene = tiny(300 + frames, frames={"count": frames, "fps": 24})
+    with live.client(key) as c:
+        r = c.post("/v1/jobs", json=scene, headers={"x-texgen-fault": "slow"})
+        assert r.status_code == 202, r.text
+        return str(r.json()["id"])
+
+
+@pytest.mark.parametrize("mode", ["cut", "refuse"])
+def test_wait_resumes_broken_streams_and_polls_refused_ones(live: Deployment, mode: str) -> None:
+    key = new_key(live, f"proxy-{mode}", *ALL)
+    job = slow_job(live, key)
+    proxy = Proxy(live.api.url, mode)
+    try:
+        with Client(proxy.url, key) as c:
+            ids: list[str | None] = []
+            final = c.wait(job, timeout=60, on_progress=lambda j, e: ids.append(e.id))
+    finally:
+        proxy.stop()
+    assert final.status == "succeeded"
+    if mode == "cut":  # one event a stream: each reconnect resumes after the last one seen
+        assert len(proxy.streams) >= 3 and proxy.streams[0] is None
+        resumed = [int(i) for i in proxy.streams[1:] if i is not None]
+        # (never backwards; the same point twice only when a 429 sent the request again)
+        assert resumed == sorted(resumed) and len(resumed) == len(proxy.streams) - 1
+        assert len(set(resumed)) >= 3
+        assert len(ids) == len(set(ids))  # no event twice
+    else:  # streams never work here: after a few tries the client polls the job
+        assert len(proxy.streams) == STREAM_FAILURES
+        assert proxy.polls >= 2

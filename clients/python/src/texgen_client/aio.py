@@ -219,21 +219,24 @@ class AsyncClient:
                 await asyncio.sleep(min(poll_s, budget))
                 current = await self._poll(current, on_progress)
                 continue
-            got = False
+            got = ended = False
             try:
                 async for event in self.events(ident, last_event_id=last, read_s=min(budget, 30)):
                     last, got = event.id or last, True
                     current = _progressed(current, event)
                     await _notify(on_progress, current, event)
                     if event.event in ("succeeded", "failed", "cancelled"):
+                        ended = True
                         break
                     left()  # events keep coming, but the wait is over
             except httpx.ReadTimeout:
                 left()
             except (httpx.TransportError, TexgenError) as exc:
-                if isinstance(exc, ProblemError):
-                    raise
+                if isinstance(exc, ProblemError) and exc.status < 500:
+                    raise  # no such job, no key: a 502 or 504 is a proxy's, and counts below
             failures = 0 if got else failures + 1
+            if got and not ended:
+                continue  # the stream broke after some events: resume after the last one
             current = await self.get(ident)
         return current
 

@@ -235,7 +235,7 @@ class Client:
                 time.sleep(min(poll_s, left))
                 current = self._poll(current, on_progress)
                 continue
-            got = False
+            got = ended = False
             try:
                 for event in self.events(ident, last_event_id=last, read_s=min(left, 30)):
                     last, got = event.id or last, True
@@ -243,14 +243,17 @@ class Client:
                     if on_progress is not None:
                         on_progress(current, event)
                     if event.event in ("succeeded", "failed", "cancelled"):
+                        ended = True
                         break
                     _left(deadline, ident, timeout)  # events keep coming, but the wait is over
             except httpx.ReadTimeout:
                 _left(deadline, ident, timeout)  # the wait ran out while the stream was quiet
             except (httpx.TransportError, TexgenError) as exc:
-                if isinstance(exc, ProblemError):
-                    raise
+                if isinstance(exc, ProblemError) and exc.status < 500:
+                    raise  # no such job, no key: a 502 or 504 is a proxy's, and counts below
             failures = 0 if got else failures + 1  # a stream that brings nothing is broken
+            if got and not ended:
+                continue  # the stream broke after some events: resume after the last one
             current = self.get(ident)
         return current
 
