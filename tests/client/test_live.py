@@ -280,3 +280,31 @@ def test_wait_resumes_broken_streams_and_polls_refused_ones(live: Deployment, mo
     else:  # streams never work here: after a few tries the client polls the job
         assert len(proxy.streams) == STREAM_FAILURES
         assert proxy.polls >= 2
+
+
+class Recording(httpx.HTTPTransport):
+    """The client's real transport, noting each request it sends."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.sent: list[tuple[str, str]] = []
+
+    def handle_request(self, request: httpx.Request) -> httpx.Response:
+        self.sent.append((request.method, request.url.path))
+        return super().handle_request(request)
+
+
+def test_upload_sends_the_bytes_once(live: Deployment, tmp_path: Path) -> None:
+    from tests.api.conftest import png_bytes
+
+    path = tmp_path / "red.png"
+    path.write_bytes(png_bytes())
+    transport = Recording()
+    with Client(live.api.url, new_key(live, "upload", *ALL), transport=transport) as c:
+        first = c.upload(path)
+        second = c.upload(path)
+        assert first == second and len(first) == 64
+        posts = [p for m, p in transport.sent if m == "POST"]
+        assert posts == ["/v1/assets"]  # the second upload asked, and sent nothing
+        scene = tiny(400, textures={"grid": {"asset": first}})
+        assert c.wait(c.submit(scene), timeout=60).status == "succeeded"

@@ -1,6 +1,7 @@
-"""Downloads through a ``307`` to a presigned bucket URL: the real thing (TEXGEN_PRESIGN_S,
-SeaweedFS on loopback, keys on), and what the client sends where — a redirect to another
-origin (a loopback receiver on ::1) carries no key, one to the service's own origin does."""
+"""What the client sends where on a download's redirect: to another origin (a presigned
+bucket URL; here a loopback receiver on ::1) no key, to the service's own origin the key.
+The real 307 from SeaweedFS is followed in tests/queue/test_object_store.py
+(``test_presigned_downloads``: ``texgen submit``, which is this client)."""
 
 from __future__ import annotations
 
@@ -9,37 +10,9 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 
-import httpx
 from texgen_client import Client, Job
 
-from testing.launch import S3Server, Server
 from testing.receiver import Receiver
-from tests.client.conftest import tiny
-from tests.keys import ALL, create_key
-from tests.queue.test_object_store import bucket_settings, s3  # noqa: F401 (the fixture)
-
-
-def test_download_follows_a_presigned_redirect_without_the_key(
-    tmp_path: Path,
-    s3: S3Server,  # noqa: F811
-) -> None:
-    settings = bucket_settings(s3)
-    srv = Server(tmp_path / "api", workers=1, presign_s=60, auth="keys", **settings).start()
-    try:
-        key = create_key(["--data-dir", str(srv.data_dir)], "presign", *ALL)["key"]
-        with Client(srv.url, key) as c:
-            job = c.wait(c.submit(tiny(1)), timeout=120)
-            frame = job.links.frames[0]
-            r = c._http.get(frame)
-            assert r.status_code == 307  # the service does redirect
-            url = r.headers["location"]
-            got = c.download(job, tmp_path / "out")
-            assert (tmp_path / "out" / "frame_0000.png").read_bytes() == httpx.get(url).content
-            assert len(got.written) == 3
-            again = c.download(job, tmp_path / "out")  # If-None-Match is answered before any 307
-            assert again.written == [] and len(again.skipped) == 3
-    finally:
-        srv.stop()
 
 
 def origin(bucket: str) -> tuple[ThreadingHTTPServer, list[dict[str, str]]]:
