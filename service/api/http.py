@@ -6,8 +6,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Annotated, Any, TypeVar
 
+from fastapi import Header, Query, Request, Response
 from fastapi import Path as PathParam
-from fastapi import Query, Request, Response
 from fastapi.responses import FileResponse, RedirectResponse, StreamingResponse
 from pydantic import BaseModel, ValidationError
 from starlette.concurrency import run_in_threadpool
@@ -61,6 +61,16 @@ CacheQuery = Annotated[
     Query(
         description="false renders even when an identical scene has succeeded before"
         " (as does the request header Cache-Control: no-cache)"
+    ),
+]
+
+
+IdempotencyKey = Annotated[
+    str | None,
+    Header(
+        max_length=256,
+        description="a retry with the same key and body answers what the first request made"
+        " (its job, its sweep) instead of making another",
     ),
 ]
 

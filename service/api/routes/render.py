@@ -20,7 +20,7 @@ from schemas.frames import TimesFrames
 from schemas.jobs import Job, JobStatus, ProblemDetail
 from service.api.auth import Writer
 from service.api.deps import Svc
-from service.api.http import CacheQuery, file_response, read_scene, use_cache
+from service.api.http import CacheQuery, IdempotencyKey, file_response, read_scene, use_cache
 from service.api.openapi import binary, problems, scene_body
 from service.core.errors import ProblemError, invalid
 from service.jobs.presenters import job_path, to_job
@@ -118,14 +118,7 @@ async def render(
         float | None, Query(gt=0, le=3600, description="how long to wait (default: the setting)")
     ] = None,
     cache: CacheQuery = True,
-    idempotency_key: Annotated[
-        str | None,
-        Header(
-            max_length=256,
-            description="a retry with the same key and scene waits for the job the first"
-            " request made instead of making another",
-        ),
-    ] = None,
+    idempotency_key: IdempotencyKey = None,
 ) -> Response:
     fmt = accepted(accept, {"image/png": "png", "image/x-exr": "exr"}, "png")
     scene = await read_scene(request, services, who.tenant)

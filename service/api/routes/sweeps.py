@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Header, Request, Response
+from fastapi import APIRouter, Request, Response
 from fastapi import Path as PathParam
 from starlette.concurrency import run_in_threadpool
 
@@ -15,7 +15,7 @@ from schemas.jobs import Sweep
 from schemas.sweeps import parse_sweep_json
 from service.api.auth import Reader, Writer
 from service.api.deps import Svc
-from service.api.http import CacheQuery, check_json, use_cache
+from service.api.http import CacheQuery, IdempotencyKey, check_json, use_cache
 from service.api.openapi import binary, problems
 from service.core.errors import invalid
 from service.jobs import sweeps
@@ -72,14 +72,7 @@ async def create_sweep(
     services: Svc,
     who: Writer,
     cache: CacheQuery = True,
-    idempotency_key: Annotated[
-        str | None,
-        Header(
-            max_length=256,
-            description="a retry with the same key and request answers the sweep the first"
-            " request made (200) instead of making another",
-        ),
-    ] = None,
+    idempotency_key: IdempotencyKey = None,
 ) -> Sweep:
     check_json(request)
     body = await request.body()
