@@ -37,7 +37,7 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy renderer schemas service testing
-	cd clients/python && ../../$(BIN)/mypy
+	cd clients/python && $(abspath $(BIN))/mypy
 
 bench: setup
 	$(BIN)/python bench/render.py

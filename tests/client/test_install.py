@@ -48,3 +48,15 @@ def test_wheel_installs_alone_in_a_fresh_venv(tmp_path: Path) -> None:
         [str(venv / "bin" / "texgen-client"), "wait", "--help"], capture_output=True, text=True
     )
     assert script.returncode == 0 and "--timeout" in script.stdout
+
+
+def test_the_client_needs_no_python_newer_than_3_9(tmp_path: Path) -> None:
+    """vermin finds the oldest Python each construct and library call needs (this machine
+    has no 3.9 to run it on); a ``match`` statement, say, fails here."""
+    vermin = Path(sys.executable).parent / "vermin"  # the dev dependency's script
+    cmd = [str(vermin), "-t=3.9-", "--violations", "--no-tips", "-q"]
+    done = subprocess.run([*cmd, str(CLIENT / "src")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    planted = tmp_path / "newer.py"
+    planted.write_text("def f(x):\n    match x:\n        case 1:\n            return 1\n")
+    assert subprocess.run([*cmd, str(planted)], capture_output=True).returncode != 0
