@@ -299,11 +299,12 @@ class AsyncClient:
         path = Path(path)
         digest = sha256_of(path)
         r = await self._send("GET", f"/v1/assets/{digest}", stream=True)
-        await r.aclose()
+        if r.status_code not in (200, 404):
+            await r.aread()
+            raise problem_error(r)
+        await r.aclose()  # the status is the answer: the bytes are not wanted
         if r.status_code == 200:
             return digest
-        if r.status_code != 404:
-            raise problem_error(r)
         r = await self._call(
             "POST",
             "/v1/assets",

@@ -315,11 +315,12 @@ class Client:
         path = Path(path)
         digest = sha256_of(path)
         r = self._send("GET", f"/v1/assets/{digest}", stream=True)
+        if r.status_code not in (200, 404):
+            r.read()
+            raise problem_error(r)
         r.close()  # the status is the answer: the bytes are not wanted
         if r.status_code == 200:
             return digest
-        if r.status_code != 404:
-            raise problem_error(r)
         r = self._call(
             "POST",
             "/v1/assets",
