@@ -15,7 +15,7 @@ from schemas.jobs import Sweep
 from schemas.sweeps import parse_sweep_json
 from service.api.auth import Reader, Writer
 from service.api.deps import Svc
-from service.api.http import CacheQuery, check_json, use_cache
+from service.api.http import CacheQuery, IdempotencyKey, check_json, use_cache
 from service.api.openapi import binary, problems
 from service.core.errors import invalid
 from service.jobs import sweeps
@@ -56,12 +56,23 @@ def body_schema() -> dict[str, Any]:
     summary="Render a scene once per combination of values at JSON pointers (≤ 64 cells)",
     openapi_extra=body_schema(),
     responses={
+        200: {
+            "model": Sweep,
+            "description": "the sweep made earlier with this Idempotency-Key",
+            "headers": {"Location": {"schema": {"type": "string"}}},
+            "links": LINKS,
+        },
         201: {"headers": {"Location": {"schema": {"type": "string"}}}, "links": LINKS},
         **problems(413, 415, 422, 429, 503),
     },
 )
 async def create_sweep(
-    request: Request, response: Response, services: Svc, who: Writer, cache: CacheQuery = True
+    request: Request,
+    response: Response,
+    services: Svc,
+    who: Writer,
+    cache: CacheQuery = True,
+    idempotency_key: IdempotencyKey = None,
 ) -> Sweep:
     check_json(request)
     body = await request.body()
@@ -69,9 +80,16 @@ async def create_sweep(
         sweep = parse_sweep_json(body)
     except SceneError as exc:
         raise invalid(exc) from None
-    record = await run_in_threadpool(
-        sweeps.create, services, who.tenant, sweep, use_cache=use_cache(cache, request)
+    record, created = await run_in_threadpool(
+        sweeps.create,
+        services,
+        who.tenant,
+        sweep,
+        use_cache=use_cache(cache, request),
+        idem_key=idempotency_key,
     )
+    if not created:
+        response.status_code = 200
     response.headers["Location"] = sweeps.sweep_path(record["id"])
     return sweeps.resource(services, record)
 
