@@ -15,6 +15,7 @@ from renderer.effects.registry import attributes_read
 from renderer.env import Env
 from renderer.inputs import Inputs
 from renderer.pipeline import Frames, Timings
+from schemas.expect import renderer_key
 from schemas.scene import Scene
 
 ACCURACY_FRAMES = 8
@@ -52,6 +53,7 @@ def build(
     requested = len(scene.times())
     return {
         "gl_renderer": gl.renderer,
+        "renderer_key": renderer_key(gl.renderer),
         "gl_error": gl.error,
         "frames": {"requested": requested, "rendered": rendered, "reused": requested - rendered},
         "timings_ms": {k: round(v, 3) for k, v in timings.ms.items()},

@@ -5,7 +5,9 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from schemas.expect import Comparison, renderer_key
 
 
 class JobStatus(StrEnum):
@@ -86,6 +88,10 @@ class JobLinks(BaseModel):
     bakes: list[str] = Field(
         default_factory=list, description="bake_layer{i}.png|exr, one per output.bake entry"
     )
+    diffs: list[str] = Field(
+        default_factory=list,
+        description="diff_NNNN.png, one per frame compared with expect.references (DESIGN §25)",
+    )
 
     model_config = ConfigDict(populate_by_name=True)
 
@@ -110,6 +116,9 @@ class Job(BaseModel):
     accuracy: dict[str, Any] | None = Field(
         None,
         description='error against the reference, if asked ("report": {"accuracy": true})',
+    )
+    comparison: Comparison | None = Field(
+        None, description="the frames against expect.references (DESIGN §25), once compared"
     )
     error: JobError | None = None
     cached_from: str | None = Field(
@@ -142,9 +151,20 @@ class Worker(BaseModel):
     pid: int | None
     state: WorkerState
     gl_renderer: str | None
+    renderer_key: str | None = Field(
+        None,
+        description="the GL renderer's key (DESIGN §25: llvmpipe, softpipe, nvidia, amd, intel,"
+        " apple, else a slug of gl_renderer): the per-renderer references texgen test picks",
+    )
     job: str | None
     restarts: int
     error: str | None = Field(None, description="why the worker last failed to start")
+
+    @model_validator(mode="after")
+    def _key(self) -> Worker:
+        if self.renderer_key is None and self.gl_renderer:
+            self.renderer_key = renderer_key(self.gl_renderer)
+        return self
 
 
 class Ready(BaseModel):

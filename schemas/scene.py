@@ -23,6 +23,7 @@ from pydantic import (
 from schemas.base import Color, Mat4, Strict, affine4, bounded_fields, fail, limits_of
 from schemas.camera import TRS, Camera, LookAtCamera, ModelMatrix, Orbit
 from schemas.errors import SceneError, escape, from_validation_error
+from schemas.expect import Expect
 from schemas.frames import CountFrames, Frames, TimesFrames
 from schemas.layers import Layer
 from schemas.limits import DEFAULT_LIMITS, Limits
@@ -69,6 +70,11 @@ class Scene(Strict):
         Discriminator(lambda v: "~preset" if isinstance(v, str) else "~knobs"),
     ] = "balanced"
     labels: Labels = Field(default_factory=dict)
+    expect: Expect | None = Field(
+        None,
+        description="a render test (DESIGN §25): references per frame, a metric, thresholds;"
+        " like labels, not render input (a cached render is compared again)",
+    )
 
     @field_validator("model")
     @classmethod
@@ -92,7 +98,15 @@ class Scene(Strict):
             self._layer_texture(i, layer)
             self._layer_reads(i, layer)
         self._bake_rules()
+        self._expected_frames(len(times))
         return self
+
+    def _expected_frames(self, frames: int) -> None:
+        """Every reference names a frame of this job."""
+        for k in self.expect.frames() if self.expect is not None else []:
+            if k >= frames:
+                raise fail(f"the job has {frames} frames (0–{frames - 1}): no frame {k}",
+                           "expect", f"references/{k}")  # fmt: skip
 
     def _layer_count(self, limits: Limits) -> None:
         """At most ``limits.layers`` layers, and at most ``MASK_LAYERS`` when a mask is asked."""
@@ -295,13 +309,16 @@ def canonical(scene: Scene) -> str:
     data = scene.model_dump(mode="json", by_alias=True)
     if not data["labels"]:
         del data["labels"]
+    if data["expect"] is None:
+        del data["expect"]
     return _dumps(data)
 
 
 def render_canonical(scene: Scene) -> str:
-    """``canonical(scene)`` without its ``labels``: the text of what decides the render, which
-    the result key hashes, so scenes that differ only in labels share a result."""
-    return _dumps(scene.model_dump(mode="json", by_alias=True, exclude={"labels"}))
+    """``canonical(scene)`` without its ``labels`` and ``expect``: the text of what decides
+    the render, which the result key hashes, so scenes that differ only in labels or in what
+    they expect share a result (DESIGN §11, §25)."""
+    return _dumps(scene.model_dump(mode="json", by_alias=True, exclude={"labels", "expect"}))
 
 
 def _dumps(data: Any) -> str:

@@ -3,15 +3,20 @@ scratch directory, publish the results; the outcome as the job store records it.
 
 from __future__ import annotations
 
+import json
 import logging
 import shutil
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from schemas import Limits
+from renderer.assets import AssetLookup
+from schemas import Limits, Scene
 from schemas.jobs import JobStatus
+from service.backend.protocols import Store
+from service.backend.rows import JobRow, cached_report
 from service.files import location
 from service.files.assets import AssetStore
 from service.files.results import ResultStore
@@ -24,6 +29,77 @@ class Outcome:
     status: JobStatus  # succeeded, cancelled or failed; queued: retry (the store failed)
     report: dict[str, Any] | None = None
     error: dict[str, Any] | None = None
+
+
+@dataclass(frozen=True)
+class CachedSource:
+    """The succeeded job a cache hit with ``expect`` compares (DESIGN §25): its files are
+    fetched instead of rendering."""
+
+    id: str
+    files: str
+    attempt: str
+    report: dict[str, Any]
+
+
+def cached_source(store: Store, row: JobRow) -> CachedSource | None:
+    """The source of a job queued as a cache hit to compare (``cached_from`` set while
+    queued), if it is still there."""
+    if not row.cached_from or row.status == JobStatus.succeeded:
+        return None
+    src = store.get(row.cached_from)
+    if src is None or src.status != JobStatus.succeeded:
+        return None
+    return CachedSource(src.id, src.files, src.attempt, dict(src.report or {}))
+
+
+def _fetch(results: ResultStore, source: CachedSource, tmp: Path) -> bool:
+    """Copy the source's files (not its comparison's) into ``tmp``; False when they are gone
+    (the source was deleted meanwhile: the job renders instead)."""
+    tmp.mkdir(parents=True, exist_ok=True)
+    names = [n for n in source.report.get("files", {}) if not n.startswith("diff_")]
+    try:
+        for name in names:
+            with results.open(source.files, source.attempt, name) as src:
+                (tmp / name).write_bytes(src.read())
+    except FileNotFoundError:
+        shutil.rmtree(tmp, ignore_errors=True)
+        return False
+    except Exception as exc:
+        raise StoreError(location.describe(exc)) from exc
+    return True
+
+
+def _render_or_fetch(
+    scene: Scene, tmp: Path, cached: CachedSource | None, results: ResultStore, **render: Any
+) -> dict[str, Any]:
+    """The render's report — or, for a cache hit to compare whose source is still there, the
+    source's report with no work done (DESIGN §11: ``frames_rendered`` 0)."""
+    from renderer.render import render_scene
+
+    if cached is not None and _fetch(results, cached, tmp):
+        report = cached_report(cached.report, len(scene.times()))
+        report.pop("comparison", None)
+        report["cached_from"] = cached.id
+        return report
+    return render_scene(scene, tmp, **render)
+
+
+def _compare(scene: Scene, tmp: Path, report: dict[str, Any], lookup: AssetLookup) -> None:
+    """Run ``expect``'s comparison into the report (and report.json), timed as ``compare``."""
+    if scene.expect is None:
+        return
+    from service.jobs.expect import compare_outputs
+
+    t0 = time.perf_counter()
+    report["comparison"] = compare_outputs(scene, tmp, lookup)
+    timings = report.setdefault("timings_ms", {})
+    timings["compare"] = round((time.perf_counter() - t0) * 1e3, 3)
+    path = tmp / "report.json"
+    if path.is_file():
+        data = json.loads(path.read_text())
+        data["comparison"] = report["comparison"]
+        path.write_text(json.dumps(data, indent=2))
 
 
 class StoreError(Exception):
@@ -54,26 +130,36 @@ def run_attempt(
     cancelled: Callable[[], bool],
     encode_threads: int,
     reraise: tuple[type[BaseException], ...] = (),
+    cached: CachedSource | None = None,
 ) -> Outcome:
     """Render ``scene_json`` (validated against ``limits``) into ``tmp`` and publish
     it. Bad input and render errors become a ``failed`` outcome (the worker lives on);
-    exceptions in ``reraise`` (Celery's soft time limit) propagate. ``tmp`` is gone after."""
-    from renderer.render import RenderCancelledError, render_scene
+    exceptions in ``reraise`` (Celery's soft time limit) propagate. ``tmp`` is gone after.
+    With ``expect`` the frames are compared after; a ``cached`` source is compared instead
+    of rendering (DESIGN §25)."""
+    from renderer.render import RenderCancelledError
     from schemas import SceneError, parse_scene_json
 
     shutil.rmtree(tmp, ignore_errors=True)
     try:
         scene = parse_scene_json(scene_json, limits)
-        report = render_scene(
+
+        def lookup(asset_id: str) -> Any:
+            return _lookup(assets, asset_id)
+
+        report = _render_or_fetch(
             scene,
             tmp,
+            cached,
+            results,
             limits=limits,
             progress=progress,
             cancelled=cancelled,
             png_compression=png_compression,
             encode_threads=encode_threads,
-            assets=lambda asset_id: _lookup(assets, asset_id),
+            assets=lookup,
         )
+        _compare(scene, tmp, report, lookup)
         try:
             attempt, manifest = results.publish(tmp, job_id)
         except Exception as exc:

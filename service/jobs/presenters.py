@@ -7,6 +7,7 @@ import datetime as dt
 import re
 
 from renderer.pipeline import MASK
+from schemas.expect import Comparison
 from schemas.jobs import Job, JobError, JobLinks, JobStatus, Progress
 from schemas.output import ANIMATIONS, FRAME_FORMATS, GLB, USDZ
 from schemas.tenants import KeyCreated, KeyInfo
@@ -39,12 +40,31 @@ def has_mask(row: JobRow) -> bool:
 
 
 BAKE_FILE = re.compile(r"bake_layer\d+\.(png|exr)")
+DIFF_FILE = re.compile(r"diff_\d{4,}\.png")
 
 
 def bake_links(row: JobRow) -> list[str]:
     """The bake files the job wrote (``output.bake``), as links."""
     base = job_path(row.id)
     return [f"{base}/{name}" for name in sorted(row.digests) if BAKE_FILE.fullmatch(name)]
+
+
+def diff_links(row: JobRow) -> list[str]:
+    """The comparison's diff images (``expect``, DESIGN §25), as links."""
+    base = job_path(row.id)
+    return [f"{base}/{name}" for name in sorted(row.digests) if DIFF_FILE.fullmatch(name)]
+
+
+def comparison(row: JobRow) -> Comparison | None:
+    """The report's comparison, each frame's ``diff`` file as its URL."""
+    data = (row.report or {}).get("comparison")
+    if not data or row.status != JobStatus.succeeded:
+        return None
+    base = job_path(row.id)
+    frames = [
+        dict(f, diff=f"{base}/{f['diff']}" if f.get("diff") else None) for f in data["frames"]
+    ]
+    return Comparison.model_validate(dict(data, frames=frames))
 
 
 def to_job(row: JobRow) -> Job:
@@ -65,6 +85,7 @@ def to_job(row: JobRow) -> Job:
         scene=f"{base}/scene.glb" if done and GLB in row.formats else None,
         usd=f"{base}/scene.usdz" if done and USDZ in row.formats else None,
         bakes=bake_links(row) if done else [],
+        diffs=diff_links(row) if done else [],
     )
     return Job(
         id=row.id,
@@ -78,8 +99,9 @@ def to_job(row: JobRow) -> Job:
         work=dict(report.get("work", {})),
         qa=list(report.get("layers", [])),
         accuracy=report.get("accuracy"),
+        comparison=comparison(row),
         error=JobError.model_validate(row.error) if row.error else None,
-        cached_from=row.cached_from,
+        cached_from=row.cached_from or report.get("cached_from"),
         links=links,
     )
 

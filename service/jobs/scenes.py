@@ -8,6 +8,7 @@ from schemas import FieldError, Scene, SceneError, parse_scene_json
 from schemas.jobs import ProblemDetail
 from service.core.errors import ProblemError, invalid
 from service.jobs.context import Services
+from service.jobs.expect import check_references
 
 
 def parse(body: bytes, services: Services, tenant: str) -> Scene:
@@ -60,3 +61,11 @@ def check_scene(
         raise invalid(
             SceneError([FieldError(prefix + e.pointer, where + e.message) for e in exc.errors])
         ) from None
+
+    def owned(asset_id: str) -> bool:
+        return (
+            services.store.tenant_asset(tenant, asset_id) is not None
+            and services.assets.info(asset_id) is not None
+        )
+
+    check_references(scene, owned, services.assets.lookup, prefix=prefix, where=where)

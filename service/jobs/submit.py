@@ -117,11 +117,15 @@ def submit(
     use_cache = use_cache and services.settings.result_cache and fault is None
     fields = _fields(services, tenant, scene, kind=kind, idem_key=idem_key, fault=fault)
     key = fields["result_key"]
-    pixels = quotas.work_pixels(scene)
+    # a cache hit with expect is queued, its comparison run on a worker (DESIGN §25)
+    source = services.store.cache_source(key) if use_cache and scene.expect else None
+    use_cache = use_cache and scene.expect is None
+    pixels = 0 if source is not None else quotas.work_pixels(scene)
     quota = _over_quota(services, tenant, pixels, cache_key=key if use_cache else None)
     full = services.store.queued() >= services.settings.queue_capacity
     try:
-        row, created = services.store.create(use_cache=use_cache, **fields)
+        cached_from = None if source is None else source.id
+        row, created = services.store.create(use_cache=use_cache, cached_from=cached_from, **fields)
     except IdempotencyConflictError:
         raise ProblemError(
             422, "this Idempotency-Key was used with a different scene", errors=[]

@@ -66,7 +66,12 @@ LOCATION = {"Location": {"schema": {"type": "string"}, "description": "the job's
             "headers": LOCATION,
             "links": JOB_LINKS,
         },
-        202: {"description": "queued", "headers": LOCATION, "links": JOB_LINKS},
+        202: {
+            "description": "queued — also a cache hit whose `expect` a worker compares"
+            " (`cached_from` set, nothing rendered)",
+            "headers": LOCATION,
+            "links": JOB_LINKS,
+        },
         **problems(413, 415, 422, 429, 503),
     },
 )
@@ -91,7 +96,8 @@ async def create_job(
     if not created:
         response.status_code = 200
     else:
-        response.status_code = 201 if row.cached_from else 202
+        # a cache hit with expect is queued: its comparison runs on a worker (DESIGN §25)
+        response.status_code = 201 if row.status == JobStatus.succeeded else 202
     response.headers["Location"] = job_path(row.id)
     return to_job(row)
 

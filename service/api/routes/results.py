@@ -21,6 +21,7 @@ from service.backend.rows import JobRow
 from service.core.errors import ProblemError
 from service.jobs import lookup
 from service.jobs.context import Services
+from service.jobs.expect import diff_name
 from service.jobs.presenters import has_mask
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
@@ -241,6 +242,25 @@ def bake_png(job_id: JobId, i: LayerNo, services: Svc, who: Reader, request: Req
 )
 def bake_exr(job_id: JobId, i: LayerNo, services: Svc, who: Reader, request: Request) -> Response:
     return _bake(request, services, who, job_id, i, "exr")
+
+
+CompareNo = Annotated[int, PathParam(ge=0, le=999_999, description="a compared frame's index")]
+
+
+@router.get(
+    "/{job_id}/diff_{n}.png",
+    response_class=FileResponse,
+    operation_id="diff_png",
+    summary="Frame n against its expect reference (DESIGN §25): FLIP's error map, or"
+    " |a − b| × 16 (abs, psnr); written for each frame expect.references names",
+    responses=downloaded(binary("image/png")),
+)
+def diff_png(job_id: JobId, n: CompareNo, services: Svc, who: Reader, request: Request) -> Response:
+    row = succeeded_row(services, who, job_id)
+    name = diff_name(n)
+    if name not in row.digests:
+        raise ProblemError(409, f"job {job_id} compared no frame {n} (expect.references)")
+    return file_response(request, services, row, name, "image/png", name)
 
 
 @router.get(

@@ -106,6 +106,7 @@ def new_job_hash(job_id: str, now: float, **request: Any) -> dict[str, str]:
         "files": job_id,
         "tenant": request["tenant"],
         "labels": json.dumps(request["labels"] or {}),
+        "cached_from": request.get("cached_from") or "",
     }
 
 

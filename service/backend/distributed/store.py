@@ -135,6 +135,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
         fault: str | None = None,
         tenant: str = "local",
         labels: dict[str, str] | None = None,
+        cached_from: str | None = None,
     ) -> tuple[JobRow, bool]:
         """As ``JobStore.create``. The result key → succeeded jobs map is a set per key
         (``texgen:result:KEY``), and each result directory has the set of jobs that share it
@@ -161,6 +162,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
             result_key=result_key,
             tenant=tenant,
             labels=labels,
+            cached_from=cached_from,
         )
         queued_event = json.dumps(
             {"event": "queued", "data": {"status": "queued", "frames_total": frames_total}}
@@ -253,6 +255,12 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
 
     def has_result(self, result_key: str) -> bool:
         return bool(self.r.scard(rkey("result", result_key)))
+
+    def cache_source(self, result_key: str) -> JobRow | None:
+        """The latest succeeded job with this result key, if any."""
+        rows = [self.get(j) for j in self.r.smembers(rkey("result", result_key))]
+        done = [r for r in rows if r is not None and r.status == JobStatus.succeeded]
+        return max(done, key=lambda r: r.finished_at or 0.0, default=None)
 
     def get(self, job_id: str) -> JobRow | None:
         h = self.r.hgetall(rkey("job", job_id))

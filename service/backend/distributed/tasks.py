@@ -40,6 +40,7 @@ from service.core.settings import Settings
 from service.files.assets import AssetStore
 from service.files.results import ResultStore
 from service.files.stores import Stores
+from service.jobs.attempt import cached_source
 from service.jobs.outcome import settle
 
 log = logging.getLogger("texgen.celery")
@@ -251,6 +252,7 @@ def _attempt(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRo
             cancelled=cancelled,
             encode_threads=settings.encoders_per_worker(_concurrency()),
             reraise=(SoftTimeLimitExceeded,),
+            cached=cached_source(store, claimed),
         )
     except SoftTimeLimitExceeded:
         reason = f"over the time limit of {settings.time_limit_s:g} s"

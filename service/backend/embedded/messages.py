@@ -23,6 +23,7 @@ class RunJob:
     scene: str  # canonical JSON
     attempt: int
     fault: str | None = None  # test-only (TEXGEN_FAULT_INJECTION)
+    cached: Any = None  # a CachedSource: a cache hit to compare (DESIGN §25)
 
 
 @dataclass(frozen=True)

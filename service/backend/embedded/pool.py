@@ -39,6 +39,7 @@ from service.core import logs
 from service.core.metrics import Metrics
 from service.core.settings import Settings
 from service.files.results import ResultStore
+from service.jobs.attempt import cached_source
 from service.jobs.outcome import settle
 from service.jobs.retention import expire
 
@@ -342,7 +343,8 @@ class EmbeddedPool:
             slot.job, slot.state, slot.job_started = job, "busy", time.monotonic()
             fault = job.fault if self.settings.fault_injection else None
             try:
-                slot.conn.send(RunJob(job.id, job.scene, job.attempts, fault))
+                cached = cached_source(self.store, job)
+                slot.conn.send(RunJob(job.id, job.scene, job.attempts, fault, cached))
             except OSError:
                 pass  # the worker is dying; _died re-queues the job
             logs.log(

@@ -131,11 +131,13 @@ class JobStore(TenantTables, WebhookTables):
         fault: str | None = None,
         tenant: str = "local",
         labels: dict[str, str] | None = None,
+        cached_from: str | None = None,
     ) -> tuple[JobRow, bool]:
         """Insert a queued job of ``tenant``; with an ``idem_key`` seen before, return that
         job instead (``created`` is then False). Raises ``IdempotencyConflictError`` for a
         different body. With ``use_cache``, a succeeded job of the same ``result_key`` makes
-        the new job succeeded at once, sharing that job's files (``cached_from``)."""
+        the new job succeeded at once, sharing that job's files (``cached_from``). A queued job
+        may name its ``cached_from`` itself: a cache hit whose comparison a worker runs (§25)."""
         with self.tx() as db:
             if idem_key is not None:
                 old = db.execute("SELECT * FROM jobs WHERE idem_key = ?", (idem_key,)).fetchone()
@@ -149,10 +151,11 @@ class JobStore(TenantTables, WebhookTables):
             db.execute(
                 "INSERT INTO jobs (id, kind, idem_key, body_hash, scene, fault, status,"
                 " frames_total, formats, texcoords, created_at, result_key, files, tenant,"
-                " labels) VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?, ?, ?)",
+                " labels, cached_from)"
+                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (job_id, kind, idem_key, body_hash, scene, fault, frames_total,
                  json.dumps(formats), texcoords, now, result_key, job_id, tenant,
-                 json.dumps(labels or {})),
+                 json.dumps(labels or {}), cached_from),
             )  # fmt: skip
             self._event(db, job_id, "queued", status="queued", frames_total=frames_total)
             if source is not None:
@@ -185,8 +188,12 @@ class JobStore(TenantTables, WebhookTables):
 
     def has_result(self, result_key: str) -> bool:
         """Whether a succeeded job has this result key (a submit would be a cache hit)."""
+        return self.cache_source(result_key) is not None
+
+    def cache_source(self, result_key: str) -> JobRow | None:
+        """The latest succeeded job with this result key, if any."""
         with self.lock:
-            return self._cache_source(self.db, result_key) is not None
+            return self._cache_source(self.db, result_key)
 
     def get(self, job_id: str) -> JobRow | None:
         with self.lock:

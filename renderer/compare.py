@@ -1,0 +1,218 @@
+"""Render tests (DESIGN §25): a new frame against its approved reference — pure functions of
+numpy arrays (top row first, channels last, float in [0, 1] for PNG, linear for EXR) and
+OpenImageIO; no GL. The service's worker and ``texgen test`` both call ``compare_frame``.
+
+- ``abs``: OpenImageIO's ``ImageBufAlgo.compare`` — a pixel's value is its largest channel
+  difference; ``over_fail`` / ``over_warn`` / ``max`` are its ``nfail`` / ``nwarn`` /
+  ``maxerror`` over the region (pixels outside it are made equal first).
+- ``flip``: NVIDIA FLIP (``flip-evaluator``) on the RGB, LDR for a PNG, HDR for an EXR.
+- ``psnr``: the ``abs`` values, judged by the whole frame's PSNR against dB floors.
+PSNR is OpenImageIO's: 20·log10(1 / RMS), the RMS over every channel of the region's pixels.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from schemas.expect import Expect, FrameComparison, Verdict
+
+F32 = NDArray[np.float32]
+DIFF_GAIN = 16  # diff_NNNN.png of abs / psnr: |a − b| × 16
+P99 = 99.0
+
+
+class CompareError(ValueError):
+    """The two images cannot be compared (sizes differ, or a file does not decode)."""
+
+
+def read_pixels(path: Path | str) -> F32:
+    """A PNG's or EXR's pixels as float32 (h, w, c), top row first."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise CompareError(f"cannot read {path}: {oiio.geterror()}")
+    try:
+        return np.asarray(inp.read_image("float"), dtype=np.float32)
+    finally:
+        inp.close()
+
+
+def decode_pixels(data: bytes, suffix: str) -> F32:
+    """An image's bytes (an uploaded reference) as float32 pixels."""
+    import tempfile
+
+    with tempfile.NamedTemporaryFile(suffix=suffix) as f:
+        f.write(data)
+        f.flush()
+        return read_pixels(f.name)
+
+
+def image_size(data: bytes, suffix: str) -> tuple[int, int]:
+    """(width, height) of an image's bytes, from its header."""
+    import tempfile
+
+    import OpenImageIO as oiio
+
+    with tempfile.NamedTemporaryFile(suffix=suffix) as f:
+        f.write(data)
+        f.flush()
+        inp = oiio.ImageInput.open(f.name)
+        if inp is None:
+            raise CompareError(f"not an image: {oiio.geterror()}")
+        spec = inp.spec()
+        inp.close()
+    return spec.width, spec.height
+
+
+def coverage(frame: F32, background: tuple[float, float, float, float]) -> NDArray[np.bool_]:
+    """The pixels the frame covers: where its alpha is above the background's (a transparent
+    background, the default), else — an opaque background — where it differs from it."""
+    if frame.shape[-1] >= 4 and background[3] < 1:
+        return np.asarray(frame[..., 3] > background[3] + 0.5 / 255)
+    bg = np.asarray(background[: min(3, frame.shape[-1])], dtype=np.float32)
+    return np.asarray(np.abs(frame[..., : len(bg)] - bg).max(axis=-1) > 0.5 / 255)
+
+
+def region_mask(
+    frame: F32, region: str, background: tuple[float, float, float, float] = (0, 0, 0, 0)
+) -> NDArray[np.bool_]:
+    """The pixels compared: ``all``, or ``covered`` — the new frame's coverage less a
+    one-pixel band inside its silhouette (an eroded mask), whatever the reference's alpha."""
+    if region == "all":
+        return np.ones(frame.shape[:2], dtype=bool)
+    from scipy.ndimage import binary_erosion
+
+    covered = coverage(frame, background)
+    return np.asarray(binary_erosion(covered, np.ones((3, 3), bool), border_value=0))
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    comparison: FrameComparison
+    diff: NDArray[np.uint8]  # (h, w, 3) sRGB-free visualisation, written as diff_NNNN.png
+
+
+def _channels(new: F32, ref: F32) -> tuple[F32, F32]:
+    if new.shape[:2] != ref.shape[:2]:
+        raise CompareError(
+            f"the reference is {ref.shape[1]}×{ref.shape[0]}, the frame {new.shape[1]}×"
+            f"{new.shape[0]}"
+        )
+    c = min(new.shape[-1], ref.shape[-1])
+    return new[..., :c].astype(np.float32), ref[..., :c].astype(np.float32)
+
+
+def _oiio_abs(new: F32, ref: F32, mask: NDArray[np.bool_], fail: float, warn: float) -> Any:
+    import OpenImageIO as oiio
+
+    inside = np.where(mask[..., None], new, ref).astype(np.float32)
+    return oiio.ImageBufAlgo.compare(oiio.ImageBuf(inside), oiio.ImageBuf(ref), fail, warn)
+
+
+def _psnr(new: F32, ref: F32, mask: NDArray[np.bool_]) -> float | None:
+    """OpenImageIO's PSNR over the region: 20·log10(1 / RMS); None where identical."""
+    d = (new - ref)[mask].astype(np.float64)
+    if d.size == 0:
+        return None
+    rms = math.sqrt(float(np.mean(d * d)))
+    return None if rms == 0 else 20 * math.log10(1 / rms)
+
+
+def _flip(new: F32, ref: F32, hdr: bool) -> F32:
+    import flip_evaluator as flip
+
+    a = np.ascontiguousarray(np.clip(ref[..., :3], 0, None if hdr else 1), dtype=np.float32)
+    b = np.ascontiguousarray(np.clip(new[..., :3], 0, None if hdr else 1), dtype=np.float32)
+    if a.shape[-1] == 1:
+        a, b = np.repeat(a, 3, -1), np.repeat(b, 3, -1)
+    err, _, _ = flip.evaluate(a, b, "HDR" if hdr else "LDR", applyMagma=False)
+    return np.asarray(err[..., 0], dtype=np.float32)
+
+
+def _verdict(expect: Expect, share_fail: float, share_warn: float, psnr: float | None) -> Verdict:
+    if expect.metric == "psnr":
+        db = math.inf if psnr is None else psnr
+        warn = expect.warn_at()
+        if db < expect.fail_at():
+            return "fail"
+        return "warn" if warn is not None and db < warn else "pass"
+    if share_fail > expect.fail_share():
+        return "fail"
+    if expect.warn_at() is not None and share_warn > expect.warn_share():
+        return "warn"
+    return "pass"
+
+
+def compare_frame(
+    frame: int,
+    new: F32,
+    ref: F32,
+    expect: Expect,
+    *,
+    reference: str,
+    hdr: bool = False,
+    background: tuple[float, float, float, float] = (0, 0, 0, 0),
+) -> FrameResult:
+    """Compare a new frame with its reference under ``expect`` (metric, thresholds, region)."""
+    new, ref = _channels(new, ref)
+    mask = region_mask(new, expect.region, background)
+    pixels = int(mask.sum())
+    fail, warn = expect.fail_at(), expect.warn_at()
+    if expect.metric == "flip":
+        values = _flip(new, ref, hdr)
+        over_fail = int((values[mask] > fail).sum())
+        over_warn = int((values[mask] > warn).sum()) if warn is not None else 0
+        peak = float(values[mask].max()) if pixels else 0.0
+        diff = np.repeat((np.clip(values, 0, 1) * 255 + 0.5).astype(np.uint8)[..., None], 3, -1)
+    else:
+        values = np.abs(new - ref).max(axis=-1)
+        if expect.metric == "psnr":  # whole-frame floors; per-pixel counts at one step
+            fail, warn = 1 / 255, None
+        res = _oiio_abs(new, ref, mask, fail, warn if warn is not None else fail)
+        over_fail, peak = int(res.nfail), float(res.maxerror)
+        over_warn = int(res.nwarn) if warn is not None else 0
+        gain = np.clip(np.abs(new - ref)[..., :3] * DIFF_GAIN, 0, 1)
+        if gain.shape[-1] == 1:
+            gain = np.repeat(gain, 3, -1)
+        diff = (gain * 255 + 0.5).astype(np.uint8)
+    inside = values[mask]
+    psnr = _psnr(new, ref, mask)
+    share_fail = over_fail / pixels if pixels else 0.0
+    share_warn = over_warn / pixels if pixels else 0.0
+    return FrameResult(
+        FrameComparison(
+            frame=frame,
+            reference=reference,
+            pixels=pixels,
+            mean=float(inside.mean()) if pixels else 0.0,
+            max=peak,
+            p99=float(np.percentile(inside, P99)) if pixels else 0.0,
+            over_warn=over_warn,
+            over_fail=over_fail,
+            share_over_warn=share_warn,
+            share_over_fail=share_fail,
+            psnr=psnr,
+            verdict=_verdict(expect, share_fail, share_warn, psnr),
+        ),
+        np.ascontiguousarray(diff),
+    )
+
+
+def write_diff(path: Path, diff: NDArray[np.uint8]) -> None:
+    """diff_NNNN.png: the comparison's picture, 8-bit RGB."""
+    import OpenImageIO as oiio
+
+    out = oiio.ImageOutput.create(str(path))
+    if out is None:
+        raise OSError(oiio.geterror())
+    spec = oiio.ImageSpec(diff.shape[1], diff.shape[0], 3, "uint8")
+    out.open(str(path), spec)
+    out.write_image(diff)
+    out.close()
