@@ -15,6 +15,7 @@ SIDE = 48
 METRICS = ["abs", "flip", "psnr"]
 REGIONS = ["covered", "all"]
 KINDS = ["png", "exr"]
+PRODUCT = list(itertools.product(METRICS, REGIONS, KINDS))
 REF = {"0": {"asset": "0" * 64}}
 
 
@@ -35,10 +36,11 @@ def expect(metric: str, region: str, **over: float) -> Expect:
     return Expect.model_validate({"references": REF, "metric": metric, "region": region, **over})
 
 
-@pytest.mark.parametrize(("metric", "region", "kind"), list(itertools.product(METRICS, REGIONS, KINDS)))
+@pytest.mark.parametrize(("metric", "region", "kind"), PRODUCT)
 def test_identical_images_pass(metric: str, region: str, kind: str) -> None:
     img = quantised(disk(), kind)
-    got = compare_frame(0, img, img.copy(), expect(metric, region), reference="r", hdr=kind == "exr")
+    hdr = kind == "exr"
+    got = compare_frame(0, img, img.copy(), expect(metric, region), reference="r", hdr=hdr)
     c = got.comparison
     assert c.verdict == "pass" and c.over_fail == 0 and c.max == 0
     assert c.mean == 0  # FLIP's mean of identical images is 0 too
@@ -47,7 +49,7 @@ def test_identical_images_pass(metric: str, region: str, kind: str) -> None:
     assert got.diff.shape == (SIDE, SIDE, 3) and not got.diff.any()
 
 
-@pytest.mark.parametrize(("metric", "region", "kind"), list(itertools.product(METRICS, REGIONS, KINDS)))
+@pytest.mark.parametrize(("metric", "region", "kind"), PRODUCT)
 def test_a_painted_square_fails(metric: str, region: str, kind: str) -> None:
     new = quantised(disk(), kind)
     ref = new.copy()
