@@ -5,9 +5,9 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field
 
-from schemas.expect import Comparison, renderer_key
+from schemas.expect import Comparison
 
 
 class JobStatus(StrEnum):
@@ -159,12 +159,6 @@ class Worker(BaseModel):
     job: str | None
     restarts: int
     error: str | None = Field(None, description="why the worker last failed to start")
-
-    @model_validator(mode="after")
-    def _key(self) -> Worker:
-        if self.renderer_key is None and self.gl_renderer:
-            self.renderer_key = renderer_key(self.gl_renderer)
-        return self
 
 
 class Ready(BaseModel):

@@ -13,6 +13,8 @@ from service.backend.distributed.schema import FAIR_PICK, rkey
 
 UNREADY = rkey("unready:")
 """+ a worker's name: why it takes no jobs yet (DESIGN §20)."""
+RENDERER = rkey("renderer:")
+"""+ a worker's name: its children's GL renderer string (DESIGN §25: /readyz's key)."""
 
 
 class RedisClaims:
@@ -83,6 +85,14 @@ class RedisClaims:
     def set_unready(self, name: str, pid: int, error: str, ttl_s: int) -> None:
         """Worker ``name`` takes no job yet, because of ``error`` (for ``ttl_s``)."""
         self.r.set(UNREADY + name, json.dumps({"pid": pid, "error": error}), ex=ttl_s)
+
+    def set_renderer(self, name: str, gl: str, ttl_s: int) -> None:
+        """Worker ``name``'s children render on ``gl`` (a child says so as it starts)."""
+        self.r.set(RENDERER + name, gl, ex=ttl_s)
+
+    def renderer_of(self, name: str) -> str | None:
+        raw = self.r.get(RENDERER + name)
+        return raw.decode() if isinstance(raw, bytes) else raw
 
     def clear_unready(self, name: str) -> None:
         self.r.delete(UNREADY + name)

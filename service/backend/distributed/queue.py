@@ -8,6 +8,7 @@ import logging
 import threading
 import time
 
+from schemas.expect import renderer_key
 from schemas.jobs import JobStatus, Worker
 from service.backend.distributed.store import RedisJobStore
 from service.backend.distributed.tasks import QUEUE, make_app, send, send_ticket
@@ -114,6 +115,7 @@ class CeleryQueue:
                             pid=int(st.get("pid", 0)) or None,
                             state="busy" if jobs else "idle",
                             gl_renderer=f"{name} (prefork × {pool.get('max-concurrency', '?')})",
+                            renderer_key=renderer_key(self.store.renderer_of(name)),
                             job=jobs[0] if jobs else None,
                             restarts=0,
                         )

@@ -122,6 +122,8 @@ def _child_start(**_: Any) -> None:
 
     ctx = get_context()
     _state["gl"] = renderer_string(ctx)
+    if name := os.environ.get("TEXGEN_WORKER_NAME"):  # for /readyz's renderer_key (§25)
+        _store().set_renderer(name, _state["gl"], 7 * 86400)
     logs.log(log, logging.INFO, "worker child ready", pid=os.getpid(), gl=_state["gl"])
 
 
@@ -309,6 +311,7 @@ def run_worker(
     app = make_app(settings)
     # unique even where every container has the host's name and pid 1 (host networking)
     name = f"texgen-{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}@%h"
+    os.environ["TEXGEN_WORKER_NAME"] = name.replace("%h", socket.gethostname())
     wait_for_stores(settings, RedisJobStore(settings.broker or ""), name)
     app.worker_main(
         [

@@ -21,6 +21,7 @@ from multiprocessing.process import BaseProcess
 from multiprocessing.synchronize import Event as MPEvent
 from typing import Any
 
+from schemas.expect import renderer_key
 from schemas.jobs import JobStatus, Worker, WorkerState
 from service.backend.embedded import worker
 from service.backend.embedded.messages import (
@@ -191,6 +192,7 @@ class EmbeddedPool:
                     pid=s.pid,
                     state=s.state,
                     gl_renderer=s.gl_renderer,
+                    renderer_key=renderer_key(s.gl_renderer),
                     job=s.job.id if s.job else None,
                     restarts=s.restarts,
                     error=s.last_error,
