@@ -271,6 +271,9 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("-o", "--out", default="out", help="output directory")
     m.add_argument("-q", "--quiet", action="store_true")
     m.set_defaults(func=cmd_submit)
+    from service.rendertests.runner import add_parser as add_test_parser
+
+    add_test_parser(sub)  # texgen test DIR (DESIGN §25)
     return p
 
 

@@ -117,6 +117,19 @@ def _lookup(assets: AssetStore, asset_id: str) -> Any:
         raise StoreError(location.describe(exc)) from exc
 
 
+def _publish(results: ResultStore, tmp: Path, job_id: str, report: dict[str, Any]) -> Outcome:
+    """Publish the attempt's files; the succeeded outcome with what they are."""
+    try:
+        attempt, manifest = results.publish(tmp, job_id)
+    except Exception as exc:
+        raise StoreError(location.describe(exc)) from exc
+    report["attempt"] = attempt  # downloads read this attempt's prefix (DESIGN §20)
+    report["files"] = {name: m["sha256"] for name, m in manifest.items()}
+    # what the job stores: the stored-bytes quota counts it (DESIGN §18)
+    report["bytes"] = sum(int(m["size"]) for m in manifest.values())
+    return Outcome(JobStatus.succeeded, report=report)
+
+
 def run_attempt(
     job_id: str,
     scene_json: str,
@@ -148,27 +161,12 @@ def run_attempt(
             return _lookup(assets, asset_id)
 
         report = _render_or_fetch(
-            scene,
-            tmp,
-            cached,
-            results,
-            limits=limits,
-            progress=progress,
-            cancelled=cancelled,
-            png_compression=png_compression,
-            encode_threads=encode_threads,
-            assets=lookup,
-        )
+            scene, tmp, cached, results, limits=limits, progress=progress,
+            cancelled=cancelled, png_compression=png_compression,
+            encode_threads=encode_threads, assets=lookup,
+        )  # fmt: skip
         _compare(scene, tmp, report, lookup)
-        try:
-            attempt, manifest = results.publish(tmp, job_id)
-        except Exception as exc:
-            raise StoreError(location.describe(exc)) from exc
-        report["attempt"] = attempt  # downloads read this attempt's prefix (DESIGN §20)
-        report["files"] = {name: m["sha256"] for name, m in manifest.items()}
-        # what the job stores: the stored-bytes quota counts it (DESIGN §18)
-        report["bytes"] = sum(int(m["size"]) for m in manifest.values())
-        return Outcome(JobStatus.succeeded, report=report)
+        return _publish(results, tmp, job_id, report)
     except reraise:
         raise
     except StoreError as exc:

@@ -30,6 +30,7 @@ RANK = {
     "api": 5,
     "app": 6,
     "cli": 7,
+    "rendertests": 6,  # texgen test (DESIGN §25): a client of the renderer and the API
 }
 WEB = ("fastapi", "starlette", "uvicorn", "sse_starlette")
 """The web framework, its server and its add-ons: ``api`` (and the composition root) only."""

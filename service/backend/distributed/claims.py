@@ -7,9 +7,12 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from typing import Any
 
+from schemas.jobs import JobStatus
 from service.backend.distributed.schema import FAIR_PICK, rkey
+from service.backend.rows import JobRow
 
 UNREADY = rkey("unready:")
 """+ a worker's name: why it takes no jobs yet (DESIGN §20)."""
@@ -21,6 +24,7 @@ class RedisClaims:
     """Mixed into ``RedisJobStore``."""
 
     r: Any
+    get: Callable[[str], JobRow | None]
 
     def _claim_scripts(self) -> None:
         self.fair_pick = self.r.register_script(FAIR_PICK)
@@ -85,6 +89,16 @@ class RedisClaims:
     def set_unready(self, name: str, pid: int, error: str, ttl_s: int) -> None:
         """Worker ``name`` takes no job yet, because of ``error`` (for ``ttl_s``)."""
         self.r.set(UNREADY + name, json.dumps({"pid": pid, "error": error}), ex=ttl_s)
+
+    def has_result(self, result_key: str) -> bool:
+        return bool(self.r.scard(rkey("result", result_key)))
+
+    def cache_source(self, result_key: str) -> JobRow | None:
+        """The latest succeeded job with this result key, if any (DESIGN §25: a cache hit
+        whose comparison a worker runs)."""
+        rows = [self.get(j) for j in self.r.smembers(rkey("result", result_key))]
+        done = [r for r in rows if r is not None and r.status == JobStatus.succeeded]
+        return max(done, key=lambda r: r.finished_at or 0.0, default=None)
 
     def set_renderer(self, name: str, gl: str, ttl_s: int) -> None:
         """Worker ``name``'s children render on ``gl`` (a child says so as it starts)."""

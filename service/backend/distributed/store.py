@@ -253,15 +253,6 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
         ok: bool = self.r.transaction(tx, skey, value_from_callable=True)
         return ok
 
-    def has_result(self, result_key: str) -> bool:
-        return bool(self.r.scard(rkey("result", result_key)))
-
-    def cache_source(self, result_key: str) -> JobRow | None:
-        """The latest succeeded job with this result key, if any."""
-        rows = [self.get(j) for j in self.r.smembers(rkey("result", result_key))]
-        done = [r for r in rows if r is not None and r.status == JobStatus.succeeded]
-        return max(done, key=lambda r: r.finished_at or 0.0, default=None)
-
     def get(self, job_id: str) -> JobRow | None:
         h = self.r.hgetall(rkey("job", job_id))
         return row_of(job_id, h) if h else None
