@@ -57,17 +57,26 @@ def apply_update(update: str | None, cases: list[Case], outcomes: list[Outcome])
         o.message = f"reference written: {target}"
 
 
-def _runner(args: argparse.Namespace) -> tuple[Callable[[Case, Path], list[Outcome]], str | None]:
-    """How a case runs (locally or on the service) and the renderer key it runs on."""
+Runner = Callable[[Case, Path], list[Outcome]]
+
+
+def _runner(args: argparse.Namespace) -> tuple[Runner, str | None, Callable[[], None]]:
+    """How a case runs (locally or on the service), the renderer key it runs on, and what
+    closes the connection."""
     if args.service:
         from service.rendertests.remote import Service, run_case
 
         service = Service(args.service, args.key)
-        return (lambda case, work: run_case(case, service, work)), service.renderer_key()
+        try:
+            key = service.renderer_key()
+        except Exception:
+            service.close()
+            raise
+        return (lambda case, work: run_case(case, service, work)), key, service.close
     from service.rendertests.local import renderer_key_here
     from service.rendertests.local import run_case as run_local
 
-    return run_local, renderer_key_here()
+    return run_local, renderer_key_here(), lambda: None
 
 
 def _frames_of(args: argparse.Namespace) -> Callable[[dict[str, object]], int]:
@@ -102,10 +111,11 @@ def _run_all(
 def main(args: argparse.Namespace) -> int:
     suite = Path(args.dir)
     t0 = time.perf_counter()
+    run, key, close = _runner(args)
     try:
-        run, key = _runner(args)
         cases = load(suite, key, _frames_of(args))
     except SuiteError as exc:
+        close()
         print(f"error: {exc}", file=sys.stderr)
         return 2
     work = Path(tempfile.mkdtemp(prefix="texgen-test-"))
@@ -124,6 +134,7 @@ def main(args: argparse.Namespace) -> int:
 
             print(f"report: {write_html(Path(args.html), name, outcomes)}")
     finally:
+        close()
         shutil.rmtree(work, ignore_errors=True)
     failed = sum(o.verdict == "fail" for o in outcomes)
     print(f"{len(outcomes) - failed} passed, {failed} failed (renderer {key or 'unknown'})")

@@ -102,6 +102,8 @@ def load(suite: Path, key: str | None, frame_count: Callable[[dict[str, Any]], i
         except SceneError as exc:
             msg = "; ".join(f"{path}: {e.pointer}: {e.message}" for e in exc.errors)
             raise SuiteError(msg) from None
+        except SuiteError as exc:  # a file it names is not there
+            raise SuiteError(f"{path}: {exc}") from None
         case.found = references_in(case.references, case.frames)
         cases.append(case)
     if not cases:

@@ -183,8 +183,15 @@ def test_supersampled_and_background(tmp_path: Path) -> None:
 def test_golden_unchanged_with_off(assets: Path, tmp_path: Path) -> None:
     """``off`` draws the goldens' animated case forward, as it was drawn when they were made,
     and ``auto`` (re-shaded) still matches them."""
+    import json
+
+    from renderer.compare import compare_frame, read_pixels
+    from schemas.expect import Expect
     from tests.render import scenes
-    from tests.render.test_golden import compare
+
+    golden = Path(__file__).parent / "golden"
+    tolerances = json.loads((golden / "spot_scroll.json").read_text())["expect"]
+    expect = Expect.model_validate({**tolerances, "references": {"0": {"asset": "0" * 64}}})
 
     for mode in ("off", "auto"):
         doc = scenes.spot_scroll(assets)
@@ -192,8 +199,11 @@ def test_golden_unchanged_with_off(assets: Path, tmp_path: Path) -> None:
         report = render_scene(parse_scene(doc), tmp_path / mode)
         assert report["work"]["frames_reshaded"] == (2 if mode == "auto" else 0)
         for k in range(2):
-            got = np.asarray(Image.open(tmp_path / mode / f"frame_{k:04d}.png"))
-            compare(f"spot_scroll_{k}", got, regenerate=False)
+            name = f"frame_{k:04d}.png"
+            got = read_pixels(tmp_path / mode / name)
+            want = read_pixels(golden / "spot_scroll" / name)
+            c = compare_frame(k, got, want, expect, reference=name).comparison
+            assert c.verdict == "pass", (mode, c)
 
 
 @pytest.mark.gl

@@ -109,9 +109,12 @@ def test_every_effect_has_finite_coordinates(name: str) -> None:
 @pytest.mark.assets
 @pytest.mark.parametrize("name", sorted(EFFECTS))
 def test_every_effect_has_a_golden_image(name: str, assets: Path) -> None:
-    from tests.render.test_golden import CASES
+    import json
 
+    golden = Path(__file__).resolve().parents[1] / "render" / "golden"  # a texgen test suite
     used = {
-        layer["effect"] for make, _ in CASES.values() for layer in make(assets).get("layers", [])
+        layer["effect"]
+        for case in golden.glob("*.json")
+        for layer in json.loads(case.read_text()).get("layers", [])
     }
     assert name in used
