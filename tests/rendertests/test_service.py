@@ -168,3 +168,33 @@ def test_bad_expect_is_a_422_at_its_pointer(keyed: Any, bad: dict[str, Any], poi
         if refs.get("0") in ("@unknown", "@theirs"):  # another tenant's: as no asset at all
             message = f"no asset {assets[refs['0']]}: upload it to /v1/assets first"
             assert r.json()["errors"][0]["message"] == message
+
+
+def test_the_openapi_document_declares_render_tests(keyed: Any) -> None:
+    """The exact contract (DESIGN §11) covers §25: expect in the scene, the comparison and
+    its diffs in the job, the diff download, renderer_key in /readyz."""
+    d, _, _ = keyed
+    with d.client() as c:
+        doc = c.get("/openapi.json").json()
+    schemas = doc["components"]["schemas"]
+    diff = doc["paths"]["/v1/jobs/{job_id}/diff_{n}.png"]["get"]
+    assert "image/png" in diff["responses"]["200"]["content"]
+    assert {"401", "404", "409"} <= set(diff["responses"])
+    assert "ETag" in diff["responses"]["200"]["headers"]
+    expect = schemas["Expect"]["properties"]
+    assert expect["metric"]["enum"] == ["abs", "flip", "psnr"] and expect["region"]["enum"] == [
+        "covered",
+        "all",
+    ]
+    assert expect["references"]["propertyNames"]["pattern"] == "^(0|[1-9][0-9]{0,5})$"
+    percent = next(s for s in expect["fail_percent"]["anyOf"] if s.get("type") == "number")
+    assert (percent["minimum"], percent["maximum"]) == (0, 100)
+    frame = set(schemas["FrameComparison"]["properties"])
+    assert frame >= {"frame", "reference", "pixels", "mean", "max", "p99", "over_warn",
+                     "over_fail", "share_over_fail", "psnr", "verdict", "diff"}  # fmt: skip
+    assert set(schemas["Comparison"]["properties"]) >= {"verdict", "metric", "frames"}
+    assert "comparison" in schemas["Job"]["properties"]
+    assert "diffs" in schemas["JobLinks"]["properties"]
+    assert "renderer_key" in schemas["Worker"]["properties"]
+    created = doc["paths"]["/v1/jobs"]["post"]["responses"]
+    assert "cached_from" in created["202"]["description"]

@@ -90,9 +90,14 @@ def round_trips(doc: Any, limits: Limits = SMALL) -> bool:
     except SceneError:
         return False  # not a valid x: the property is about valid ones
     text = canonical(first)
-    # nothing the client gave is dropped — but empty labels, which canonical() leaves out by
-    # design (a scene without labels reads as it did before labels existed)
-    given = {k: v for k, v in doc.items() if not (k == "labels" and v == {})}
+    # nothing the client gave is dropped — but empty labels and a null expect, which
+    # canonical() leaves out by design (a scene without them reads as it did before they
+    # existed)
+    given = {
+        k: v
+        for k, v in doc.items()
+        if not (k == "labels" and v == {}) and not (k == "expect" and v is None)
+    }
     assert missing(given, json.loads(text)) == []
     again = parse_scene_json(text, limits)
     assert same(again, first)
