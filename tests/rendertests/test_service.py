@@ -12,10 +12,12 @@ import httpx
 import numpy as np
 import pytest
 from PIL import Image
+from standardwebhooks import Webhook as Verifier
 
 from renderer.compare import region_mask
+from testing.receiver import Receiver
 from tests.api.conftest import scene
-from tests.api.server import wait_terminal
+from tests.api.server import wait_for, wait_terminal
 from tests.queue.deploy import Deployment
 
 Deploy = Callable[..., Deployment]
@@ -62,9 +64,14 @@ def submit(c: httpx.Client, doc: dict[str, Any]) -> httpx.Response:
 def test_a_cached_render_is_compared_on_a_worker(deploy: Deploy) -> None:
     """A reference from the job's own frame passes; a painted square fails with its pixel
     count; each repeat is a cache hit — 202, ``cached_from`` set, nothing rendered — whose
-    comparison ran on a worker, with its diff image linked and downloadable."""
-    d = deploy(result_cache=1)
+    comparison ran on a worker, with its diff image linked and downloadable; its webhook
+    carries the comparison."""
+    d = deploy(result_cache=1, webhook_allow_http=1)
+    receiver = Receiver("127.0.0.1").start()
     with d.client() as c:
+        r = c.post("/v1/webhooks", json={"url": receiver.url, "events": ["job.succeeded"]})
+        assert r.status_code == 201, r.text
+        secret = r.json()["secret"]
         doc = one_frame()
         first = wait_terminal(c, submit(c, doc).json()["id"])
         assert first["status"] == "succeeded" and first["comparison"] is None
@@ -90,8 +97,18 @@ def test_a_cached_render_is_compared_on_a_worker(deploy: Deploy) -> None:
             assert (np.asarray(Image.open(io.BytesIO(diff.content))).max() > 0) == (over > 0)
             # the frames are the cached render's
             assert c.get(job["links"]["frames"][0]).content == png_bytes_of(c, first)
+
+            def delivered(job_id: str = job["id"]) -> dict[str, Any] | None:
+                for got in receiver.received():
+                    event = Verifier(secret).verify(got.body, got.headers)
+                    if event["data"]["id"] == job_id:
+                        return dict(event["data"])
+                return None
+
+            assert wait_for(delivered, 20)["comparison"] == comp  # the webhook carries it
         ready = c.get("/readyz").json()
         assert all(w["renderer_key"] == "llvmpipe" for w in ready["workers"]), ready
+    receiver.stop()
 
 
 def png_bytes_of(c: httpx.Client, job: dict[str, Any]) -> bytes:
