@@ -2,9 +2,11 @@
 numpy arrays (top row first, channels last, float in [0, 1] for PNG, linear for EXR) and
 OpenImageIO; no GL. The service's worker and ``texgen test`` both call ``compare_frame``.
 
-- ``abs``: OpenImageIO's ``ImageBufAlgo.compare`` — a pixel's value is its largest channel
-  difference; ``over_fail`` / ``over_warn`` / ``max`` are its ``nfail`` / ``nwarn`` /
-  ``maxerror`` over the region (pixels outside it are made equal first).
+- ``abs``: OpenImageIO's ``ImageBufAlgo.compare`` definitions — a pixel's value is its
+  largest channel difference; ``over_fail`` / ``over_warn`` / ``max`` are its ``nfail`` /
+  ``nwarn`` / ``maxerror`` over the region. Computed here with numpy in one pass over the
+  difference (OIIO's call costs a copy of both images into ImageBufs, and a masked copy, ≈ 4×
+  at 1024²); tests/rendertests check the figures equal OIIO's on every image they compare.
 - ``flip``: NVIDIA FLIP (``flip-evaluator``) on the RGB, LDR for a PNG, HDR for an EXR.
 - ``psnr``: the ``abs`` values, judged by the whole frame's PSNR against dB floors.
 PSNR is OpenImageIO's: 20·log10(1 / RMS), the RMS over every channel of the region's pixels.
@@ -87,10 +89,14 @@ def region_mask(
     one-pixel band inside its silhouette (an eroded mask), whatever the reference's alpha."""
     if region == "all":
         return np.ones(frame.shape[:2], dtype=bool)
-    from scipy.ndimage import binary_erosion
-
     covered = coverage(frame, background)
-    return np.asarray(binary_erosion(covered, np.ones((3, 3), bool), border_value=0))
+    # eroded by a 3×3 square (outside the image counts as uncovered): a pixel stays when it
+    # and its 8 neighbours are covered
+    rows = np.zeros_like(covered)
+    rows[1:-1] = covered[1:-1] & covered[:-2] & covered[2:]
+    out = np.zeros_like(covered)
+    out[:, 1:-1] = rows[:, 1:-1] & rows[:, :-2] & rows[:, 2:]
+    return out
 
 
 @dataclass(frozen=True)
@@ -106,22 +112,36 @@ def _channels(new: F32, ref: F32) -> tuple[F32, F32]:
             f"{new.shape[0]}"
         )
     c = min(new.shape[-1], ref.shape[-1])
-    return new[..., :c].astype(np.float32), ref[..., :c].astype(np.float32)
+    return new[..., :c].astype(np.float32, copy=False), ref[..., :c].astype(np.float32, copy=False)
 
 
-def _oiio_abs(new: F32, ref: F32, mask: NDArray[np.bool_], fail: float, warn: float) -> Any:
+def oiio_compare(new: F32, ref: F32, fail: float, warn: float) -> Any:
+    """OpenImageIO's own ``ImageBufAlgo.compare`` of two whole images (the definition the
+    ``abs`` figures follow; the tests compare them)."""
     import OpenImageIO as oiio
 
-    inside = np.where(mask[..., None], new, ref).astype(np.float32)
-    return oiio.ImageBufAlgo.compare(oiio.ImageBuf(inside), oiio.ImageBuf(ref), fail, warn)
+    return oiio.ImageBufAlgo.compare(oiio.ImageBuf(new), oiio.ImageBuf(ref), fail, warn)
 
 
-def _psnr(new: F32, ref: F32, mask: NDArray[np.bool_]) -> float | None:
-    """OpenImageIO's PSNR over the region: 20·log10(1 / RMS); None where identical."""
-    d = (new - ref)[mask].astype(np.float64)
-    if d.size == 0:
+def _largest(d: F32) -> F32:
+    """Each pixel's largest channel value (faster than ``max(axis=-1)`` over 3–4 channels)."""
+    out = d[..., 0].copy()
+    for i in range(1, d.shape[-1]):
+        np.maximum(out, d[..., i], out=out)
+    return out
+
+
+def _psnr(d: F32, mask: NDArray[np.bool_], everything: bool) -> float | None:
+    """OpenImageIO's PSNR over the region: 20·log10(1 / RMS), the RMS over every channel of
+    its pixels; None where identical."""
+    squares = np.einsum("ijk,ijk->ij", d, d)  # per pixel, over its channels
+    n = (squares.size if everything else int(np.count_nonzero(mask))) * d.shape[-1]
+    if n == 0:
         return None
-    rms = math.sqrt(float(np.mean(d * d)))
+    total = float(
+        squares.sum(dtype=np.float64) if everything else squares[mask].sum(dtype=np.float64)
+    )
+    rms = math.sqrt(total / n)
     return None if rms == 0 else 20 * math.log10(1 / rms)
 
 
@@ -134,6 +154,16 @@ def _flip(new: F32, ref: F32, hdr: bool) -> F32:
         a, b = np.repeat(a, 3, -1), np.repeat(b, 3, -1)
     err, _, _ = flip.evaluate(a, b, "HDR" if hdr else "LDR", applyMagma=False)
     return np.asarray(err[..., 0], dtype=np.float32)
+
+
+def _p99(values: F32) -> float:
+    """The 99th percentile (numpy's linear interpolation), by partition rather than a sort."""
+    flat = values.reshape(-1)
+    pos = (flat.size - 1) * P99 / 100
+    lo = math.floor(pos)
+    hi = min(lo + 1, flat.size - 1)
+    part = np.partition(flat, (lo, hi))
+    return float(part[lo] + (part[hi] - part[lo]) * (pos - lo))
 
 
 def _verdict(expect: Expect, share_fail: float, share_warn: float, psnr: float | None) -> Verdict:
@@ -163,8 +193,10 @@ def compare_frame(
     """Compare a new frame with its reference under ``expect`` (metric, thresholds, region)."""
     new, ref = _channels(new, ref)
     mask = region_mask(new, expect.region, background)
-    pixels = int(mask.sum())
+    everything = expect.region == "all"
+    pixels = int(mask.size if everything else np.count_nonzero(mask))
     fail, warn = expect.fail_at(), expect.warn_at()
+    d = np.abs(new - ref)
     if expect.metric == "flip":
         values = _flip(new, ref, hdr)
         over_fail = int((values[mask] > fail).sum())
@@ -172,18 +204,19 @@ def compare_frame(
         peak = float(values[mask].max()) if pixels else 0.0
         diff = np.repeat((np.clip(values, 0, 1) * 255 + 0.5).astype(np.uint8)[..., None], 3, -1)
     else:
-        values = np.abs(new - ref).max(axis=-1)
+        values = _largest(d)
         if expect.metric == "psnr":  # whole-frame floors; per-pixel counts at one step
             fail, warn = 1 / 255, None
-        res = _oiio_abs(new, ref, mask, fail, warn if warn is not None else fail)
-        over_fail, peak = int(res.nfail), float(res.maxerror)
-        over_warn = int(res.nwarn) if warn is not None else 0
-        gain = np.clip(np.abs(new - ref)[..., :3] * DIFF_GAIN, 0, 1)
-        if gain.shape[-1] == 1:
-            gain = np.repeat(gain, 3, -1)
-        diff = (gain * 255 + 0.5).astype(np.uint8)
-    inside = values[mask]
-    psnr = _psnr(new, ref, mask)
+        inside = values if everything else values[mask]
+        over_fail = int(np.count_nonzero(inside > fail))
+        over_warn = int(np.count_nonzero(inside > warn)) if warn is not None else 0
+        peak = float(inside.max()) if pixels else 0.0
+        gain = d[..., :3] if d.shape[-1] >= 3 else np.repeat(d[..., :1], 3, -1)
+        scaled = np.multiply(gain, DIFF_GAIN * 255, dtype=np.float32)
+        np.minimum(scaled, 255, out=scaled)
+        diff = scaled.astype(np.uint8)  # truncated: a difference under 1/16 step shows 0
+    inside = values if everything else values[mask]
+    psnr = _psnr(d, mask, everything)
     share_fail = over_fail / pixels if pixels else 0.0
     share_warn = over_warn / pixels if pixels else 0.0
     return FrameResult(
@@ -193,7 +226,7 @@ def compare_frame(
             pixels=pixels,
             mean=float(inside.mean()) if pixels else 0.0,
             max=peak,
-            p99=float(np.percentile(inside, P99)) if pixels else 0.0,
+            p99=_p99(inside) if pixels else 0.0,
             over_warn=over_warn,
             over_fail=over_fail,
             share_over_warn=share_warn,
@@ -206,13 +239,22 @@ def compare_frame(
 
 
 def write_diff(path: Path, diff: NDArray[np.uint8]) -> None:
-    """diff_NNNN.png: the comparison's picture, 8-bit RGB."""
+    """diff_NNNN.png: the comparison's picture, 8-bit RGB (fpng where it is installed, as
+    the frames at level 1: renderer.encode)."""
     import OpenImageIO as oiio
+
+    from renderer.encode import _fpng
+
+    fast = _fpng()
+    if fast is not None:
+        path.write_bytes(fast.from_ndarray(np.ascontiguousarray(diff)))
+        return
 
     out = oiio.ImageOutput.create(str(path))
     if out is None:
         raise OSError(oiio.geterror())
     spec = oiio.ImageSpec(diff.shape[1], diff.shape[0], 3, "uint8")
+    spec.attribute("png:compressionLevel", 1)  # a diff is looked at once: speed over size
     out.open(str(path), spec)
     out.write_image(diff)
     out.close()

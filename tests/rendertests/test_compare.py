@@ -128,3 +128,21 @@ def test_psnr_floors() -> None:
 )
 def test_renderer_key(gl: str, key: str) -> None:
     assert renderer_key(gl) == key
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_abs_figures_are_openimageios(kind: str) -> None:
+    """``abs`` over every pixel gives ImageBufAlgo.compare's own nfail, nwarn, maxerror and
+    PSNR (the definition the numpy pass follows)."""
+    from renderer.compare import oiio_compare
+
+    rng = np.random.default_rng(3)
+    new = quantised(disk(), kind)
+    ref = quantised(np.clip(new + rng.normal(0, 0.01, new.shape), 0, 1).astype(np.float32), kind)
+    ref[18:30, 18:30, :3] = 0.9
+    c = compare_frame(0, new, ref, expect("abs", "all", warn=0.008), reference="r").comparison
+    oiio = oiio_compare(new, ref, 0.016, 0.008)
+    assert (c.over_fail, c.over_warn) == (oiio.nfail, oiio.nwarn)
+    assert c.max == pytest.approx(oiio.maxerror, abs=1e-6)
+    assert c.psnr == pytest.approx(oiio.PSNR, abs=1e-4)
+    assert c.p99 == pytest.approx(float(np.percentile(np.abs(new - ref).max(-1), 99)), abs=1e-6)
