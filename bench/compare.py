@@ -46,7 +46,9 @@ def scene_at(side: int) -> dict[str, object]:
 def compare_once(new: Path, ref: Path, metric: str, out: Path) -> float:
     expect = Expect.model_validate({"references": {"0": {"asset": "0" * 64}}, "metric": metric})
     t0 = time.perf_counter()
-    result = compare_frame(0, read_pixels(new), read_pixels(ref), expect, reference="r")
+    result = compare_frame(
+        0, read_pixels(new, native=True), read_pixels(ref, native=True), expect, reference="r"
+    )
     write_diff(out, result.diff)
     return (time.perf_counter() - t0) * 1e3
 

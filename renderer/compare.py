@@ -33,27 +33,30 @@ class CompareError(ValueError):
     """The two images cannot be compared (sizes differ, or a file does not decode)."""
 
 
-def read_pixels(path: Path | str) -> F32:
-    """A PNG's or EXR's pixels as float32 (h, w, c), top row first."""
+def read_pixels(path: Path | str, *, native: bool = False) -> Any:
+    """A PNG's or EXR's pixels (h, w, c), top row first: float32, or with ``native`` an
+    8-bit file's uint8 codes (``compare_frame`` works on those directly, 4× less memory)."""
     import OpenImageIO as oiio
 
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
         raise CompareError(f"cannot read {path}: {oiio.geterror()}")
     try:
+        if native and inp.spec().format == oiio.UINT8:
+            return np.asarray(inp.read_image("uint8"), dtype=np.uint8)
         return np.asarray(inp.read_image("float"), dtype=np.float32)
     finally:
         inp.close()
 
 
-def decode_pixels(data: bytes, suffix: str) -> F32:
+def decode_pixels(data: bytes, suffix: str) -> Any:
     """An image's bytes (an uploaded reference) as float32 pixels."""
     import tempfile
 
     with tempfile.NamedTemporaryFile(suffix=suffix) as f:
         f.write(data)
         f.flush()
-        return read_pixels(f.name)
+        return read_pixels(f.name, native=True)
 
 
 def image_size(data: bytes, suffix: str) -> tuple[int, int]:
@@ -76,10 +79,12 @@ def image_size(data: bytes, suffix: str) -> tuple[int, int]:
 def coverage(frame: F32, background: tuple[float, float, float, float]) -> NDArray[np.bool_]:
     """The pixels the frame covers: where its alpha is above the background's (a transparent
     background, the default), else — an opaque background — where it differs from it."""
+    scale = 255.0 if frame.dtype == np.uint8 else 1.0  # 8-bit codes, or values in [0, 1]
     if frame.shape[-1] >= 4 and background[3] < 1:
-        return np.asarray(frame[..., 3] > background[3] + 0.5 / 255)
-    bg = np.asarray(background[: min(3, frame.shape[-1])], dtype=np.float32)
-    return np.asarray(np.abs(frame[..., : len(bg)] - bg).max(axis=-1) > 0.5 / 255)
+        return np.asarray(frame[..., 3] > (background[3] * 255 + 0.5) * scale / 255)
+    bg = np.asarray(background[: min(3, frame.shape[-1])], dtype=np.float32) * scale
+    far = np.abs(frame[..., : len(bg)].astype(np.float32) - bg).max(axis=-1)
+    return np.asarray(far > 0.5 * scale / 255)
 
 
 def region_mask(
@@ -105,14 +110,33 @@ class FrameResult:
     diff: NDArray[np.uint8]  # (h, w, 3) sRGB-free visualisation, written as diff_NNNN.png
 
 
-def _channels(new: F32, ref: F32) -> tuple[F32, F32]:
+STEPS_16 = np.minimum(np.arange(256) * DIFF_GAIN, 255).astype(np.uint8)
+SQUARES = np.arange(256, dtype=np.float64) ** 2
+
+
+def _channels(new: Any, ref: Any) -> tuple[Any, Any, float]:
+    """The two images on their common channels, and the unit of one code: both 8-bit stay
+    uint8 (a code is 1/255), else both float32 (1)."""
     if new.shape[:2] != ref.shape[:2]:
         raise CompareError(
             f"the reference is {ref.shape[1]}×{ref.shape[0]}, the frame {new.shape[1]}×"
             f"{new.shape[0]}"
         )
     c = min(new.shape[-1], ref.shape[-1])
-    return new[..., :c].astype(np.float32, copy=False), ref[..., :c].astype(np.float32, copy=False)
+    new, ref = new[..., :c], ref[..., :c]
+    if new.dtype == np.uint8 and ref.dtype == np.uint8:
+        return new, ref, 1 / 255
+    as_float = [x.astype(np.float32) / 255 if x.dtype == np.uint8 else x for x in (new, ref)]
+    return as_float[0].astype(np.float32, copy=False), as_float[1].astype(np.float32), 1.0
+
+
+def _difference(new: Any, ref: Any) -> Any:
+    """|new − ref| per channel, in the images' own type (uint8 without overflow)."""
+    if new.dtype == np.uint8:
+        d = np.maximum(new, ref)
+        d -= np.minimum(new, ref)
+        return d
+    return np.abs(new - ref)
 
 
 def oiio_compare(new: F32, ref: F32, fail: float, warn: float) -> Any:
@@ -131,9 +155,16 @@ def _largest(d: F32) -> F32:
     return out
 
 
-def _psnr(d: F32, mask: NDArray[np.bool_], everything: bool) -> float | None:
+def _psnr(d: Any, mask: NDArray[np.bool_], everything: bool, unit: float) -> float | None:
     """OpenImageIO's PSNR over the region: 20·log10(1 / RMS), the RMS over every channel of
-    its pixels; None where identical."""
+    its pixels; None where identical. 8-bit differences by their histogram."""
+    if d.dtype == np.uint8:
+        sel = d if everything else d[mask]
+        if sel.size == 0:
+            return None
+        total8 = float(np.bincount(sel.reshape(-1), minlength=256) @ SQUARES) * unit * unit
+        rms8 = math.sqrt(total8 / sel.size)
+        return None if rms8 == 0 else 20 * math.log10(1 / rms8)
     squares = np.einsum("ijk,ijk->ij", d, d)  # per pixel, over its channels
     n = (squares.size if everything else int(np.count_nonzero(mask))) * d.shape[-1]
     if n == 0:
@@ -191,14 +222,14 @@ def compare_frame(
     background: tuple[float, float, float, float] = (0, 0, 0, 0),
 ) -> FrameResult:
     """Compare a new frame with its reference under ``expect`` (metric, thresholds, region)."""
-    new, ref = _channels(new, ref)
+    new, ref, unit = _channels(new, ref)
     mask = region_mask(new, expect.region, background)
     everything = expect.region == "all"
     pixels = int(mask.size if everything else np.count_nonzero(mask))
     fail, warn = expect.fail_at(), expect.warn_at()
-    d = np.abs(new - ref)
+    d = _difference(new, ref)
     if expect.metric == "flip":
-        values = _flip(new, ref, hdr)
+        values = _flip(new * np.float32(unit), ref * np.float32(unit), hdr)
         over_fail = int((values[mask] > fail).sum())
         over_warn = int((values[mask] > warn).sum()) if warn is not None else 0
         peak = float(values[mask].max()) if pixels else 0.0
@@ -208,15 +239,19 @@ def compare_frame(
         if expect.metric == "psnr":  # whole-frame floors; per-pixel counts at one step
             fail, warn = 1 / 255, None
         inside = values if everything else values[mask]
-        over_fail = int(np.count_nonzero(inside > fail))
-        over_warn = int(np.count_nonzero(inside > warn)) if warn is not None else 0
-        peak = float(inside.max()) if pixels else 0.0
+        over_fail = int(np.count_nonzero(inside > fail / unit))
+        over_warn = int(np.count_nonzero(inside > warn / unit)) if warn is not None else 0
+        peak = float(inside.max()) * unit if pixels else 0.0
         gain = d[..., :3] if d.shape[-1] >= 3 else np.repeat(d[..., :1], 3, -1)
-        scaled = np.multiply(gain, DIFF_GAIN * 255, dtype=np.float32)
-        np.minimum(scaled, 255, out=scaled)
-        diff = scaled.astype(np.uint8)  # truncated: a difference under 1/16 step shows 0
+        if d.dtype == np.uint8:
+            diff = STEPS_16[gain]
+        else:
+            scaled = np.multiply(gain, DIFF_GAIN * 255, dtype=np.float32)
+            np.minimum(scaled, 255, out=scaled)
+            diff = scaled.astype(np.uint8)  # truncated: a difference under 1/16 step shows 0
     inside = values if everything else values[mask]
-    psnr = _psnr(d, mask, everything)
+    scale = unit if expect.metric != "flip" else 1.0
+    psnr = _psnr(d, mask, everything, unit)
     share_fail = over_fail / pixels if pixels else 0.0
     share_warn = over_warn / pixels if pixels else 0.0
     return FrameResult(
@@ -224,9 +259,9 @@ def compare_frame(
             frame=frame,
             reference=reference,
             pixels=pixels,
-            mean=float(inside.mean()) if pixels else 0.0,
+            mean=float(inside.mean()) * scale if pixels else 0.0,
             max=peak,
-            p99=_p99(inside) if pixels else 0.0,
+            p99=_p99(inside) * scale if pixels else 0.0,
             over_warn=over_warn,
             over_fail=over_fail,
             share_over_warn=share_warn,

@@ -75,7 +75,7 @@ def compare_outputs(scene: Scene, out_dir: Path, lookup: AssetLookup) -> dict[st
         fmt = SUFFIX.get(sniff_image(data) or "", "png")
         result = compare_frame(
             k,
-            read_pixels(out_dir / f"frame_{k:04d}.{fmt}"),
+            read_pixels(out_dir / f"frame_{k:04d}.{fmt}", native=True),
             decode_pixels(data, "." + fmt),
             expect,
             reference=ref.asset,

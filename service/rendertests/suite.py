@@ -193,7 +193,8 @@ def compare_case(case: Case, out_dir: Path, background: tuple[float, ...]) -> li
         expect = case.expect([k])
         bg = (*background, 0.0, 0.0, 0.0, 0.0)[:4]
         result = compare_frame(
-            k, read_pixels(new), read_pixels(ref), expect, reference=str(ref),
+            k, read_pixels(new, native=True), read_pixels(ref, native=True), expect,
+            reference=str(ref),
             hdr=kind == "exr", background=bg,  # type: ignore[arg-type]
         )  # fmt: skip
         diff = out_dir / f"diff_{k:04d}.png"

@@ -146,3 +146,23 @@ def test_abs_figures_are_openimageios(kind: str) -> None:
     assert c.max == pytest.approx(oiio.maxerror, abs=1e-6)
     assert c.psnr == pytest.approx(oiio.PSNR, abs=1e-4)
     assert c.p99 == pytest.approx(float(np.percentile(np.abs(new - ref).max(-1), 99)), abs=1e-6)
+
+
+@pytest.mark.parametrize(("metric", "region"), list(itertools.product(METRICS, REGIONS)))
+def test_8_bit_codes_give_the_float_figures(metric: str, region: str) -> None:
+    """PNGs are compared on their uint8 codes (no float copies): the same figures."""
+    rng = np.random.default_rng(5)
+    new = quantised(disk(), "png")
+    ref = quantised(np.clip(new + rng.normal(0, 0.02, new.shape), 0, 1), "png")
+    ref[18:30, 18:30, :3] = 230 / 255
+    e = expect(metric, region)
+    as_float = compare_frame(0, new, ref.astype(np.float32), e, reference="r")
+    codes = [np.round(x * 255).astype(np.uint8) for x in (new, ref)]
+    as_codes = compare_frame(0, codes[0], codes[1], e, reference="r")
+    a, b = as_float.comparison.model_dump(), as_codes.comparison.model_dump()
+    for key, value in a.items():
+        if isinstance(value, float):
+            assert value == pytest.approx(b[key], rel=1e-5, abs=1e-6), key
+        else:
+            assert value == b[key], key
+    assert np.abs(as_float.diff.astype(int) - as_codes.diff.astype(int)).max() <= 1
