@@ -111,7 +111,7 @@ class FrameResult:
 
 
 STEPS_16 = np.minimum(np.arange(256) * DIFF_GAIN, 255).astype(np.uint8)
-SQUARES = np.arange(256, dtype=np.float64) ** 2
+SQUARES = (np.arange(256, dtype=np.uint32) ** 2).astype(np.uint16)
 
 
 def _channels(new: Any, ref: Any) -> tuple[Any, Any, float]:
@@ -159,11 +159,15 @@ def _psnr(d: Any, mask: NDArray[np.bool_], everything: bool, unit: float) -> flo
     """OpenImageIO's PSNR over the region: 20·log10(1 / RMS), the RMS over every channel of
     its pixels; None where identical. 8-bit differences by their histogram."""
     if d.dtype == np.uint8:
-        sel = d if everything else d[mask]
-        if sel.size == 0:
+        sq = SQUARES[d]  # uint16 per channel, by table
+        per = sq[..., 0].astype(np.uint32)
+        for i in range(1, d.shape[-1]):
+            per += sq[..., i]
+        n8 = (per.size if everything else int(np.count_nonzero(mask))) * d.shape[-1]
+        if n8 == 0:
             return None
-        total8 = float(np.bincount(sel.reshape(-1), minlength=256) @ SQUARES) * unit * unit
-        rms8 = math.sqrt(total8 / sel.size)
+        sum8 = per.sum(dtype=np.uint64) if everything else per[mask].sum(dtype=np.uint64)
+        rms8 = math.sqrt(float(sum8) / n8) * unit
         return None if rms8 == 0 else 20 * math.log10(1 / rms8)
     squares = np.einsum("ijk,ijk->ij", d, d)  # per pixel, over its channels
     n = (squares.size if everything else int(np.count_nonzero(mask))) * d.shape[-1]
