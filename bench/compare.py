@@ -43,14 +43,17 @@ def scene_at(side: int) -> dict[str, object]:
     return doc
 
 
-def compare_once(new: Path, ref: Path, metric: str, out: Path) -> float:
+def compare_once(new: Path, ref: Path, metric: str, out: Path) -> tuple[float, float, float]:
+    """(read both files, compare, write the diff) in ms: what the worker adds per frame."""
     expect = Expect.model_validate({"references": {"0": {"asset": "0" * 64}}, "metric": metric})
     t0 = time.perf_counter()
-    result = compare_frame(
-        0, read_pixels(new, native=True), read_pixels(ref, native=True), expect, reference="r"
-    )
+    a, b = read_pixels(new, native=True), read_pixels(ref, native=True)
+    t1 = time.perf_counter()
+    result = compare_frame(0, a, b, expect, reference="r")
+    t2 = time.perf_counter()
     write_diff(out, result.diff)
-    return (time.perf_counter() - t0) * 1e3
+    t3 = time.perf_counter()
+    return (t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3
 
 
 def main() -> None:
@@ -60,6 +63,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5)
     args = ap.parse_args()
     times: dict[str, list[float]] = {"job 1024²": []}
+    parts: dict[str, list[tuple[float, float, float]]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         frames: dict[int, tuple[Path, Path]] = {}
         for side in SIDES:
@@ -80,17 +84,24 @@ def main() -> None:
                 for metric in METRICS:
                     key = f"{metric} {side}²"
                     diff = Path(tmp) / f"diff_{key}.png".replace(" ", "_").replace("²", "")
-                    times.setdefault(key, []).append(compare_once(*frames[side], metric, diff))
+                    got = compare_once(*frames[side], metric, diff)
+                    parts.setdefault(key, []).append(got)
+                    times.setdefault(key, []).append(sum(got))
     job_ms = statistics.median(times["job 1024²"])
     print(f"1024² job (combined, 1 frame): {job_ms:.0f} ms median of {args.runs}")
-    print("| metric | side | ms / compared frame (median, min–max) | ÷ the 1024² job |")
-    print("|---|---|---|---|")
+    print(
+        "| metric | side | ms / compared frame (median, min–max) | read both + compare + write"
+        " diff (medians) | ÷ the 1024² job |"
+    )
+    print("|---|---|---|---|---|")
     for side in SIDES:
         for metric in METRICS:
-            t = times[f"{metric} {side}²"]
+            key = f"{metric} {side}²"
+            t = times[key]
+            read, comp, write = (statistics.median(p[i] for p in parts[key]) for i in range(3))
             print(
                 f"| {metric} | {side}² | {statistics.median(t):.1f} ({min(t):.1f}–{max(t):.1f})"
-                f" | {statistics.median(t) / job_ms:.1%} |"
+                f" | {read:.1f} + {comp:.1f} + {write:.1f} | {statistics.median(t) / job_ms:.1%} |"
             )
 
 
