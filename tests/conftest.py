@@ -1,4 +1,5 @@
-"""Shared fixtures: numpy raises on silent NaN/overflow, assets, GL, golden-image options."""
+"""Shared fixtures: numpy raises on silent NaN/overflow, assets, GL. (The golden images are a
+``texgen test`` suite, tests/render/golden: ``--update`` refreshes them.)"""
 
 from __future__ import annotations
 
@@ -13,14 +14,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 ASSETS = ROOT.parent / "shared" / "assets"
-
-
-def pytest_addoption(parser: pytest.Parser) -> None:
-    parser.addoption(
-        "--regenerate-golden",
-        action="store_true",
-        help="write the golden images from this run's output",
-    )
 
 
 @pytest.fixture(autouse=True)
@@ -58,8 +51,3 @@ def gl() -> Any:
     from renderer.gl.context import get_context
 
     return get_context()
-
-
-@pytest.fixture
-def regenerate(request: pytest.FixtureRequest) -> bool:
-    return bool(request.config.getoption("--regenerate-golden"))

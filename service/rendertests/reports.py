@@ -10,7 +10,7 @@ from pathlib import Path
 from service.rendertests.suite import Outcome
 
 
-def write_junit(path: Path, suite: str, outcomes: list[Outcome], seconds: float) -> None:
+def write_junit(path: Path, suite: str, outcomes: list[Outcome]) -> None:
     """One testsuite named after the suite's directory, one testcase per case and frame
     (classname the case, name ``frame_NNNN``): a fail is a ``failure`` with the figures, a
     warn a pass with a ``system-out`` note."""
@@ -18,7 +18,7 @@ def write_junit(path: Path, suite: str, outcomes: list[Outcome], seconds: float)
 
     ts = TestSuite(suite)
     for o in outcomes:
-        tc = TestCase(o.name, classname=o.case, time=seconds / max(1, len(outcomes)))
+        tc = TestCase(o.name, classname=o.case, time=round(o.seconds, 3))
         if o.verdict == "fail":
             tc.result = [Failure(message=o.message, type_="render-test")]
         elif o.verdict == "warn":

@@ -99,18 +99,21 @@ def _run_all(
         task = bar.add_task("render tests", total=len(cases))
         for case in cases:
             bar.update(task, description=case.name)
+            t0 = time.perf_counter()
             try:
-                outcomes += run(case, work)
+                done = run(case, work)
             except ServiceError as exc:
                 bad = bad or 400 <= exc.status < 500
-                outcomes += [Outcome(case.name, k, "fail", str(exc)) for k in range(case.frames)]
+                done = [Outcome(case.name, k, "fail", str(exc)) for k in range(case.frames)]
+            for o in done:
+                o.seconds = (time.perf_counter() - t0) / max(1, len(done))
+            outcomes += done
             bar.advance(task)
     return outcomes, bad
 
 
 def main(args: argparse.Namespace) -> int:
     suite = Path(args.dir)
-    t0 = time.perf_counter()
     run, key, close = _runner(args)
     try:
         cases = load(suite, key, _frames_of(args))
@@ -128,7 +131,7 @@ def main(args: argparse.Namespace) -> int:
         if args.junit:
             from service.rendertests.reports import write_junit
 
-            write_junit(Path(args.junit), name, outcomes, time.perf_counter() - t0)
+            write_junit(Path(args.junit), name, outcomes)
         if args.html:
             from service.rendertests.reports import write_html
 

@@ -157,6 +157,7 @@ class Outcome:
     reference: Path | None = None
     diff: Path | None = None
     written: bool = False  # --update wrote its reference
+    seconds: float = 0.0  # its share of its case's run
 
     @property
     def name(self) -> str:
