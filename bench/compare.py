@@ -23,7 +23,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from renderer.compare import compare_frame, read_pixels, write_diff  # noqa: E402
+from renderer.compare import compare_frame, read_pair, write_diff  # noqa: E402
+from renderer.encode import write_png_oiio  # noqa: E402
 from renderer.render import render_scene  # noqa: E402
 from schemas import parse_scene  # noqa: E402
 from schemas.expect import Expect  # noqa: E402
@@ -47,7 +48,7 @@ def compare_once(new: Path, ref: Path, metric: str, out: Path) -> tuple[float, f
     """(read both files, compare, write the diff) in ms: what the worker adds per frame."""
     expect = Expect.model_validate({"references": {"0": {"asset": "0" * 64}}, "metric": metric})
     t0 = time.perf_counter()
-    a, b = read_pixels(new, native=True), read_pixels(ref, native=True)
+    a, b = read_pair(new, ref.read_bytes())  # as the worker: the frame, the upload's bytes
     t1 = time.perf_counter()
     result = compare_frame(0, a, b, expect, reference="r")
     t2 = time.perf_counter()
@@ -73,7 +74,7 @@ def main() -> None:
             px = np.asarray(Image.open(new)).copy()
             px[side // 3 : side // 2, side // 3 : side // 2, :3] //= 2  # a reference that differs
             ref = Path(tmp) / f"ref{side}.png"
-            Image.fromarray(px).save(ref)
+            write_png_oiio(ref, px, 6)  # as a frame downloaded from Texgen would be written
             frames[side] = (new, ref)
         job = parse_scene(scene_at(1024))
         for run in range(args.runs):

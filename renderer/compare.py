@@ -59,6 +59,22 @@ def decode_pixels(data: bytes, suffix: str) -> Any:
         return read_pixels(f.name, native=True)
 
 
+def read_pair(new: Path, ref: Path | bytes, suffix: str = ".png") -> tuple[Any, Any]:
+    """The new frame and its reference (a file, or an upload's bytes), decoded at once on
+    two threads (OIIO decodes without the GIL): 8-bit codes where the files are 8-bit."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def reference() -> Any:
+        if isinstance(ref, bytes):
+            return decode_pixels(ref, suffix)
+        return read_pixels(ref, native=True)
+
+    with ThreadPoolExecutor(1) as pool:
+        other = pool.submit(reference)
+        mine = read_pixels(new, native=True)
+        return mine, other.result()
+
+
 def image_size(data: bytes, suffix: str) -> tuple[int, int]:
     """(width, height) of an image's bytes, from its header."""
     import tempfile

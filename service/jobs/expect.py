@@ -65,7 +65,7 @@ def check_references(
 def compare_outputs(scene: Scene, out_dir: Path, lookup: AssetLookup) -> dict[str, Any]:
     """Compare the frames in ``out_dir`` with ``scene.expect``'s references, write each
     ``diff_NNNN.png`` there; the comparison as the report stores it (``diff``: the file)."""
-    from renderer.compare import compare_frame, decode_pixels, read_pixels, write_diff
+    from renderer.compare import compare_frame, read_pair, write_diff
 
     expect: Expect = scene.expect  # type: ignore[assignment]
     frames = []
@@ -73,10 +73,11 @@ def compare_outputs(scene: Scene, out_dir: Path, lookup: AssetLookup) -> dict[st
         ref = expect.references[str(k)]
         data = lookup(ref.asset).data
         fmt = SUFFIX.get(sniff_image(data) or "", "png")
+        new, old = read_pair(out_dir / f"frame_{k:04d}.{fmt}", data, "." + fmt)
         result = compare_frame(
             k,
-            read_pixels(out_dir / f"frame_{k:04d}.{fmt}", native=True),
-            decode_pixels(data, "." + fmt),
+            new,
+            old,
             expect,
             reference=ref.asset,
             hdr=fmt == "exr",

@@ -181,7 +181,7 @@ def failed_to_render(case: Case, message: str) -> list[Outcome]:
 def compare_case(case: Case, out_dir: Path, background: tuple[float, ...]) -> list[Outcome]:
     """The case's new frames in ``out_dir`` against its references, here: each diff
     written as ``out_dir/diff_NNNN.png``."""
-    from renderer.compare import compare_frame, read_pixels, write_diff
+    from renderer.compare import compare_frame, read_pair, write_diff
 
     outcomes = []
     for k in range(case.frames):
@@ -194,8 +194,7 @@ def compare_case(case: Case, out_dir: Path, background: tuple[float, ...]) -> li
         expect = case.expect([k])
         bg = (*background, 0.0, 0.0, 0.0, 0.0)[:4]
         result = compare_frame(
-            k, read_pixels(new, native=True), read_pixels(ref, native=True), expect,
-            reference=str(ref),
+            k, *read_pair(new, ref), expect, reference=str(ref),
             hdr=kind == "exr", background=bg,  # type: ignore[arg-type]
         )  # fmt: skip
         diff = out_dir / f"diff_{k:04d}.png"
