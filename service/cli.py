@@ -155,6 +155,9 @@ def parser() -> argparse.ArgumentParser:
         )
     # submit and wait are the client library's (clients/python, DESIGN §27)
     client_cli.add_commands(sub, names=("submit", "wait"))
+    from service.rendertests.runner import add_parser as add_test_parser
+
+    add_test_parser(sub)  # texgen test DIR (DESIGN §25)
     return p
 
 

@@ -135,6 +135,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
         fault: str | None = None,
         tenant: str = "local",
         labels: dict[str, str] | None = None,
+        cached_from: str | None = None,
     ) -> tuple[JobRow, bool]:
         """As ``JobStore.create``. The result key → succeeded jobs map is a set per key
         (``texgen:result:KEY``), and each result directory has the set of jobs that share it
@@ -161,6 +162,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
             result_key=result_key,
             tenant=tenant,
             labels=labels,
+            cached_from=cached_from,
         )
         queued_event = json.dumps(
             {"event": "queued", "data": {"status": "queued", "frames_total": frames_total}}
@@ -250,9 +252,6 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
 
         ok: bool = self.r.transaction(tx, skey, value_from_callable=True)
         return ok
-
-    def has_result(self, result_key: str) -> bool:
-        return bool(self.r.scard(rkey("result", result_key)))
 
     def get(self, job_id: str) -> JobRow | None:
         h = self.r.hgetall(rkey("job", job_id))

@@ -21,6 +21,7 @@ from multiprocessing.process import BaseProcess
 from multiprocessing.synchronize import Event as MPEvent
 from typing import Any
 
+from schemas.expect import renderer_key
 from schemas.jobs import JobStatus, Worker, WorkerState
 from service.backend.embedded import worker
 from service.backend.embedded.messages import (
@@ -39,6 +40,7 @@ from service.core import logs
 from service.core.metrics import Metrics
 from service.core.settings import Settings
 from service.files.results import ResultStore
+from service.jobs.attempt import cached_source
 from service.jobs.outcome import settle
 from service.jobs.retention import expire
 
@@ -190,6 +192,7 @@ class EmbeddedPool:
                     pid=s.pid,
                     state=s.state,
                     gl_renderer=s.gl_renderer,
+                    renderer_key=renderer_key(s.gl_renderer),
                     job=s.job.id if s.job else None,
                     restarts=s.restarts,
                     error=s.last_error,
@@ -342,7 +345,8 @@ class EmbeddedPool:
             slot.job, slot.state, slot.job_started = job, "busy", time.monotonic()
             fault = job.fault if self.settings.fault_injection else None
             try:
-                slot.conn.send(RunJob(job.id, job.scene, job.attempts, fault))
+                cached = cached_source(self.store, job)
+                slot.conn.send(RunJob(job.id, job.scene, job.attempts, fault, cached))
             except OSError:
                 pass  # the worker is dying; _died re-queues the job
             logs.log(
