@@ -90,8 +90,7 @@ def _run_all(
 ) -> tuple[list[Outcome], bool]:
     from rich.console import Console
     from rich.progress import Progress
-
-    from service.rendertests.remote import ServiceError
+    from texgen_client import ProblemError
 
     outcomes: list[Outcome] = []
     bad = False
@@ -102,7 +101,7 @@ def _run_all(
             t0 = time.perf_counter()
             try:
                 done = run(case, work)
-            except ServiceError as exc:
+            except ProblemError as exc:
                 bad = bad or 400 <= exc.status < 500
                 done = [Outcome(case.name, k, "fail", str(exc)) for k in range(case.frames)]
             for o in done:

@@ -164,6 +164,15 @@ class AsyncClient:
     async def get(self, job: Job | str) -> Job:
         return Job.from_dict((await self._call("GET", f"/v1/jobs/{job_id(job)}")).json())
 
+    async def ready(self) -> dict[str, Any]:
+        """``/readyz`` as it answers, ready (200) or not (503): ``ready`` and the workers,
+        each with its ``renderer_key`` (``llvmpipe``, ``nvidia``, …)."""
+        r = await self._send("GET", "/readyz")
+        if r.status_code not in (200, 503):
+            raise problem_error(r)
+        body: dict[str, Any] = r.json()
+        return body
+
     async def cancel(self, job: Job | str) -> Job:
         url = f"/v1/jobs/{job_id(job)}/cancel"
         return Job.from_dict((await self._call("POST", url, idempotency_key=new_key())).json())

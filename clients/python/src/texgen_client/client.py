@@ -179,6 +179,15 @@ class Client:
     def get(self, job: Job | str) -> Job:
         return Job.from_dict(self._call("GET", f"/v1/jobs/{job_id(job)}").json())
 
+    def ready(self) -> dict[str, Any]:
+        """``/readyz`` as it answers, ready (200) or not (503): ``ready`` and the workers,
+        each with its ``renderer_key`` (``llvmpipe``, ``nvidia``, …)."""
+        r = self._send("GET", "/readyz")
+        if r.status_code not in (200, 503):
+            raise problem_error(r)
+        body: dict[str, Any] = r.json()
+        return body
+
     def cancel(self, job: Job | str) -> Job:
         r = self._call("POST", f"/v1/jobs/{job_id(job)}/cancel", idempotency_key=new_key())
         return Job.from_dict(r.json())

@@ -65,6 +65,7 @@ class JobLinks:
     mask: str | None = None
     scene: str | None = None
     usd: str | None = None
+    diffs: list[str] = field(default_factory=list)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> JobLinks:
@@ -79,13 +80,88 @@ class JobLinks:
             mask=d.get("mask"),
             scene=d.get("scene"),
             usd=d.get("usd"),
+            diffs=list(d.get("diffs") or []),
         )
 
     def outputs(self) -> list[str]:
-        """Every output file the job links: frames, animations, bakes, the glTF and USD
-        scenes, the mask, the coordinates and the report."""
+        """Every output file the job links: frames, animations, bakes, the render test's
+        diff images, the glTF and USD scenes, the mask, the coordinates and the report."""
         single = [self.scene, self.usd, self.mask, self.texcoords, self.report]
-        return [*self.frames, *self.animations, *self.bakes, *(u for u in single if u)]
+        return [
+            *self.frames, *self.animations, *self.bakes, *self.diffs, *(u for u in single if u)
+        ]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class FrameComparison:
+    """One frame of a render test against its reference (``expect`` on the scene): the
+    metric's per-pixel mean / max / p99 over the compared pixels, the pixels over the warn
+    and fail thresholds, PSNR (None: identical) and the frame's verdict."""
+
+    frame: int
+    reference: str
+    pixels: int
+    mean: float
+    max: float
+    p99: float
+    over_warn: int
+    over_fail: int
+    share_over_warn: float
+    share_over_fail: float
+    psnr: float | None
+    verdict: str
+    diff: str | None = None
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> FrameComparison:
+        psnr = d.get("psnr")
+        return cls(
+            frame=int(d["frame"]),
+            reference=str(d["reference"]),
+            pixels=int(d["pixels"]),
+            mean=float(d["mean"]),
+            max=float(d["max"]),
+            p99=float(d["p99"]),
+            over_warn=int(d["over_warn"]),
+            over_fail=int(d["over_fail"]),
+            share_over_warn=float(d["share_over_warn"]),
+            share_over_fail=float(d["share_over_fail"]),
+            psnr=None if psnr is None else float(psnr),
+            verdict=str(d["verdict"]),
+            diff=d.get("diff"),
+        )
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A render test's result: ``verdict`` is the worst frame's (pass, warn or fail — a
+    fail is a succeeded job whose frames do not match), with the thresholds it used."""
+
+    verdict: str
+    metric: str
+    region: str
+    fail: float
+    frames: list[FrameComparison]
+    fail_percent: float | None = None
+    warn: float | None = None
+    warn_percent: float | None = None
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Comparison:
+        def opt(name: str) -> float | None:
+            v = d.get(name)
+            return None if v is None else float(v)
+
+        return cls(
+            verdict=str(d["verdict"]),
+            metric=str(d["metric"]),
+            region=str(d["region"]),
+            fail=float(d["fail"]),
+            frames=[FrameComparison.from_dict(f) for f in d.get("frames") or []],
+            fail_percent=opt("fail_percent"),
+            warn=opt("warn"),
+            warn_percent=opt("warn_percent"),
+        )
 
 
 @dataclass(frozen=True)
@@ -106,6 +182,7 @@ class Job:
     accuracy: dict[str, Any] | None = None
     error: JobError | None = None
     cached_from: str | None = None
+    comparison: Comparison | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
@@ -125,6 +202,7 @@ class Job:
             accuracy=d.get("accuracy"),
             error=JobError.from_dict(d["error"]) if d.get("error") else None,
             cached_from=d.get("cached_from"),
+            comparison=Comparison.from_dict(d["comparison"]) if d.get("comparison") else None,
             raw=d,
         )
 
@@ -269,4 +347,6 @@ SCHEMA_MODELS = {
     "SweepValue": SweepValue,
     "SweepLinks": SweepLinks,
     "Asset": Asset,
+    "Comparison": Comparison,
+    "FrameComparison": FrameComparison,
 }
