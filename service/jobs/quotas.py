@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
+from typing import Any
 
 from schemas import Scene
 from schemas.tenants import QUOTAS, QuotaLimits, QuotaUsage
@@ -21,6 +24,17 @@ from service.jobs.context import Services
 
 QUOTA_EXCEEDED = "urn:texgen:problem:quota-exceeded"
 DAY_S = 86400.0
+
+
+@contextmanager
+def admitting(store: Any) -> Iterator[None]:
+    """Where a quota's check and the write it allows must be one step (DESIGN §28: 50
+    concurrent submits against ``queued_jobs = 5`` accept exactly 5): the embedded store's
+    ``exclusive`` — one SQLite write transaction (``BEGIN IMMEDIATE``) around both. A store
+    without one checks inside its own atomic write (the Redis store's script)."""
+    hold = getattr(store, "exclusive", None)
+    with hold() if hold is not None else nullcontext():
+        yield
 
 
 def work_pixels(scene: Scene) -> int:

@@ -116,8 +116,22 @@ def submit(
     fault = fault if services.settings.fault_injection and _known_fault(fault) else None
     use_cache = use_cache and services.settings.result_cache and fault is None
     fields = _fields(services, tenant, scene, kind=kind, idem_key=idem_key, fault=fault)
-    key = fields["result_key"]
     pixels = quotas.work_pixels(scene)
+    with quotas.admitting(services.store):  # the checks and the insert: one step
+        row, created = _admit(services, tenant, pixels, fields, use_cache=use_cache)
+    if created and row.status != JobStatus.succeeded:
+        services.pool.enqueue(row.id)
+    elif created:
+        services.metrics.cache_hits.inc()
+    return row, created
+
+
+def _admit(
+    services: Services, tenant: str, pixels: int, fields: dict[str, Any], *, use_cache: bool
+) -> tuple[JobRow, bool]:
+    """The job made when ``tenant`` is within its quotas and the queue has room (or a cache
+    hit answers it); else the 429 it is over."""
+    key = fields["result_key"]
     quota = _over_quota(services, tenant, pixels, cache_key=key if use_cache else None)
     full = services.store.queued() >= services.settings.queue_capacity
     try:
@@ -127,8 +141,6 @@ def submit(
             422, "this Idempotency-Key was used with a different scene", errors=[]
         ) from None
     if not created or row.status == JobStatus.succeeded:
-        if created:
-            services.metrics.cache_hits.inc()
         return row, created
     if quota is not None:
         services.store.delete(row.id)
@@ -141,5 +153,4 @@ def submit(
             headers={"Retry-After": retry_after(services)},
         )
     services.store.add_work(tenant, pixels, time.time())
-    services.pool.enqueue(row.id)
     return row, created

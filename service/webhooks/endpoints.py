@@ -13,6 +13,7 @@ from schemas.jobs import ProblemDetail
 from schemas.webhooks import Webhook, WebhookCreate, WebhookLinks
 from service.core import ssrf
 from service.core.errors import ProblemError
+from service.jobs import quotas
 from service.jobs.context import Services
 from service.jobs.presenters import iso
 from service.webhooks.sender import pin
@@ -76,6 +77,15 @@ RESOLVE_S = 5.0
 
 MAX_ENDPOINTS = 32
 """A tenant's endpoints at most (each event fans out to every one)."""
+
+
+def add_within_cap(services: Services, row: dict[str, Any]) -> None:
+    """Store a new endpoint unless its tenant has ``MAX_ENDPOINTS`` (409): the count and the
+    insert one step, exact under concurrent creates (DESIGN §28)."""
+    with quotas.admitting(services.store):
+        if len(services.store.list_webhooks(row["tenant"])) >= MAX_ENDPOINTS:
+            raise ProblemError(409, f"a tenant has at most {MAX_ENDPOINTS} webhook endpoints")
+        services.store.put_webhook(row)
 
 
 async def check_url(services: Services, url: str, pointer: str = "/url") -> None:

@@ -58,11 +58,11 @@ async def create_webhook(
 ) -> WebhookCreated:
     body = await read_model(request, WebhookCreate)
     have = await run_in_threadpool(services.store.list_webhooks, who.tenant)
-    if len(have) >= MAX_ENDPOINTS:
+    if len(have) >= MAX_ENDPOINTS:  # before resolving its host; again as it is stored
         raise ProblemError(409, f"a tenant has at most {MAX_ENDPOINTS} webhook endpoints")
     await check_url(services, body.url)
     row, secret = endpoints.new_endpoint(who.tenant, body, time.time())
-    await run_in_threadpool(services.store.put_webhook, row)
+    await run_in_threadpool(endpoints.add_within_cap, services, row)
     response.headers["Location"] = endpoints.webhook_path(row["id"])
     return created(row, secret)
 

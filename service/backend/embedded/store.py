@@ -11,8 +11,6 @@ import secrets
 import sqlite3
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +18,7 @@ from schemas.jobs import JobStatus
 from service.backend.embedded.notify import Notifier
 from service.backend.embedded.schema import ADDED_COLUMNS, FAIR_PICK, INDEXES, SCHEMA, row_of
 from service.backend.embedded.tenants import TenantTables
+from service.backend.embedded.transactions import Transactions
 from service.backend.embedded.webhooks import WebhookTables
 from service.backend.protocols import retry_or_fail
 from service.backend.rows import (
@@ -36,7 +35,7 @@ from service.jobs.presenters import job_path
 from service.webhooks import deliveries
 
 
-class JobStore(TenantTables, WebhookTables):
+class JobStore(Transactions, TenantTables, WebhookTables):
     def __init__(self, path: Path, notifier: Notifier | None = None) -> None:
         self.notifier = notifier or Notifier()
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -53,26 +52,11 @@ class JobStore(TenantTables, WebhookTables):
         self._tenant_schema()
         self._webhook_schema()
         self.lock = threading.RLock()
+        self.depth = 0
 
     def close(self) -> None:
         with self.lock:
             self.db.close()
-
-    @contextmanager
-    def tx(self) -> Iterator[sqlite3.Connection]:
-        """One write transaction; waiters on the jobs it touched are woken after commit."""
-        with self.lock:
-            self.pending: list[str] = []
-            self.db.execute("BEGIN IMMEDIATE")
-            try:
-                yield self.db
-            except BaseException:
-                self.db.execute("ROLLBACK")
-                raise
-            self.db.execute("COMMIT")
-            touched, self.pending = set(self.pending), []
-        for job_id in touched:
-            self.notifier.notify(job_id)
 
     # ------------------------------------------------------------------ events
 
