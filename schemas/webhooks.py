@@ -25,7 +25,13 @@ WEBHOOK_ID_PATTERN = r"^wh_[A-Za-z0-9_-]{16}$"
 DELIVERY_ID_PATTERN = r"^msg_[A-Za-z0-9_-]{22}$"
 SECRET_PATTERN = r"^whsec_[A-Za-z0-9+/]{43}=$"
 URL_MAX = 2048
-URL_PATTERN = r"^[Hh][Tt][Tt][Pp][Ss]?://"
+URL_REST = r"(?:[^\s/?#@\\]*@)?[^\s/?#@\\:][^\s/?#@\\]*(?:[/?#][^\s\\]*)?$"
+"""After the scheme: a non-empty host (a user before it is the SSRF guard's to refuse, with
+its reason), then a path; no space or backslash anywhere."""
+URL_PATTERN = r"^[Hh][Tt][Tt][Pp][Ss]?://" + URL_REST
+HTTPS_PATTERN = r"^[Hh][Tt][Tt][Pp][Ss]://" + URL_REST
+"""The pattern the API document states when http is not allowed (``webhook_allow_http``)."""
+URL_SCHEMA = {"format": "uri"}
 
 DeliveryStatus = Literal["pending", "delivering", "delivered", "failed"]
 
@@ -45,6 +51,7 @@ class WebhookCreate(BaseModel):
         min_length=1,
         max_length=URL_MAX,
         pattern=URL_PATTERN,
+        json_schema_extra=URL_SCHEMA,
         description="https://host[:port]/path; no user or password; the host must resolve to"
         " public addresses only (DESIGN §19)",
     )
@@ -62,7 +69,9 @@ class WebhookPatch(BaseModel):
 
     model_config = ConfigDict(extra="forbid", strict=True)
 
-    url: str | None = Field(None, min_length=1, max_length=URL_MAX, pattern=URL_PATTERN)
+    url: str | None = Field(
+        None, min_length=1, max_length=URL_MAX, pattern=URL_PATTERN, json_schema_extra=URL_SCHEMA
+    )
     events: list[EventType] | None = Field(
         None, min_length=1, max_length=len(EVENTS), json_schema_extra={"uniqueItems": True}
     )

@@ -17,7 +17,7 @@ from schemas import scene_json_schema
 from schemas.jobs import Problem, Texcoords
 from schemas.sweeps import SweepRequest
 from schemas.tenants import KeyCreate, QuotaLimits
-from schemas.webhooks import WebhookCreate, WebhookPatch
+from schemas.webhooks import HTTPS_PATTERN, URL_PATTERN, WebhookCreate, WebhookPatch
 from service.core.settings import Settings
 
 PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
@@ -94,12 +94,23 @@ def document(app: FastAPI, settings: Settings) -> dict[str, Any]:
         comps[name] = schema
     for name in ("HTTPValidationError", "ValidationError"):
         comps.pop(name, None)
+    if not settings.webhook_allow_http:
+        _https_only(comps)
     for ops in doc["paths"].values():
         for op in ops.values():
             _operation(op)
     _security(doc, settings.auth_mode)
     app.openapi_schema = doc
     return doc
+
+
+def _https_only(comps: dict[str, Any]) -> None:
+    """The webhook URL's pattern as this service applies it: https only (DESIGN §19)."""
+    for name in ("WebhookCreate", "WebhookPatch"):
+        url = comps[name]["properties"]["url"]
+        for s in (url, *url.get("anyOf", ())):
+            if s.get("pattern") == URL_PATTERN:
+                s["pattern"] = HTTPS_PATTERN
 
 
 def _operation(op: dict[str, Any]) -> None:

@@ -164,7 +164,10 @@ def test_export_is_bit_equal_to_the_export_before_the_speed_work(tmp_path: Path)
     """``data/export_f10a591.npz`` was written by the code at f10a591, before the export was
     made faster (compressed then): every array of the same scene — two matrix layers (one
     animated, one on eye normals, mirrored), a perspective and an orthographic projector, both
-    sphere-map modes, times up to 1e6 s — is bit-equal now."""
+    sphere-map modes, times up to 1e6 s — agrees now to 4 ulp (bit-equal on the machine that
+    wrote it; not on every other: numpy's float64 sin/cos take a CPU's own SIMD path, SVML on
+    AVX-512, so one machine's float bits are no byte-exact reference for
+    another's (the lesson of ``test_builtin_meshes_keep_their_bytes``)."""
     from schemas import parse_scene_json
 
     scene = parse_scene_json((DATA / "export_scene.json").read_text())
@@ -173,5 +176,10 @@ def test_export_is_bit_equal_to_the_export_before_the_speed_work(tmp_path: Path)
     old, now = np.load(DATA / "export_f10a591.npz"), np.load(out)
     assert sorted(old.files) == sorted(now.files)
     for k in old.files:
-        assert old[k].dtype == now[k].dtype, k
-        np.testing.assert_array_equal(now[k], old[k], err_msg=k)
+        assert old[k].dtype == now[k].dtype and old[k].shape == now[k].shape, k
+        if np.issubdtype(old[k].dtype, np.floating):
+            assert np.array_equal(np.isnan(now[k]), np.isnan(old[k])), k
+            finite = ~np.isnan(old[k])
+            np.testing.assert_array_max_ulp(now[k][finite], old[k][finite], maxulp=4)
+        else:
+            np.testing.assert_array_equal(now[k], old[k], err_msg=k)
