@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic.config import JsonDict
 
 EventType = Literal[
     "job.started",
@@ -31,7 +32,7 @@ its reason), then a path; no space or backslash anywhere."""
 URL_PATTERN = r"^[Hh][Tt][Tt][Pp][Ss]?://" + URL_REST
 HTTPS_PATTERN = r"^[Hh][Tt][Tt][Pp][Ss]://" + URL_REST
 """The pattern the API document states when http is not allowed (``webhook_allow_http``)."""
-URL_SCHEMA = {"format": "uri"}
+URL_SCHEMA: JsonDict = {"format": "uri"}
 
 DeliveryStatus = Literal["pending", "delivering", "delivered", "failed"]
 
