@@ -61,10 +61,11 @@ class Problem(BaseModel):
 class JobError(BaseModel):
     """Why a job failed: ``kind`` is ``invalid`` (its input; ``errors`` name the fields),
     ``render`` (an error while rendering), ``crashed`` (its worker died on every attempt) or
-    ``timeout`` (over the time limit on every attempt) or ``store`` (the result or asset store
-    failed under every attempt)."""
+    ``timeout`` (over the time limit on every attempt), ``store`` (the result or asset store
+    failed under every attempt), ``storage`` (the disk was full under every attempt) or
+    ``memory`` (its worker passed ``TEXGEN_WORKER_MEMORY_MB``: not retried; DESIGN §28)."""
 
-    kind: Literal["invalid", "render", "crashed", "timeout", "store"]
+    kind: Literal["invalid", "render", "crashed", "timeout", "store", "storage", "memory"]
     message: str
     errors: list[ProblemDetail] | None = None
 

@@ -33,6 +33,7 @@ from service.core import logs
 from service.core.metrics import Metrics
 from service.core.ratelimit import RateLimit
 from service.core.settings import Settings
+from service.files.space import DiskRoom
 from service.files.stores import Stores
 from service.jobs.context import Services
 from service.webhooks.sender import Sender
@@ -43,14 +44,27 @@ if TYPE_CHECKING:
 log = logging.getLogger("texgen.app")
 
 
-def job_store(settings: Settings) -> JobStore | RedisJobStore:
+def job_store(settings: Settings, room: DiskRoom | None = None) -> JobStore | RedisJobStore:
     """The job store the settings name: Redis with a broker, else the SQLite file under the
     data directory (``texgen serve`` and ``texgen keys`` open the same one)."""
     if settings.broker:
         from service.backend.distributed.store import RedisJobStore
 
         return RedisJobStore(settings.broker)
-    return JobStore(settings.jobs_db)
+    return JobStore(settings.jobs_db, room=room)
+
+
+def disk_room(settings: Settings, files: Stores) -> DiskRoom:
+    """The data directory's room and the local stores' (DESIGN §28); the reserve only where
+    the job store is the SQLite file there."""
+    local = [Path(s.root) for s in (files.results, files.assets) if s.local]
+    mb = 1 << 20
+    return DiskRoom(
+        settings.data_dir,
+        reserve_bytes=0 if settings.broker else settings.disk_reserve_mb * mb,
+        min_free_bytes=settings.disk_min_free_mb * mb,
+        also=local,
+    )
 
 
 def build_services(settings: Settings) -> Services:
@@ -59,7 +73,8 @@ def build_services(settings: Settings) -> Services:
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     metrics = Metrics()
     files = Stores.of(settings)
-    store = job_store(settings)
+    room = disk_room(settings, files)
+    store = job_store(settings, room)
     pool: JobQueue
     if isinstance(store, JobStore):
         pool = EmbeddedPool(settings, store, metrics, files.results)
@@ -82,7 +97,7 @@ def build_services(settings: Settings) -> Services:
     metrics.watch(live)
     # one rate budget per key however many API processes run: Redis when there is a broker
     rate = RateLimit(settings.rate_per_s, settings.rate_burst, settings.broker or "memory://")
-    return Services(settings, store, files.assets, pool, metrics, files.results, rate)
+    return Services(settings, store, files.assets, pool, metrics, files.results, rate, room=room)
 
 
 PLAYGROUND = Path(__file__).with_name("api") / "playground"

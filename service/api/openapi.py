@@ -223,11 +223,13 @@ def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
         502: "the job's worker crashed on every attempt",
         503: "no worker is ready, or the service is draining",
         504: "the job did not finish in time; it goes on (see `job_id`)",
+        507: "the disk is full (type …insufficient-storage): delete jobs or assets, or retry"
+        " after `Retry-After` seconds",
     }
     out: dict[int | str, dict[str, Any]] = {}
     for c in codes:
         entry: dict[str, Any] = {"description": text[c]}
-        if c in (429, 503):
+        if c in (429, 503, 507):
             entry["headers"] = {
                 "Retry-After": {"schema": {"type": "integer"}, "description": "seconds"}
             }

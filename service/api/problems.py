@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import re
+import sqlite3
 from http import HTTPStatus
 from typing import Any
 
@@ -16,6 +17,8 @@ from schemas import SceneError
 from schemas.errors import pointer
 from schemas.jobs import Problem, ProblemDetail
 from service.core.errors import ProblemError, invalid
+from service.files.space import out_of_space
+from service.jobs.quotas import FULL_RETRY_S, INSUFFICIENT_STORAGE
 
 log = logging.getLogger("texgen.http")
 PROBLEM = "application/problem+json"
@@ -73,6 +76,18 @@ def allowed_methods(app: FastAPI, request: Request) -> list[str]:
         if re.fullmatch(pattern, request.url.path):
             methods.update(m.upper() for m in ops)
     return sorted(methods)
+
+
+def _full(request: Request, exc: Exception) -> JSONResponse:
+    """A write that found the disk full (DESIGN §28): 507, retry later (or free space)."""
+    log.warning("disk full: %s", exc)
+    return problem_response(
+        507,
+        "the disk is full; delete jobs or assets, or retry later",
+        request,
+        headers={"Retry-After": str(FULL_RETRY_S)},
+        type=INSUFFICIENT_STORAGE,
+    )
 
 
 def install(app: FastAPI) -> None:
@@ -145,6 +160,8 @@ def _install_stores(app: FastAPI) -> None:
     async def _store_away(request: Request, exc: Exception) -> JSONResponse:
         if isinstance(exc, FileNotFoundError):  # a file gone between a check and a read
             return problem_response(404, "no such file", request)
+        if out_of_space(exc):
+            return _full(request, exc)
         log.warning("result or asset store failed: %s", exc)  # the detail: in the log only
         return problem_response(
             503, "the result or asset store failed; retry", request, headers={"Retry-After": "5"}
@@ -152,6 +169,16 @@ def _install_stores(app: FastAPI) -> None:
 
     # a store (a bucket, DESIGN §20) that is away or refuses: the client may retry, a 503
     app.add_exception_handler(OSError, _store_away)
+
+    async def _sqlite(request: Request, exc: Exception) -> JSONResponse:
+        if out_of_space(exc):  # the job store could not commit: its reserve is spent now
+            return _full(request, exc)
+        log.error("job store failed: %s", exc)
+        return problem_response(
+            503, "the job store failed; retry", request, headers={"Retry-After": "2"}
+        )
+
+    app.add_exception_handler(sqlite3.OperationalError, _sqlite)
     try:
         from botocore.exceptions import BotoCoreError, ClientError
 

@@ -105,6 +105,18 @@ class Settings(BaseSettings):
     )
     rate_per_s: float = Field(20.0, gt=0, description="requests per second per key")
     rate_burst: int = Field(40, ge=1, description="requests a key may make at once")
+    disk_reserve_mb: int = Field(
+        16,
+        ge=0,
+        description="space held on the data directory's file system for the job store's"
+        " commits when the disk is full (deletes free space; DESIGN §28); 0: none",
+    )
+    disk_min_free_mb: int = Field(
+        64,
+        ge=0,
+        description="below this much free space, submits and uploads answer 507 and no job"
+        " starts; GET and DELETE go on",
+    )
     quota_running_jobs: int | None = Field(None, ge=0, description="per tenant; unset: none")
     quota_queued_jobs: int | None = Field(None, ge=0, description="per tenant; unset: none")
     quota_work_pixels_24h: int | None = Field(

@@ -15,6 +15,7 @@ from schemas.jobs import JobStatus
 from service.files import location
 from service.files.assets import AssetStore
 from service.files.results import ResultStore
+from service.files.space import full_message, out_of_space
 
 log = logging.getLogger("texgen.attempt")
 
@@ -41,6 +42,32 @@ def _lookup(assets: AssetStore, asset_id: str) -> Any:
         raise StoreError(location.describe(exc)) from exc
 
 
+def _storage(job_id: str, tmp: Path, exc: BaseException) -> Outcome:
+    """A full disk under an attempt (DESIGN §28): retried like a store that failed (the pool
+    starts no job until there is room again), ``failed`` with kind ``storage`` once the
+    attempts are spent."""
+    log.warning("disk full under an attempt: %s", exc, extra={"job_id": job_id})
+    where = tmp.parent if tmp.parent.exists() else tmp
+    return Outcome(JobStatus.queued, error={"kind": "storage", "message": full_message(where, exc)})
+
+
+def _store_failed(job_id: str, tmp: Path, exc: StoreError, slack: int) -> Outcome:
+    if out_of_space(exc, tmp, slack):  # a local result store on a full disk
+        return _storage(job_id, tmp, exc.__cause__ or exc)
+    log.warning("store failed under an attempt: %s", exc, extra={"job_id": job_id})
+    return Outcome(JobStatus.queued, error={"kind": "store", "message": str(exc)})
+
+
+def _published(
+    report: dict[str, Any], attempt: str, manifest: dict[str, dict[str, Any]]
+) -> dict[str, Any]:
+    report["attempt"] = attempt  # downloads read this attempt's prefix (DESIGN §20)
+    report["files"] = {name: m["sha256"] for name, m in manifest.items()}
+    # what the job stores: the stored-bytes quota counts it (DESIGN §18)
+    report["bytes"] = sum(int(m["size"]) for m in manifest.values())
+    return report
+
+
 def run_attempt(
     job_id: str,
     scene_json: str,
@@ -54,10 +81,12 @@ def run_attempt(
     cancelled: Callable[[], bool],
     encode_threads: int,
     reraise: tuple[type[BaseException], ...] = (),
+    disk_slack: int = 0,
 ) -> Outcome:
     """Render ``scene_json`` (validated against ``limits``) into ``tmp`` and publish
     it. Bad input and render errors become a ``failed`` outcome (the worker lives on);
-    exceptions in ``reraise`` (Celery's soft time limit) propagate. ``tmp`` is gone after."""
+    exceptions in ``reraise`` (Celery's soft time limit) propagate; a full disk (within
+    ``disk_slack`` bytes) is a retry of kind ``storage``. ``tmp`` is gone after."""
     from renderer.render import RenderCancelledError, render_scene
     from schemas import SceneError, parse_scene_json
 
@@ -78,16 +107,11 @@ def run_attempt(
             attempt, manifest = results.publish(tmp, job_id)
         except Exception as exc:
             raise StoreError(location.describe(exc)) from exc
-        report["attempt"] = attempt  # downloads read this attempt's prefix (DESIGN §20)
-        report["files"] = {name: m["sha256"] for name, m in manifest.items()}
-        # what the job stores: the stored-bytes quota counts it (DESIGN §18)
-        report["bytes"] = sum(int(m["size"]) for m in manifest.values())
-        return Outcome(JobStatus.succeeded, report=report)
+        return Outcome(JobStatus.succeeded, report=_published(report, attempt, manifest))
     except reraise:
         raise
     except StoreError as exc:
-        log.warning("store failed under an attempt: %s", exc, extra={"job_id": job_id})
-        return Outcome(JobStatus.queued, error={"kind": "store", "message": str(exc)})
+        return _store_failed(job_id, tmp, exc, disk_slack)
     except RenderCancelledError:
         return Outcome(JobStatus.cancelled)
     except SceneError as exc:
@@ -95,6 +119,8 @@ def run_attempt(
         error = {"kind": "invalid", "message": str(exc), "errors": errors}
         return Outcome(JobStatus.failed, error=error)
     except Exception as exc:  # an error while rendering: reported, the worker lives on
+        if out_of_space(exc, tmp, disk_slack):  # the scratch disk filled: not the scene's
+            return _storage(job_id, tmp, exc)
         log.exception("render failed", extra={"job_id": job_id})
         return Outcome(
             JobStatus.failed, error={"kind": "render", "message": f"{type(exc).__name__}: {exc}"}

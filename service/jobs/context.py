@@ -13,6 +13,7 @@ from service.core.ratelimit import RateLimit
 from service.core.settings import Settings
 from service.files.assets import AssetStore
 from service.files.results import ResultStore
+from service.files.space import DiskRoom
 
 
 @dataclass
@@ -26,3 +27,4 @@ class Services:
     rate: RateLimit
     started: float = field(default_factory=time.monotonic)
     closing: bool = False
+    room: DiskRoom | None = None  # the data directory's free space (DESIGN §28)

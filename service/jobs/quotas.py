@@ -20,10 +20,13 @@ from schemas import Scene
 from schemas.tenants import QUOTAS, QuotaLimits, QuotaUsage
 from service.backend.rows import TenantUsage
 from service.core.errors import ProblemError
+from service.files.space import full_message
 from service.jobs.context import Services
 
 QUOTA_EXCEEDED = "urn:texgen:problem:quota-exceeded"
+INSUFFICIENT_STORAGE = "urn:texgen:problem:insufficient-storage"
 DAY_S = 86400.0
+FULL_RETRY_S = 10
 
 
 @contextmanager
@@ -76,8 +79,24 @@ def exceeded(quota: str, detail: str, retry_after_s: float | None = None) -> Pro
     return ProblemError(429, detail, type=QUOTA_EXCEEDED, quota=quota, headers=headers)
 
 
+def check_space(services: Services) -> None:
+    """507 with ``Retry-After`` while the disk the service writes to is under its floor
+    (``disk_min_free_mb``, DESIGN §28): no new work until there is room; GET and DELETE (how
+    a client frees space) go on."""
+    where = None if services.room is None else services.room.short()
+    if where is not None:
+        raise ProblemError(
+            507,
+            full_message(where) + ": delete jobs or assets, or retry later",
+            type=INSUFFICIENT_STORAGE,
+            headers={"Retry-After": str(FULL_RETRY_S)},
+        )
+
+
 def check_submit(services: Services, tenant: str, pixels: int) -> None:
-    """Whether ``tenant`` may queue a job of ``pixels`` work now; else a 429 problem."""
+    """Whether ``tenant`` may queue a job of ``pixels`` work now; else a 429 problem (507:
+    the disk is full)."""
+    check_space(services)
     now = time.time()
     cap = limits_for(services, tenant)
     jobs = services.store.tenant_usage(tenant)
@@ -119,6 +138,7 @@ def _check_work(services: Services, tenant: str, pixels: int, cap: int, now: flo
 
 
 def check_upload(services: Services, tenant: str, size: int) -> None:
+    check_space(services)
     cap = limits_for(services, tenant).stored_bytes
     if cap is None:
         return

@@ -53,7 +53,7 @@ MeshFormat = Literal["obj", "glb", "gltf", "ply", "stl", "off"]
     responses={
         200: {"model": Asset, "description": "already stored"},
         201: {"headers": {"Location": {"schema": {"type": "string"}}}},
-        **problems(413, 415, 422),
+        **problems(413, 415, 422, 429, 507),
     },
 )
 async def upload(

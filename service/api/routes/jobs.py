@@ -67,7 +67,7 @@ LOCATION = {"Location": {"schema": {"type": "string"}, "description": "the job's
             "links": JOB_LINKS,
         },
         202: {"description": "queued", "headers": LOCATION, "links": JOB_LINKS},
-        **problems(413, 415, 422, 429, 503),
+        **problems(413, 415, 422, 429, 503, 507),
     },
 )
 async def create_job(

@@ -103,7 +103,7 @@ def accept_header(offers: tuple[str, ...]) -> Any:
                 "Retry-After": {"schema": {"type": "integer"}, "description": "seconds"},
             },
         },
-        **problems(406, 409, 413, 415, 422, 429, 502, 503),
+        **problems(406, 409, 413, 415, 422, 429, 502, 503, 507),
     },
 )
 async def render(

@@ -57,7 +57,7 @@ def body_schema() -> dict[str, Any]:
     openapi_extra=body_schema(),
     responses={
         201: {"headers": {"Location": {"schema": {"type": "string"}}}, "links": LINKS},
-        **problems(413, 415, 422, 429, 503),
+        **problems(413, 415, 422, 429, 503, 507),
     },
 )
 async def create_sweep(

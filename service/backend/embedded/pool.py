@@ -265,9 +265,10 @@ class EmbeddedPool:
         status = JobStatus(msg.status)
         if status == JobStatus.queued:  # the store failed under the attempt (DESIGN §20)
             reason = (msg.error or {}).get("message", "the store failed")
+            kind = (msg.error or {}).get("kind", "store")  # store, or storage: a full disk
             attempts = (self.store.get(job.id) or job).attempts
             if retry_or_fail(
-                self.store, job.id, attempts, self.settings.max_attempts, kind="store",
+                self.store, job.id, attempts, self.settings.max_attempts, kind=kind,
                 reason=reason,
             ):  # fmt: skip
                 self.metrics.job_finished("failed")
@@ -332,6 +333,9 @@ class EmbeddedPool:
             slot.proc.kill()
 
     def _dispatch(self) -> None:
+        room = self.store.room
+        if room is not None and room.short() is not None:  # a full disk: jobs wait (§28)
+            return
         for slot in self.slots:
             if slot.state != "idle" or slot.conn is None:
                 continue

@@ -31,13 +31,17 @@ from service.backend.rows import (
     job_page,
     parse_job_cursor,
 )
+from service.files.space import DiskRoom
 from service.jobs.presenters import job_path
 from service.webhooks import deliveries
 
 
 class JobStore(Transactions, TenantTables, WebhookTables):
-    def __init__(self, path: Path, notifier: Notifier | None = None) -> None:
+    def __init__(
+        self, path: Path, notifier: Notifier | None = None, room: DiskRoom | None = None
+    ) -> None:
         self.notifier = notifier or Notifier()
+        self.room = room  # the reserve that keeps it writable on a full disk (DESIGN §28)
         path.parent.mkdir(parents=True, exist_ok=True)
         self.db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
         self.db.row_factory = sqlite3.Row

@@ -9,11 +9,14 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from service.files.space import DiskRoom, out_of_space
+
 
 class Transactions:
     db: sqlite3.Connection
     lock: threading.RLock
     notifier: Any
+    room: DiskRoom | None
     depth: int  # open transactions: 0, 1 (tx), more (savepoints in it)
     pending: list[str]  # the jobs a transaction touched: their waiters are woken after it
 
@@ -26,17 +29,22 @@ class Transactions:
             if self.depth:
                 yield from self._nested()
                 return
-            self.pending: list[str] = []
+            self.pending = []
+            if self.room is not None:
+                self.room.before_write()
             self.db.execute("BEGIN IMMEDIATE")
             self.depth = 1
             try:
                 yield self.db
-            except BaseException:
-                self.db.execute("ROLLBACK")
+                self.db.execute("COMMIT")
+            except BaseException as exc:
+                if self.db.in_transaction:  # SQLITE_FULL has rolled it back already
+                    self.db.execute("ROLLBACK")
+                if self.room is not None and out_of_space(exc):
+                    self.room.release()  # the next try has the reserve's room
                 raise
             finally:
                 self.depth = 0
-            self.db.execute("COMMIT")
             touched, self.pending = set(self.pending), []
         for job_id in touched:
             self.notifier.notify(job_id)

@@ -65,6 +65,7 @@ def run_job(
         progress=progress,
         cancelled=cancel.is_set,
         encode_threads=settings.encoders_per_worker(),
+        disk_slack=settings.disk_reserve_mb << 20,
     )
     conn.send(Finished(job.id, outcome.status.value, outcome.report, outcome.error))
 
