@@ -105,6 +105,12 @@ class Settings(BaseSettings):
     )
     rate_per_s: float = Field(20.0, gt=0, description="requests per second per key")
     rate_burst: int = Field(40, ge=1, description="requests a key may make at once")
+    worker_memory_mb: int | None = Field(
+        None,
+        ge=1,
+        description="a GL worker's resident memory at most (VmRSS, not address space): a job"
+        " that passes it fails with kind memory, not retried, the worker replaced; unset: none",
+    )
     disk_reserve_mb: int = Field(
         16,
         ge=0,

@@ -36,6 +36,7 @@ from service.backend.embedded.store import JobStore
 from service.backend.protocols import retry_or_fail
 from service.backend.rows import JobRow
 from service.core import logs
+from service.core.memory import over_cap, over_message
 from service.core.metrics import Metrics
 from service.core.settings import Settings
 from service.files.results import ResultStore
@@ -312,6 +313,10 @@ class EmbeddedPool:
         if current.cancel_requested:
             self.store.finish(job.id, JobStatus.cancelled)
             return
+        if slot.kill_reason and "memory cap" in slot.kill_reason:  # not retried (DESIGN §28)
+            self.store.finish(job.id, JobStatus.failed, error={"kind": "memory", "message": reason})
+            self.metrics.job_finished("failed")
+            return
         kind = "timeout" if slot.kill_reason and "time limit" in slot.kill_reason else "crashed"
         max_attempts = self.settings.max_attempts
         if retry_or_fail(
@@ -322,7 +327,12 @@ class EmbeddedPool:
     def _enforce(self, slot: Slot, now: float) -> None:
         if slot.proc is None:
             return
-        if slot.job is not None and now - slot.job_started > self.settings.time_limit_s:
+        cap = self.settings.worker_memory_mb
+        rss = over_cap(slot.proc.pid, cap) if slot.job is not None and slot.proc.pid else None
+        if rss is not None and cap is not None:
+            slot.kill_reason = over_message(cap, rss)
+            slot.proc.kill()
+        elif slot.job is not None and now - slot.job_started > self.settings.time_limit_s:
             slot.kill_reason = f"over the time limit of {self.settings.time_limit_s:g} s"
             slot.proc.kill()
         elif slot.cancel_at is not None and now - slot.cancel_at > self.settings.cancel_grace_s:
