@@ -138,6 +138,30 @@ class Asset(BaseModel):
 WorkerState = Literal["starting", "idle", "busy", "dead", "stopped"]
 
 
+class WorkerGL(BaseModel):
+    """What a worker's GL context can make, as it reported at start."""
+
+    max_texture_size: int = Field(description="GL_MAX_TEXTURE_SIZE")
+    max_renderbuffer_size: int = Field(description="GL_MAX_RENDERBUFFER_SIZE")
+    max_samples: int = Field(description="GL_MAX_SAMPLES")
+
+
+class GLLimits(WorkerGL):
+    """What a scene must fit at submit (DESIGN §28): the smallest of the workers' reports
+    (``source`` workers) or, before any, the settings' ``gl_max_*`` (``source`` settings; by
+    default llvmpipe's); and the memory a framebuffer may take in a worker."""
+
+    memory_budget_mb: int = Field(
+        description="a scene's estimated worker memory at most: worker_memory_mb, else"
+        " gl_memory_budget_mb (the rule: service/jobs/fit.py)"
+    )
+    max_attachment_mb: int = Field(
+        description="one framebuffer attachment at most (llvmpipe: 2 GiB; no GL query tells"
+        " it: the setting gl_max_attachment_mb)"
+    )
+    source: Literal["workers", "settings"]
+
+
 class Worker(BaseModel):
     index: int
     pid: int | None
@@ -146,12 +170,14 @@ class Worker(BaseModel):
     job: str | None
     restarts: int
     error: str | None = Field(None, description="why the worker last failed to start")
+    gl_limits: WorkerGL | None = Field(None, description="its GL's limits, once it is ready")
 
 
 class Ready(BaseModel):
     ready: bool
     draining: bool
     workers: list[Worker]
+    gl_limits: GLLimits | None = Field(None, description="what a submitted scene must fit")
 
 
 class TexcoordsLayer(BaseModel):

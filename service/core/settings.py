@@ -105,6 +105,30 @@ class Settings(BaseSettings):
     )
     rate_per_s: float = Field(20.0, gt=0, description="requests per second per key")
     rate_burst: int = Field(40, ge=1, description="requests a key may make at once")
+    gl_max_texture_size: int = Field(
+        16384,
+        ge=1,
+        description="the workers' GL_MAX_TEXTURE_SIZE until they report theirs"
+        " (Celery workers do not: llvmpipe's by default)",
+    )
+    gl_max_renderbuffer_size: int = Field(
+        16384, ge=1, description="the workers' GL_MAX_RENDERBUFFER_SIZE until they report"
+    )
+    gl_max_samples: int = Field(
+        4, ge=0, description="the workers' GL_MAX_SAMPLES until they report"
+    )
+    gl_max_attachment_mb: int = Field(
+        2048,
+        ge=1,
+        description="one framebuffer attachment's size at most (llvmpipe's: 2 GiB; no GL"
+        " query says so)",
+    )
+    gl_memory_budget_mb: int = Field(
+        8192,
+        ge=1,
+        description="a scene's estimated worker memory at most where worker_memory_mb is unset"
+        " (refused at submit with a 422; the rule: service/jobs/fit.py)",
+    )
     worker_memory_mb: int | None = Field(
         None,
         ge=1,

@@ -7,6 +7,7 @@ from __future__ import annotations
 from schemas import FieldError, Scene, SceneError, parse_scene_json
 from schemas.jobs import ProblemDetail
 from service.core.errors import ProblemError, invalid
+from service.jobs import fit
 from service.jobs.context import Services
 
 
@@ -30,6 +31,7 @@ def check_scene(
     from renderer.inputs import check_inputs
 
     where = f"in the cell {cell}: " if cell else ""
+    fit.check_fit(scene, services, prefix=prefix, where=where)
     if scene.knobs().software_anisotropy == "driver" and not services.settings.driver_anisotropy:
         raise ProblemError(
             422,

@@ -8,6 +8,7 @@ from prometheus_client import CONTENT_TYPE_LATEST
 
 from schemas.jobs import Ready
 from service.api.deps import Svc
+from service.jobs import fit
 
 router = APIRouter(tags=["health"])
 
@@ -31,7 +32,12 @@ def readyz(services: Svc) -> JSONResponse:
     workers = services.pool.workers()
     if services.settings.auth_mode == "keys":  # no key is asked here: no tenant's job ids
         workers = [w.model_copy(update={"job": None}) for w in workers]
-    body = Ready(ready=ready, draining=services.pool.draining, workers=workers)
+    body = Ready(
+        ready=ready,
+        draining=services.pool.draining,
+        workers=workers,
+        gl_limits=fit.limits(services),
+    )
     return JSONResponse(body.model_dump(), status_code=200 if ready else 503)
 
 

@@ -4,7 +4,7 @@ spawn, and a ``WorkerStart`` with what only the parent knows."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -37,6 +37,7 @@ class Stop:
 class Ready:
     pid: int
     gl_renderer: str
+    gl_limits: dict[str, int] = field(default_factory=dict)  # GL_MAX_* (DESIGN §28)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from multiprocessing.process import BaseProcess
 from multiprocessing.synchronize import Event as MPEvent
 from typing import Any
 
-from schemas.jobs import JobStatus, Worker, WorkerState
+from schemas.jobs import JobStatus, Worker, WorkerGL, WorkerState
 from service.backend.embedded import worker
 from service.backend.embedded.messages import (
     Broken,
@@ -56,6 +56,7 @@ class Slot:
     state: WorkerState = "stopped"
     pid: int | None = None
     gl_renderer: str | None = None
+    gl: dict[str, int] | None = None  # its GL's limits, as it reported them
     job: JobRow | None = None
     job_started: float = 0.0
     spawned_at: float = 0.0
@@ -194,12 +195,19 @@ class EmbeddedPool:
                     job=s.job.id if s.job else None,
                     restarts=s.restarts,
                     error=s.last_error,
+                    gl_limits=WorkerGL(**s.gl) if s.gl else None,
                 )
                 for s in self.slots
             ]
 
     def depth(self) -> int:
         return self.store.queued()
+
+    def gl_limits(self) -> dict[str, int] | None:
+        """The smallest of each GL limit over the workers that reported (None: none yet)."""
+        with self.lock:
+            got = [s.gl for s in self.slots if s.gl]
+        return {k: min(g[k] for g in got) for k in got[0]} if got else None
 
     # ------------------------------------------------------------------ supervisor
 
@@ -251,6 +259,7 @@ class EmbeddedPool:
     def _message(self, slot: Slot, msg: FromWorker) -> None:
         if isinstance(msg, Ready):
             slot.state, slot.pid, slot.gl_renderer = "idle", msg.pid, msg.gl_renderer
+            slot.gl = msg.gl_limits or None
             slot.failures, slot.last_error = 0, None
             return
         if isinstance(msg, Broken):

@@ -16,6 +16,7 @@ import threading
 import time
 from multiprocessing.connection import Connection
 from multiprocessing.synchronize import Event as MPEvent
+from typing import Any
 
 from service.backend.embedded.messages import Broken, Finished, Progress, Ready, RunJob, WorkerStart
 from service.core.settings import Settings
@@ -40,6 +41,15 @@ def die_with_parent(parent_pid: int) -> None:
             time.sleep(0.5)
 
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def gl_limits(info: dict[str, Any]) -> dict[str, int]:
+    """What this GL can make (DESIGN §28): the API checks submitted scenes against it."""
+    return {
+        "max_texture_size": int(info["GL_MAX_TEXTURE_SIZE"]),
+        "max_renderbuffer_size": int(info["GL_MAX_RENDERBUFFER_SIZE"]),
+        "max_samples": int(info["GL_MAX_SAMPLES"]),
+    }
 
 
 def run_job(
@@ -99,7 +109,7 @@ def main(
         conn.send(Broken(wrong))
         return
 
-    conn.send(Ready(os.getpid(), renderer_string(ctx)))
+    conn.send(Ready(os.getpid(), renderer_string(ctx), gl_limits(ctx.info)))
     logs.log(log, logging.INFO, "worker ready", worker=index, pid=os.getpid())
     try:
         while True:
