@@ -224,3 +224,67 @@ def test_no_worker_ready_is_503(tmp_path: Path) -> None:
             assert r.headers["content-type"] == "application/problem+json"
     finally:
         srv.stop()
+
+
+def test_api_killed_10_times_under_submit_load_loses_no_job(tmp_path: Path) -> None:
+    """DESIGN §28: SIGKILL the API 10 times while clients submit; after each restart the
+    SQLite file passes ``integrity_check``, and every job that got a 202 is there exactly once
+    and reaches a final state."""
+    import functools
+    import sqlite3
+    import threading
+
+    srv = Server(tmp_path, workers=1, result_cache=0).start()
+    accepted: list[str] = []  # the ids of every 202
+    stop, go = threading.Event(), threading.Event()
+    cheap = {"width": 32, "height": 32, "formats": ["png"], "texcoords": "none"}
+
+    def load() -> None:
+        while not stop.is_set():
+            go.wait(1)
+            try:
+                with httpx.Client(base_url=srv.url, timeout=5) as c:
+                    r = c.post("/v1/jobs", json=scene(output=cheap))
+                if r.status_code == 202:
+                    accepted.append(r.json()["id"])
+            except httpx.TransportError:  # the API is down: the client would retry
+                time.sleep(0.05)
+
+    def grew(before: int) -> bool:
+        return len(accepted) > before
+
+    submitters = [threading.Thread(target=load, daemon=True) for _ in range(3)]
+    for t in submitters:
+        t.start()
+    try:
+        for _ in range(10):
+            go.set()
+            wait_for(functools.partial(grew, len(accepted) + 2), timeout=30)
+            srv.kill()  # with submits in flight
+            go.clear()
+            db = sqlite3.connect(tmp_path / "jobs.sqlite")
+            assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+            db.close()
+            srv.start(wait_ready=False)
+        stop.set()
+        for t in submitters:
+            t.join(10)
+        with srv.client() as c:
+            jobs = [wait_terminal(c, i, timeout=120) for i in accepted]
+            assert {j["status"] for j in jobs} == {"succeeded"}
+            listed: list[str] = []
+            cursor = None
+            while True:
+                page = c.get(
+                    "/v1/jobs", params={"limit": 100, **({"cursor": cursor} if cursor else {})}
+                )
+                listed += [j["id"] for j in page.json()["items"]]
+                cursor = page.json().get("next_cursor")
+                if not cursor:
+                    break
+        assert len(accepted) == len(set(accepted)) >= 10
+        assert sorted(set(listed) & set(accepted)) == sorted(accepted)
+        assert len(listed) == len(set(listed))  # each job once
+    finally:
+        stop.set()
+        srv.stop()
