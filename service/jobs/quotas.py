@@ -40,6 +40,15 @@ def admitting(store: Any) -> Iterator[None]:
         yield
 
 
+def clock(services: Services) -> float:
+    """Now, by the job store's clock (DESIGN §28: one clock for rolling windows): SQLite's in
+    the embedded back-end — the host's realtime clock, read by the one process that owns the
+    file, so the same for the API, its pool and ``texgen keys`` on that host — and ``TIME`` in
+    Redis where the store offers it; this process's clock for a store without one."""
+    store_now = getattr(services.store, "now", None)
+    return float(store_now()) if store_now is not None else time.time()
+
+
 def work_pixels(scene: Scene) -> int:
     """§9's measure of a job's work: frames × output pixels × supersample²."""
     ss = scene.knobs().supersample
@@ -63,7 +72,7 @@ def stored_bytes(services: Services, tenant: str, jobs: TenantUsage) -> int:
 
 
 def usage(services: Services, tenant: str, now: float | None = None) -> QuotaUsage:
-    now = time.time() if now is None else now
+    now = clock(services) if now is None else now
     jobs = services.store.tenant_usage(tenant)
     work = sum(p for _, p in services.store.work_since(tenant, now - DAY_S))
     return QuotaUsage(
@@ -97,7 +106,7 @@ def check_submit(services: Services, tenant: str, pixels: int) -> None:
     """Whether ``tenant`` may queue a job of ``pixels`` work now; else a 429 problem (507:
     the disk is full)."""
     check_space(services)
-    now = time.time()
+    now = clock(services)
     cap = limits_for(services, tenant)
     jobs = services.store.tenant_usage(tenant)
     if cap.queued_jobs is not None and jobs.queued >= cap.queued_jobs:

@@ -7,7 +7,6 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-import time
 from functools import cache
 from importlib import metadata
 from typing import Any
@@ -152,5 +151,5 @@ def _admit(
             f"the queue holds {services.settings.queue_capacity} jobs, its capacity",
             headers={"Retry-After": retry_after(services)},
         )
-    services.store.add_work(tenant, pixels, time.time())
+    services.store.add_work(tenant, pixels, quotas.clock(services))
     return row, created

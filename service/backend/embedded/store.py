@@ -58,6 +58,12 @@ class JobStore(Transactions, TenantTables, WebhookTables):
         self.lock = threading.RLock()
         self.depth = 0
 
+    def now(self) -> float:
+        """Unix seconds by SQLite's clock: the rolling windows' (DESIGN §28)."""
+        with self.lock:
+            row = self.db.execute("SELECT (julianday('now') - 2440587.5) * 86400.0").fetchone()
+        return float(row[0])
+
     def close(self) -> None:
         with self.lock:
             self.db.close()
