@@ -47,16 +47,22 @@ def over_message(cap_mb: int, rss: int) -> str:
     )
 
 
-def watch_self(cap_mb: int | None, on_over: Callable[[int], None], every_s: float = 0.1) -> None:
-    """In a worker process that has no supervisor watching it (a Celery child): a daemon
-    thread that calls ``on_over(rss)`` once when this process passes ``cap_mb`` — which
-    records the job's failure and ends the process."""
+def watch_self(
+    cap_mb: int | None,
+    on_over: Callable[[int], None],
+    every_s: float = 0.1,
+    stop: threading.Event | None = None,
+) -> None:
+    """In a worker process that has no supervisor watching it (a Celery child, for the
+    length of a job: until ``stop`` is set): a daemon thread that calls ``on_over(rss)`` once
+    when this process passes ``cap_mb`` — which records the job's failure and ends the
+    process."""
     if not cap_mb:
         return
     pid = os.getpid()
 
     def watch() -> None:
-        while True:
+        while stop is None or not stop.is_set():
             rss = over_cap(pid, cap_mb)
             if rss is not None:
                 on_over(rss)

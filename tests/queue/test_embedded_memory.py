@@ -1,5 +1,5 @@
-"""Worker memory (DESIGN §28), embedded back-end: ``TEXGEN_WORKER_MEMORY_MB`` caps a GL
-worker's resident memory, not its address space — an idle llvmpipe worker maps more than
+"""Worker memory (DESIGN §28), embedded back-end and Celery: ``TEXGEN_WORKER_MEMORY_MB``
+caps a GL worker's resident memory, not its address space — an idle llvmpipe worker maps more than
 the cap and renders under it; a job whose worker passes it (the ``balloon`` fault makes
 768 MB resident after the first frame) fails after one attempt with kind ``memory``, and the
 worker is replaced."""
@@ -55,3 +55,26 @@ def test_a_worker_over_its_resident_cap_fails_its_job_once_and_is_replaced(
             assert wait_terminal(c, after)["status"] == "succeeded"
     finally:
         srv.stop()
+
+
+def test_a_celery_child_over_its_cap_fails_its_job_once(tmp_path: Path) -> None:
+    """The same cap on the Celery back-end: the child watches itself (``watch_self``), fails
+    its job with kind ``memory`` and ends; the worker's pool starts another child."""
+    from tests.queue.conftest import need_redis
+    from tests.queue.deploy import CeleryDeployment
+
+    need_redis()
+    d = CeleryDeployment(tmp_path, concurrency=1, worker_memory_mb=CAP_MB).start()
+    try:
+        with d.client() as c:
+            wait_for(lambda: c.get("/readyz").status_code == 200, timeout=60)
+            hog = submit(c, scene(frames={"count": 4, "fps": 4}), {"X-Texgen-Fault": "balloon"})
+            job = wait_terminal(c, hog, timeout=90)
+            assert job["status"] == "failed", job
+            assert job["attempts"] == 1
+            assert job["error"]["kind"] == "memory"
+            assert f"memory cap of {CAP_MB} MB" in job["error"]["message"]
+            after = submit(c, scene())
+            assert wait_terminal(c, after, timeout=90)["status"] == "succeeded"
+    finally:
+        d.stop()

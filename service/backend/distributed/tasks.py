@@ -35,7 +35,7 @@ from schemas.jobs import JobStatus
 from service.backend.distributed.store import RedisJobStore
 from service.backend.protocols import retry_or_fail
 from service.backend.rows import JobRow
-from service.core import logs
+from service.core import logs, memory
 from service.core.settings import Settings
 from service.files.assets import AssetStore
 from service.files.results import ResultStore
@@ -206,6 +206,8 @@ def _run_claimed(task: Any, store: RedisJobStore, settings: Settings, claimed: J
     stop = threading.Event()
     beat = threading.Thread(target=_heartbeat, args=(store, job_id, stop), daemon=True)
     beat.start()
+    cap = settings.worker_memory_mb  # DESIGN §28: this child is its own memory supervisor
+    memory.watch_self(cap, lambda rss: _over_memory(store, job_id, cap or 0, rss), stop=stop)
     try:
         return _attempt(task, store, settings, claimed)
     finally:
@@ -213,6 +215,14 @@ def _run_claimed(task: Any, store: RedisJobStore, settings: Settings, claimed: J
         logs.job_id.reset(token)
         if store.queued():  # a job held back by its tenant's running quota may go now
             send_ticket(task.app)
+
+
+def _over_memory(store: RedisJobStore, job_id: str, cap: int, rss: int) -> None:
+    """The child passed ``TEXGEN_WORKER_MEMORY_MB``: its job fails (kind ``memory``, not
+    retried) and the child ends; Celery's pool starts another."""
+    error = {"kind": "memory", "message": memory.over_message(cap, rss)}
+    store.finish(job_id, JobStatus.failed, error=error)
+    os._exit(1)
 
 
 def _attempt(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRow) -> str:
