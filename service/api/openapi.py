@@ -17,7 +17,7 @@ from schemas import scene_json_schema
 from schemas.jobs import Problem, Texcoords
 from schemas.sweeps import SweepRequest
 from schemas.tenants import KeyCreate, QuotaLimits
-from schemas.webhooks import WebhookCreate, WebhookPatch
+from schemas.webhooks import HTTPS_PATTERN, URL_PATTERN, WebhookCreate, WebhookPatch
 from service.core.settings import Settings
 
 PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
@@ -94,12 +94,23 @@ def document(app: FastAPI, settings: Settings) -> dict[str, Any]:
         comps[name] = schema
     for name in ("HTTPValidationError", "ValidationError"):
         comps.pop(name, None)
+    if not settings.webhook_allow_http:
+        _https_only(comps)
     for ops in doc["paths"].values():
         for op in ops.values():
             _operation(op)
     _security(doc, settings.auth_mode)
     app.openapi_schema = doc
     return doc
+
+
+def _https_only(comps: dict[str, Any]) -> None:
+    """The webhook URL's pattern as this service applies it: https only (DESIGN §19)."""
+    for name in ("WebhookCreate", "WebhookPatch"):
+        url = comps[name]["properties"]["url"]
+        for s in (url, *url.get("anyOf", ())):
+            if s.get("pattern") == URL_PATTERN:
+                s["pattern"] = HTTPS_PATTERN
 
 
 def _operation(op: dict[str, Any]) -> None:
@@ -212,11 +223,13 @@ def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
         502: "the job's worker crashed on every attempt",
         503: "no worker is ready, or the service is draining",
         504: "the job did not finish in time; it goes on (see `job_id`)",
+        507: "the disk is full (type …insufficient-storage): delete jobs or assets, or retry"
+        " after `Retry-After` seconds",
     }
     out: dict[int | str, dict[str, Any]] = {}
     for c in codes:
         entry: dict[str, Any] = {"description": text[c]}
-        if c in (429, 503):
+        if c in (429, 503, 507):
             entry["headers"] = {
                 "Retry-After": {"schema": {"type": "integer"}, "description": "seconds"}
             }

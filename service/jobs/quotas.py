@@ -12,15 +12,41 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
+from typing import Any
 
 from schemas import Scene
 from schemas.tenants import QUOTAS, QuotaLimits, QuotaUsage
 from service.backend.rows import TenantUsage
 from service.core.errors import ProblemError
+from service.files.space import full_message
 from service.jobs.context import Services
 
 QUOTA_EXCEEDED = "urn:texgen:problem:quota-exceeded"
+INSUFFICIENT_STORAGE = "urn:texgen:problem:insufficient-storage"
 DAY_S = 86400.0
+FULL_RETRY_S = 10
+
+
+@contextmanager
+def admitting(store: Any) -> Iterator[None]:
+    """Where a quota's check and the write it allows must be one step (DESIGN §28: 50
+    concurrent submits against ``queued_jobs = 5`` accept exactly 5): the embedded store's
+    ``exclusive`` — one SQLite write transaction (``BEGIN IMMEDIATE``) around both. A store
+    without one checks inside its own atomic write (the Redis store's script)."""
+    hold = getattr(store, "exclusive", None)
+    with hold() if hold is not None else nullcontext():
+        yield
+
+
+def clock(services: Services) -> float:
+    """Now, by the job store's clock (DESIGN §28: one clock for rolling windows): SQLite's in
+    the embedded back-end — the host's realtime clock, read by the one process that owns the
+    file, so the same for the API, its pool and ``texgen keys`` on that host — and ``TIME`` in
+    Redis where the store offers it; this process's clock for a store without one."""
+    store_now = getattr(services.store, "now", None)
+    return float(store_now()) if store_now is not None else time.time()
 
 
 def work_pixels(scene: Scene) -> int:
@@ -46,7 +72,7 @@ def stored_bytes(services: Services, tenant: str, jobs: TenantUsage) -> int:
 
 
 def usage(services: Services, tenant: str, now: float | None = None) -> QuotaUsage:
-    now = time.time() if now is None else now
+    now = clock(services) if now is None else now
     jobs = services.store.tenant_usage(tenant)
     work = sum(p for _, p in services.store.work_since(tenant, now - DAY_S))
     return QuotaUsage(
@@ -62,9 +88,25 @@ def exceeded(quota: str, detail: str, retry_after_s: float | None = None) -> Pro
     return ProblemError(429, detail, type=QUOTA_EXCEEDED, quota=quota, headers=headers)
 
 
+def check_space(services: Services) -> None:
+    """507 with ``Retry-After`` while the disk the service writes to is under its floor
+    (``disk_min_free_mb``, DESIGN §28): no new work until there is room; GET and DELETE (how
+    a client frees space) go on."""
+    where = None if services.room is None else services.room.short()
+    if where is not None:
+        raise ProblemError(
+            507,
+            full_message(where) + ": delete jobs or assets, or retry later",
+            type=INSUFFICIENT_STORAGE,
+            headers={"Retry-After": str(FULL_RETRY_S)},
+        )
+
+
 def check_submit(services: Services, tenant: str, pixels: int) -> None:
-    """Whether ``tenant`` may queue a job of ``pixels`` work now; else a 429 problem."""
-    now = time.time()
+    """Whether ``tenant`` may queue a job of ``pixels`` work now; else a 429 problem (507:
+    the disk is full)."""
+    check_space(services)
+    now = clock(services)
     cap = limits_for(services, tenant)
     jobs = services.store.tenant_usage(tenant)
     if cap.queued_jobs is not None and jobs.queued >= cap.queued_jobs:
@@ -105,6 +147,7 @@ def _check_work(services: Services, tenant: str, pixels: int, cap: int, now: flo
 
 
 def check_upload(services: Services, tenant: str, size: int) -> None:
+    check_space(services)
     cap = limits_for(services, tenant).stored_bytes
     if cap is None:
         return

@@ -7,7 +7,6 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-import time
 from functools import cache
 from importlib import metadata
 from typing import Any
@@ -121,18 +120,39 @@ def submit(
     source = services.store.cache_source(key) if use_cache and scene.expect else None
     use_cache = use_cache and scene.expect is None
     pixels = 0 if source is not None else quotas.work_pixels(scene)
+    cached_from = None if source is None else source.id
+    with quotas.admitting(services.store):  # the checks and the insert: one step
+        row, created = _admit(
+            services, tenant, pixels, fields, use_cache=use_cache, cached_from=cached_from
+        )
+    if created and row.status != JobStatus.succeeded:
+        services.pool.enqueue(row.id)
+    elif created:
+        services.metrics.cache_hits.inc()
+    return row, created
+
+
+def _admit(
+    services: Services,
+    tenant: str,
+    pixels: int,
+    fields: dict[str, Any],
+    *,
+    use_cache: bool,
+    cached_from: str | None,
+) -> tuple[JobRow, bool]:
+    """The job made when ``tenant`` is within its quotas and the queue has room (or a cache
+    hit answers it); else the 429 it is over."""
+    key = fields["result_key"]
     quota = _over_quota(services, tenant, pixels, cache_key=key if use_cache else None)
     full = services.store.queued() >= services.settings.queue_capacity
     try:
-        cached_from = None if source is None else source.id
         row, created = services.store.create(use_cache=use_cache, cached_from=cached_from, **fields)
     except IdempotencyConflictError:
         raise ProblemError(
             422, "this Idempotency-Key was used with a different scene", errors=[]
         ) from None
     if not created or row.status == JobStatus.succeeded:
-        if created:
-            services.metrics.cache_hits.inc()
         return row, created
     if quota is not None:
         services.store.delete(row.id)
@@ -144,6 +164,5 @@ def submit(
             f"the queue holds {services.settings.queue_capacity} jobs, its capacity",
             headers={"Retry-After": retry_after(services)},
         )
-    services.store.add_work(tenant, pixels, time.time())
-    services.pool.enqueue(row.id)
+    services.store.add_work(tenant, pixels, quotas.clock(services))
     return row, created

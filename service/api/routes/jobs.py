@@ -72,7 +72,7 @@ LOCATION = {"Location": {"schema": {"type": "string"}, "description": "the job's
             "headers": LOCATION,
             "links": JOB_LINKS,
         },
-        **problems(413, 415, 422, 429, 503),
+        **problems(413, 415, 422, 429, 503, 507),
     },
 )
 async def create_job(

@@ -22,7 +22,7 @@ from multiprocessing.synchronize import Event as MPEvent
 from typing import Any
 
 from schemas.expect import renderer_key
-from schemas.jobs import JobStatus, Worker, WorkerState
+from schemas.jobs import JobStatus, Worker, WorkerGL, WorkerState
 from service.backend.embedded import worker
 from service.backend.embedded.messages import (
     Broken,
@@ -37,6 +37,7 @@ from service.backend.embedded.store import JobStore
 from service.backend.protocols import retry_or_fail
 from service.backend.rows import JobRow
 from service.core import logs
+from service.core.memory import over_cap, over_message
 from service.core.metrics import Metrics
 from service.core.settings import Settings
 from service.files.results import ResultStore
@@ -57,6 +58,7 @@ class Slot:
     state: WorkerState = "stopped"
     pid: int | None = None
     gl_renderer: str | None = None
+    gl: dict[str, int] | None = None  # its GL's limits, as it reported them
     job: JobRow | None = None
     job_started: float = 0.0
     spawned_at: float = 0.0
@@ -196,12 +198,19 @@ class EmbeddedPool:
                     job=s.job.id if s.job else None,
                     restarts=s.restarts,
                     error=s.last_error,
+                    gl_limits=WorkerGL(**s.gl) if s.gl else None,
                 )
                 for s in self.slots
             ]
 
     def depth(self) -> int:
         return self.store.queued()
+
+    def gl_limits(self) -> dict[str, int] | None:
+        """The smallest of each GL limit over the workers that reported (None: none yet)."""
+        with self.lock:
+            got = [s.gl for s in self.slots if s.gl]
+        return {k: min(g[k] for g in got) for k in got[0]} if got else None
 
     # ------------------------------------------------------------------ supervisor
 
@@ -253,6 +262,7 @@ class EmbeddedPool:
     def _message(self, slot: Slot, msg: FromWorker) -> None:
         if isinstance(msg, Ready):
             slot.state, slot.pid, slot.gl_renderer = "idle", msg.pid, msg.gl_renderer
+            slot.gl = msg.gl_limits or None
             slot.failures, slot.last_error = 0, None
             return
         if isinstance(msg, Broken):
@@ -268,9 +278,10 @@ class EmbeddedPool:
         status = JobStatus(msg.status)
         if status == JobStatus.queued:  # the store failed under the attempt (DESIGN §20)
             reason = (msg.error or {}).get("message", "the store failed")
+            kind = (msg.error or {}).get("kind", "store")  # store, or storage: a full disk
             attempts = (self.store.get(job.id) or job).attempts
             if retry_or_fail(
-                self.store, job.id, attempts, self.settings.max_attempts, kind="store",
+                self.store, job.id, attempts, self.settings.max_attempts, kind=kind,
                 reason=reason,
             ):  # fmt: skip
                 self.metrics.job_finished("failed")
@@ -314,6 +325,10 @@ class EmbeddedPool:
         if current.cancel_requested:
             self.store.finish(job.id, JobStatus.cancelled)
             return
+        if slot.kill_reason and "memory cap" in slot.kill_reason:  # not retried (DESIGN §28)
+            self.store.finish(job.id, JobStatus.failed, error={"kind": "memory", "message": reason})
+            self.metrics.job_finished("failed")
+            return
         kind = "timeout" if slot.kill_reason and "time limit" in slot.kill_reason else "crashed"
         max_attempts = self.settings.max_attempts
         if retry_or_fail(
@@ -324,7 +339,12 @@ class EmbeddedPool:
     def _enforce(self, slot: Slot, now: float) -> None:
         if slot.proc is None:
             return
-        if slot.job is not None and now - slot.job_started > self.settings.time_limit_s:
+        cap = self.settings.worker_memory_mb
+        rss = over_cap(slot.proc.pid, cap) if slot.job is not None and slot.proc.pid else None
+        if rss is not None and cap is not None:
+            slot.kill_reason = over_message(cap, rss)
+            slot.proc.kill()
+        elif slot.job is not None and now - slot.job_started > self.settings.time_limit_s:
             slot.kill_reason = f"over the time limit of {self.settings.time_limit_s:g} s"
             slot.proc.kill()
         elif slot.cancel_at is not None and now - slot.cancel_at > self.settings.cancel_grace_s:
@@ -335,6 +355,9 @@ class EmbeddedPool:
             slot.proc.kill()
 
     def _dispatch(self) -> None:
+        room = self.store.room
+        if room is not None and room.short() is not None:  # a full disk: jobs wait (§28)
+            return
         for slot in self.slots:
             if slot.state != "idle" or slot.conn is None:
                 continue

@@ -11,8 +11,6 @@ import secrets
 import sqlite3
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +18,7 @@ from schemas.jobs import JobStatus
 from service.backend.embedded.notify import Notifier
 from service.backend.embedded.schema import ADDED_COLUMNS, FAIR_PICK, INDEXES, SCHEMA, row_of
 from service.backend.embedded.tenants import TenantTables
+from service.backend.embedded.transactions import Transactions
 from service.backend.embedded.webhooks import WebhookTables
 from service.backend.protocols import retry_or_fail
 from service.backend.rows import (
@@ -32,13 +31,17 @@ from service.backend.rows import (
     job_page,
     parse_job_cursor,
 )
+from service.files.space import DiskRoom
 from service.jobs.presenters import job_path
 from service.webhooks import deliveries
 
 
-class JobStore(TenantTables, WebhookTables):
-    def __init__(self, path: Path, notifier: Notifier | None = None) -> None:
+class JobStore(Transactions, TenantTables, WebhookTables):
+    def __init__(
+        self, path: Path, notifier: Notifier | None = None, room: DiskRoom | None = None
+    ) -> None:
         self.notifier = notifier or Notifier()
+        self.room = room  # the reserve that keeps it writable on a full disk (DESIGN §28)
         path.parent.mkdir(parents=True, exist_ok=True)
         self.db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
         self.db.row_factory = sqlite3.Row
@@ -53,26 +56,17 @@ class JobStore(TenantTables, WebhookTables):
         self._tenant_schema()
         self._webhook_schema()
         self.lock = threading.RLock()
+        self.depth = 0
+
+    def now(self) -> float:
+        """Unix seconds by SQLite's clock: the rolling windows' (DESIGN §28)."""
+        with self.lock:
+            row = self.db.execute("SELECT (julianday('now') - 2440587.5) * 86400.0").fetchone()
+        return float(row[0])
 
     def close(self) -> None:
         with self.lock:
             self.db.close()
-
-    @contextmanager
-    def tx(self) -> Iterator[sqlite3.Connection]:
-        """One write transaction; waiters on the jobs it touched are woken after commit."""
-        with self.lock:
-            self.pending: list[str] = []
-            self.db.execute("BEGIN IMMEDIATE")
-            try:
-                yield self.db
-            except BaseException:
-                self.db.execute("ROLLBACK")
-                raise
-            self.db.execute("COMMIT")
-            touched, self.pending = set(self.pending), []
-        for job_id in touched:
-            self.notifier.notify(job_id)
 
     # ------------------------------------------------------------------ events
 
