@@ -138,3 +138,21 @@ class Event:
 
 class IdempotencyConflictError(Exception):
     """The Idempotency-Key was used before with a different request body."""
+
+
+class QueuedQuotaError(Exception):
+    """``insert_job_within_quota``: the tenant already has ``queued`` queued jobs, its quota;
+    nothing was written."""
+
+    def __init__(self, queued: int) -> None:
+        super().__init__(f"{queued} queued jobs")
+        self.queued = queued
+
+
+class WebhookCapError(Exception):
+    """``put_webhook_within_cap``: the tenant already has ``have`` endpoints, its cap;
+    nothing was written."""
+
+    def __init__(self, have: int) -> None:
+        super().__init__(f"{have} endpoints")
+        self.have = have

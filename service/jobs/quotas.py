@@ -11,7 +11,6 @@ helps."""
 from __future__ import annotations
 
 import math
-import time
 
 from schemas import Scene
 from schemas.tenants import QUOTAS, QuotaLimits, QuotaUsage
@@ -46,7 +45,7 @@ def stored_bytes(services: Services, tenant: str, jobs: TenantUsage) -> int:
 
 
 def usage(services: Services, tenant: str, now: float | None = None) -> QuotaUsage:
-    now = time.time() if now is None else now
+    now = services.store.now() if now is None else now
     jobs = services.store.tenant_usage(tenant)
     work = sum(p for _, p in services.store.work_since(tenant, now - DAY_S))
     return QuotaUsage(
@@ -62,16 +61,21 @@ def exceeded(quota: str, detail: str, retry_after_s: float | None = None) -> Pro
     return ProblemError(429, detail, type=QUOTA_EXCEEDED, quota=quota, headers=headers)
 
 
+def queued_exceeded(services: Services, tenant: str, queued: int) -> ProblemError:
+    """The answer when ``tenant`` has ``queued`` queued jobs, its quota."""
+    wait = services.store.mean_run_s()
+    return exceeded("queued_jobs", f"tenant {tenant} has {queued} queued jobs, its quota", wait)
+
+
 def check_submit(services: Services, tenant: str, pixels: int) -> None:
-    """Whether ``tenant`` may queue a job of ``pixels`` work now; else a 429 problem."""
-    now = time.time()
+    """Whether ``tenant`` may queue a job of ``pixels`` work now; else a 429 problem. (The
+    queued-jobs quota is checked again where the job is written, in one transaction with the
+    insert: ``Store.insert_job_within_quota``.)"""
+    now = services.store.now()  # the work window's clock: the store's (DESIGN §28)
     cap = limits_for(services, tenant)
     jobs = services.store.tenant_usage(tenant)
     if cap.queued_jobs is not None and jobs.queued >= cap.queued_jobs:
-        wait = services.store.mean_run_s()
-        raise exceeded(
-            "queued_jobs", f"tenant {tenant} has {jobs.queued} queued jobs, its quota", wait
-        )
+        raise queued_exceeded(services, tenant, jobs.queued)
     if cap.stored_bytes is not None:
         stored = stored_bytes(services, tenant, jobs)
         if stored >= cap.stored_bytes:

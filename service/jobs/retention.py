@@ -5,7 +5,6 @@ remaining job shares, and so do the sweeps made before then. Above both ``jobs``
 from __future__ import annotations
 
 import logging
-import time
 
 from service.backend.protocols import Store
 from service.core import logs
@@ -21,7 +20,7 @@ def expire(
 ) -> list[str]:
     """Delete what is past retention, and (with ``stale_s``) the attempts that died before
     publishing, older than that (DESIGN §20); returns the jobs' ids."""
-    before = time.time() - retention_s
+    before = store.now() - retention_s  # the store's clock, as its finished_at
     gone = store.expired(before)
     for job_id in gone:
         remove(store, results, job_id)

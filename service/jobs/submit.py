@@ -7,7 +7,6 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-import time
 from functools import cache
 from importlib import metadata
 from typing import Any
@@ -15,7 +14,7 @@ from typing import Any
 from schemas import Scene, canonical
 from schemas.jobs import JobStatus
 from schemas.scene import render_canonical
-from service.backend.rows import IdempotencyConflictError, JobRow
+from service.backend.rows import IdempotencyConflictError, JobRow, QueuedQuotaError
 from service.core.errors import ProblemError
 from service.jobs import quotas
 from service.jobs.context import Services
@@ -120,12 +119,17 @@ def submit(
     pixels = quotas.work_pixels(scene)
     quota = _over_quota(services, tenant, pixels, cache_key=key if use_cache else None)
     full = services.store.queued() >= services.settings.queue_capacity
+    max_queued = quotas.limits_for(services, tenant).queued_jobs
     try:
-        row, created = services.store.create(use_cache=use_cache, **fields)
+        row, created = services.store.insert_job_within_quota(
+            max_queued, use_cache=use_cache, **fields
+        )
     except IdempotencyConflictError:
         raise ProblemError(
             422, "this Idempotency-Key was used with a different scene", errors=[]
         ) from None
+    except QueuedQuotaError as exc:  # a concurrent submit took the last room
+        raise quotas.queued_exceeded(services, tenant, exc.queued) from None
     if not created or row.status == JobStatus.succeeded:
         if created:
             services.metrics.cache_hits.inc()
@@ -140,6 +144,6 @@ def submit(
             f"the queue holds {services.settings.queue_capacity} jobs, its capacity",
             headers={"Retry-After": retry_after(services)},
         )
-    services.store.add_work(tenant, pixels, time.time())
+    services.store.add_work(tenant, pixels, services.store.now())
     services.pool.enqueue(row.id)
     return row, created

@@ -145,9 +145,14 @@ class Sender:
                 await asyncio.sleep(1.0)
 
     async def claim(self, limit: int) -> list[dict[str, Any]]:
-        rows: list[dict[str, Any]] = await self.call(
-            self.store.claim_deliveries, time.time(), self.lease_s, limit, self.token
-        )
+        def take() -> list[dict[str, Any]]:  # leases on the store's clock (DESIGN §28)
+            now = self.store.now()
+            got: list[dict[str, Any]] = self.store.claim_deliveries(
+                now, self.lease_s, limit, self.token
+            )
+            return got
+
+        rows: list[dict[str, Any]] = await self.call(take)
         return rows
 
     async def spread(self, claimed: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -256,7 +261,7 @@ class Sender:
     ) -> None:
         """Write the attempt's outcome: delivered (2xx), retried after the next delay, or
         failed (delays used up, the endpoint disabled; a 410 disables it)."""
-        now = time.time()
+        now = self.store.now()  # the retry's due time on the clock the claims read
         attempts = row["attempts"] + 1
         out = {**row, "attempts": attempts, "last_status_code": code, "last_response": text}
         delay = None
@@ -281,7 +286,7 @@ class Sender:
             self.disable(endpoint["id"], "the receiver answered 410 Gone")
         metrics = self.services.metrics
         metrics.webhook_deliveries.labels(row["type"], outcome).inc()
-        metrics.webhook_attempt.observe(now - started)
+        metrics.webhook_attempt.observe(time.time() - started)
         if outcome == "delivered":
             metrics.webhook_latency.labels(row["type"]).observe(now - row["created_at"])
         logs.log(

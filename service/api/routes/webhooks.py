@@ -27,6 +27,7 @@ from service.api.auth import Hooks
 from service.api.deps import Svc
 from service.api.http import read_model
 from service.api.openapi import json_body, problems
+from service.backend.rows import WebhookCapError
 from service.core.errors import ProblemError
 from service.webhooks import deliveries, endpoints
 from service.webhooks.endpoints import MAX_ENDPOINTS, check_url, enabled, no_webhook, owned
@@ -62,7 +63,10 @@ async def create_webhook(
         raise ProblemError(409, f"a tenant has at most {MAX_ENDPOINTS} webhook endpoints")
     await check_url(services, body.url)
     row, secret = endpoints.new_endpoint(who.tenant, body, time.time())
-    await run_in_threadpool(services.store.put_webhook, row)
+    try:  # the cap again, with the insert (concurrent creates: exactly MAX_ENDPOINTS)
+        await run_in_threadpool(services.store.put_webhook_within_cap, row, MAX_ENDPOINTS)
+    except WebhookCapError:
+        raise ProblemError(409, f"a tenant has at most {MAX_ENDPOINTS} webhook endpoints") from None
     response.headers["Location"] = endpoints.webhook_path(row["id"])
     return created(row, secret)
 

@@ -6,10 +6,9 @@ the key layout stays in the distributed store (DESIGN §23)."""
 from __future__ import annotations
 
 import json
-import time
 from typing import Any
 
-from service.backend.distributed.schema import FAIR_PICK, rkey
+from service.backend.distributed.schema import FAIR_PICK, label_indexes, rkey, status_index
 
 UNREADY = rkey("unready:")
 """+ a worker's name: why it takes no jobs yet (DESIGN §20)."""
@@ -45,6 +44,26 @@ class RedisClaims:
                 done += 1
         return done
 
+    def backfill_indexes(self) -> int:
+        """Jobs stored before the job list's per-status and per-label indexes existed go into
+        them, once (``texgen:indexed``); returns how many."""
+        if self.r.get(rkey("indexed")) == "1":
+            return 0
+        done = 0
+        for status in ("queued", "running", "succeeded", "failed", "cancelled"):
+            for job_id in self.r.smembers(rkey("status", status)):
+                h = self.r.hmget(rkey("job", job_id), "tenant", "created_at", "labels")
+                if h[1] is None:
+                    continue
+                t, at = h[0] or "local", float(h[1])
+                pipe = self.r.pipeline(transaction=False)
+                for index in (status_index(t, status), *label_indexes(t, h[2])):
+                    pipe.zadd(index, {job_id: at})
+                pipe.execute()
+                done += 1
+        self.r.set(rkey("indexed"), "1")
+        return done
+
     def field(self, job_id: str, name: str) -> str | None:
         value: str | None = self.r.hget(rkey("job", job_id), name)
         return value
@@ -68,9 +87,15 @@ class RedisClaims:
     def ids(self, status: str) -> list[str]:
         return sorted(self.r.smembers(rkey("status", status)))
 
+    def now(self) -> float:
+        """The store's clock, Redis ``TIME`` (DESIGN §28: leases, deadlines and rolling windows
+        read one clock, whichever host writes or reads them)."""
+        seconds, micros = self.r.time()
+        return float(seconds) + float(micros) / 1e6
+
     def heartbeat(self, job_id: str) -> None:
         """The running job's task is alive (the reaper requeues one silent for ``lease_s``)."""
-        self.r.hset(rkey("job", job_id), "heartbeat", repr(time.time()))
+        self.r.hset(rkey("job", job_id), "heartbeat", repr(self.now()))
 
     def ticket_job(self, task_id: str) -> str | None:
         """The job a ticket (a Celery task) claimed last, if it claimed one."""

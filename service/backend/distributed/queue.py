@@ -42,6 +42,8 @@ class CeleryQueue:
         self.store.publish_defaults(self.settings.quota_running_jobs)
         if n := self.store.backfill_tenants():
             logs.log(log, logging.INFO, "jobs from before tenants made local's", jobs=n)
+        if n := self.store.backfill_indexes():
+            logs.log(log, logging.INFO, "jobs from before the list's indexes indexed", jobs=n)
         for target in (self._reap_loop, self._inspect_loop):
             t = threading.Thread(target=target, daemon=True, name=target.__name__)
             t.start()
@@ -132,7 +134,7 @@ class CeleryQueue:
                 logs.log(log, logging.WARNING, "reaper skipped", error=str(exc))
 
     def reap(self) -> None:
-        now = time.time()
+        now = self.store.now()  # the heartbeats' clock, not this host's
         for job_id in self.store.ids("running"):
             beat = self.store.field(job_id, "heartbeat")
             if beat and now - float(beat) > self.settings.lease_s:

@@ -6,7 +6,6 @@ jobs, and the maps of result keys and shared result directories."""
 from __future__ import annotations
 
 import json
-import time
 from typing import Any
 
 from schemas.jobs import JobStatus
@@ -25,6 +24,21 @@ FRESH = {  # the hash fields of a job just queued that do not depend on the requ
 
 def rkey(*parts: str) -> str:
     return ":".join((P, *parts))
+
+
+def status_index(tenant: str, status: str) -> str:
+    """The tenant's jobs of one status, by creation time (the job list's ``status`` filter)."""
+    return rkey("tstatus", tenant, status)
+
+
+def label_index(tenant: str, name: str, value: str) -> str:
+    """The tenant's jobs with one label, by creation time (the job list's ``label`` filter)."""
+    return rkey("tlabel", tenant, json.dumps([name, value], separators=(",", ":")))
+
+
+def label_indexes(tenant: str, labels: str | None) -> list[str]:
+    """The label indexes of a job whose ``labels`` field (JSON) is ``labels``."""
+    return [label_index(tenant, k, v) for k, v in json.loads(labels or "{}").items()]
 
 
 def report_bytes(report: str | None) -> int:
@@ -53,6 +67,37 @@ for _, t in ipairs(redis.call('SMEMBERS', KEYS[1])) do
   end
 end
 return best
+"""
+
+
+# A queued job written (``create.RedisCreate``): its idempotency key, its tenant's queued-jobs
+# quota and the insert in one script (DESIGN §28).
+# KEYS: 1 the job's hash, 2 status:queued, 3 tenants, 4 tjobs:T, 5 tqueued:T,
+# 6 tstatus:T:queued, 7 refs:ID, 8 events:ID, 9 the idempotency key (bound only when ARGV[3]
+# is '1'), 10… the job's label indexes. ARGV: 1 the tenant, 2 the job's id, 3 '1' with an
+# idempotency key, 4 the queued-jobs cap ('' for none), 5 the queued event, 6… the hash's
+# fields and values (created_at is the script's). Returns {'idem', id of the job the key
+# names}, {'quota', the tenant's queued jobs} or {'ok', created_at}.
+CREATE_QUEUED = """
+if ARGV[3] == '1' then
+  local old = redis.call('GET', KEYS[9])
+  if old and redis.call('EXISTS', 'texgen:job:' .. old) == 1 then return {'idem', old} end
+end
+if ARGV[4] ~= '' then
+  local n = redis.call('ZCARD', KEYS[5])
+  if n >= tonumber(ARGV[4]) then return {'quota', tostring(n)} end
+end
+local t = redis.call('TIME')
+local at = string.format('%d.%06d', tonumber(t[1]), tonumber(t[2]))
+redis.call('HSET', KEYS[1], 'created_at', at, unpack(ARGV, 6))
+redis.call('SADD', KEYS[2], ARGV[2])
+redis.call('SADD', KEYS[3], ARGV[1])
+for i = 4, 6 do redis.call('ZADD', KEYS[i], at, ARGV[2]) end
+for i = 10, #KEYS do redis.call('ZADD', KEYS[i], at, ARGV[2]) end
+redis.call('SADD', KEYS[7], ARGV[2])
+redis.call('RPUSH', KEYS[8], ARGV[5])
+if ARGV[3] == '1' then redis.call('SET', KEYS[9], ARGV[2]) end
+return {'ok', at}
 """
 
 
@@ -110,10 +155,19 @@ def new_job_hash(job_id: str, now: float, **request: Any) -> dict[str, str]:
 
 
 def tenant_moved(
-    pipe: Any, job_id: str, h: dict[str, str], old: str, new: str, report: str | None
+    pipe: Any,
+    job_id: str,
+    h: dict[str, str],
+    move: tuple[str, str],
+    report: str | None,
+    now: float,
 ) -> None:
-    """Keep the tenant's queued/running sets and stored bytes with a status change."""
+    """Keep the tenant's queued/running sets and stored bytes with a status change (``move``:
+    from, to) at ``now`` (the store's clock)."""
+    old, new = move
     t = h.get("tenant") or "local"
+    pipe.zrem(status_index(t, old), job_id)
+    pipe.zadd(status_index(t, new), {job_id: float(h["created_at"])})
     if old == "queued":
         pipe.zrem(rkey("tqueued", t), job_id)
     if old == "running":
@@ -122,7 +176,7 @@ def tenant_moved(
         pipe.zadd(rkey("tqueued", t), {job_id: float(h["created_at"])})
     if new == "running":
         pipe.sadd(rkey("trunning", t), job_id)
-        pipe.hset(rkey("turns"), t, repr(time.time()))
+        pipe.hset(rkey("turns"), t, repr(now))
     if new == "succeeded" and report_bytes(report):
         pipe.incrby(rkey("tbytes", t), report_bytes(report))
 
@@ -131,6 +185,9 @@ def unindex(pipe: Any, job_id: str, h: dict[str, str]) -> None:
     """Take a deleted job (its hash ``h``) out of every set and map that lists it."""
     pipe.srem(rkey("status", h["status"]), job_id)
     t = h.get("tenant") or "local"
+    pipe.zrem(status_index(t, h["status"]), job_id)
+    for index in label_indexes(t, h.get("labels")):
+        pipe.zrem(index, job_id)
     pipe.zrem(rkey("tjobs", t), job_id)
     pipe.zrem(rkey("tqueued", t), job_id)
     pipe.srem(rkey("trunning", t), job_id)

@@ -10,8 +10,6 @@ of the job's hash, so a state change is never half-written and never lost betwee
 from __future__ import annotations
 
 import json
-import secrets
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -19,10 +17,9 @@ import redis
 
 from schemas.jobs import JobStatus
 from service.backend.distributed.claims import RedisClaims
+from service.backend.distributed.create import RedisCreate
 from service.backend.distributed.notify import PollingNotifier
 from service.backend.distributed.schema import (
-    new_job_hash,
-    report_bytes,
     rkey,
     row_of,
     tenant_moved,
@@ -33,20 +30,19 @@ from service.backend.distributed.webhooks import RedisWebhooks
 from service.backend.rows import (
     ACTIVE,
     Event,
-    IdempotencyConflictError,
     JobRow,
-    cached_report,
 )
 from service.jobs.presenters import job_path
 from service.webhooks import deliveries
 
 
-class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
+class RedisJobStore(RedisCreate, RedisClaims, RedisTenants, RedisWebhooks):
     def __init__(self, url: str) -> None:
         self.url = url
         self.r: Any = redis.Redis.from_url(url, decode_responses=True)  # str in, str out
         self.notifier = PollingNotifier()
         self._claim_scripts()
+        self._create_scripts()
         self._webhook_scripts()
 
     def close(self) -> None:
@@ -82,7 +78,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
             if new and new != h["status"]:
                 pipe.srem(rkey("status", h["status"]), job_id)
                 pipe.sadd(rkey("status", new), job_id)
-                tenant_moved(pipe, job_id, h, h["status"], new, fields.get("report"))
+                tenant_moved(pipe, job_id, h, (h["status"], new), fields.get("report"), self.now())
                 if new in ("succeeded", "failed", "cancelled"):
                     pipe.zadd(rkey("finished"), {job_id: float(fields["finished_at"])})
                 if new == "succeeded" and h.get("result_key"):
@@ -102,7 +98,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
         endpoints = self._endpoints(pipe, h.get("tenant") or "local")
         if not endpoints:
             return []
-        now = time.time()
+        now = self.now()
         progress_at = float(h["hook_progress_at"]) if h.get("hook_progress_at") else None
         kind = deliveries.job_event(event, progress_at, now)
         if kind is None:
@@ -119,137 +115,6 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
             item = json.loads(raw)
             out.append(Event(seq + i + 1, item["event"], item["data"]))
         return out
-
-    def create(
-        self,
-        *,
-        kind: str,
-        scene: str,
-        body_hash: str,
-        frames_total: int,
-        formats: list[str],
-        texcoords: str,
-        result_key: str = "",
-        use_cache: bool = False,
-        idem_key: str | None = None,
-        fault: str | None = None,
-        tenant: str = "local",
-        labels: dict[str, str] | None = None,
-    ) -> tuple[JobRow, bool]:
-        """As ``JobStore.create``. The result key → succeeded jobs map is a set per key
-        (``texgen:result:KEY``), and each result directory has the set of jobs that share it
-        (``texgen:refs:DIR``); a cache hit is written under WATCH of the source's hash and
-        that set, so a concurrent delete of the source cannot leave the new job pointing at
-        removed files."""
-        job_id = secrets.token_urlsafe(12)
-        if idem_key is not None:
-            old = self._claim_idem_key(idem_key, job_id, body_hash)
-            if old is not None:
-                return old, False
-        now = time.time()
-        fields = new_job_hash(
-            job_id,
-            now,
-            kind=kind,
-            idem_key=idem_key,
-            body_hash=body_hash,
-            scene=scene,
-            fault=fault,
-            frames_total=frames_total,
-            formats=formats,
-            texcoords=texcoords,
-            result_key=result_key,
-            tenant=tenant,
-            labels=labels,
-        )
-        queued_event = json.dumps(
-            {"event": "queued", "data": {"status": "queued", "frames_total": frames_total}}
-        )
-        if use_cache and result_key:
-            for source_id in sorted(self.r.smembers(rkey("result", result_key))):
-                if self._create_cached(job_id, fields, queued_event, source_id, now):
-                    return self._row(job_id), True
-        self._create_queued(job_id, fields, queued_event, now)
-        return self._row(job_id), True
-
-    def _row(self, job_id: str) -> JobRow:
-        row = self.get(job_id)
-        assert row is not None
-        return row
-
-    def _create_queued(
-        self, job_id: str, fields: dict[str, str], queued_event: str, now: float
-    ) -> None:
-        tenant = fields["tenant"]
-        pipe = self.r.pipeline(transaction=True)
-        pipe.hset(rkey("job", job_id), mapping=fields)
-        pipe.sadd(rkey("status", "queued"), job_id)
-        pipe.sadd(rkey("tenants"), tenant)
-        pipe.zadd(rkey("tjobs", tenant), {job_id: now})
-        pipe.zadd(rkey("tqueued", tenant), {job_id: now})
-        pipe.sadd(rkey("refs", job_id), job_id)
-        pipe.rpush(rkey("events", job_id), queued_event)
-        pipe.execute()
-
-    def _claim_idem_key(self, idem_key: str, job_id: str, body_hash: str) -> JobRow | None:
-        """Bind ``idem_key`` to ``job_id``; if it was bound already, the job it names (raises
-        ``IdempotencyConflictError`` when that job's body differs, or is gone)."""
-        ikey = rkey("idem", idem_key)
-        if self.r.set(ikey, job_id, nx=True):
-            return None
-        old_id = self.r.get(ikey)
-        old = self.get(old_id) if old_id else None
-        if old is None or old.body_hash != body_hash:
-            raise IdempotencyConflictError(idem_key)
-        return old
-
-    def _create_cached(
-        self, job_id: str, fields: dict[str, str], queued_event: str, source_id: str, now: float
-    ) -> bool:
-        """Write ``job_id`` as succeeded from ``source_id``'s files, if that job still is a
-        succeeded job; False (nothing written) otherwise."""
-        skey = rkey("job", source_id)
-
-        def tx(pipe: Any) -> bool:
-            src = pipe.hgetall(skey)
-            if not src or src.get("status") != "succeeded":
-                pipe.multi()
-                pipe.srem(rkey("result", fields["result_key"]), source_id)
-                return False
-            files = src.get("files") or source_id
-            report = json.loads(src["report"]) if src.get("report") else None
-            done = {
-                **fields,
-                "status": "succeeded",
-                "started_at": repr(now),
-                "finished_at": repr(now),
-                "frames_done": fields["frames_total"],
-                "files": files,
-                "cached_from": source_id,
-                "report": json.dumps(cached_report(report, int(fields["frames_total"]))),
-            }
-            made = self._job_hook(pipe, job_id, done, "succeeded")
-            pipe.multi()
-            pipe.hset(rkey("job", job_id), mapping=done)
-            self._write_deliveries(pipe, made)
-            pipe.sadd(rkey("status", "succeeded"), job_id)
-            pipe.sadd(rkey("tenants"), fields["tenant"])
-            pipe.zadd(rkey("tjobs", fields["tenant"]), {job_id: now})
-            if report_bytes(done["report"]):
-                pipe.incrby(rkey("tbytes", fields["tenant"]), report_bytes(done["report"]))
-            pipe.zadd(rkey("finished"), {job_id: now})
-            pipe.sadd(rkey("refs", files), job_id)
-            pipe.sadd(rkey("result", fields["result_key"]), job_id)
-            succeeded = {"status": "succeeded", "cached_from": source_id}
-            pipe.rpush(
-                rkey("events", job_id),
-                queued_event,
-                json.dumps({"event": "succeeded", "data": succeeded}),
-            )
-            return True
-
-        ok: bool = self.r.transaction(tx, skey, value_from_callable=True)
-        return ok
 
     def has_result(self, result_key: str) -> bool:
         return bool(self.r.scard(rkey("result", result_key)))
@@ -275,7 +140,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
             if h["status"] not in ACTIVE or (queued_only and h["status"] != "queued"):
                 return None
             attempts = int(h["attempts"]) + 1
-            now = time.time()
+            now = self.now()
             return (
                 {
                     "status": "running",
@@ -297,7 +162,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
         def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
             if h["status"] != "running":
                 return None
-            fields = {"frames_done": str(done), "heartbeat": repr(time.time())}
+            fields = {"frames_done": str(done), "heartbeat": repr(self.now())}
             return fields, "progress", {"frames_done": done, "frames_total": total}
 
         self._change(job_id, decide)
@@ -317,7 +182,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
                 return None
             fields = {
                 "status": status.value,
-                "finished_at": repr(time.time()),
+                "finished_at": repr(self.now()),
                 "report": json.dumps(report) if report is not None else "",
                 "error": json.dumps(error) if error is not None else "",
             }
@@ -343,7 +208,7 @@ class RedisJobStore(RedisClaims, RedisTenants, RedisWebhooks):
     def request_cancel(self, job_id: str) -> JobRow | None:
         def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
             if h["status"] == "queued":
-                fields = {"status": "cancelled", "finished_at": repr(time.time())}
+                fields = {"status": "cancelled", "finished_at": repr(self.now())}
                 return fields, "cancelled", {"status": "cancelled"}
             if h["status"] == "running":
                 return {"cancel_requested": "1"}, "", {}

@@ -164,7 +164,7 @@ def _claim(
     store: RedisJobStore, settings: Settings, job_id: str, task_id: str, *, queued_only: bool
 ) -> JobRow | None:
     hostname = f"{socket.gethostname()}:{os.getpid()}"  # tests read the pid after the last ':'
-    deadline = time.time() + settings.time_limit_s + 5.0
+    deadline = store.now() + settings.time_limit_s + 5.0
     claimed = store.claim(job_id, hostname, deadline, task=task_id, queued_only=queued_only)
     if claimed is not None:
         store.set_ticket_job(task_id, job_id, int(settings.visibility()) + 3600)
@@ -177,7 +177,7 @@ def _used_up(store: RedisJobStore, settings: Settings, row: JobRow) -> bool:
     if row.attempts < settings.max_attempts:
         return False
     deadline = float(store.field(row.id, "deadline") or 0)
-    timed_out = deadline and time.time() >= deadline - 1.0
+    timed_out = deadline and store.now() >= deadline - 1.0
     reason = (
         f"over the time limit of {settings.time_limit_s:g} s" if timed_out else "the worker died"
     )

@@ -15,7 +15,7 @@ import json
 import secrets
 from typing import TYPE_CHECKING, Any
 
-from service.backend.distributed.schema import rkey
+from service.backend.distributed.schema import label_index, rkey, status_index
 from service.backend.rows import (
     QUOTA_COLUMNS,
     JobRow,
@@ -164,17 +164,20 @@ class RedisTenants:
         limit: int,
         cursor: str | None,
     ) -> tuple[list[JobRow], str | None]:
-        """As ``JobStore.tenant_jobs``: newest first from the tenant's sorted set, filtered
-        here (a page may read several batches)."""
+        """As ``JobStore.tenant_jobs``: newest first from the index of what is asked for —
+        the tenant's jobs of that status, or with that label (the smaller of the two when
+        both are asked for, the other checked on each row), or all its jobs — kept on every
+        state change and delete, so a page reads about ``limit`` rows, not the tenant's all."""
         hi: Any = "+inf"
         after_id = None
         if cursor:
             hi, after_id = parse_job_cursor(cursor)
+        index = self._job_index(tenant, status, label)
         out: list[JobRow] = []
         offset = 0
         while len(out) <= limit:
             ids = self.r.zrevrangebyscore(
-                rkey("tjobs", tenant), hi, "-inf", start=offset, num=256, withscores=True
+                index, hi, "-inf", start=offset, num=limit + 1, withscores=True
             )
             if not ids:
                 break
@@ -184,13 +187,21 @@ class RedisTenants:
                     continue
                 row = self.get(job_id)
                 if row is None or (status is not None and row.status.value != status):
-                    continue
+                    continue  # moved on between the index and the read
                 if label is not None and row.labels.get(label[0]) != label[1]:
                     continue
                 out.append(row)
                 if len(out) > limit:
                     break
         return job_page(out, limit)
+
+    def _job_index(self, tenant: str, status: str | None, label: tuple[str, str] | None) -> str:
+        """The sorted set a job-list query reads."""
+        by_status = status_index(tenant, status) if status is not None else None
+        by_label = label_index(tenant, *label) if label is not None else None
+        if by_status and by_label:
+            return min(by_status, by_label, key=lambda k: int(self.r.zcard(k)))
+        return by_status or by_label or rkey("tjobs", tenant)
 
     def tenant_usage(self, tenant: str) -> TenantUsage:
         pipe = self.r.pipeline()

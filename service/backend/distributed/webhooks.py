@@ -17,6 +17,8 @@ import json
 from collections.abc import Callable
 from typing import Any
 
+from service.backend.rows import WebhookCapError
+
 DUE = "texgen:dldue"
 OPEN_SWEEPS = "texgen:sweeps-open"
 
@@ -36,6 +38,16 @@ for _, id in ipairs(ids) do
     end
 end
 return out
+"""
+
+# A new endpoint (KEYS[1] its record, KEYS[2] the tenant's endpoints) unless the tenant has
+# ARGV[1] already: returns -1 when written, else how many it has (DESIGN §28).
+PUT_WITHIN_CAP = """
+local n = redis.call('ZCARD', KEYS[2])
+if n >= tonumber(ARGV[1]) then return n end
+redis.call('SET', KEYS[1], ARGV[2])
+redis.call('ZADD', KEYS[2], ARGV[3], ARGV[4])
+return -1
 """
 
 # Settle an attempt if its lease (ARGV[1]) still holds: the new status, due time and record.
@@ -76,6 +88,7 @@ class RedisWebhooks:
     def _webhook_scripts(self) -> None:
         self.claim_script = self.r.register_script(CLAIM)
         self.settle_script = self.r.register_script(SETTLE)
+        self.put_within_cap = self.r.register_script(PUT_WITHIN_CAP)
 
     # ------------------------------------------------------------------ endpoints
 
@@ -84,6 +97,14 @@ class RedisWebhooks:
         pipe.set(_wh(row["id"]), json.dumps(row))
         pipe.zadd(f"texgen:twh:{row['tenant']}", {row["id"]: row["created_at"]})
         pipe.execute()
+
+    def put_webhook_within_cap(self, row: dict[str, Any], cap: int) -> None:
+        keys = [_wh(row["id"]), f"texgen:twh:{row['tenant']}"]
+        have = self.put_within_cap(
+            keys=keys, args=[cap, json.dumps(row), repr(row["created_at"]), row["id"]]
+        )
+        if int(have) >= 0:
+            raise WebhookCapError(int(have))
 
     def update_webhook(
         self,

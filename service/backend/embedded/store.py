@@ -131,8 +131,10 @@ class JobStore(TenantTables, WebhookTables):
         fault: str | None = None,
         tenant: str = "local",
         labels: dict[str, str] | None = None,
+        max_queued: int | None = None,
     ) -> tuple[JobRow, bool]:
-        """Insert a queued job of ``tenant``; with an ``idem_key`` seen before, return that
+        """Insert a queued job of ``tenant`` (with ``max_queued``: only while it has fewer
+        queued jobs, in the same transaction); with an ``idem_key`` seen before, return that
         job instead (``created`` is then False). Raises ``IdempotencyConflictError`` for a
         different body. With ``use_cache``, a succeeded job of the same ``result_key`` makes
         the new job succeeded at once, sharing that job's files (``cached_from``)."""
@@ -144,6 +146,8 @@ class JobStore(TenantTables, WebhookTables):
                         raise IdempotencyConflictError(idem_key)
                     return row_of(old), False
             source = self._cache_source(db, result_key) if use_cache and result_key else None
+            if source is None and max_queued is not None:
+                self._within_queued_quota(db, tenant, max_queued)
             job_id = secrets.token_urlsafe(12)
             now = time.time()
             db.execute(
@@ -159,6 +163,12 @@ class JobStore(TenantTables, WebhookTables):
                 self._succeed_from(db, job_id, source, frames_total, now)
             row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
         return row_of(row), True
+
+    def insert_job_within_quota(self, max_queued: int | None, **fields: Any) -> tuple[JobRow, bool]:
+        return self.create(**fields, max_queued=max_queued)
+
+    def now(self) -> float:
+        return time.time()  # the embedded store lives on the API's one host
 
     @staticmethod
     def _cache_source(db: sqlite3.Connection, result_key: str) -> JobRow | None:

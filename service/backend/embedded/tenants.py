@@ -9,10 +9,11 @@ from __future__ import annotations
 import json
 import sqlite3
 import threading
+import time
 from contextlib import AbstractContextManager
 from typing import Any
 
-from service.backend.rows import QUOTA_COLUMNS, KeyRow, audit_position
+from service.backend.rows import QUOTA_COLUMNS, JobRow, KeyRow, QueuedQuotaError, audit_position
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS api_keys (
@@ -85,6 +86,27 @@ class TenantTables:
 
     def _tenant_schema(self) -> None:
         self.db.executescript(SCHEMA)
+
+    create: Any  # JobStore's (with its max_queued)
+
+    # ------------------------------------------------------------------ quotas at insert
+
+    def insert_job_within_quota(self, max_queued: int | None, **fields: Any) -> tuple[JobRow, bool]:
+        """As ``create``, refused (``QueuedQuotaError``) when the tenant has ``max_queued``
+        queued jobs: counted in ``create``'s BEGIN IMMEDIATE transaction (DESIGN §28)."""
+        made: tuple[JobRow, bool] = self.create(**fields, max_queued=max_queued)
+        return made
+
+    @staticmethod
+    def _within_queued_quota(db: sqlite3.Connection, tenant: str, max_queued: int) -> None:
+        (n,) = db.execute(
+            "SELECT COUNT(*) FROM jobs WHERE tenant = ? AND status = 'queued'", (tenant,)
+        ).fetchone()
+        if n >= max_queued:
+            raise QueuedQuotaError(int(n))
+
+    def now(self) -> float:
+        return time.time()  # the embedded store lives on the API's one host
 
     # ------------------------------------------------------------------ keys
 

@@ -15,6 +15,8 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
 
+from service.backend.rows import WebhookCapError
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS webhooks (
     id TEXT PRIMARY KEY,
@@ -64,6 +66,21 @@ class WebhookTables:
         self.db.executescript(SCHEMA)
 
     # ------------------------------------------------------------------ endpoints
+
+    def put_webhook_within_cap(self, row: dict[str, Any], cap: int) -> None:
+        """As ``put_webhook`` for a new endpoint, unless its tenant has ``cap`` already
+        (``WebhookCapError``): the count and the insert in one write transaction."""
+        with self.tx() as db:
+            (n,) = db.execute(
+                "SELECT COUNT(*) FROM webhooks WHERE tenant = ?", (row["tenant"],)
+            ).fetchone()
+            if n >= cap:
+                raise WebhookCapError(int(n))
+            db.execute(
+                "INSERT INTO webhooks VALUES (?, ?, ?, ?, ?)",
+                (row["id"], row["tenant"], row["created_at"], int(row["enabled"]),
+                 json.dumps(row)),
+            )  # fmt: skip
 
     def put_webhook(self, row: dict[str, Any]) -> None:
         """Insert or replace an endpoint."""
