@@ -74,6 +74,9 @@ class CeleryDeployment(Deployment):
         self.workers: list[Worker] = []
         self.extra: list[Server] = []
         self.worker_dirs = False
+        # more environment for the API process and the workers (e.g. a skewed clock)
+        self.api_env: dict[str, str] = {}
+        self.worker_env: dict[str, str] = {}
 
     def env(self) -> dict[str, str]:
         """A worker's environment: its own data directory when ``worker_dirs`` (DESIGN §20:
@@ -82,12 +85,13 @@ class CeleryDeployment(Deployment):
         n = len(self.workers)
         env["TEXGEN_DATA_DIR"] = str(self.root / (f"worker{n}" if self.worker_dirs else "data"))
         env["TEXGEN_BROKER"] = self.redis.url
-        return env
+        return {**env, **self.worker_env}
 
     def start(self) -> CeleryDeployment:
         self.redis.start()
         self.settings["broker"] = self.redis.url
         self.api = Server(self.root / "data", workers=2, **self.settings)
+        self.api.env.update(self.api_env)
         for _ in range(self.n_workers):
             self.add_worker()
         self.api.start()
@@ -98,6 +102,7 @@ class CeleryDeployment(Deployment):
         self.redis.start()
         self.settings["broker"] = self.redis.url
         self.api = Server(self.root / "data", workers=2, **self.settings)
+        self.api.env.update(self.api_env)
         self.api.start(wait_ready=False)
         return self
 
