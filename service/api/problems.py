@@ -126,11 +126,13 @@ def _install_own(app: FastAPI) -> None:
 def _install_stores(app: FastAPI) -> None:
     """A store that is away: the job store (Redis), a result or asset store (a bucket)."""
     try:
+        from kombu.exceptions import OperationalError as BrokerDown
         from redis.exceptions import ConnectionError as RedisDown
         from redis.exceptions import TimeoutError as RedisSlow
 
         @app.exception_handler(RedisDown)
         @app.exception_handler(RedisSlow)
+        @app.exception_handler(BrokerDown)  # Celery's publish when Redis is away
         async def _store_down(request: Request, exc: Exception) -> JSONResponse:
             log.warning("job store unreachable: %s", exc)
             return problem_response(
@@ -139,7 +141,7 @@ def _install_stores(app: FastAPI) -> None:
                 request,
                 headers={"Retry-After": "2"},
             )
-    except ImportError:  # redis is only needed by the distributed back-end
+    except ImportError:  # redis and kombu are only needed by the distributed back-end
         pass
 
     async def _store_away(request: Request, exc: Exception) -> JSONResponse:

@@ -6,9 +6,9 @@ load. Each is a row of the README's reliability table."""
 from __future__ import annotations
 
 import time
-from datetime import datetime
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
+from datetime import datetime
 from pathlib import Path
 
 import httpx
@@ -83,5 +83,108 @@ def test_one_clock_redis_time_not_the_hosts(tmp_path: Path) -> None:
         lease = redis.Redis(port=d.redis.port, decode_responses=True)
         deadline = float(lease.hget(f"texgen:job:{job['id']}", "deadline") or 0)
         assert abs(deadline - (times[1] + 65)) < 5  # Redis TIME + the hard limit
+    finally:
+        d.stop()
+
+
+TINY = {"width": 8, "height": 8, "formats": ["png"], "texcoords": "npz"}
+
+
+class Submitter:
+    """Submits job ``k`` at ``start + k × every`` with Idempotency-Key ``k<k>``, again after
+    each 503 (whose ``Retry-After`` it checks) until it is taken; counts every answer."""
+
+    def __init__(self, c: httpx.Client, every: float) -> None:
+        self.c, self.every, self.start = c, every, time.monotonic()
+        self.codes: Counter[int] = Counter()
+        self.ids: dict[int, str] = {}
+        self.wrong: list[str] = []
+
+    def doc(self, k: int) -> dict[str, object]:
+        return scene(base_color=[1, 1, 1, k / 100], frames={"times": [0.0]}, output=TINY)
+
+    def post(self, k: int) -> httpx.Response:
+        return self.c.post("/v1/jobs", json=self.doc(k), headers={"Idempotency-Key": f"k{k}"})
+
+    def __call__(self, k: int) -> None:
+        time.sleep(max(0.0, self.start + k * self.every - time.monotonic()))
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                r = self.post(k)
+            except httpx.TransportError as exc:  # the API must answer, Redis or not
+                self.wrong.append(f"job {k}: {exc!r}")
+                return
+            self.codes[r.status_code] += 1
+            if r.status_code in (200, 202):
+                self.ids[k] = r.json()["id"]
+                return
+            if r.status_code != 503 or not r.headers.get("retry-after"):
+                self.wrong.append(f"{r.status_code} {r.headers} {r.text[:300]}")
+                return
+            time.sleep(0.2)
+        self.wrong.append(f"job {k} not taken in 60 s")
+
+
+def test_redis_killed_under_submit_load(tmp_path: Path) -> None:
+    """30 submits over 6 s while Redis is SIGKILLed twice (down 1 s, then 3 s) and restarted
+    from its AOF (``appendfsync always``): the API answers 503 with Retry-After meanwhile,
+    never a 500; every job that got a 202 is found and succeeds within the time limit + 60 s;
+    the worker lives through both (the same process); and each submit retried with its
+    Idempotency-Key after the outage gets its own job (the key never names a job that was
+    not written)."""
+    limit = 30
+    d = CeleryDeployment(tmp_path, workers=1, concurrency=2, time_limit_s=limit).start()
+    worker = d.workers[0]
+    try:
+        with d.client() as c, ThreadPoolExecutor(8) as pool:
+            sub = Submitter(c, every=0.2)
+            done = list(map(pool.submit, [sub] * 30, range(30)))
+            down = []
+            for at, outage in ((1.0, 1.0), (2.5, 3.0)):
+                time.sleep(max(0.0, sub.start + at - time.monotonic()))
+                d.redis.stop(hard=True)  # SIGKILL
+                time.sleep(0.5)
+                down.append(c.get("/v1/jobs"))
+                time.sleep(outage - 0.5)
+                d.redis.start()
+            for f in done:
+                f.result()
+            assert sub.wrong == [], sub.wrong
+            assert [r.status_code for r in down] == [503, 503]
+            assert all(r.headers["retry-after"] for r in down)
+            assert sub.codes[503] >= 1 and set(sub.codes) <= {200, 202, 503}, sub.codes
+            assert sorted(sub.ids) == list(range(30))
+            t0 = time.monotonic()
+            jobs = [wait_terminal(c, i, timeout=limit + 60) for i in sub.ids.values()]
+            assert [j["status"] for j in jobs] == ["succeeded"] * 30, [
+                (j["status"], j["error"]) for j in jobs
+            ]
+            assert time.monotonic() - t0 <= limit + 60
+            for k, job_id in sub.ids.items():  # the client's retry after the outage
+                again = sub.post(k)
+                assert again.status_code == 200 and again.json()["id"] == job_id, again.text
+        assert worker.proc is not None and worker.proc.poll() is None  # it reconnected
+    finally:
+        d.stop()
+
+
+def test_an_idempotency_key_never_blocks_its_retry(tmp_path: Path) -> None:
+    """A key bound to a job that was never written (what a Redis killed between the old
+    SET NX claim and the job's write left behind) is free: the retry makes its job, 202, and
+    the next retry gets that job, 200; a different scene under the same key is still a 422."""
+    d = CeleryDeployment(tmp_path).start_without_workers()
+    try:
+        r = redis.Redis(port=d.redis.port, decode_responses=True)
+        r.set("texgen:idem:local:lost", "never-written")
+        with d.client() as c:
+            key = {"Idempotency-Key": "lost"}
+            first = c.post("/v1/jobs", json=scene(), headers=key)
+            assert first.status_code == 202, first.text
+            again = c.post("/v1/jobs", json=scene(), headers=key)
+            assert again.status_code == 200 and again.json()["id"] == first.json()["id"]
+            other = c.post("/v1/jobs", json=scene(base_color=[1, 0, 0, 1]), headers=key)
+            assert other.status_code == 422
+        assert r.get("texgen:idem:local:lost") == first.json()["id"]
     finally:
         d.stop()

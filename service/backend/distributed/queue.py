@@ -8,6 +8,8 @@ import logging
 import threading
 import time
 
+from kombu.exceptions import OperationalError
+
 from schemas.jobs import JobStatus, Worker
 from service.backend.distributed.store import RedisJobStore
 from service.backend.distributed.tasks import QUEUE, make_app, send, send_ticket
@@ -57,7 +59,12 @@ class CeleryQueue:
         self.store.close()
 
     def enqueue(self, job_id: str) -> None:
-        send(self.app, self.store, job_id)
+        """Send the job's ticket. The job is stored already: when the broker is away the
+        reaper's spare ticket runs it once the broker is back (a 202 is kept, not a 500)."""
+        try:
+            send(self.app, self.store, job_id)
+        except OperationalError as exc:  # kombu's: the broker connection failed
+            logs.log(log, logging.WARNING, "ticket not sent; the reaper sends one", error=str(exc))
 
     def cancel(self, job_id: str) -> None:
         """The flag is set (the task stops before its next frame); if it has not stopped

@@ -296,31 +296,43 @@ def wait_for_stores(settings: Settings, store: RedisJobStore, name: str) -> None
     store.clear_unready(name)  # each prefork child makes stores of its own (s3fs is not fork-safe)
 
 
+_asked_to_stop = threading.Event()
+
+
+@signals.worker_shutting_down.connect  # type: ignore[untyped-decorator]
+def _shutting_down(**_: Any) -> None:
+    """A shutdown signal (SIGTERM, SIGINT, SIGQUIT) reached the worker: it is meant to end."""
+    _asked_to_stop.set()
+
+
 def run_worker(
     settings: Settings, concurrency: int, device_index: int | None, loglevel: str
 ) -> int:
-    """``texgen worker``: a prefork Celery worker; each child makes its GL context."""
+    """``texgen worker``: a prefork Celery worker; each child makes its GL context. It is its
+    own supervisor: a Celery worker that stops without being asked to — Celery ends on an
+    "Unrecoverable error" when the broker goes away at the wrong moment (kombu's Redis
+    channel, closed after the connection was collected: ``'NoneType' object has no attribute
+    'hostname'``, cf. kombu #970), and a worker that exits and stays gone leaves its jobs
+    queued for good — is started again, after a pause that grows to 5 s."""
     if device_index is not None:
         os.environ["TEXGEN_DEVICE_INDEX"] = str(device_index)
     os.environ["TEXGEN_WORKER_CONCURRENCY"] = str(concurrency)
     _state["settings"] = settings
-    app = make_app(settings)
     # unique even where every container has the host's name and pid 1 (host networking)
     name = f"texgen-{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}@%h"
     wait_for_stores(settings, RedisJobStore(settings.broker or ""), name)
-    app.worker_main(
-        [
-            "worker",
-            "--pool=prefork",
-            f"--concurrency={concurrency}",
-            f"--loglevel={loglevel}",
-            "-Q",
-            QUEUE,
-            "-n",
-            name,
-            "--without-gossip",
-            "--without-mingle",
-            "-E",
-        ]
-    )
-    return 0
+    argv = ["worker", "--pool=prefork", f"--concurrency={concurrency}", f"--loglevel={loglevel}"]
+    argv += ["-Q", QUEUE, "-n", name, "--without-gossip", "--without-mingle", "-E"]
+    restarts = 0
+    while True:
+        make_app(settings).worker_main(argv)
+        if _asked_to_stop.is_set():
+            return 0
+        restarts += 1
+        logs.log(
+            log,
+            logging.ERROR,
+            "the Celery worker stopped without being asked to: starting it again",
+            restarts=restarts,
+        )
+        time.sleep(min(5.0, float(restarts)))
