@@ -188,3 +188,32 @@ def test_an_idempotency_key_never_blocks_its_retry(tmp_path: Path) -> None:
         assert r.get("texgen:idem:local:lost") == first.json()["id"]
     finally:
         d.stop()
+
+
+def test_many_tenants_nothing_lost_and_a_lone_job_goes_first(tmp_path: Path) -> None:
+    """The load drill scaled down (bench/tenant_load.py runs it at 100 × 50): 10 tenants ×
+    10 tiny jobs, interleaved, on Celery with 2 workers, then a tenant with one job: every job
+    succeeds, and the lone job waits for at most one job of each tenant (fair share) and the
+    two running ones — not for the whole backlog ahead of it, as first come, first served
+    would make it."""
+    from testing.tenant_load import Tenants, interleaved, lost, stamp, started_between
+
+    d = CeleryDeployment(
+        tmp_path, workers=2, concurrency=1, auth="keys", rate_per_s=1000, rate_burst=2000
+    ).start()
+    try:
+        names = [f"t{k}" for k in range(10)]
+        load = Tenants(d.api.url, d.key("ops", "admin"))
+        load.make([*names, "solo"])
+        made = load.submit(interleaved(names, 10))
+        (solo,) = load.submit(["solo"])
+        jobs = load.read([*made, solo], timeout=150)
+        assert lost(jobs) == []
+        lone = jobs[-1]
+        start, end = stamp(lone["created_at"]), stamp(lone["started_at"])
+        assert start is not None and end is not None
+        ahead = [j for j in jobs[:-1] if (stamp(j["started_at"]) or 0) > start]
+        assert len(ahead) >= 2 * len(names)  # a backlog was there to jump (62 when measured)
+        assert started_between(jobs[:-1], start, end) <= len(names) + 2
+    finally:
+        d.stop()
