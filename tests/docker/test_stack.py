@@ -1,7 +1,8 @@
 """docker/compose.yaml, built and run (DESIGN §20): Redis, SeaweedFS, the API, two workers and
-Flower on loopback (host networking, ports chosen here); a job submitted to the API is rendered
-by a worker container and its frame downloaded through the API, while the API and the workers
-share no volume: the frame can only have come through the bucket."""
+Flower on loopback (with docker/compose.host.yaml: host networking, ports chosen here); a job
+submitted to the API is rendered by a worker container and its frame downloaded through the
+API, while the API and the workers share no volume: the frame can only have come through the
+bucket."""
 
 from __future__ import annotations
 
@@ -32,6 +33,12 @@ SCENE: dict[str, Any] = {
     "output": {"width": 32, "height": 32, "formats": ["png", "usdz"], "texcoords": "npz"},
 }
 WORKERS = 2
+FILES = [
+    "-f",
+    str(ROOT / "docker" / "compose.yaml"),
+    "-f",
+    str(ROOT / "docker" / "compose.host.yaml"),
+]
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -64,7 +71,7 @@ class Stack:
     secret: str = field(repr=False)
 
     def compose(self, *args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
-        cmd = [str(COMPOSE), "-p", self.project, "-f", str(ROOT / "docker" / "compose.yaml")]
+        cmd = [str(COMPOSE), "-p", self.project, *FILES]
         return subprocess.run(
             [*cmd, *args], env=self.env, capture_output=True, text=True, timeout=timeout
         )
@@ -190,3 +197,45 @@ def test_a_job_renders_in_a_worker_container_and_downloads_through_the_bucket(
     )
     stored = fs.find("texgen/results")
     assert any(p.endswith(".png") for p in stored), stored
+
+
+def compose_config(*files: str) -> dict[str, Any]:
+    """What docker-compose makes of ``files`` (docker/…): no daemon needed."""
+    import yaml
+
+    if not COMPOSE:
+        pytest.skip("docker-compose is not installed")
+    cmd = [str(COMPOSE), "-p", "texgen-config"]
+    for f in files:
+        cmd += ["-f", str(ROOT / "docker" / f)]
+    env = {**os.environ, "AWS_SECRET_ACCESS_KEY": "unused"}
+    out = subprocess.run([*cmd, "config"], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    config: dict[str, Any] = yaml.safe_load(out.stdout)
+    return config
+
+
+@pytest.mark.parametrize("files", [("compose.yaml",), ("compose.yaml", "compose.host.yaml")])
+def test_compose_networks_and_redis_durability(files: tuple[str, ...]) -> None:
+    """compose.yaml alone: its own bridge network, services by name, only the API and Flower
+    published and only on the host's loopback; with compose.host.yaml (the tests'): the
+    host's network, everything on 127.0.0.1. Either way Redis fsyncs its AOF on every write."""
+    services = compose_config(*files)["services"]
+    redis = " ".join(services["redis"]["command"])
+    assert "--appendonly yes" in redis and "--appendfsync always" in redis
+    host = len(files) == 2
+    for name, svc in services.items():
+        assert (svc.get("network_mode") == "host") == host, name
+        flags = [a.split("=", 1)[1] for a in svc.get("entrypoint") or [] if "--broker=" in a]
+        broker = svc.get("environment", {}).get("TEXGEN_BROKER") or "".join(flags)
+        if name not in ("redis", "s3"):
+            assert broker.startswith("redis://127.0.0.1:" if host else "redis://redis:"), name
+    if not host:
+        published = {n: s["ports"] for n, s in services.items() if s.get("ports")}
+        assert set(published) == {"api", "flower"}
+        ips = [
+            p["host_ip"] if isinstance(p, dict) else p.split(":")[0]
+            for ps in published.values()
+            for p in ps
+        ]
+        assert ips == ["127.0.0.1"] * 2, published
