@@ -44,9 +44,8 @@ class Tenants:
     admin: str
     keys: dict[str, str] = field(default_factory=dict)
 
-    def client(self, tenant: str) -> httpx.Client:
-        auth = {"Authorization": f"Bearer {self.keys[tenant]}"}
-        return httpx.Client(base_url=self.url, timeout=60, headers=auth)
+    def auth(self, tenant: str) -> dict[str, str]:
+        return {"Authorization": f"Bearer {self.keys[tenant]}"}
 
     def make(self, names: Iterable[str]) -> None:
         with httpx.Client(base_url=self.url, timeout=60) as c:
@@ -61,18 +60,19 @@ class Tenants:
 
     def submit(self, order: list[str], threads: int = 8) -> list[tuple[str, str]]:
         """Submit one tiny job per entry of ``order`` (a tenant's name); returns (tenant,
-        job id) of each, in order. Any answer but 202 raises."""
+        job id) of each, in order. Any answer but 202 raises. One client (one keep-alive
+        connection) per thread, each request with its tenant's key: a connection per tenant
+        would sit idle past the server's keep-alive and race its close."""
         local = threading.local()
         clients: list[httpx.Client] = []
 
         def one(k: int) -> tuple[str, str]:
-            mine: dict[str, httpx.Client] = getattr(local, "clients", None) or {}
-            local.clients = mine
+            c: httpx.Client | None = getattr(local, "client", None)
+            if c is None:
+                c = local.client = httpx.Client(base_url=self.url, timeout=60)
+                clients.append(c)
             t = order[k]
-            if t not in mine:
-                mine[t] = self.client(t)
-                clients.append(mine[t])
-            r = mine[t].post("/v1/jobs", json=tiny(k))
+            r = c.post("/v1/jobs", json=tiny(k), headers=self.auth(t))
             if r.status_code != 202:
                 raise AssertionError(f"{t}'s job {k}: {r.status_code} {r.text[:300]}")
             return t, str(r.json()["id"])
@@ -86,22 +86,18 @@ class Tenants:
 
     def read(self, made: list[tuple[str, str]], timeout: float) -> list[dict[str, Any]]:
         """Every job of ``made`` once final (or as it is when ``timeout`` passes)."""
-        clients = {t: self.client(t) for t in {t for t, _ in made}}
         deadline = time.monotonic() + timeout
-        try:
-            out: list[dict[str, Any]] = []
+        out: list[dict[str, Any]] = []
+        with httpx.Client(base_url=self.url, timeout=60) as c:
             for t, job_id in made:
                 while True:
-                    r = clients[t].get(f"/v1/jobs/{job_id}")
+                    r = c.get(f"/v1/jobs/{job_id}", headers=self.auth(t))
                     job: dict[str, Any] = r.json() if r.status_code == 200 else {"id": job_id}
                     if job.get("status") in FINAL or time.monotonic() > deadline:
                         out.append({**job, "tenant": t})
                         break
                     time.sleep(0.2)
-            return out
-        finally:
-            for c in clients.values():
-                c.close()
+        return out
 
 
 def interleaved(tenants: list[str], each: int) -> list[str]:
