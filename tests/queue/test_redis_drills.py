@@ -15,6 +15,7 @@ import httpx
 import pytest
 import redis
 
+from schemas.jobs import JobStatus
 from tests.api.conftest import scene
 from tests.api.server import wait_terminal
 from tests.queue.conftest import need_redis
@@ -217,3 +218,34 @@ def test_many_tenants_nothing_lost_and_a_lone_job_goes_first(tmp_path: Path) -> 
         assert started_between(jobs[:-1], start, end) <= len(names) + 2
     finally:
         d.stop()
+
+
+def test_a_pick_claimed_by_another_worker_is_left_alone(tmp_path: Path) -> None:
+    """Fault isolation in the ticket loop (the cause of a sweep cell failed "the worker
+    died" right after a sibling's crash, with max_attempts 1): a fair-share pick that another
+    worker claimed between the pick and its read is running, on its last attempt — it is that
+    worker's, and this ticket neither fails nor cancels it. A pick still queued with every
+    attempt used (requeued by the reaper) is failed, as before."""
+    from service.backend.distributed.tasks import _used_up
+    from service.core.settings import Settings
+    from tests.queue.conftest import job_store
+
+    with job_store("redis", tmp_path) as store:
+        settings = Settings(max_attempts=1, broker=store.url)
+        row, _ = store.create(
+            kind="job", scene="{}", body_hash="b", frames_total=1, formats=["png"],
+            texcoords="none",
+        )  # fmt: skip
+        assert store.next_fair() == row.id  # this ticket's pick ...
+        other = store.claim(row.id, "w:1", store.now() + 60, task="t.1", queued_only=True)
+        assert other is not None and other.attempts == 1  # ... claimed by another ticket
+        assert _used_up(store, settings, store.get(row.id), picked=True)  # pick again
+        store.request_cancel(row.id)
+        store.requeue(row.id, "its worker stopped sending heartbeats")
+        store.claim(row.id, "w:2", store.now() + 60, task="t.2", queued_only=True)
+        assert not store.finish(row.id, JobStatus.cancelled, only_queued=True)
+        job = store.get(row.id)
+        assert job.status == JobStatus.running and job.error is None, job
+        store.requeue(row.id, "its worker stopped sending heartbeats")  # attempts 2 ≥ 1
+        assert _used_up(store, settings, store.get(row.id), picked=True)
+        assert store.get(row.id).status == JobStatus.failed

@@ -174,11 +174,14 @@ class RedisJobStore(RedisCreate, RedisClaims, RedisTenants, RedisWebhooks):
         *,
         report: dict[str, Any] | None = None,
         error: dict[str, Any] | None = None,
+        only_queued: bool = False,
     ) -> bool:
+        """The job ends with ``status``, if it is still active (``only_queued``: still
+        queued, so no running attempt, elsewhere, is ended under its worker)."""
         assert status.terminal
 
         def decide(h: dict[str, str]) -> tuple[dict[str, str], str, dict[str, Any]] | None:
-            if h["status"] not in ACTIVE:
+            if h["status"] not in ACTIVE or (only_queued and h["status"] != "queued"):
                 return None
             fields = {
                 "status": status.value,

@@ -149,10 +149,12 @@ def _render_task(self: Any, job_id: str) -> str:
         if pick is None:
             return "idle"
         picked = store.get(pick)
+        # another worker may have claimed the pick since: what follows changes a job only
+        # while it is still queued, never one that runs elsewhere (a sibling's attempt)
         if picked is not None and picked.cancel_requested:
-            store.finish(pick, JobStatus.cancelled)
+            store.finish(pick, JobStatus.cancelled, only_queued=True)
             continue
-        if picked is not None and _used_up(store, settings, picked):
+        if picked is not None and _used_up(store, settings, picked, picked=True):
             continue  # requeued by the reaper after its last attempt: failed, not run again
         claimed = _claim(store, settings, pick, task_id, queued_only=True)
         if claimed is not None:
@@ -171,9 +173,16 @@ def _claim(
     return claimed
 
 
-def _used_up(store: RedisJobStore, settings: Settings, row: JobRow) -> bool:
+def _used_up(
+    store: RedisJobStore, settings: Settings, row: JobRow, *, picked: bool = False
+) -> bool:
     """Every attempt of ``row`` died (its worker, or over the time limit): failed, with the
-    reason, instead of a run beyond the maximum. True when it was."""
+    reason, instead of a run beyond the maximum. True when it was. ``picked``: ``row`` is a
+    fair-share pick, read before this ticket claimed it: failed only if it is still queued
+    (True either way — a pick another worker claimed meanwhile, attempts and all, is its own:
+    failing it once killed a healthy job whose ticket had just claimed it)."""
+    if picked and row.status != JobStatus.queued:
+        return True  # claimed by another worker since the pick: its own now
     if row.attempts < settings.max_attempts:
         return False
     deadline = float(store.field(row.id, "deadline") or 0)
@@ -182,6 +191,10 @@ def _used_up(store: RedisJobStore, settings: Settings, row: JobRow) -> bool:
         f"over the time limit of {settings.time_limit_s:g} s" if timed_out else "the worker died"
     )
     kind = "timeout" if timed_out else "crashed"
+    if picked:
+        error = {"kind": kind, "message": f"{reason} on each of {row.attempts} attempts"}
+        store.finish(row.id, JobStatus.failed, error=error, only_queued=True)
+        return True
     retry_or_fail(store, row.id, row.attempts, settings.max_attempts, kind=kind, reason=reason)
     return True
 
