@@ -28,6 +28,21 @@ OUTAGES = [(0.3, 0.2), (3.0, 0.5), (0.05, 0.05), (6.0, 1.0), (0.5, 0.1), (2.0, 0
 """(seconds down, seconds up before it) of each kill."""
 
 
+def unhandled(log: str) -> list[str]:
+    """The last lines of each unhandled error's traceback in the API's JSON log."""
+    import json
+
+    out = []
+    for line in log.splitlines():
+        try:
+            rec = json.loads(line)
+        except ValueError:
+            continue
+        if rec.get("msg") == "unhandled error":
+            out.append(" | ".join(str(rec.get("exc", "")).strip().splitlines()[-3:]))
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--jobs", type=int, default=120)
@@ -54,6 +69,7 @@ def main() -> int:
                     jobs = [c.get(f"/v1/jobs/{i}").json() for i in sub.ids.values()]
             alive = [w.proc is not None and w.proc.poll() is None for w in d.workers]
             logs = "".join(w.log.read_text() for w in d.workers)
+            errors = unhandled(d.api.log.read_text())
         finally:
             d.stop()
     states = Counter(j["status"] for j in jobs)
@@ -67,6 +83,8 @@ def main() -> int:
     )
     for w in sub.wrong[:5]:
         print("  wrong:", w)
+    for e in errors[:5]:
+        print("  the API's unhandled error:", e)
     return 0 if not sub.wrong and states["succeeded"] == args.jobs and all(alive) else 1
 
 
