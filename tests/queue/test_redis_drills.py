@@ -58,6 +58,7 @@ def redis_now(port: int) -> float:
     return float(seconds) + micros / 1e6
 
 
+@pytest.mark.gl
 def test_one_clock_redis_time_not_the_hosts(tmp_path: Path) -> None:
     """The API's host clock runs 40 s ahead and the worker's 40 s behind (``time.time`` of
     each process, skewed by tests/queue/skewed_clock): a job's times are Redis ``TIME``'s,
@@ -127,6 +128,7 @@ class Submitter:
         self.wrong.append(f"job {k} not taken in 60 s")
 
 
+@pytest.mark.gl
 def test_redis_killed_under_submit_load(tmp_path: Path) -> None:
     """30 submits over 6 s while Redis is SIGKILLed twice (down 1 s, then 3 s) and restarted
     from its AOF (``appendfsync always``): the API answers 503 with Retry-After meanwhile,
@@ -191,6 +193,7 @@ def test_an_idempotency_key_never_blocks_its_retry(tmp_path: Path) -> None:
         d.stop()
 
 
+@pytest.mark.gl
 def test_many_tenants_nothing_lost_and_a_lone_job_goes_first(tmp_path: Path) -> None:
     """The load drill scaled down (bench/tenant_load.py runs it at 100 × 50): 10 tenants ×
     10 tiny jobs, interleaved, on Celery with 2 workers, then a tenant with one job: every job
