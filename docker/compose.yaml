@@ -13,8 +13,8 @@
 # inside its container, so it requires keys (DESIGN §18): make one with
 #   docker-compose -p texgen -f docker/compose.yaml exec api texgen keys create --tenant T \
 #     --scope jobs:read --scope jobs:write
-# tests/docker adds docker/compose.host.yaml, which puts every service on the host's network
-# bound to 127.0.0.1 instead (no bridge, no NAT: every packet of the test stays on loopback).
+# tests/docker runs docker/compose.host.yaml instead: the same services on the host's network,
+# bound to 127.0.0.1 (no bridge, no NAT: every packet of the test stays on loopback).
 x-texgen-env: &texgen-env
   TEXGEN_BROKER: redis://redis:6379/0
   TEXGEN_RESULT_STORE: s3://texgen/results

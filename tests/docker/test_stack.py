@@ -33,12 +33,7 @@ SCENE: dict[str, Any] = {
     "output": {"width": 32, "height": 32, "formats": ["png", "usdz"], "texcoords": "npz"},
 }
 WORKERS = 2
-FILES = [
-    "-f",
-    str(ROOT / "docker" / "compose.yaml"),
-    "-f",
-    str(ROOT / "docker" / "compose.host.yaml"),
-]
+FILES = ["-f", str(ROOT / "docker" / "compose.host.yaml")]
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -215,15 +210,17 @@ def compose_config(*files: str) -> dict[str, Any]:
     return config
 
 
-@pytest.mark.parametrize("files", [("compose.yaml",), ("compose.yaml", "compose.host.yaml")])
+@pytest.mark.parametrize("files", [("compose.yaml",), ("compose.host.yaml",)])
 def test_compose_networks_and_redis_durability(files: tuple[str, ...]) -> None:
-    """compose.yaml alone: its own bridge network, services by name, only the API and Flower
-    published and only on the host's loopback; with compose.host.yaml (the tests'): the
-    host's network, everything on 127.0.0.1. Either way Redis fsyncs its AOF on every write."""
+    """compose.yaml: its own bridge network, services by name, only the API and Flower
+    published and only on the host's loopback; compose.host.yaml (the tests'): the same
+    services on the host's network, everything on 127.0.0.1. Either way Redis fsyncs its AOF
+    on every write."""
     services = compose_config(*files)["services"]
+    assert set(services) == set(compose_config("compose.yaml")["services"])
     redis = " ".join(services["redis"]["command"])
     assert "--appendonly yes" in redis and "--appendfsync always" in redis
-    host = len(files) == 2
+    host = files == ("compose.host.yaml",)
     for name, svc in services.items():
         assert (svc.get("network_mode") == "host") == host, name
         flags = [a.split("=", 1)[1] for a in svc.get("entrypoint") or [] if "--broker=" in a]
