@@ -11,7 +11,6 @@ helps."""
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager, nullcontext
 from typing import Any
@@ -40,15 +39,6 @@ def admitting(store: Any) -> Iterator[None]:
         yield
 
 
-def clock(services: Services) -> float:
-    """Now, by the job store's clock (DESIGN §28: one clock for rolling windows): SQLite's in
-    the embedded back-end — the host's realtime clock, read by the one process that owns the
-    file, so the same for the API, its pool and ``texgen keys`` on that host — and ``TIME`` in
-    Redis where the store offers it; this process's clock for a store without one."""
-    store_now = getattr(services.store, "now", None)
-    return float(store_now()) if store_now is not None else time.time()
-
-
 def work_pixels(scene: Scene) -> int:
     """§9's measure of a job's work: frames × output pixels × supersample²."""
     ss = scene.knobs().supersample
@@ -72,7 +62,7 @@ def stored_bytes(services: Services, tenant: str, jobs: TenantUsage) -> int:
 
 
 def usage(services: Services, tenant: str, now: float | None = None) -> QuotaUsage:
-    now = clock(services) if now is None else now
+    now = services.store.now() if now is None else now
     jobs = services.store.tenant_usage(tenant)
     work = sum(p for _, p in services.store.work_since(tenant, now - DAY_S))
     return QuotaUsage(
@@ -102,18 +92,22 @@ def check_space(services: Services) -> None:
         )
 
 
+def queued_exceeded(services: Services, tenant: str, queued: int) -> ProblemError:
+    """The answer when ``tenant`` has ``queued`` queued jobs, its quota."""
+    wait = services.store.mean_run_s()
+    return exceeded("queued_jobs", f"tenant {tenant} has {queued} queued jobs, its quota", wait)
+
+
 def check_submit(services: Services, tenant: str, pixels: int) -> None:
     """Whether ``tenant`` may queue a job of ``pixels`` work now; else a 429 problem (507:
-    the disk is full)."""
+    the disk is full). (The queued-jobs quota is checked again where the job is written, in
+    one transaction with the insert: ``Store.insert_job_within_quota``.)"""
     check_space(services)
-    now = clock(services)
+    now = services.store.now()  # the work window's clock: the store's (DESIGN §28)
     cap = limits_for(services, tenant)
     jobs = services.store.tenant_usage(tenant)
     if cap.queued_jobs is not None and jobs.queued >= cap.queued_jobs:
-        wait = services.store.mean_run_s()
-        raise exceeded(
-            "queued_jobs", f"tenant {tenant} has {jobs.queued} queued jobs, its quota", wait
-        )
+        raise queued_exceeded(services, tenant, jobs.queued)
     if cap.stored_bytes is not None:
         stored = stored_bytes(services, tenant, jobs)
         if stored >= cap.stored_bytes:

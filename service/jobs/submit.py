@@ -14,7 +14,7 @@ from typing import Any
 from schemas import Scene, canonical
 from schemas.jobs import JobStatus
 from schemas.scene import render_canonical
-from service.backend.rows import IdempotencyConflictError, JobRow
+from service.backend.rows import IdempotencyConflictError, JobRow, QueuedQuotaError
 from service.core.errors import ProblemError
 from service.jobs import quotas
 from service.jobs.context import Services
@@ -146,12 +146,17 @@ def _admit(
     key = fields["result_key"]
     quota = _over_quota(services, tenant, pixels, cache_key=key if use_cache else None)
     full = services.store.queued() >= services.settings.queue_capacity
+    max_queued = quotas.limits_for(services, tenant).queued_jobs
     try:
-        row, created = services.store.create(use_cache=use_cache, cached_from=cached_from, **fields)
+        row, created = services.store.insert_job_within_quota(
+            max_queued, use_cache=use_cache, cached_from=cached_from, **fields
+        )
     except IdempotencyConflictError:
         raise ProblemError(
             422, "this Idempotency-Key was used with a different scene", errors=[]
         ) from None
+    except QueuedQuotaError as exc:  # a concurrent submit took the last room
+        raise quotas.queued_exceeded(services, tenant, exc.queued) from None
     if not created or row.status == JobStatus.succeeded:
         return row, created
     if quota is not None:
@@ -164,5 +169,5 @@ def _admit(
             f"the queue holds {services.settings.queue_capacity} jobs, its capacity",
             headers={"Retry-After": retry_after(services)},
         )
-    services.store.add_work(tenant, pixels, quotas.clock(services))
+    services.store.add_work(tenant, pixels, services.store.now())
     return row, created

@@ -8,6 +8,8 @@ import logging
 import threading
 import time
 
+from kombu.exceptions import OperationalError
+
 from schemas.expect import renderer_key
 from schemas.jobs import JobStatus, Worker
 from service.backend.distributed.store import RedisJobStore
@@ -43,6 +45,8 @@ class CeleryQueue:
         self.store.publish_defaults(self.settings.quota_running_jobs)
         if n := self.store.backfill_tenants():
             logs.log(log, logging.INFO, "jobs from before tenants made local's", jobs=n)
+        if n := self.store.backfill_indexes():
+            logs.log(log, logging.INFO, "jobs from before the list's indexes indexed", jobs=n)
         for target in (self._reap_loop, self._inspect_loop):
             t = threading.Thread(target=target, daemon=True, name=target.__name__)
             t.start()
@@ -56,7 +60,12 @@ class CeleryQueue:
         self.store.close()
 
     def enqueue(self, job_id: str) -> None:
-        send(self.app, self.store, job_id)
+        """Send the job's ticket. The job is stored already: when the broker is away the
+        reaper's spare ticket runs it once the broker is back (a 202 is kept, not a 500)."""
+        try:
+            send(self.app, self.store, job_id)
+        except OperationalError as exc:  # kombu's: the broker connection failed
+            logs.log(log, logging.WARNING, "ticket not sent; the reaper sends one", error=str(exc))
 
     def cancel(self, job_id: str) -> None:
         """The flag is set (the task stops before its next frame); if it has not stopped
@@ -134,7 +143,7 @@ class CeleryQueue:
                 logs.log(log, logging.WARNING, "reaper skipped", error=str(exc))
 
     def reap(self) -> None:
-        now = time.time()
+        now = self.store.now()  # the heartbeats' clock, not this host's
         for job_id in self.store.ids("running"):
             beat = self.store.field(job_id, "heartbeat")
             if beat and now - float(beat) > self.settings.lease_s:

@@ -152,10 +152,12 @@ def _render_task(self: Any, job_id: str) -> str:
         if pick is None:
             return "idle"
         picked = store.get(pick)
+        # another worker may have claimed the pick since: what follows changes a job only
+        # while it is still queued, never one that runs elsewhere (a sibling's attempt)
         if picked is not None and picked.cancel_requested:
-            store.finish(pick, JobStatus.cancelled)
+            store.finish(pick, JobStatus.cancelled, only_queued=True)
             continue
-        if picked is not None and _used_up(store, settings, picked):
+        if picked is not None and _used_up(store, settings, picked, picked=True):
             continue  # requeued by the reaper after its last attempt: failed, not run again
         claimed = _claim(store, settings, pick, task_id, queued_only=True)
         if claimed is not None:
@@ -167,24 +169,35 @@ def _claim(
     store: RedisJobStore, settings: Settings, job_id: str, task_id: str, *, queued_only: bool
 ) -> JobRow | None:
     hostname = f"{socket.gethostname()}:{os.getpid()}"  # tests read the pid after the last ':'
-    deadline = time.time() + settings.time_limit_s + 5.0
+    deadline = store.now() + settings.time_limit_s + 5.0
     claimed = store.claim(job_id, hostname, deadline, task=task_id, queued_only=queued_only)
     if claimed is not None:
         store.set_ticket_job(task_id, job_id, int(settings.visibility()) + 3600)
     return claimed
 
 
-def _used_up(store: RedisJobStore, settings: Settings, row: JobRow) -> bool:
+def _used_up(
+    store: RedisJobStore, settings: Settings, row: JobRow, *, picked: bool = False
+) -> bool:
     """Every attempt of ``row`` died (its worker, or over the time limit): failed, with the
-    reason, instead of a run beyond the maximum. True when it was."""
+    reason, instead of a run beyond the maximum. True when it was. ``picked``: ``row`` is a
+    fair-share pick, read before this ticket claimed it: failed only if it is still queued
+    (True either way — a pick another worker claimed meanwhile, attempts and all, is its own:
+    failing it once killed a healthy job whose ticket had just claimed it)."""
+    if picked and row.status != JobStatus.queued:
+        return True  # claimed by another worker since the pick: its own now
     if row.attempts < settings.max_attempts:
         return False
     deadline = float(store.field(row.id, "deadline") or 0)
-    timed_out = deadline and time.time() >= deadline - 1.0
+    timed_out = deadline and store.now() >= deadline - 1.0
     reason = (
         f"over the time limit of {settings.time_limit_s:g} s" if timed_out else "the worker died"
     )
     kind = "timeout" if timed_out else "crashed"
+    if picked:
+        error = {"kind": kind, "message": f"{reason} on each of {row.attempts} attempts"}
+        store.finish(row.id, JobStatus.failed, error=error, only_queued=True)
+        return True
     retry_or_fail(store, row.id, row.attempts, settings.max_attempts, kind=kind, reason=reason)
     return True
 
@@ -310,32 +323,44 @@ def wait_for_stores(settings: Settings, store: RedisJobStore, name: str) -> None
     store.clear_unready(name)  # each prefork child makes stores of its own (s3fs is not fork-safe)
 
 
+_asked_to_stop = threading.Event()
+
+
+@signals.worker_shutting_down.connect  # type: ignore[untyped-decorator]
+def _shutting_down(**_: Any) -> None:
+    """A shutdown signal (SIGTERM, SIGINT, SIGQUIT) reached the worker: it is meant to end."""
+    _asked_to_stop.set()
+
+
 def run_worker(
     settings: Settings, concurrency: int, device_index: int | None, loglevel: str
 ) -> int:
-    """``texgen worker``: a prefork Celery worker; each child makes its GL context."""
+    """``texgen worker``: a prefork Celery worker; each child makes its GL context. It is its
+    own supervisor: a Celery worker that stops without being asked to — Celery ends on an
+    "Unrecoverable error" when the broker goes away at the wrong moment (kombu's Redis
+    channel, closed after the connection was collected: ``'NoneType' object has no attribute
+    'hostname'``, cf. kombu #970), and a worker that exits and stays gone leaves its jobs
+    queued for good — is started again, after a pause that grows to 5 s."""
     if device_index is not None:
         os.environ["TEXGEN_DEVICE_INDEX"] = str(device_index)
     os.environ["TEXGEN_WORKER_CONCURRENCY"] = str(concurrency)
     _state["settings"] = settings
-    app = make_app(settings)
     # unique even where every container has the host's name and pid 1 (host networking)
     name = f"texgen-{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}@%h"
     os.environ["TEXGEN_WORKER_NAME"] = name.replace("%h", socket.gethostname())
     wait_for_stores(settings, RedisJobStore(settings.broker or ""), name)
-    app.worker_main(
-        [
-            "worker",
-            "--pool=prefork",
-            f"--concurrency={concurrency}",
-            f"--loglevel={loglevel}",
-            "-Q",
-            QUEUE,
-            "-n",
-            name,
-            "--without-gossip",
-            "--without-mingle",
-            "-E",
-        ]
-    )
-    return 0
+    argv = ["worker", "--pool=prefork", f"--concurrency={concurrency}", f"--loglevel={loglevel}"]
+    argv += ["-Q", QUEUE, "-n", name, "--without-gossip", "--without-mingle", "-E"]
+    restarts = 0
+    while True:
+        make_app(settings).worker_main(argv)
+        if _asked_to_stop.is_set():
+            return 0
+        restarts += 1
+        logs.log(
+            log,
+            logging.ERROR,
+            "the Celery worker stopped without being asked to: starting it again",
+            restarts=restarts,
+        )
+        time.sleep(min(5.0, float(restarts)))
