@@ -282,9 +282,10 @@ def _attempt(task: Any, store: RedisJobStore, settings: Settings, claimed: JobRo
     except SoftTimeLimitExceeded:
         reason = f"over the time limit of {settings.time_limit_s:g} s"
         return _retry(task, store, settings, claimed, kind="timeout", reason=reason)
-    if outcome.status == JobStatus.queued:  # the store failed under the attempt (DESIGN §20)
-        reason = (outcome.error or {}).get("message", "the store failed")
-        return _retry(task, store, settings, claimed, kind="store", reason=reason)
+    if outcome.status == JobStatus.queued:  # the store (or the disk) failed under the attempt
+        error = outcome.error or {}  # kind store, or storage: a full disk (DESIGN §20, §28)
+        kind, reason = error.get("kind", "store"), error.get("message", "the store failed")
+        return _retry(task, store, settings, claimed, kind=kind, reason=reason)
     settle(store, _results(), job_id, outcome.status, report=outcome.report, error=outcome.error)
     return outcome.status.value
 
