@@ -118,28 +118,32 @@ class ResultStore(location.Location):
 
     def clean(self, older_than_s: float, now: float | None = None) -> list[str]:
         """Remove the attempts that never wrote a manifest and whose newest file is older
-        than ``older_than_s`` (no attempt runs that long); returns their prefixes."""
+        than ``older_than_s`` (no attempt runs that long); returns their prefixes.
+
+        One flat listing of the prefix (``find``: S3's ListObjectsV2 pages of 1,000 keys),
+        grouped by job and attempt — not a listing per job and per attempt, which cost a
+        request each (``bench/cleaner.py``: 8 ms a job on S3, every interval)."""
         now = time.time() if now is None else now
-        gone = []
         try:
-            jobs = self.fs.ls(self.root, detail=False)
+            found = self.fs.find(self.root, withdirs=False, detail=True)
         except FileNotFoundError:
             return []
-        for job_dir in jobs:
-            job_dir = str(job_dir).rstrip("/")
-            if job_dir.rsplit("/", 1)[-1] == SWEEPS or not self.fs.isdir(job_dir):
+        attempts: dict[str, list[dict[str, Any]]] = {}
+        base = self.root.rstrip("/") + "/"
+        for path, info in found.items():
+            parts = str(path).removeprefix(base).split("/")
+            # job/attempt/name…; a file of the old layout (job/name) and sweeps are not attempts
+            if len(parts) < 3 or parts[0] == SWEEPS:
                 continue
-            for entry in self.fs.ls(job_dir, detail=True):
-                if entry["type"] != "directory":
-                    continue  # a file of the old layout
-                prefix = str(entry["name"]).rstrip("/")
-                files = self.fs.ls(prefix, detail=True)
-                if any(f["name"].rstrip("/").endswith(f"/{MANIFEST}") for f in files):
-                    continue
-                newest = max((_mtime(f) for f in files), default=0.0)
-                if now - newest > older_than_s:
-                    self.fs.rm(prefix, recursive=True)
-                    gone.append(prefix)
+            attempts.setdefault(f"{base}{parts[0]}/{parts[1]}", []).append(info)
+        gone = []
+        for prefix, files in sorted(attempts.items()):
+            if any(str(f["name"]).rstrip("/").endswith(f"/{MANIFEST}") for f in files):
+                continue
+            newest = max((_mtime(f) for f in files), default=0.0)
+            if now - newest > older_than_s:
+                self.fs.rm(prefix, recursive=True)
+                gone.append(prefix)
         return gone
 
 
