@@ -22,9 +22,9 @@ def test_the_work_window_is_read_by_sqlite_s_clock(
     try:
         sqlite_now = services.store.now()  # type: ignore[attr-defined]
         assert abs(sqlite_now - time.time()) < 5  # one host: SQLite reads its realtime clock
-        services.store.add_work("t", 900, quotas.clock(services) - 60)
+        services.store.add_work("t", 900, services.store.now() - 60)  # a minute ago
         ahead = time.time() + 2 * quotas.DAY_S
-        monkeypatch.setattr(quotas.time, "time", lambda: ahead)  # this process's clock only
+        monkeypatch.setattr(time, "time", lambda: ahead)  # this process's clock, everywhere
         assert quotas.usage(services, "t").work_pixels_24h == 900
         with pytest.raises(ProblemError) as refused:
             quotas.check_submit(services, "t", 200)
