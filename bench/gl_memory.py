@@ -15,6 +15,7 @@ import json
 import subprocess
 import sys
 import tempfile
+from typing import Any
 
 CASES = [(512, 1, 0), (512, 2, 4), (1024, 1, 4), (1024, 2, 0), (1024, 2, 4), (2048, 1, 4)]
 QUICK = CASES[:2]
@@ -27,16 +28,8 @@ get_context()
 import renderer.render
 from renderer.render import render_scene
 from schemas import parse_scene
-side, ss, msaa = map(int, sys.argv[1:4])
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-scene = parse_scene({
-    "mesh": {"builtin": "cube"},
-    "textures": {"grid": {"builtin": "uv-grid", "size": 256}},
-    "layers": [{"effect": "matrix", "texture": "grid", "scroll_per_s": [0.25, 0]}],
-    "frames": {"times": [0.0, 0.5]},
-    "quality": {"supersample": ss, "msaa": msaa},
-    "output": {"width": side, "height": side, "formats": ["png"], "texcoords": "none"},
-})
+scene = parse_scene(json.loads(sys.argv[1]))
 with tempfile.TemporaryDirectory() as out:
     report = render_scene(scene, Path(out))
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -44,10 +37,27 @@ print(json.dumps({"base": base, "peak": peak, "samples_used": report.get("msaa_s
 """
 
 
+def doc(side: int, ss: int, msaa: int) -> dict[str, Any]:
+    """The measured scene: a textured cube, two frames of a scrolling layer, PNG out."""
+    return {
+        "mesh": {"builtin": "cube"},
+        "textures": {"grid": {"builtin": "uv-grid", "size": 256}},
+        "layers": [{"effect": "matrix", "texture": "grid", "scroll_per_s": [0.25, 0]}],
+        "frames": {"times": [0.0, 0.5]},
+        "quality": {"supersample": ss, "msaa": msaa},
+        "output": {"width": side, "height": side, "formats": ["png"], "texcoords": "none"},
+    }
+
+
+def scenes(assets: Any) -> list[tuple[str, dict[str, Any], None]]:
+    """Every case's scene at 32² (tests/unit/test_bench_scenes.py validates them)."""
+    return [(f"{side}² ss {ss} msaa {msaa}", doc(32, ss, msaa), None) for side, ss, msaa in CASES]
+
+
 def measure(side: int, ss: int, msaa: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory():
         out = subprocess.run(
-            [sys.executable, "-c", CHILD, str(side), str(ss), str(msaa)],
+            [sys.executable, "-c", CHILD, json.dumps(doc(side, ss, msaa))],
             capture_output=True,
             text=True,
             check=True,

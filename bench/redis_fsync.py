@@ -37,6 +37,11 @@ def doc(i: int) -> dict[str, object]:
     }
 
 
+def scenes(assets: object) -> list[tuple[str, dict[str, object], None]]:
+    """The submitted scenes (tests/unit/test_bench_scenes.py validates them)."""
+    return [(f"submit {i}", doc(i), None) for i in (0, 1, 99)]
+
+
 def pct(xs: list[float], q: float) -> float:
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(q * len(xs)))]

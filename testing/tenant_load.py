@@ -22,11 +22,11 @@ FINAL = ("succeeded", "failed", "cancelled")
 
 
 def tiny(i: int) -> dict[str, Any]:
-    """An 8² one-frame job; ``i`` makes each scene different (no cache hit, no replay)."""
+    """An 8² one-frame job of a cube in its base colour; ``i`` makes each scene different (no
+    cache hit, no replay)."""
     return {
         "mesh": {"builtin": "cube"},
-        "textures": {"grid": {"builtin": "uv-grid", "size": 8}},
-        "layers": [{"effect": "matrix", "texture": "grid", "scroll_per_s": [i / 1e6, 0]}],
+        "base_color": [1.0, 1.0, i / 1e6, 1.0],
         "frames": {"times": [0.0]},
         "output": {"width": 8, "height": 8, "formats": ["png"], "texcoords": "none"},
     }

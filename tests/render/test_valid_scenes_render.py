@@ -65,6 +65,7 @@ def scenes() -> Any:
     props["textures"] = {"const": TEXTURES}
     props["layers"] = {**props["layers"], "minItems": 1}
     del props["labels"]
+    del props["expect"]  # a render test's references are the service's to check (§25)
     root = {**schema, "properties": props, "required": ["mesh", "textures", "layers"]}
     return from_schema(root)
 

@@ -1,6 +1,7 @@
 """docker/: the files, checked without Docker (tests/docker builds the images and runs
-compose.yaml): compose's services, settings and volumes, and every image's entry point (with
-its compose command) parsed by the real CLI."""
+compose.host.yaml, and checks compose.yaml's own network against it): the tests' compose
+file's services, settings and volumes, and every image's entry point (with its compose
+command) parsed by the real CLI."""
 
 from __future__ import annotations
 
@@ -49,7 +50,7 @@ def entrypoint(text: str) -> list[str]:
 
 
 def compose() -> dict[str, Any]:
-    doc: dict[str, Any] = yaml.safe_load((DOCKER / "compose.yaml").read_text())
+    doc: dict[str, Any] = yaml.safe_load((DOCKER / "compose.host.yaml").read_text())
     return doc
 
 
