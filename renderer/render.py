@@ -152,6 +152,7 @@ def _draw(
     from renderer.gl.programs import program_cache
 
     ctx = get_context()
+    _ = ctx.error  # glGetError: an error flag left by whatever ran before is not this job's
     programs = program_cache(ctx)
     compiled0, hits0 = programs.compiled, programs.hits
     maps = depth_maps(ctx)

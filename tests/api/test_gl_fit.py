@@ -56,21 +56,25 @@ def test_the_attachment_rule_never_passes_what_the_gl_refuses() -> None:
     more: it pads both sides); the scene that failed after 11.8 GB is refused by both."""
     import moderngl
 
-    from renderer.gl.context import get_context
+    from renderer.gl.context import get_context, idle_framebuffer
 
     ctx = get_context()
     gl_samples = int(ctx.info["GL_MAX_SAMPLES"])
 
     def gl_makes(w: int, h: int, samples: int) -> bool:
+        made: list[Any] = []
         try:
-            rb = ctx.renderbuffer((w, h), 4, samples=samples, dtype="f4")
-            fbo = ctx.framebuffer([rb])
-            fbo.use()
+            made.append(ctx.renderbuffer((w, h), 4, samples=samples, dtype="f4"))
+            made.append(ctx.framebuffer([made[0]]))
+            made[1].use()
+            return True
         except moderngl.Error:
             return False
-        fbo.release()
-        rb.release()
-        return True
+        finally:  # nothing left behind in the process's one context
+            for obj in reversed(made):
+                obj.release()
+            idle_framebuffer(ctx).use()
+            _ = ctx.error
 
     refused = 0
     for w, h, ss, msaa in CASES:
