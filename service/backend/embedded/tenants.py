@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import sqlite3
 import threading
-import time
 from contextlib import AbstractContextManager
 from typing import Any
 
@@ -104,9 +103,6 @@ class TenantTables:
         ).fetchone()
         if n >= max_queued:
             raise QueuedQuotaError(int(n))
-
-    def now(self) -> float:
-        return time.time()  # the embedded store lives on the API's one host
 
     # ------------------------------------------------------------------ keys
 
